@@ -1,0 +1,158 @@
+"""Frozen parameter dataclasses loaded from TOML and validated once.
+
+Every parameter set of the project (the boat, and later the autopilot's
+tunables) is a frozen dataclass whose fields are declared with `param()`,
+which records the unit, the allowed range and a one-line description. The
+loader turns a TOML table into such a dataclass and refuses anything it does
+not understand with a `ParamsError` that names the key and the rule, so a
+user editing a file gets a sentence, not a traceback.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+from typing import Any, Mapping, TypeVar
+
+T = TypeVar("T")
+
+
+class ParamsError(ValueError):
+    """A parameter file or value breaks a rule; the message says which and why."""
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class ParamSpec:
+    unit: str
+    doc: str
+    minimum: float | None = None
+    maximum: float | None = None
+    exclusive_minimum: bool = False
+    exclusive_maximum: bool = False
+
+    def rule(self) -> str:
+        parts = []
+        if self.minimum is not None:
+            parts.append(f"{'>' if self.exclusive_minimum else '>='} {self.minimum:g}")
+        if self.maximum is not None:
+            parts.append(f"{'<' if self.exclusive_maximum else '<='} {self.maximum:g}")
+        return " and ".join(parts) if parts else "finite"
+
+    def admits(self, value: float) -> bool:
+        if not math.isfinite(value):
+            return False
+        if self.minimum is not None:
+            if value < self.minimum or (self.exclusive_minimum and value == self.minimum):
+                return False
+        if self.maximum is not None:
+            if value > self.maximum or (self.exclusive_maximum and value == self.maximum):
+                return False
+        return True
+
+
+def param(
+    default: float = dataclasses.MISSING,  # type: ignore[assignment]
+    *,
+    unit: str,
+    doc: str,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+) -> Any:
+    """Declare a float field with its unit, range and description."""
+    if gt is not None and ge is not None:
+        raise TypeError("give gt or ge, not both")
+    if lt is not None and le is not None:
+        raise TypeError("give lt or le, not both")
+    spec = ParamSpec(
+        unit=unit,
+        doc=doc,
+        minimum=gt if gt is not None else ge,
+        maximum=lt if lt is not None else le,
+        exclusive_minimum=gt is not None,
+        exclusive_maximum=lt is not None,
+    )
+    return dataclasses.field(default=default, metadata={"param": spec})
+
+
+def spec_of(cls: type, name: str) -> ParamSpec:
+    for field in dataclasses.fields(cls):
+        if field.name == name:
+            return field.metadata["param"]
+    raise KeyError(name)
+
+
+def specs(cls: type) -> dict[str, ParamSpec]:
+    """Every declared parameter of `cls`, in declaration order."""
+    return {f.name: f.metadata["param"] for f in dataclasses.fields(cls) if "param" in f.metadata}
+
+
+def validate(instance: Any) -> None:
+    """Check every field of a parameter dataclass against its declared rule."""
+    cls = type(instance)
+    for name, spec in specs(cls).items():
+        value = getattr(instance, name)
+        if not spec.admits(value):
+            raise ParamsError(
+                f"{cls.__name__}: '{name}' = {value!r} [{spec.unit}] breaks the rule: must be {spec.rule()}"
+            )
+
+
+def from_mapping(cls: type[T], table: Mapping[str, Any], *, source: str) -> T:
+    """Build `cls` from a flat mapping of key -> number, checking names, types and ranges.
+
+    Every field must be present (a parameter file states the whole boat, so a
+    typo cannot silently fall back to a default); unknown keys are refused.
+    """
+    known = specs(cls)
+    unknown = sorted(set(table) - set(known))
+    if unknown:
+        raise ParamsError(
+            f"{source}: unknown key(s) {', '.join(repr(k) for k in unknown)}; "
+            f"known keys are: {', '.join(known)}"
+        )
+    values: dict[str, float] = {}
+    for name, spec in known.items():
+        if name not in table:
+            raise ParamsError(f"{source}: missing key '{name}' ({spec.doc}, {spec.unit})")
+        raw = table[name]
+        # bool is an int in Python; a `true` in a boat file is a mistake, not 1.0.
+        if isinstance(raw, bool) or not isinstance(raw, (int, float)):
+            raise ParamsError(
+                f"{source}: '{name}' must be a number in {spec.unit}, got {type(raw).__name__} {raw!r}"
+            )
+        value = float(raw)
+        if not spec.admits(value):
+            raise ParamsError(
+                f"{source}: '{name}' = {raw!r} [{spec.unit}] breaks the rule: must be {spec.rule()}"
+            )
+        values[name] = value
+    return cls(**values)
+
+
+def load_toml(cls: type[T], path: str | Path, *, table: str | None = None) -> T:
+    """Load `cls` from a TOML file (optionally from one named table of it)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise ParamsError(f"{path}: cannot read parameter file: {err.strerror or err}") from None
+    return loads_toml(cls, text, source=str(path), table=table)
+
+
+def loads_toml(cls: type[T], text: str, *, source: str, table: str | None = None) -> T:
+    try:
+        document = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ParamsError(f"{source}: not valid TOML: {err}") from None
+    if table is not None:
+        if table not in document or not isinstance(document[table], dict):
+            raise ParamsError(f"{source}: missing table [{table}]")
+        extra = sorted(set(document) - {table})
+        if extra:
+            raise ParamsError(f"{source}: unknown top-level key(s) {', '.join(map(repr, extra))}")
+        document = document[table]
+    return from_mapping(cls, document, source=source)
