@@ -23,6 +23,7 @@ import dataclasses
 import math
 import os
 import shutil
+import tempfile
 from typing import Literal, Sequence
 
 import casadi as ca
@@ -90,11 +91,13 @@ def _find_c_compiler() -> str | None:
     return None
 
 
-def _compile(function: ca.Function, backend: Backend) -> tuple[ca.Function, str]:
+def _compile(function: ca.Function, backend: Backend, directory: str) -> tuple[ca.Function, str]:
     """JIT-compile `function` through the system C compiler when asked or available.
 
     The interpreted CasADi virtual machine is ~5x slower for the step function
     but needs nothing; "auto" falls back to it when there is no compiler.
+    The generated sources and libraries go to `directory` (CasADi's default
+    is the working directory, which may be read-only or the user's project).
     """
     if backend not in ("auto", "jit", "vm"):
         raise ValueError(f"backend must be 'auto', 'jit' or 'vm', got {backend!r}")
@@ -109,8 +112,11 @@ def _compile(function: ca.Function, backend: Backend) -> tuple[ca.Function, str]
     options = {
         "jit": True,
         "compiler": "shell",
-        "jit_cleanup": True,
-        "jit_options": {"compiler": compiler, "flags": ["-O2"], "verbose": False},
+        # We remove the directory ourselves once the library is loaded.
+        "jit_cleanup": False,
+        "jit_name": function.name(),
+        "jit_options": {"compiler": compiler, "flags": ["-O2"], "verbose": False, "directory": directory,
+                        "cleanup": False},
     }
     try:
         compiled = ca.Function(function.name(), inputs, function.call(inputs),
@@ -159,8 +165,13 @@ class BoatModel:
         self.params = params if params is not None else reference_boat_params()
         self.rtol, self.atol, self.max_step_s = float(rtol), float(atol), float(max_step_s)
         derivative_function, expression = symbolic_derivatives(self.params)
-        derivative_function, self.backend = _compile(derivative_function, backend)
-        step_function, _ = _compile(build_step_function(expression), self.backend)
+        jit_directory = tempfile.mkdtemp(prefix="sailsitl-jit-")
+        try:
+            derivative_function, self.backend = _compile(derivative_function, backend, jit_directory)
+            step_function, _ = _compile(build_step_function(expression), self.backend, jit_directory)
+        finally:
+            # The libraries are loaded by now; POSIX lets us unlink them.
+            shutil.rmtree(jit_directory, ignore_errors=True)
         self._derivative = _Buffers(derivative_function)
         self._step = _Buffers(step_function)
         self._step.args[6][0] = self.rtol

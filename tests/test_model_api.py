@@ -142,3 +142,19 @@ def test_positive_rudder_turns_to_starboard(model):
     state[12] = 0.2
     xdot = model.derivatives(0.0, state, rudder_ref_rad=0.2, sail_ref_rad=0.8, wind_xy_m_s=(0.0, 0.0))
     assert xdot[11] < 0
+
+
+def test_auto_backend_falls_back_to_the_interpreter_without_a_compiler(monkeypatch):
+    import sitl.model as model_module
+    monkeypatch.setattr(model_module, "_find_c_compiler", lambda: None)
+    assert BoatModel().backend == "vm"
+    with pytest.raises(RuntimeError, match="needs a C compiler"):
+        BoatModel(backend="jit")
+
+
+def test_jit_leaves_no_files_behind(tmp_path, monkeypatch):
+    import tempfile
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    monkeypatch.chdir(tmp_path)
+    BoatModel()
+    assert list(tmp_path.iterdir()) == []
