@@ -101,11 +101,13 @@ def validate(instance: Any) -> None:
             )
 
 
-def from_mapping(cls: type[T], table: Mapping[str, Any], *, source: str) -> T:
+def from_mapping(cls: type[T], table: Mapping[str, Any], *, source: str, partial: bool = False) -> T:
     """Build `cls` from a flat mapping of key -> number, checking names, types and ranges.
 
-    Every field must be present (a parameter file states the whole boat, so a
-    typo cannot silently fall back to a default); unknown keys are refused.
+    Unknown keys are refused. With partial=False every field must be present
+    (a boat file states the whole boat, so a typo cannot silently fall back
+    to a default); with partial=True missing fields keep their defaults (a
+    tuning file states only what it changes).
     """
     known = specs(cls)
     unknown = sorted(set(table) - set(known))
@@ -117,6 +119,8 @@ def from_mapping(cls: type[T], table: Mapping[str, Any], *, source: str) -> T:
     values: dict[str, float] = {}
     for name, spec in known.items():
         if name not in table:
+            if partial:
+                continue
             raise ParamsError(f"{source}: missing key '{name}' ({spec.doc}, {spec.unit})")
         raw = table[name]
         # bool is an int in Python; a `true` in a boat file is a mistake, not 1.0.
@@ -133,17 +137,17 @@ def from_mapping(cls: type[T], table: Mapping[str, Any], *, source: str) -> T:
     return cls(**values)
 
 
-def load_toml(cls: type[T], path: str | Path, *, table: str | None = None) -> T:
+def load_toml(cls: type[T], path: str | Path, *, table: str | None = None, partial: bool = False) -> T:
     """Load `cls` from a TOML file (optionally from one named table of it)."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise ParamsError(f"{path}: cannot read parameter file: {err.strerror or err}") from None
-    return loads_toml(cls, text, source=str(path), table=table)
+    return loads_toml(cls, text, source=str(path), table=table, partial=partial)
 
 
-def loads_toml(cls: type[T], text: str, *, source: str, table: str | None = None) -> T:
+def loads_toml(cls: type[T], text: str, *, source: str, table: str | None = None, partial: bool = False) -> T:
     try:
         document = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
@@ -155,4 +159,4 @@ def loads_toml(cls: type[T], text: str, *, source: str, table: str | None = None
         if extra:
             raise ParamsError(f"{source}: unknown top-level key(s) {', '.join(map(repr, extra))}")
         document = document[table]
-    return from_mapping(cls, document, source=source)
+    return from_mapping(cls, document, source=source, partial=partial)

@@ -76,8 +76,8 @@ class StepResult:
     """+1 or -1: the side the boom is on at the end (carry it into the next call)."""
     next_step_s: float
     """The integrator's proposal for its next sub-step (pass as first_step_s)."""
-    gybe_times_s: tuple[float, ...]
-    """Times at which the boom crossed over during the interval."""
+    boom_flip_times_s: tuple[float, ...]
+    """Times at which the boom crossed to the other side (tacks and gybes) during the interval."""
     substeps: int
     rejected: int
 
@@ -325,7 +325,7 @@ class BoatModel:
         result[5] = math.fmod(result[5], _TWO_PI)
         return StepResult(
             state=result, boom_side=boom, next_step_s=proposal,
-            gybe_times_s=tuple(gybes), substeps=substeps, rejected=rejected,
+            boom_flip_times_s=tuple(gybes), substeps=substeps, rejected=rejected,
         )
 
 

@@ -120,7 +120,7 @@ def dead_run(model, *, hold_heading: bool, duration_s: float = 150.0, dt_s: floa
                                first_step_s=None if result is None else result.next_step_s)
         state = result.state
         substeps += result.substeps
-        gybes.extend(result.gybe_times_s)
+        gybes.extend(result.boom_flip_times_s)
     return state, substeps, gybes
 
 
@@ -165,7 +165,7 @@ def test_a_gybe_is_an_event_when_the_wind_clearly_crosses(model):
         result = model.advance(t, result.state, 0.1, rudder_ref_rad=0.25, sail_ref_rad=1.2, wind_xy_m_s=wind,
                                boom_side=result.boom_side, first_step_s=result.next_step_s)
         t += 0.1
-        gybe_times.extend(result.gybe_times_s)
+        gybe_times.extend(result.boom_flip_times_s)
         if gybe_times:
             break
     assert len(gybe_times) == 1
