@@ -1,0 +1,132 @@
+"""The LQR-designed heading PID: design oracle, wrap, saturation, anti-windup, bad input."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+from hypothesis import given
+from hypothesis import strategies as st
+
+from autopilot.control.heading import HeadingControllerState, design_heading_gains, update_heading
+from autopilot.control.params import ControlParams, load_control_params
+from sailcommon.boat import ParamsError, reference_boat_params
+
+BOAT = reference_boat_params()
+PARAMS = ControlParams()
+GAINS = design_heading_gains(BOAT, PARAMS)
+MOVING = dict(yaw_rate_rad_s=0.0, speed_m_s=1.0, roll_rad=0.0, drift_rad=0.0, dt_s=0.1)
+
+
+def update(state=HeadingControllerState(), **kwargs):
+    inputs = {**MOVING, **kwargs}
+    return update_heading(state, gains=GAINS, params=PARAMS, **inputs)
+
+
+def test_gains_solve_the_riccati_equation():
+    a = np.array([[0.0, 1.0, 0.0], [0.0, -1.0 / BOAT.yaw_time_constant_s, 0.0], [-1.0, 0.0, 0.0]])
+    b = np.array([[0.0], [1.0], [1.0]])
+    q = np.diag([0.1, 1.0, 0.3])
+    r = 30.0
+    k = np.array([[GAINS.k_p, GAINS.k_d, -GAINS.k_i]])
+    p = scipy.linalg.solve_continuous_are(a, b, q, np.array([[r]]))
+    np.testing.assert_allclose(k, b.T @ p / r, rtol=1e-12)
+    residual = a.T @ p + p @ a - p @ b @ b.T @ p / r + q
+    assert np.max(np.abs(residual)) < 1e-10
+    assert np.all(np.linalg.eigvals(a - b @ k).real < 0)  # the design is stable
+    # Analytic check: the integral gain of this design is sqrt(q_integral / r).
+    assert math.isclose(GAINS.k_i, math.sqrt(0.3 / 30.0), rel_tol=1e-9)
+
+
+def test_plant_gain_from_boat_parameters():
+    assert math.isclose(GAINS.plant_gain, 1.24 * 0.13 * math.pi * 1000.0 / 1066.0, rel_tol=1e-12)
+    heavier = design_heading_gains(BOAT.replace(moi_z_kg_m2=2132.0), PARAMS)
+    assert math.isclose(heavier.plant_gain, GAINS.plant_gain / 2, rel_tol=1e-12)
+
+
+def test_heading_error_wraps_across_pi():
+    """From 179 deg to -179 deg is 2 degrees to port (counter-clockwise), not 358 to starboard."""
+    command = update(heading_ref_rad=math.radians(-179.0), heading_rad=math.radians(179.0))
+    assert math.isclose(command.heading_error_rad, math.radians(2.0), rel_tol=1e-9)
+    assert command.rudder_ref_rad < 0        # negative rudder turns counter-clockwise
+    assert not command.saturated
+    mirror = update(heading_ref_rad=math.radians(179.0), heading_rad=math.radians(-179.0))
+    assert math.isclose(mirror.rudder_ref_rad, -command.rudder_ref_rad, rel_tol=1e-9)
+
+
+def test_control_law_by_hand():
+    command = update(heading_ref_rad=0.1, heading_rad=0.0, yaw_rate_rad_s=0.02, speed_m_s=1.5, roll_rad=0.1,
+                     drift_rad=0.01, dt_s=0.3)
+    integral = 0.3 * (0.1 - 0.01)
+    expected = -(GAINS.k_p * 0.1 + GAINS.k_i * integral - GAINS.k_d * 0.02) / (GAINS.plant_gain * 1.5**2 * math.cos(0.1))
+    assert math.isclose(command.rudder_ref_rad, expected, rel_tol=1e-12)
+    assert math.isclose(command.state.integral_rad_s, integral, rel_tol=1e-12)
+
+
+def test_zero_interval_does_not_integrate():
+    state = HeadingControllerState(integral_rad_s=0.05)
+    command = update(state, heading_ref_rad=0.1, heading_rad=0.0, dt_s=0.0)
+    assert command.valid
+    assert command.state.integral_rad_s == 0.05
+
+
+def test_boat_at_rest_gets_a_finite_saturated_rudder():
+    command = update(heading_ref_rad=1.0, heading_rad=0.0, speed_m_s=0.0)
+    assert command.valid and command.saturated
+    assert command.rudder_ref_rad == -PARAMS.rudder_limit_rad
+
+
+def test_anti_windup_resets_the_integral_to_the_limit():
+    state = HeadingControllerState(integral_rad_s=50.0)  # wound up far beyond the limit
+    command = update(state, heading_ref_rad=0.5, heading_rad=0.0, speed_m_s=0.8, yaw_rate_rad_s=0.01, roll_rad=0.2)
+    assert command.saturated
+    schedule = GAINS.plant_gain * 0.8**2 * math.cos(0.2)
+    unclipped = -(GAINS.k_p * 0.5 + GAINS.k_i * command.state.integral_rad_s - GAINS.k_d * 0.01) / schedule
+    assert math.isclose(unclipped, command.rudder_ref_rad, rel_tol=1e-12)
+    assert abs(command.rudder_ref_rad) == PARAMS.rudder_limit_rad
+
+
+@pytest.mark.parametrize("field", ["heading_ref_rad", "heading_rad", "yaw_rate_rad_s", "speed_m_s", "roll_rad",
+                                   "drift_rad", "dt_s"])
+@pytest.mark.parametrize("bad", [math.nan, math.inf])
+def test_non_finite_input_holds_the_last_command(field, bad):
+    state = HeadingControllerState(integral_rad_s=0.2, rudder_ref_rad=0.07)
+    inputs = {**MOVING, "heading_ref_rad": 0.3, "heading_rad": 0.0, field: bad}
+    command = update_heading(state, gains=GAINS, params=PARAMS, **inputs)
+    assert not command.valid
+    assert command.rudder_ref_rad == 0.07
+    assert command.state == state
+
+
+def test_negative_interval_is_invalid():
+    command = update(heading_ref_rad=0.3, heading_rad=0.0, dt_s=-0.1)
+    assert not command.valid and command.rudder_ref_rad == 0.0
+
+
+@given(ref=st.floats(-10, 10), heading=st.floats(-10, 10), rate=st.floats(-2, 2), speed=st.floats(0, 5),
+       roll=st.floats(-1.5, 1.5), drift=st.floats(-1, 1), integral=st.floats(-100, 100))
+def test_rudder_is_always_within_the_limit(ref, heading, rate, speed, roll, drift, integral):
+    command = update(HeadingControllerState(integral_rad_s=integral), heading_ref_rad=ref, heading_rad=heading,
+                     yaw_rate_rad_s=rate, speed_m_s=speed, roll_rad=roll, drift_rad=drift)
+    assert command.valid
+    assert abs(command.rudder_ref_rad) <= PARAMS.rudder_limit_rad
+    assert math.isfinite(command.state.integral_rad_s)
+
+
+def test_control_params_file_states_only_what_it_changes(tmp_path):
+    path = tmp_path / "tune.toml"
+    path.write_text("[control]\nlqr_r = 10.0\n")
+    params = load_control_params(path)
+    assert params.lqr_r == 10.0 and params.rudder_limit_rad == PARAMS.rudder_limit_rad
+    path.write_text("[control]\nrudder_limit_rad = 3.0\n")
+    with pytest.raises(ParamsError, match="'rudder_limit_rad' = 3.0 \\[rad\\] breaks the rule: must be > 0 and <= 1.5708"):
+        load_control_params(path)
+    path.write_text("[control]\nrudder_limt_rad = 0.2\n")
+    with pytest.raises(ParamsError, match="unknown key"):
+        load_control_params(path)
+
+
+def test_control_params_validate_on_construction():
+    with pytest.raises(ParamsError, match="heading_period_s"):
+        dataclasses.replace(PARAMS, heading_period_s=0.0)
