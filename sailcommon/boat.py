@@ -68,6 +68,13 @@ class BoatParams:
     rudder_rate_max_rad_s: float = param(unit="rad/s", doc="rudder slew-rate limit", gt=0)
     sail_gain_1_s: float = param(unit="1/s", doc="sheet winch gain (gamma' = -k (gamma - gamma_ref))", gt=0)
     sail_rate_max_rad_s: float = param(unit="rad/s", doc="sheet slew-rate limit", gt=0)
+    rudder_max_angle_rad: float = param(
+        unit="rad", doc="mechanical rudder stop: commands beyond +-this are clipped (HIL_ACTUATOR_CONTROLS +-1)",
+        gt=0, le=math.pi / 2,
+    )
+    sail_max_angle_rad: float = param(
+        unit="rad", doc="largest sheet (sail) angle the sheet allows (HIL_ACTUATOR_CONTROLS 1)", gt=0, le=math.pi / 2,
+    )
     gybe_hysteresis_rad: float = param(
         unit="rad",
         doc="how far the apparent wind must cross the stern before the boom gybes (0 = the reference's instant flip)",

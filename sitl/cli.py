@@ -1,6 +1,7 @@
 """The `sitl` command.
 
-    sitl polar --tws 5 [--tws 8 ...] [--csv FILE] [--png FILE] [--pol FILE] [--boat FILE]
+    sitl [--wind 5@-135] [--lockstep] ...      run the simulator (MAVLink over UDP)
+    sitl polar --tws 5 [--tws 8 ...] ...       measure the boat's polar
 """
 
 from __future__ import annotations
@@ -34,15 +35,11 @@ def _positive_float(text: str) -> float:
     return value
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="sitl", description="Software-in-the-loop sailboat simulator tools.")
-    commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    commands.required = True
-    polar = commands.add_parser(
-        "polar",
-        help="measure the boat's polar (speed, heel, leeway by true wind angle and speed)",
-        description="Sail the 6-DoF model on every true wind angle 0-180 deg with the autopilot's heading "
-        "controller and sail law, and report the steady speed, heel and leeway.",
+def build_polar_parser() -> argparse.ArgumentParser:
+    polar = _Parser(
+        prog="sitl polar",
+        description="Measure the boat's polar: sail the 6-DoF model on every true wind angle 0-180 deg with the "
+        "autopilot's heading controller and sail law, and report the steady speed, heel and leeway.",
     )
     polar.add_argument("--tws", action="append", type=_positive_float, required=True, metavar="M_S",
                        help="true wind speed in m/s (repeat for several)")
@@ -54,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
     polar.add_argument("--control", type=Path, help="control tuning file, a [control] table (default: built-in)")
     polar.add_argument("--settle-s", type=_positive_float, default=240.0, help="settling time per point (default 240)")
     polar.add_argument("--average-s", type=_positive_float, default=60.0, help="averaging window (default 60)")
-    return parser
+    return polar
 
 
 def format_table(points: Sequence[PolarPoint]) -> str:
@@ -141,10 +138,12 @@ def run_polar(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    if args.command == "polar":
-        return run_polar(args)
-    raise AssertionError(args.command)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "polar":
+        return run_polar(build_polar_parser().parse_args(argv[1:]))
+    from sitl.run_cli import run_simulator
+
+    return run_simulator(argv)
 
 
 if __name__ == "__main__":

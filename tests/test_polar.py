@@ -128,7 +128,7 @@ def test_cli_writes_table_csv_png_and_pol(tmp_path, capsys):
         (["polar", "--tws", "-3"], "must be a finite number > 0"),
         (["polar", "--tws", "five"], "is not a number"),
         (["polar", "--tws", "5", "--frobnicate"], "unrecognized arguments: --frobnicate"),
-        (["fly"], "invalid choice: 'fly'"),
+        (["fly"], "unrecognized arguments: fly"),
     ],
 )
 def test_cli_rejects_bad_input_with_a_message(argv, message, capsys):

@@ -1,0 +1,252 @@
+"""The simulator link: the MAVLink contract between `sitl` and an autopilot, defined once.
+
+docs/protocol.md describes it for people; this module is it for code. The
+simulator encodes sensor readings with the `encode_*` functions and decodes
+actuator commands with `decode_actuators`; an autopilot does the reverse.
+Everything on the wire is in MAVLink units and frames (NED, FRD, compass);
+the dataclasses here carry SI values in those same frames, and
+`sailcommon.frames` converts to the model's frames.
+
+A *frame* is what the simulator sends for one simulation time: HIL_GPS and
+the apparent wind when they are due, then always ATTITUDE, which closes the
+frame. In lockstep the autopilot answers every frame with one
+HIL_ACTUATOR_CONTROLS whose time_usec equals the frame's time.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+__all__ = [
+    "mavlink", "SIM_SYSTEM_ID", "SIM_COMPONENT_ID", "AUTOPILOT_COMPONENT_ID", "AWA_NAME", "AWS_NAME", "TRUTH_NAME",
+    "TRUTH_FIELDS", "GpsFix", "Attitude", "ApparentWind", "ActuatorCommand", "SimLinkError", "new_link",
+    "encode_gps", "decode_gps", "encode_attitude", "decode_attitude", "encode_apparent_wind", "decode_named_value",
+    "encode_actuators", "decode_actuators", "encode_truth", "encode_truth_state", "encode_heartbeat",
+    "rudder_angle_from_norm", "sail_angle_from_norm", "rudder_norm_from_angle", "sail_norm_from_angle",
+]
+
+SIM_SYSTEM_ID = 1
+SIM_COMPONENT_ID = mavlink.MAV_COMP_ID_PERIPHERAL
+AUTOPILOT_COMPONENT_ID = mavlink.MAV_COMP_ID_AUTOPILOT1
+AWA_NAME = "AWA_RAD"
+AWS_NAME = "AWS_M_S"
+TRUTH_NAME = "TRUTH"
+TRUTH_FIELDS = (
+    "pos_x", "pos_y", "pos_z", "roll", "pitch", "yaw", "vel_x", "vel_y", "vel_z", "roll_rate", "pitch_rate",
+    "yaw_rate", "rudder", "sail", "wind_x", "wind_y", "rudder_cmd", "sail_cmd", "boom_side",
+)
+
+_UINT16_MAX = 65535
+
+
+class SimLinkError(ValueError):
+    """A message on the simulator link breaks the contract; the text says how."""
+
+
+def new_link(*, system_id: int, component_id: int) -> mavlink.MAVLink:
+    """A MAVLink 2 encoder/decoder for one endpoint (robust: bad bytes become BAD_DATA, not exceptions)."""
+    link = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+    link.robust_parsing = True
+    return link
+
+
+# -- sensor messages, simulator -> autopilot ------------------------------------
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class GpsFix:
+    time_usec: int
+    lat_deg: float
+    lon_deg: float
+    alt_m: float
+    north_m_s: float
+    east_m_s: float
+    down_m_s: float
+    fix_type: int = 3
+    satellites: int = 12
+    hdop: float = 0.9
+    vdop: float = 1.4
+
+    @property
+    def ground_speed_m_s(self) -> float:
+        return math.hypot(self.north_m_s, self.east_m_s)
+
+
+def encode_gps(link: mavlink.MAVLink, fix: GpsFix) -> mavlink.MAVLink_message:
+    """HIL_GPS: lat/lon degE7, alt mm, velocities cm/s NED, cog cdeg (65535 when not moving)."""
+    speed_cm_s = fix.ground_speed_m_s * 100.0
+    if speed_cm_s >= 1.0:
+        cog_cdeg = int(round(math.degrees(math.atan2(fix.east_m_s, fix.north_m_s)) * 100.0)) % 36000
+    else:
+        cog_cdeg = _UINT16_MAX
+    return link.hil_gps_encode(
+        fix.time_usec, fix.fix_type, int(round(fix.lat_deg * 1e7)), int(round(fix.lon_deg * 1e7)),
+        int(round(fix.alt_m * 1000.0)), int(round(fix.hdop * 100.0)), int(round(fix.vdop * 100.0)),
+        min(int(round(speed_cm_s)), _UINT16_MAX - 1), _cm(fix.north_m_s), _cm(fix.east_m_s), _cm(fix.down_m_s),
+        cog_cdeg, fix.satellites,
+    )
+
+
+def decode_gps(message: mavlink.MAVLink_message) -> GpsFix:
+    return GpsFix(
+        time_usec=int(message.time_usec), lat_deg=message.lat * 1e-7, lon_deg=message.lon * 1e-7,
+        alt_m=message.alt * 1e-3, north_m_s=message.vn * 0.01, east_m_s=message.ve * 0.01,
+        down_m_s=message.vd * 0.01, fix_type=int(message.fix_type), satellites=int(message.satellites_visible),
+        hdop=message.eph * 0.01, vdop=message.epv * 0.01,
+    )
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class Attitude:
+    """AHRS output: FRD body in NED, rates about FRD axes."""
+
+    time_usec: int
+    roll_rad: float
+    pitch_rad: float
+    yaw_ned_rad: float
+    roll_rate_rad_s: float
+    pitch_rate_rad_s: float
+    yaw_rate_rad_s: float
+
+
+def encode_attitude(link: mavlink.MAVLink, attitude: Attitude) -> mavlink.MAVLink_message:
+    """ATTITUDE (time_boot_ms = simulation time in ms). It closes every frame."""
+    return link.attitude_encode(
+        _ms(attitude.time_usec), attitude.roll_rad, attitude.pitch_rad, attitude.yaw_ned_rad,
+        attitude.roll_rate_rad_s, attitude.pitch_rate_rad_s, attitude.yaw_rate_rad_s,
+    )
+
+
+def decode_attitude(message: mavlink.MAVLink_message) -> Attitude:
+    return Attitude(
+        time_usec=int(message.time_boot_ms) * 1000, roll_rad=message.roll, pitch_rad=message.pitch,
+        yaw_ned_rad=message.yaw, roll_rate_rad_s=message.rollspeed, pitch_rate_rad_s=message.pitchspeed,
+        yaw_rate_rad_s=message.yawspeed,
+    )
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class ApparentWind:
+    """Masthead wind sensor: where the apparent wind comes from relative to the bow,
+    clockwise positive (from starboard) in [-pi, pi], and its speed."""
+
+    time_usec: int
+    awa_cw_rad: float
+    aws_m_s: float
+
+
+def encode_apparent_wind(link: mavlink.MAVLink, wind: ApparentWind) -> tuple[mavlink.MAVLink_message, ...]:
+    """Two NAMED_VALUE_FLOAT: AWA_RAD and AWS_M_S, stamped with the simulation time in ms."""
+    ms = _ms(wind.time_usec)
+    return (
+        link.named_value_float_encode(ms, AWA_NAME.encode(), wind.awa_cw_rad),
+        link.named_value_float_encode(ms, AWS_NAME.encode(), wind.aws_m_s),
+    )
+
+
+def decode_named_value(message: mavlink.MAVLink_message) -> tuple[str, int, float]:
+    """(name, time_usec, value) of a NAMED_VALUE_FLOAT."""
+    name = message.name
+    if isinstance(name, bytes):
+        name = name.decode("ascii", errors="replace")
+    return name.rstrip("\x00"), int(message.time_boot_ms) * 1000, float(message.value)
+
+
+def encode_heartbeat(link: mavlink.MAVLink) -> mavlink.MAVLink_message:
+    """The simulator's own heartbeat (1 Hz of simulation time): not a vehicle, a peripheral."""
+    return link.heartbeat_encode(mavlink.MAV_TYPE_GENERIC, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
+                                 mavlink.MAV_STATE_ACTIVE)
+
+
+# -- actuator commands, autopilot -> simulator ----------------------------------
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class ActuatorCommand:
+    """Normalised commands: rudder -1..1 (+1 = full starboard helm, the boat turns
+    clockwise), sail 0..1 (0 = sheeted in, 1 = eased to the sail stop)."""
+
+    time_usec: int
+    rudder_norm: float
+    sail_norm: float
+    lockstep: bool = False
+    armed: bool = False
+
+
+def encode_actuators(link: mavlink.MAVLink, command: ActuatorCommand) -> mavlink.MAVLink_message:
+    controls = [0.0] * 16
+    controls[0] = command.rudder_norm
+    controls[1] = command.sail_norm
+    mode = mavlink.MAV_MODE_FLAG_SAFETY_ARMED if command.armed else 0
+    flags = mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP if command.lockstep else 0
+    return link.hil_actuator_controls_encode(command.time_usec, controls, mode, flags)
+
+
+def decode_actuators(message: mavlink.MAVLink_message) -> tuple[ActuatorCommand, tuple[str, ...]]:
+    """The command and the list of what was clipped; raises SimLinkError for a command that cannot be used."""
+    controls = list(message.controls)
+    rudder, sail = float(controls[0]), float(controls[1])
+    if not (math.isfinite(rudder) and math.isfinite(sail)):
+        raise SimLinkError(f"HIL_ACTUATOR_CONTROLS with non-finite controls: rudder {rudder!r}, sail {sail!r}")
+    clipped = []
+    if abs(rudder) > 1.0:
+        clipped.append(f"rudder {rudder:g} outside [-1, 1]")
+        rudder = math.copysign(1.0, rudder)
+    if not 0.0 <= sail <= 1.0:
+        clipped.append(f"sail {sail:g} outside [0, 1]")
+        sail = min(max(sail, 0.0), 1.0)
+    command = ActuatorCommand(
+        time_usec=int(message.time_usec), rudder_norm=rudder, sail_norm=sail,
+        lockstep=bool(message.flags & mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP),
+        armed=bool(message.mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED),
+    )
+    return command, tuple(clipped)
+
+
+def rudder_angle_from_norm(rudder_norm: float, *, rudder_max_angle_rad: float) -> float:
+    return min(max(rudder_norm, -1.0), 1.0) * rudder_max_angle_rad
+
+
+def sail_angle_from_norm(sail_norm: float, *, sail_max_angle_rad: float) -> float:
+    return min(max(sail_norm, 0.0), 1.0) * sail_max_angle_rad
+
+
+def rudder_norm_from_angle(rudder_rad: float, *, rudder_max_angle_rad: float) -> float:
+    return min(max(rudder_rad / rudder_max_angle_rad, -1.0), 1.0)
+
+
+def sail_norm_from_angle(sail_rad: float, *, sail_max_angle_rad: float) -> float:
+    return min(max(sail_rad / sail_max_angle_rad, 0.0), 1.0)
+
+
+# -- truth, simulator -> evaluation tools only ------------------------------------
+
+def encode_truth(link: mavlink.MAVLink, *, time_usec: int, values: tuple[float, ...]) -> mavlink.MAVLink_message:
+    """DEBUG_FLOAT_ARRAY "TRUTH": the model's full state and inputs, model frames (see TRUTH_FIELDS)."""
+    if len(values) != len(TRUTH_FIELDS):
+        raise ValueError(f"truth has {len(TRUTH_FIELDS)} values, got {len(values)}")
+    data = list(values) + [0.0] * (58 - len(values))
+    return link.debug_float_array_encode(time_usec, TRUTH_NAME.encode(), 0, data)
+
+
+def encode_truth_state(
+    link: mavlink.MAVLink, *, time_usec: int, lat_deg: float, lon_deg: float, alt_m: float,
+    quaternion: tuple[float, float, float, float], rates_frd_rad_s: tuple[float, float, float],
+    velocity_ned_m_s: tuple[float, float, float],
+) -> mavlink.MAVLink_message:
+    """HIL_STATE_QUATERNION: the true state in the form PX4's simulators publish ground truth."""
+    speed_cm_s = int(round(math.hypot(velocity_ned_m_s[0], velocity_ned_m_s[1]) * 100.0))
+    return link.hil_state_quaternion_encode(
+        time_usec, list(quaternion), *rates_frd_rad_s, int(round(lat_deg * 1e7)), int(round(lon_deg * 1e7)),
+        int(round(alt_m * 1000.0)), *(_cm(v) for v in velocity_ned_m_s), min(speed_cm_s, _UINT16_MAX),
+        min(speed_cm_s, _UINT16_MAX), 0, 0, 0,
+    )
+
+
+def _cm(value_m_s: float) -> int:
+    return max(-32767, min(32767, int(round(value_m_s * 100.0))))
+
+
+def _ms(time_usec: int) -> int:
+    return (time_usec // 1000) & 0xFFFFFFFF

@@ -1,0 +1,210 @@
+"""`sitl` (no sub-command): run the simulator process. Options, parsing of the
+user-facing formats (degrees, SPEED@DIR), start-up and shutdown."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import re
+import signal
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from sailcommon.boat import ParamsError, load_boat_params, reference_boat_params
+from sailcommon.frames import LocalFrame, wind_from_compass, wind_vector_toward_enu
+from sitl.environment import WindParams, WindShift
+from sitl.model import BoatModel, Wave
+from sitl.sensors import SensorParams
+from sitl.server import SimConfig, Simulator
+
+_NUMBER = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:
+        self.print_usage(sys.stderr)
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _match(pattern: str, text: str, what: str, example: str) -> re.Match[str]:
+    found = re.fullmatch(pattern, text.strip())
+    if not found:
+        raise argparse.ArgumentTypeError(f"{what} {text!r} is not in the form {example}")
+    return found
+
+
+def parse_wind(text: str) -> tuple[float, float]:
+    """'SPEED@DIR' -> (speed_m_s, toward_rad)."""
+    found = _match(rf"({_NUMBER})@({_NUMBER})", text, "wind", "SPEED@DIR, e.g. 5@-135")
+    speed, direction = float(found[1]), float(found[2])
+    if not (math.isfinite(speed) and speed >= 0):
+        raise argparse.ArgumentTypeError(f"wind speed must be >= 0 m/s, got {speed:g}")
+    return speed, math.radians(direction)
+
+
+def parse_waves(text: str) -> Wave:
+    found = _match(rf"({_NUMBER})@({_NUMBER})(?::({_NUMBER}))?", text, "waves", "AMP@DIR[:LENGTH], e.g. 0.5@45:20")
+    try:
+        return Wave(amplitude_m=float(found[1]), direction_rad=math.radians(float(found[2])),
+                    length_m=float(found[3]) if found[3] else 50.0)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def parse_shift(text: str) -> WindShift:
+    found = _match(rf"({_NUMBER})@({_NUMBER})@({_NUMBER})(?::({_NUMBER}))?", text, "wind shift",
+                   "TIME@SPEED@DIR[:RAMP], e.g. 120@6@-100:30")
+    try:
+        return WindShift(at_s=float(found[1]), speed_m_s=float(found[2]), toward_rad=math.radians(float(found[3])),
+                         ramp_s=float(found[4]) if found[4] else 10.0)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def parse_home(text: str) -> LocalFrame:
+    found = _match(rf"({_NUMBER}),({_NUMBER})(?:,({_NUMBER}))?", text, "home", "LAT,LON[,ALT], e.g. 47.2667,8.6667")
+    try:
+        return LocalFrame(float(found[1]), float(found[2]), float(found[3]) if found[3] else 0.0)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def _number(kind: str, *, minimum: float | None = None, exclusive: bool = False, integer: bool = False):
+    def convert(text: str):
+        try:
+            value = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {'a whole number' if integer else 'a number'}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{kind} must be finite, got {text!r}")
+        if minimum is not None and (value < minimum or (exclusive and value == minimum)):
+            raise argparse.ArgumentTypeError(f"{kind} must be {'>' if exclusive else '>='} {minimum:g}, got {text!r}")
+        return value
+    return convert
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="sitl",
+        description="The software-in-the-loop sailboat simulator: the 6-DoF boat model with wind and waves, "
+        "speaking MAVLink 2 over UDP (docs/protocol.md). It binds HOST:PORT and sends its sensor frames to the "
+        "autopilot once the autopilot has spoken first. Also: 'sitl polar --help'.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+        "  sitl --wind 5@-135                    5 m/s blowing toward -135 deg (from the north-east, compass 045)\n"
+        "  sitl --wind 5@45 --waves 0.5@45 --gusts 1.0 --lockstep --seed 7\n"
+        "  sitl --wind 4@0 --shift 300@6@-30:60  a shift at t=300 s to 6 m/s toward -30 deg over 60 s",
+    )
+    world = parser.add_argument_group("world")
+    world.add_argument("--wind", type=parse_wind, default=(5.0, math.radians(-135.0)), metavar="SPEED@DIR",
+                       help="true wind: speed in m/s @ the direction it blows TOWARD, degrees counter-clockwise from "
+                       "East (the seed paper's convention). 5@-135 comes FROM compass 045 (north-east). "
+                       "Default 5@-135")
+    world.add_argument("--gusts", type=_number("gust intensity", minimum=0), default=0.0, metavar="SIGMA_M_S",
+                       help="gust intensity: standard deviation of the wind speed, m/s (default 0: steady)")
+    world.add_argument("--gust-direction", type=_number("gust direction", minimum=0), default=None, metavar="SIGMA_DEG",
+                       help="standard deviation of the wind direction, degrees (default 5 per m/s of --gusts)")
+    world.add_argument("--gust-tau", type=_number("gust time constant", minimum=0, exclusive=True), default=10.0,
+                       metavar="S", help="gust time constant, s (default 10)")
+    world.add_argument("--shift", type=parse_shift, action="append", default=[], metavar="T@SPEED@DIR[:RAMP]",
+                       help="scheduled wind shift: from T s the mean wind ramps to SPEED m/s toward DIR deg over "
+                       "RAMP s (default 10); repeat for more")
+    world.add_argument("--waves", type=parse_waves, default=Wave(), metavar="AMP@DIR[:LENGTH]",
+                       help="one wave train: amplitude m @ direction of travel (deg, CCW from East) [: wavelength m, "
+                       "default 50]; default flat water")
+    world.add_argument("--home", type=parse_home, default=LocalFrame(47.2667, 8.6667, 0.0), metavar="LAT,LON[,ALT]",
+                       help="WGS84 position of the local origin, where the boat starts (default 47.2667,8.6667, "
+                       "Lake Zurich)")
+    world.add_argument("--heading", type=_number("heading"), default=90.0, metavar="DEG",
+                       help="initial heading, compass degrees clockwise from North (default 90: East, yaw 0)")
+    world.add_argument("--boat", type=Path, help="boat parameter file (default: the reference boat)")
+
+    clock = parser.add_argument_group("clock")
+    clock.add_argument("--lockstep", action="store_true",
+                       help="advance one frame only when the autopilot has answered the last one "
+                       "(deterministic, as fast as both processes allow)")
+    clock.add_argument("--speedup", type=_number("speedup", minimum=0, exclusive=True), default=1.0, metavar="K",
+                       help="run K times faster than the wall clock (real-time mode; default 1)")
+    clock.add_argument("--duration", type=_number("duration", minimum=0, exclusive=True), metavar="S",
+                       help="stop after S simulated seconds (default: run until Ctrl-C)")
+    clock.add_argument("--seed", type=_number("seed", minimum=0, integer=True), metavar="N",
+                       help="seed of the gusts and sensor noise (default: a fresh one each run)")
+
+    sensors = parser.add_argument_group("sensors")
+    sensors.add_argument("--rate", type=_number("frame rate", minimum=0, exclusive=True), default=10.0, metavar="HZ",
+                         help="frame rate = AHRS rate = physics step, Hz, a whole number of ms (default 10)")
+    sensors.add_argument("--gps-rate", type=_number("GPS rate", minimum=0, exclusive=True), default=5.0, metavar="HZ",
+                         help="GPS rate, Hz (default 5)")
+    sensors.add_argument("--wind-rate", type=_number("wind sensor rate", minimum=0, exclusive=True), default=5.0,
+                         metavar="HZ", help="masthead wind sensor rate, Hz (default 5)")
+    sensors.add_argument("--noise", type=_number("noise scale", minimum=0), default=1.0, metavar="K",
+                         help="scale of all sensor noise: 0 perfect sensors, 1 the defaults of docs/protocol.md "
+                         "(GPS 1 m wander and 5 cm/s, AHRS 0.5 deg and 1 deg heading, wind 3 deg and 0.2 m/s)")
+
+    link = parser.add_argument_group("link")
+    link.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1; only loopback "
+                      "unless you say otherwise)")
+    link.add_argument("--port", type=_number("port", minimum=0, integer=True), default=4560,
+                      help="UDP port of the autopilot link (default 4560; 0 picks a free one, printed at start)")
+    link.add_argument("--truth-port", type=_number("truth port", minimum=0, integer=True), default=None,
+                      help="UDP port of the truth stream for evaluation tools (default off; 0 picks a free one)")
+    link.add_argument("--autopilot-sysid", type=_number("system id", minimum=1, integer=True), default=1,
+                      help="MAVLink system id whose commands are obeyed (default 1); others are counted and ignored")
+    link.add_argument("--truth-log", type=Path, metavar="FILE",
+                      help="write the true state at every frame to FILE (.csv, or .parquet with pyarrow)")
+    link.add_argument("--status-interval", type=_number("status interval", minimum=0, exclusive=True), default=5.0,
+                      metavar="S", help="wall seconds between status lines on stderr (default 5)")
+    return parser
+
+
+def config_from_args(args: argparse.Namespace) -> SimConfig:
+    speed, toward = args.wind
+    direction_sigma_deg = args.gust_direction if args.gust_direction is not None else 5.0 * args.gusts
+    wind = WindParams(speed_m_s=speed, toward_rad=toward, gust_sigma_m_s=args.gusts,
+                      gust_direction_sigma_rad=math.radians(direction_sigma_deg), gust_tau_s=args.gust_tau,
+                      shifts=tuple(sorted(args.shift, key=lambda shift: shift.at_s)))
+    sensors = SensorParams(frame_rate_hz=args.rate, gps_rate_hz=args.gps_rate, wind_rate_hz=args.wind_rate)
+    return SimConfig(
+        host=args.host, port=args.port, truth_port=args.truth_port, lockstep=args.lockstep, speedup=args.speedup,
+        duration_s=args.duration, seed=args.seed, home=args.home, heading_ned_rad=math.radians(args.heading),
+        wind=wind, wave=args.waves, sensors=sensors.scaled(args.noise), autopilot_system_id=args.autopilot_sysid,
+        truth_log=args.truth_log, status_interval_s=args.status_interval,
+    )
+
+
+def run_simulator(argv: Sequence[str]) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(stream=sys.stderr, level=logging.INFO, format="sitl: %(levelname)s: %(message)s")
+    try:
+        config = config_from_args(args)
+        boat = load_boat_params(args.boat) if args.boat else reference_boat_params()
+        simulator = Simulator(config, model=BoatModel(boat))
+    except (ParamsError, ValueError) as err:
+        print(f"sitl: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:
+        print(f"sitl: cannot bind udp {args.host}:{args.port}: {err.strerror or err}", file=sys.stderr)
+        return 1
+
+    def stop(_signum, _frame) -> None:
+        simulator.stop()
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    host, port = simulator.address
+    mode = "lockstep" if config.lockstep else f"real time x{config.speedup:g}"
+    print(f"sitl: listening on udp:{host}:{port} ({mode}, {config.sensors.frame_rate_hz:g} Hz frames)", flush=True)
+    if simulator.truth_address is not None:
+        print(f"sitl: truth on udp:{simulator.truth_address[0]}:{simulator.truth_address[1]}", flush=True)
+    speed, toward = args.wind
+    _, from_ned = wind_from_compass(wind_vector_toward_enu(speed, toward))
+    print(f"sitl: wind {speed:g} m/s toward {math.degrees(toward):g} deg (CCW from East) = from "
+          f"{math.degrees(from_ned):05.1f} deg (compass)" + (f", gusts {args.gusts:g} m/s" if args.gusts else ""),
+          flush=True)
+    try:
+        simulator.run()
+    finally:
+        simulator.close()
+    return 0

@@ -1,0 +1,457 @@
+"""The simulator process: the world (sitl.world) wired to MAVLink over UDP.
+
+The thin shell around the pure core: sockets, the clock (real time, sped
+up, or lockstep), the random generator, counters, the status line and the
+truth log. The wire contract is sailcommon.simlink (docs/protocol.md).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import logging
+import math
+import select
+import socket
+import sys
+import time
+from pathlib import Path
+from typing import Callable, TextIO
+
+import numpy as np
+
+from sailcommon.boat import BoatParams
+from sailcommon.frames import (
+    LocalFrame,
+    attitude_frd_from_flu,
+    compass_rad,
+    quaternion_from_euler,
+    rates_frd_from_flu,
+    velocity_ned_from_enu,
+    wind_from_compass,
+    yaw_enu_from_ned,
+    yaw_ned_from_enu,
+)
+from sailcommon.simlink import (
+    SIM_COMPONENT_ID,
+    SIM_SYSTEM_ID,
+    TRUTH_FIELDS,
+    SimLinkError,
+    decode_actuators,
+    encode_apparent_wind,
+    encode_attitude,
+    encode_gps,
+    encode_heartbeat,
+    encode_truth,
+    encode_truth_state,
+    mavlink,
+    new_link,
+    rudder_angle_from_norm,
+    sail_angle_from_norm,
+)
+from sitl.environment import WindParams, true_wind_xy
+from sitl.model import CALM_WATER, BoatModel, Wave
+from sitl.sensors import NORMALS_PER_FRAME, SensorParams, world_velocity_enu
+from sitl.world import Readings, WorldState, advance, initial_world, sense
+
+__all__ = ["SimConfig", "Simulator", "Counters"]
+
+log = logging.getLogger("sitl")
+
+_RECV_BYTES = 65535
+_MAX_TRUTH_SUBSCRIBERS = 8
+
+
+@dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
+class SimConfig:
+    host: str = "127.0.0.1"
+    port: int = 4560
+    truth_port: int | None = None
+    lockstep: bool = False
+    speedup: float = 1.0
+    duration_s: float | None = None
+    seed: int | None = None
+    home: LocalFrame = LocalFrame(47.2667, 8.6667, 0.0)
+    heading_ned_rad: float = math.pi / 2
+    wind: WindParams = WindParams(speed_m_s=5.0, toward_rad=math.radians(-135.0))
+    wave: Wave = CALM_WATER
+    sensors: SensorParams = SensorParams()
+    autopilot_system_id: int = 1
+    truth_log: Path | None = None
+    status_interval_s: float = 5.0
+    command_timeout_s: float = 1.0
+    resend_after_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.speedup) and self.speedup > 0):
+            raise ValueError(f"speedup must be a finite number > 0, got {self.speedup!r}")
+        if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
+            raise ValueError(f"duration must be > 0 s, got {self.duration_s!r}")
+        for name in ("port", "truth_port"):
+            value = getattr(self, name)
+            if value is not None and not 0 <= value <= 65535:
+                raise ValueError(f"{name} must be 0-65535, got {value!r}")
+        if not 1 <= self.autopilot_system_id <= 255:
+            raise ValueError(f"autopilot system id must be 1-255, got {self.autopilot_system_id!r}")
+
+
+@dataclasses.dataclass(slots=True)
+class Counters:
+    frames: int = 0
+    resent_frames: int = 0
+    commands: int = 0
+    clipped: int = 0
+    rejected: int = 0
+    stale: int = 0
+    foreign: int = 0
+    malformed: int = 0
+    other: int = 0
+
+    def summary(self) -> str:
+        return (f"frames {self.frames} (resent {self.resent_frames}) | commands {self.commands} ok, "
+                f"{self.clipped} clipped, {self.rejected} rejected, {self.stale} stale | packets: "
+                f"{self.foreign} foreign, {self.malformed} malformed, {self.other} other")
+
+
+class _TruthLog:
+    """The true state at every frame, for evaluation: CSV, or Parquet by file suffix (needs pyarrow)."""
+
+    COLUMNS = ("t_s",) + TRUTH_FIELDS
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.parquet = path.suffix.lower() == ".parquet"
+        self._rows: list[tuple[float, ...]] = []
+        self._file: TextIO | None = None
+        if self.parquet:
+            try:
+                import pyarrow  # noqa: F401
+            except ImportError:
+                raise ValueError(f"{path}: a .parquet truth log needs pyarrow (pip install pyarrow), "
+                                 "or use a .csv file") from None
+        else:
+            self._file = path.open("w", newline="", encoding="utf-8")
+            self._writer = csv.writer(self._file)
+            self._writer.writerow(self.COLUMNS)
+
+    def write(self, t_s: float, values: tuple[float, ...]) -> None:
+        if self.parquet:
+            self._rows.append((t_s, *values))
+        else:
+            self._writer.writerow([repr(t_s), *(repr(float(v)) for v in values)])
+
+    def close(self) -> None:
+        if self.parquet:
+            import pyarrow
+            import pyarrow.parquet
+
+            columns = list(zip(*self._rows)) if self._rows else [[] for _ in self.COLUMNS]
+            table = pyarrow.table({name: list(col) for name, col in zip(self.COLUMNS, columns)})
+            pyarrow.parquet.write_table(table, self.path)
+        elif self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+class Simulator:
+    """One simulated boat and its MAVLink endpoints. `run()` until duration, Ctrl-C or stop()."""
+
+    def __init__(self, config: SimConfig, *, boat: BoatParams | None = None, model: BoatModel | None = None,
+                 status_stream: TextIO = sys.stderr, clock: Callable[[], float] = time.monotonic) -> None:
+        self.config = config
+        self.model = model if model is not None else BoatModel(boat)
+        self.boat = self.model.params
+        self.counters = Counters()
+        self._status_stream = status_stream
+        self._clock = clock
+        self._rng = np.random.default_rng(config.seed)
+        self._link = new_link(system_id=SIM_SYSTEM_ID, component_id=SIM_COMPONENT_ID)
+        self._stop = False
+        self._peer: tuple[str, int] | None = None
+        self._truth_subscribers: list[tuple[str, int]] = []
+        self._rudder_rad = 0.0
+        self._sail_rad = 0.0
+        self._last_command_wall: float | None = None
+        self._holding_reported = False
+        self._problems_seen: set[str] = set()
+        self._answered_time_us: int | None = None
+
+        initial = np.zeros(14)
+        initial[5] = yaw_enu_from_ned(config.heading_ned_rad)
+        self.world: WorldState = initial_world(boat_state=initial)
+
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind((config.host, config.port))
+        self.sock.setblocking(False)
+        self.address = self.sock.getsockname()
+        self.truth_sock: socket.socket | None = None
+        self.truth_address: tuple[str, int] | None = None
+        if config.truth_port is not None:
+            self.truth_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            self.truth_sock.bind((config.host, config.truth_port))
+            self.truth_sock.setblocking(False)
+            self.truth_address = self.truth_sock.getsockname()
+        self._truth_log = _TruthLog(config.truth_log) if config.truth_log else None
+
+    # -- public ---------------------------------------------------------------------
+
+    def stop(self) -> None:
+        self._stop = True
+
+    def close(self) -> None:
+        self.sock.close()
+        if self.truth_sock is not None:
+            self.truth_sock.close()
+        if self._truth_log is not None:
+            self._truth_log.close()
+            self._truth_log = None
+
+    def run(self) -> None:
+        try:
+            if self.config.lockstep:
+                self._run_lockstep()
+            else:
+                self._run_real_time()
+        finally:
+            self._status(final=True)
+
+    # -- clocks ---------------------------------------------------------------------------
+
+    def _run_real_time(self) -> None:
+        start = self._clock()
+        self._next_status = start + self.config.status_interval_s
+        while not self._stop and not self._finished():
+            deadline = start + self.world.time_us * 1e-6 / self.config.speedup
+            self._receive_until(deadline)
+            if self._stop:
+                break
+            self._check_command_timeout()
+            self._send_frame(self._frame_bytes())
+            self._step_world()
+            self._maybe_status()
+
+    def _run_lockstep(self) -> None:
+        self._next_status = self._clock() + self.config.status_interval_s
+        while not self._stop and self._peer is None:
+            self._receive_until(self._clock() + 0.2)  # the autopilot speaks first (see docs/protocol.md)
+            self._maybe_status()
+        while not self._stop and not self._finished():
+            frame = self._frame_bytes()
+            self._send_frame(frame)
+            resend_at = self._clock() + self.config.resend_after_s
+            while not self._stop and self._answered_time_us != self.world.time_us:
+                self._receive_until(min(resend_at, self._clock() + 0.25), until_answer=True)
+                if self._answered_time_us != self.world.time_us and self._clock() >= resend_at:
+                    self.counters.resent_frames += 1
+                    self._send_frame(frame, resend=True)
+                    resend_at = self._clock() + self.config.resend_after_s
+                self._maybe_status()
+            if self._stop:
+                break
+            self._step_world()
+            self._maybe_status()
+
+    def _finished(self) -> bool:
+        return self.config.duration_s is not None and self.world.time_us >= round(self.config.duration_s * 1e6)
+
+    # -- the world --------------------------------------------------------------------------
+
+    def _step_world(self) -> None:
+        normals = self._frame_normals
+        self.world = advance(self.world, model=self.model, wind=self.config.wind, wave=self.config.wave,
+                             sensors=self.config.sensors, rudder_rad=self._rudder_rad, sail_rad=self._sail_rad,
+                             normals=normals)
+
+    def _frame_bytes(self) -> bytes:
+        """Sense and encode the frame at the world's time; truth goes out on its own socket."""
+        self._frame_normals = self._rng.standard_normal(NORMALS_PER_FRAME)
+        readings = sense(self.world, wind=self.config.wind, sensors=self.config.sensors, frame=self.config.home,
+                         normals=self._frame_normals)
+        link = self._link
+        messages = []
+        period_frames = max(1, int(round(self.config.sensors.frame_rate_hz)))
+        if self.world.frame_index % period_frames == 0:
+            messages.append(encode_heartbeat(link))
+        if readings.gps is not None:
+            messages.append(encode_gps(link, readings.gps))
+        if readings.wind is not None:
+            messages.extend(encode_apparent_wind(link, readings.wind))
+        messages.append(encode_attitude(link, readings.attitude))
+        self._send_truth(readings)
+        self.counters.frames += 1
+        return b"".join(message.pack(link) for message in messages)
+
+    def _truth_values(self, readings: Readings) -> tuple[float, ...]:
+        state = self.world.boat
+        return (*(float(v) for v in state), readings.wind_xy_m_s[0], readings.wind_xy_m_s[1], self._rudder_rad,
+                self._sail_rad, float(self.world.boom_side or 0))
+
+    def _send_truth(self, readings: Readings) -> None:
+        if self._truth_log is None and not self._truth_subscribers:
+            return
+        values = self._truth_values(readings)
+        if self._truth_log is not None:
+            self._truth_log.write(self.world.time_s, values)
+        if not self._truth_subscribers or self.truth_sock is None:
+            return
+        state = self.world.boat
+        roll, pitch, yaw_ned = attitude_frd_from_flu(state[3], state[4], state[5])
+        lat, lon, alt = self.config.home.to_geodetic(state[0], state[1], state[2])
+        link = self._link
+        payload = encode_truth(link, time_usec=self.world.time_us, values=values).pack(link) + encode_truth_state(
+            link, time_usec=self.world.time_us, lat_deg=lat, lon_deg=lon, alt_m=alt,
+            quaternion=quaternion_from_euler(roll, pitch, yaw_ned),
+            rates_frd_rad_s=rates_frd_from_flu(state[9], state[10], state[11]),
+            velocity_ned_m_s=velocity_ned_from_enu(*world_velocity_enu(state)),
+        ).pack(link)
+        for subscriber in self._truth_subscribers:
+            try:
+                self.truth_sock.sendto(payload, subscriber)
+            except OSError as err:
+                self._problem("truth-send", f"cannot send truth to {subscriber}: {err}")
+
+    def _send_frame(self, frame: bytes, *, resend: bool = False) -> None:
+        if self._peer is None:
+            return
+        try:
+            self.sock.sendto(frame, self._peer)
+        except OSError as err:  # e.g. the autopilot went away (ICMP port unreachable)
+            self._problem("send", f"cannot send to {self._peer}: {err}")
+
+    # -- receiving ------------------------------------------------------------------------
+
+    def _receive_until(self, deadline: float, *, until_answer: bool = False) -> None:
+        sockets = [self.sock] + ([self.truth_sock] if self.truth_sock is not None else [])
+        while not self._stop:
+            timeout = deadline - self._clock()
+            if timeout <= 0:
+                # Drain what is already there without waiting.
+                timeout = 0.0
+            readable, _, _ = select.select(sockets, [], [], timeout)
+            if not readable:
+                return
+            for ready in readable:
+                if ready is self.sock:
+                    self._receive_link()
+                else:
+                    self._receive_truth_subscription()
+            if until_answer and self._answered_time_us == self.world.time_us:
+                return
+            if timeout == 0.0:
+                return
+
+    def _receive_link(self) -> None:
+        try:
+            data, address = self.sock.recvfrom(_RECV_BYTES)
+        except (BlockingIOError, InterruptedError):
+            return
+        except OSError as err:  # ICMP errors surface here on some systems
+            self._problem("recv", f"receive error: {err}")
+            return
+        parser = new_link(system_id=SIM_SYSTEM_ID, component_id=SIM_COMPONENT_ID)
+        try:
+            messages = parser.parse_buffer(data) or []
+        except Exception as err:  # pymavlink raises on some malformed input even when robust
+            messages = []
+            self._malformed(address, f"{type(err).__name__}: {err}")
+        if not messages:
+            self._malformed(address, f"{len(data)} bytes with no MAVLink message")
+        for message in messages:
+            self._handle(message, address)
+
+    def _receive_truth_subscription(self) -> None:
+        assert self.truth_sock is not None
+        try:
+            _, address = self.truth_sock.recvfrom(_RECV_BYTES)
+        except OSError:
+            return
+        if address not in self._truth_subscribers:
+            if len(self._truth_subscribers) >= _MAX_TRUTH_SUBSCRIBERS:
+                self._truth_subscribers.pop(0)
+            self._truth_subscribers.append(address)
+            log.info("truth subscriber %s:%d", *address)
+
+    def _malformed(self, address: tuple[str, int], detail: str) -> None:
+        self.counters.malformed += 1
+        self._problem("malformed", f"malformed packet from {address[0]}:{address[1]}: {detail}")
+
+    def _handle(self, message: mavlink.MAVLink_message, address: tuple[str, int]) -> None:
+        kind = message.get_type()
+        if kind == "BAD_DATA":
+            self._malformed(address, getattr(message, "reason", "bad data"))
+            return
+        if message.get_srcSystem() != self.config.autopilot_system_id:
+            self.counters.foreign += 1
+            self._problem("foreign", f"ignoring {kind} from system {message.get_srcSystem()} at {address[0]}:{address[1]} "
+                                     f"(the autopilot is system {self.config.autopilot_system_id})")
+            return
+        if self._peer != address:
+            log.info("autopilot at %s:%d", *address)
+            self._peer = address
+        if kind != "HIL_ACTUATOR_CONTROLS":
+            self.counters.other += 1
+            return
+        if self.config.lockstep and message.time_usec != self.world.time_us:
+            self.counters.stale += 1
+            self._problem("stale", f"HIL_ACTUATOR_CONTROLS for t={message.time_usec} us while the frame is "
+                                   f"t={self.world.time_us} us: ignored")
+            return
+        try:
+            command, clipped = decode_actuators(message)
+        except SimLinkError as err:
+            self.counters.rejected += 1
+            self._problem("rejected", f"{err}; keeping rudder {math.degrees(self._rudder_rad):.1f} deg, "
+                                      f"sail {math.degrees(self._sail_rad):.1f} deg")
+            self._answered_time_us = self.world.time_us  # the frame was answered, badly: go on with the last command
+            return
+        if clipped:
+            self.counters.clipped += 1
+            self._problem("clipped", "command clipped to the actuator limits: " + "; ".join(clipped))
+        self._rudder_rad = rudder_angle_from_norm(command.rudder_norm, rudder_max_angle_rad=self.boat.rudder_max_angle_rad)
+        self._sail_rad = sail_angle_from_norm(command.sail_norm, sail_max_angle_rad=self.boat.sail_max_angle_rad)
+        self.counters.commands += 1
+        self._answered_time_us = self.world.time_us
+        self._last_command_wall = self._clock()
+        if self._holding_reported:
+            log.info("actuator commands resumed")
+            self._holding_reported = False
+
+    def _check_command_timeout(self) -> None:
+        if self._last_command_wall is None or self._holding_reported:
+            return
+        if self._clock() - self._last_command_wall > self.config.command_timeout_s:
+            self._holding_reported = True
+            log.warning("no actuator commands for %.1f s: holding rudder %.1f deg, sail %.1f deg",
+                        self.config.command_timeout_s, math.degrees(self._rudder_rad), math.degrees(self._sail_rad))
+
+    def _problem(self, kind: str, message: str) -> None:
+        """Log the first problem of each kind in full; the status line counts the rest."""
+        if kind not in self._problems_seen:
+            self._problems_seen.add(kind)
+            log.warning("%s (further ones are counted in the status line)", message)
+
+    # -- status ----------------------------------------------------------------------------
+
+    def _maybe_status(self) -> None:
+        now = self._clock()
+        if now >= self._next_status:
+            self._next_status = now + self.config.status_interval_s
+            self._status()
+
+    def _status(self, *, final: bool = False) -> None:
+        state = self.world.boat
+        east, north, _ = world_velocity_enu(state)
+        speed, from_ned = wind_from_compass(self._truth_wind())
+        heading_deg = math.degrees(compass_rad(yaw_ned_from_enu(state[5])))
+        line = (f"sitl t={self.world.time_s:8.1f} s | x {state[0]:8.1f} y {state[1]:8.1f} m | hdg {heading_deg:5.1f} deg "
+                f"sog {math.hypot(east, north):4.2f} m/s | rudder {math.degrees(self._rudder_rad):5.1f} sail "
+                f"{math.degrees(self._sail_rad):5.1f} deg | wind {speed:4.1f} m/s from {math.degrees(from_ned):5.1f} | "
+                f"{self.counters.summary()}")
+        if self.config.lockstep and self._peer is None:
+            line += " | waiting for the autopilot to speak first"
+        if final:
+            line = "sitl stopped: " + line
+        print(line, file=self._status_stream, flush=True)
+
+    def _truth_wind(self) -> tuple[float, float]:
+        return true_wind_xy(self.config.wind, self.world.gusts, self.world.time_s)

@@ -1,0 +1,133 @@
+"""Start the real `sitl` process on ephemeral loopback ports, talk to it, always stop it."""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import queue
+import re
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Callable, Iterator
+
+from sailcommon.simlink import ActuatorCommand, encode_actuators, encode_heartbeat, mavlink, new_link
+
+START_TIMEOUT_S = 60.0
+
+
+@dataclasses.dataclass
+class SitlProcess:
+    process: subprocess.Popen
+    port: int
+    truth_port: int | None
+    stderr_path: Path
+
+    @property
+    def address(self) -> tuple[str, int]:
+        return ("127.0.0.1", self.port)
+
+    def stderr(self) -> str:
+        return self.stderr_path.read_text()
+
+    def stop(self, timeout_s: float = 10.0) -> int:
+        """SIGTERM by PID, then SIGKILL if it does not go; returns the exit code."""
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGTERM)
+            try:
+                self.process.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(timeout=timeout_s)
+        return self.process.returncode
+
+
+@contextlib.contextmanager
+def running_sitl(*args: str, truth: bool = True) -> Iterator[SitlProcess]:
+    stderr_file = tempfile.NamedTemporaryFile("w", prefix="sitl-stderr-", suffix=".log", delete=False)
+    command = [sys.executable, "-m", "sitl", "--port", "0", *(["--truth-port", "0"] if truth else []), *args]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=stderr_file, text=True)
+    sitl = None
+    try:
+        port = truth_port = None
+        deadline = time.monotonic() + START_TIMEOUT_S
+        assert process.stdout is not None
+        # A thread reads stdout: select() on a buffered pipe misses lines already in the buffer.
+        lines: queue.Queue[str] = queue.Queue()
+        threading.Thread(target=_pump, args=(process.stdout, lines), daemon=True).start()
+        while port is None or (truth and truth_port is None):
+            try:
+                line = lines.get(timeout=max(0.0, deadline - time.monotonic()))
+            except queue.Empty:
+                raise TimeoutError(f"sitl did not start within {START_TIMEOUT_S} s: "
+                                   f"{Path(stderr_file.name).read_text()}") from None
+            if not line:
+                raise RuntimeError(f"sitl exited at start: {Path(stderr_file.name).read_text()}")
+            if found := re.search(r"listening on udp:127\.0\.0\.1:(\d+)", line):
+                port = int(found[1])
+            if found := re.search(r"truth on udp:127\.0\.0\.1:(\d+)", line):
+                truth_port = int(found[1])
+        sitl = SitlProcess(process, port, truth_port, Path(stderr_file.name))
+        yield sitl
+    finally:
+        if process.poll() is None:
+            process.send_signal(signal.SIGTERM)
+            try:
+                process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait(timeout=10)
+        stderr_file.close()
+
+
+def _pump(stream, lines: "queue.Queue[str]") -> None:
+    for line in stream:
+        lines.put(line)
+    lines.put("")
+
+
+class RawClient:
+    """A minimal autopilot side: one UDP socket and pymavlink's generated MAVLink class."""
+
+    def __init__(self, sim: tuple[str, int], *, system_id: int = 1, timeout_s: float = 10.0) -> None:
+        self.sim = sim
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(timeout_s)
+        self.link = new_link(system_id=system_id, component_id=mavlink.MAV_COMP_ID_AUTOPILOT1)
+
+    def close(self) -> None:
+        self.sock.close()
+
+    def send(self, message: mavlink.MAVLink_message) -> None:
+        self.sock.sendto(message.pack(self.link), self.sim)
+
+    def send_raw(self, data: bytes) -> None:
+        self.sock.sendto(data, self.sim)
+
+    def hello(self) -> None:
+        self.send(encode_heartbeat(self.link))
+
+    def receive(self) -> tuple[bytes, list[mavlink.MAVLink_message]]:
+        data, _ = self.sock.recvfrom(65535)
+        return data, new_link(system_id=255, component_id=0).parse_buffer(data) or []
+
+    def lockstep(self, frames: int, command: Callable[[int, list], tuple[float, float]]) -> list[tuple[bytes, list]]:
+        """Answer `frames` frames; command(time_usec, messages) -> (rudder_norm, sail_norm)."""
+        received = []
+        while len(received) < frames:
+            data, messages = self.receive()
+            attitude = [m for m in messages if m.get_type() == "ATTITUDE"]
+            if not attitude:
+                continue
+            received.append((data, messages))
+            time_usec = attitude[-1].time_boot_ms * 1000
+            rudder, sail = command(time_usec, messages)
+            self.send(encode_actuators(self.link, ActuatorCommand(time_usec=time_usec, rudder_norm=rudder,
+                                                                  sail_norm=sail, lockstep=True)))
+        return received
