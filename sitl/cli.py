@@ -15,42 +15,28 @@ from typing import Sequence
 from autopilot.control.params import ControlParams, load_control_params
 from sailcommon.boat import ParamsError, load_boat_params, reference_boat_params
 from sailcommon.polar import format_pol
+from sitl.argtypes import Parser, number
 from sitl.model import BoatModel
 from sitl.polar_tool import PolarPoint, PolarSettings, measure_polar, points_to_csv, to_polar
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # exit 2 with usage, as argparse does, but name the command
-        self.print_usage(sys.stderr)
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (value > 0 and value < float("inf")):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
-    return value
-
-
 def build_polar_parser() -> argparse.ArgumentParser:
-    polar = _Parser(
+    positive = number("the value", minimum=0, exclusive=True)
+    polar = Parser(
         prog="sitl polar",
         description="Measure the boat's polar: sail the 6-DoF model on every true wind angle 0-180 deg with the "
         "autopilot's heading controller and sail law, and report the steady speed, heel and leeway.",
     )
-    polar.add_argument("--tws", action="append", type=_positive_float, required=True, metavar="M_S",
+    polar.add_argument("--tws", action="append", type=positive, required=True, metavar="M_S",
                        help="true wind speed in m/s (repeat for several)")
-    polar.add_argument("--step-deg", type=_positive_float, default=5.0, help="true wind angle step (default 5)")
+    polar.add_argument("--step-deg", type=positive, default=5.0, help="true wind angle step (default 5)")
     polar.add_argument("--csv", type=Path, help="write the points as CSV")
     polar.add_argument("--png", type=Path, help="write a polar plot (needs matplotlib: pip install 'sailsitl[plot]')")
     polar.add_argument("--pol", type=Path, help="write the speeds as a .pol table (knots; OpenCPN/qtVlm layout)")
     polar.add_argument("--boat", type=Path, help="boat parameter file (default: the reference boat)")
     polar.add_argument("--control", type=Path, help="control tuning file, a [control] table (default: built-in)")
-    polar.add_argument("--settle-s", type=_positive_float, default=240.0, help="settling time per point (default 240)")
-    polar.add_argument("--average-s", type=_positive_float, default=60.0, help="averaging window (default 60)")
+    polar.add_argument("--settle-s", type=positive, default=240.0, help="settling time per point (default 240)")
+    polar.add_argument("--average-s", type=positive, default=60.0, help="averaging window (default 60)")
     return polar
 
 

@@ -14,18 +14,13 @@ from typing import Sequence
 
 from sailcommon.boat import ParamsError, load_boat_params, reference_boat_params
 from sailcommon.frames import LocalFrame, wind_from_compass, wind_vector_toward_enu
+from sitl.argtypes import Parser, number
 from sitl.environment import WindParams, WindShift
 from sitl.model import BoatModel, Wave
 from sitl.sensors import SensorParams
 from sitl.server import SimConfig, Simulator
 
 _NUMBER = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        self.print_usage(sys.stderr)
-        self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 def _match(pattern: str, text: str, what: str, example: str) -> re.Match[str]:
@@ -71,22 +66,8 @@ def parse_home(text: str) -> LocalFrame:
         raise argparse.ArgumentTypeError(str(err)) from None
 
 
-def _number(kind: str, *, minimum: float | None = None, exclusive: bool = False, integer: bool = False):
-    def convert(text: str):
-        try:
-            value = int(text) if integer else float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not {'a whole number' if integer else 'a number'}") from None
-        if not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"{kind} must be finite, got {text!r}")
-        if minimum is not None and (value < minimum or (exclusive and value == minimum)):
-            raise argparse.ArgumentTypeError(f"{kind} must be {'>' if exclusive else '>='} {minimum:g}, got {text!r}")
-        return value
-    return convert
-
-
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
+    parser = Parser(
         prog="sitl",
         description="The software-in-the-loop sailboat simulator: the 6-DoF boat model with wind and waves, "
         "speaking MAVLink 2 over UDP (docs/protocol.md). It binds HOST:PORT and sends its sensor frames to the "
@@ -102,11 +83,11 @@ def build_parser() -> argparse.ArgumentParser:
                        help="true wind: speed in m/s @ the direction it blows TOWARD, degrees counter-clockwise from "
                        "East (the seed paper's convention). 5@-135 comes FROM compass 045 (north-east). "
                        "Default 5@-135")
-    world.add_argument("--gusts", type=_number("gust intensity", minimum=0), default=0.0, metavar="SIGMA_M_S",
+    world.add_argument("--gusts", type=number("gust intensity", minimum=0), default=0.0, metavar="SIGMA_M_S",
                        help="gust intensity: standard deviation of the wind speed, m/s (default 0: steady)")
-    world.add_argument("--gust-direction", type=_number("gust direction", minimum=0), default=None, metavar="SIGMA_DEG",
+    world.add_argument("--gust-direction", type=number("gust direction", minimum=0), default=None, metavar="SIGMA_DEG",
                        help="standard deviation of the wind direction, degrees (default 5 per m/s of --gusts)")
-    world.add_argument("--gust-tau", type=_number("gust time constant", minimum=0, exclusive=True), default=10.0,
+    world.add_argument("--gust-tau", type=number("gust time constant", minimum=0, exclusive=True), default=10.0,
                        metavar="S", help="gust time constant, s (default 10)")
     world.add_argument("--shift", type=parse_shift, action="append", default=[], metavar="T@SPEED@DIR[:RAMP]",
                        help="scheduled wind shift: from T s the mean wind ramps to SPEED m/s toward DIR deg over "
@@ -117,7 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
     world.add_argument("--home", type=parse_home, default=LocalFrame(47.2667, 8.6667, 0.0), metavar="LAT,LON[,ALT]",
                        help="WGS84 position of the local origin, where the boat starts (default 47.2667,8.6667, "
                        "Lake Zurich)")
-    world.add_argument("--heading", type=_number("heading"), default=90.0, metavar="DEG",
+    world.add_argument("--heading", type=number("heading"), default=90.0, metavar="DEG",
                        help="initial heading, compass degrees clockwise from North (default 90: East, yaw 0)")
     world.add_argument("--boat", type=Path, help="boat parameter file (default: the reference boat)")
 
@@ -125,36 +106,36 @@ def build_parser() -> argparse.ArgumentParser:
     clock.add_argument("--lockstep", action="store_true",
                        help="advance one frame only when the autopilot has answered the last one "
                        "(deterministic, as fast as both processes allow)")
-    clock.add_argument("--speedup", type=_number("speedup", minimum=0, exclusive=True), default=1.0, metavar="K",
+    clock.add_argument("--speedup", type=number("speedup", minimum=0, exclusive=True), default=1.0, metavar="K",
                        help="run K times faster than the wall clock (real-time mode; default 1)")
-    clock.add_argument("--duration", type=_number("duration", minimum=0, exclusive=True), metavar="S",
+    clock.add_argument("--duration", type=number("duration", minimum=0, exclusive=True), metavar="S",
                        help="stop after S simulated seconds (default: run until Ctrl-C)")
-    clock.add_argument("--seed", type=_number("seed", minimum=0, integer=True), metavar="N",
+    clock.add_argument("--seed", type=number("seed", minimum=0, integer=True), metavar="N",
                        help="seed of the gusts and sensor noise (default: a fresh one each run)")
 
     sensors = parser.add_argument_group("sensors")
-    sensors.add_argument("--rate", type=_number("frame rate", minimum=0, exclusive=True), default=10.0, metavar="HZ",
+    sensors.add_argument("--rate", type=number("frame rate", minimum=0, exclusive=True), default=10.0, metavar="HZ",
                          help="frame rate = AHRS rate = physics step, Hz, a whole number of ms (default 10)")
-    sensors.add_argument("--gps-rate", type=_number("GPS rate", minimum=0, exclusive=True), default=5.0, metavar="HZ",
+    sensors.add_argument("--gps-rate", type=number("GPS rate", minimum=0, exclusive=True), default=5.0, metavar="HZ",
                          help="GPS rate, Hz (default 5)")
-    sensors.add_argument("--wind-rate", type=_number("wind sensor rate", minimum=0, exclusive=True), default=5.0,
+    sensors.add_argument("--wind-rate", type=number("wind sensor rate", minimum=0, exclusive=True), default=5.0,
                          metavar="HZ", help="masthead wind sensor rate, Hz (default 5)")
-    sensors.add_argument("--noise", type=_number("noise scale", minimum=0), default=1.0, metavar="K",
+    sensors.add_argument("--noise", type=number("noise scale", minimum=0), default=1.0, metavar="K",
                          help="scale of all sensor noise: 0 perfect sensors, 1 the defaults of docs/protocol.md "
                          "(GPS 1 m wander and 5 cm/s, AHRS 0.5 deg and 1 deg heading, wind 3 deg and 0.2 m/s)")
 
     link = parser.add_argument_group("link")
     link.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1; only loopback "
                       "unless you say otherwise)")
-    link.add_argument("--port", type=_number("port", minimum=0, integer=True), default=4560,
+    link.add_argument("--port", type=number("port", minimum=0, integer=True), default=4560,
                       help="UDP port of the autopilot link (default 4560; 0 picks a free one, printed at start)")
-    link.add_argument("--truth-port", type=_number("truth port", minimum=0, integer=True), default=None,
+    link.add_argument("--truth-port", type=number("truth port", minimum=0, integer=True), default=None,
                       help="UDP port of the truth stream for evaluation tools (default off; 0 picks a free one)")
-    link.add_argument("--autopilot-sysid", type=_number("system id", minimum=1, integer=True), default=1,
+    link.add_argument("--autopilot-sysid", type=number("system id", minimum=1, integer=True), default=1,
                       help="MAVLink system id whose commands are obeyed (default 1); others are counted and ignored")
     link.add_argument("--truth-log", type=Path, metavar="FILE",
                       help="write the true state at every frame to FILE (.csv, or .parquet with pyarrow)")
-    link.add_argument("--status-interval", type=_number("status interval", minimum=0, exclusive=True), default=5.0,
+    link.add_argument("--status-interval", type=number("status interval", minimum=0, exclusive=True), default=5.0,
                       metavar="S", help="wall seconds between status lines on stderr (default 5)")
     return parser
 

@@ -9,7 +9,6 @@ exact and match the time stamps on the wire.
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 

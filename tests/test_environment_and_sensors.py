@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from sailcommon.frames import LocalFrame, awa_cw_from_model, compass_rad, wind_vector_toward_enu
+from sailcommon.frames import LocalFrame, awa_cw_from_model, wind_vector_toward_enu
 from sailcommon.simlink import (
     ActuatorCommand,
     ApparentWind,

@@ -77,10 +77,10 @@ def test_mirror_symmetry_with_the_boom_held(model, t, state, rudder, sail, wind_
 @given(t=st.floats(0, 1000), state=operating_state(), rudder=st.floats(-0.8, 0.8), sail=st.floats(0, math.pi / 2),
        wind_xy=wind(), waves=wave())
 def test_mirror_symmetry_of_the_reference_boom_rule(model, t, state, rudder, sail, wind_xy, waves):
-    # sign(AWA) is ambiguous exactly head to wind and dead astern (signed zeros).
-    t_x = wind_xy[0] * math.cos(state[5]) + wind_xy[1] * math.sin(state[5]) - state[6]
-    t_y = -wind_xy[0] * math.sin(state[5]) + wind_xy[1] * math.cos(state[5]) - state[7]
-    assume(abs(t_y) > 1e-6)
+    # sign(AWA) is ambiguous where the apparent wind has no sideways part
+    # (exactly head to wind or dead astern, signed zeros): mirror-symmetric only off that line.
+    apparent_y = -wind_xy[0] * math.sin(state[5]) + wind_xy[1] * math.cos(state[5]) - state[7]
+    assume(abs(apparent_y) > 1e-6)
     xdot = model.derivatives(t, state, rudder_ref_rad=rudder, sail_ref_rad=sail, wind_xy_m_s=wind_xy, wave=waves)
     xdot_mirror = mirrored(model, t, state, rudder, sail, wind_xy, waves, None)
     np.testing.assert_allclose(xdot_mirror, MIRROR * xdot, rtol=1e-9, atol=1e-9)

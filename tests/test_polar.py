@@ -11,7 +11,7 @@ import pytest
 
 from autopilot.control.params import ControlParams
 from autopilot.polar import reference_polar
-from sailcommon.polar import KNOTS_PER_M_S, Polar, PolarError, format_pol, load_polar, parse_pol
+from sailcommon.polar import KNOTS_PER_M_S, PolarError, format_pol, load_polar, parse_pol
 from sitl.cli import main
 from sitl.polar_tool import PolarSettings, measure_point, to_polar
 
@@ -125,7 +125,7 @@ def test_cli_writes_table_csv_png_and_pol(tmp_path, capsys):
     "argv, message",
     [
         (["polar"], "the following arguments are required: --tws"),
-        (["polar", "--tws", "-3"], "must be a finite number > 0"),
+        (["polar", "--tws=-3"], "the value must be > 0"),
         (["polar", "--tws", "five"], "is not a number"),
         (["polar", "--tws", "5", "--frobnicate"], "unrecognized arguments: --frobnicate"),
         (["fly"], "unrecognized arguments: fly"),

@@ -238,3 +238,21 @@ def test_port_in_use_is_a_message():
         blocker.close()
     assert result.returncode == 1
     assert f"cannot bind udp 127.0.0.1:{port}" in result.stderr
+
+
+def test_when_commands_stop_the_last_ones_are_held_and_it_says_so_once():
+    with running_sitl(*BEAM, "--speedup", "4", "--status-interval", "60") as sitl:
+        client = RawClient(sitl.address)
+        try:
+            client.hello()
+            for _ in range(5):                                   # a few commands, then silence
+                _, messages = client.receive()
+                if any(m.get_type() == "ATTITUDE" for m in messages):
+                    client.send(encode_actuators(client.link, ActuatorCommand(time_usec=0, rudder_norm=0.2,
+                                                                              sail_norm=0.5)))
+            time.sleep(3.0)
+        finally:
+            client.close()
+        assert sitl.stop() == 0
+        stderr = sitl.stderr()
+    assert stderr.count("no actuator commands for 1.0 s: holding rudder 7.0 deg, sail 45.0 deg") == 1
