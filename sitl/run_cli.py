@@ -69,9 +69,10 @@ def parse_home(text: str) -> LocalFrame:
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(
         prog="sitl",
-        description="The software-in-the-loop sailboat simulator: the 6-DoF boat model with wind and waves, "
-        "speaking MAVLink 2 over UDP (docs/protocol.md). It binds HOST:PORT and sends its sensor frames to the "
-        "autopilot once the autopilot has spoken first. Also: 'sitl polar --help'.",
+        description="The software-in-the-loop sailboat simulator: the 6-DoF boat model with wind and waves,\n"
+        "speaking MAVLink 2 over UDP (docs/protocol.md). It binds HOST:PORT and sends its sensor\n"
+        "frames to the autopilot once the autopilot has spoken first. Angles at this boundary are\n"
+        "degrees. Also: 'sitl polar --help'.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n"
         "  sitl --wind 5@-135                    5 m/s blowing toward -135 deg (from the north-east, compass 045)\n"
