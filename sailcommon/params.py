@@ -31,6 +31,7 @@ class ParamSpec:
     maximum: float | None = None
     exclusive_minimum: bool = False
     exclusive_maximum: bool = False
+    integer: bool = False
 
     def rule(self) -> str:
         parts = []
@@ -38,10 +39,14 @@ class ParamSpec:
             parts.append(f"{'>' if self.exclusive_minimum else '>='} {self.minimum:g}")
         if self.maximum is not None:
             parts.append(f"{'<' if self.exclusive_maximum else '<='} {self.maximum:g}")
+        if self.integer:
+            parts.insert(0, "a whole number")
         return " and ".join(parts) if parts else "finite"
 
     def admits(self, value: float) -> bool:
         if not math.isfinite(value):
+            return False
+        if self.integer and value != int(value):
             return False
         if self.minimum is not None:
             if value < self.minimum or (self.exclusive_minimum and value == self.minimum):
@@ -61,8 +66,9 @@ def param(
     ge: float | None = None,
     lt: float | None = None,
     le: float | None = None,
+    integer: bool = False,
 ) -> Any:
-    """Declare a float field with its unit, range and description."""
+    """Declare a float field with its unit, range and description (integer: whole numbers only, e.g. an enum)."""
     if gt is not None and ge is not None:
         raise TypeError("give gt or ge, not both")
     if lt is not None and le is not None:
@@ -74,6 +80,7 @@ def param(
         maximum=lt if lt is not None else le,
         exclusive_minimum=gt is not None,
         exclusive_maximum=lt is not None,
+        integer=integer,
     )
     return dataclasses.field(default=default, metadata={"param": spec})
 

@@ -1,0 +1,373 @@
+"""The vehicle's core: modes, arming, mission progress, guidance, control, failsafes.
+
+A pure step function of (vehicle state, one sensor frame, parameters, link
+status) -> (vehicle state, actuator commands and events), and pure request
+handlers for what a ground station asks (arm, mode, mission, fence, target).
+It runs on sensor time only. The MAVLink process (`autopilot.process`) is a
+thin shell around it, and the same core runs in one process with the model
+for fast tests and batch runs.
+
+Modes (ArduPilot Rover numbers, so MAVProxy and QGroundControl name them):
+HOLD 4 (sail eased, rudder centred), LOITER 5 (sail a short reach back and
+forth across the wind around a point: a sailboat cannot stop), AUTO 10 (fly
+the mission), RTL 11 (back to the launch point, then loiter), GUIDED 15 (go
+to the point sent by the ground station, then loiter).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+
+from autopilot.control.heading import HeadingControllerState, HeadingGains, update_heading
+from autopilot.control.sail_law import sail_reference_rad
+from autopilot.estimation import Estimate, update_attitude, update_gps, update_wind
+from autopilot.guidance import GuidanceState, guide
+from autopilot.mission import Fence, MissionItem, POSITIONLESS_COMMANDS
+from autopilot.params import FenceAction, GcsLossAction, ParameterTable
+from sailcommon.boat import BoatParams
+from sailcommon.simlink import ApparentWind, Attitude, GpsFix, mavlink
+
+__all__ = ["Mode", "SensorFrame", "VehicleState", "StepOutput", "Event", "step", "request_arm", "request_mode",
+           "set_mission", "set_fence", "set_current", "set_guided_target"]
+
+M = mavlink
+
+
+class Mode(enum.IntEnum):
+    HOLD = 4
+    LOITER = 5
+    AUTO = 10
+    RTL = 11
+    GUIDED = 15
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class SensorFrame:
+    attitude: Attitude
+    gps: GpsFix | None = None
+    wind: ApparentWind | None = None
+
+    @property
+    def time_s(self) -> float:
+        return self.attitude.time_usec * 1e-6
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class Event:
+    severity: int
+    text: str
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class VehicleState:
+    mode: Mode = Mode.HOLD
+    armed: bool = False
+    estimate: Estimate = Estimate()
+    controller: HeadingControllerState = HeadingControllerState()
+    sail_ref_rad: float = math.pi / 2
+    next_sail_update_s: float = 0.0
+    last_frame_s: float | None = None
+    mission: tuple[MissionItem, ...] = ()
+    fence: Fence = Fence()
+    current_seq: int = 1
+    leg_start_xy: tuple[float, float] | None = None
+    guidance: GuidanceState = GuidanceState()
+    home_xy: tuple[float, float] | None = None
+    guided_target_deg: tuple[float, float] | None = None
+    loiter_center_xy: tuple[float, float] | None = None
+    loiter_leg: int = 1
+    hold_until_s: float | None = None
+    mission_complete: bool = False
+    failsafe: str | None = None
+    fence_breach: str | None = None
+    gcs_lost: bool = False
+    course_ref_rad: float | None = None
+    target_xy: tuple[float, float] | None = None
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class StepOutput:
+    rudder_rad: float
+    sail_rad: float
+    events: tuple[Event, ...] = ()
+    reached_seq: tuple[int, ...] = ()
+    distance_m: float = 0.0
+    bearing_rad: float = 0.0
+    cross_track_m: float = 0.0
+
+
+# -- requests from the ground station ---------------------------------------------
+
+def prearm_failures(state: VehicleState, params: ParameterTable, *, mode: Mode | None = None) -> list[str]:
+    estimate, now = state.estimate, state.last_frame_s
+    problems = []
+    if now is None or estimate.gps_time_s is None or now - estimate.gps_time_s > params.vehicle.fs_gps_timeout_s:
+        problems.append("no GPS fix")
+    if now is None or estimate.wind_time_s is None or now - estimate.wind_time_s > params.vehicle.fs_wind_timeout_s:
+        problems.append("wind sensor not alive")
+    if (mode or state.mode) == Mode.AUTO and not _nav_items(state.mission):
+        problems.append("AUTO needs a mission with at least one waypoint")
+    if state.fence_breach:
+        problems.append(f"fence breached ({state.fence_breach})")
+    return problems
+
+
+def request_arm(state: VehicleState, *, arm: bool, force: bool, params: ParameterTable) -> tuple[VehicleState, int, str]:
+    """(state, MAV_RESULT, text). Pre-arm checks refuse with the reason; force (21196) skips them."""
+    if not arm:
+        return dataclasses.replace(state, armed=False), M.MAV_RESULT_ACCEPTED, "Disarmed"
+    if state.armed:
+        return state, M.MAV_RESULT_ACCEPTED, "Already armed"
+    problems = [] if force else prearm_failures(state, params)
+    if problems:
+        return state, M.MAV_RESULT_DENIED, "PreArm: " + "; ".join(problems)
+    home = state.estimate.position_xy_m if state.estimate.gps_time_s is not None else (0.0, 0.0)
+    armed = dataclasses.replace(state, armed=True, home_xy=home, controller=HeadingControllerState(),
+                                mission_complete=False)
+    armed = _enter_mode(armed, armed.mode)
+    return armed, M.MAV_RESULT_ACCEPTED, "Armed"
+
+
+def request_mode(state: VehicleState, mode: int, params: ParameterTable) -> tuple[VehicleState, int, str]:
+    try:
+        new_mode = Mode(mode)
+    except ValueError:
+        return state, M.MAV_RESULT_UNSUPPORTED, f"Mode {mode} is not supported (HOLD, LOITER, AUTO, RTL, GUIDED)"
+    if new_mode == Mode.AUTO and not _nav_items(state.mission):
+        return state, M.MAV_RESULT_DENIED, "AUTO needs a mission with at least one waypoint"
+    return _enter_mode(state, new_mode), M.MAV_RESULT_ACCEPTED, f"Mode {new_mode.name}"
+
+
+def set_mission(state: VehicleState, items: tuple[MissionItem, ...]) -> VehicleState:
+    return dataclasses.replace(state, mission=items, current_seq=1, mission_complete=False, leg_start_xy=None,
+                               guidance=GuidanceState(), hold_until_s=None)
+
+
+def set_fence(state: VehicleState, fence: Fence) -> VehicleState:
+    return dataclasses.replace(state, fence=fence, fence_breach=None)
+
+
+def set_current(state: VehicleState, seq: int) -> tuple[VehicleState, bool]:
+    if not 1 <= seq < len(state.mission):
+        return state, False
+    return dataclasses.replace(state, current_seq=seq, mission_complete=False, leg_start_xy=None,
+                               guidance=GuidanceState(), hold_until_s=None), True
+
+
+def set_guided_target(state: VehicleState, lat_deg: float, lon_deg: float) -> tuple[VehicleState, int, str]:
+    if not (math.isfinite(lat_deg) and math.isfinite(lon_deg) and -90 <= lat_deg <= 90 and -180 <= lon_deg <= 180):
+        return state, M.MAV_RESULT_DENIED, f"Guided target {lat_deg!r}, {lon_deg!r} is not a position"
+    if state.estimate.origin is not None and state.fence.breached_by(lat_deg, lon_deg, state.estimate.origin):
+        return state, M.MAV_RESULT_DENIED, "Guided target is outside the fence"
+    moved = dataclasses.replace(state, guided_target_deg=(lat_deg, lon_deg), leg_start_xy=None, guidance=GuidanceState())
+    return _enter_mode(moved, Mode.GUIDED), M.MAV_RESULT_ACCEPTED, "Guided target set"
+
+
+def _nav_items(mission: tuple[MissionItem, ...]) -> tuple[MissionItem, ...]:
+    return mission[1:]
+
+
+def _enter_mode(state: VehicleState, mode: Mode) -> VehicleState:
+    center = state.estimate.position_xy_m if mode == Mode.LOITER else state.loiter_center_xy
+    return dataclasses.replace(state, mode=mode, leg_start_xy=None, guidance=GuidanceState(),
+                               loiter_center_xy=center if mode == Mode.LOITER else None,
+                               mission_complete=False if mode == Mode.AUTO else state.mission_complete)
+
+
+# -- the step -------------------------------------------------------------------------------
+
+def step(state: VehicleState, frame: SensorFrame, *, params: ParameterTable, gains: HeadingGains,
+         boat: BoatParams, gcs_lost: bool = False) -> tuple[VehicleState, StepOutput]:
+    vehicle, control = params.vehicle, params.control
+    events: list[Event] = []
+    reached: list[int] = []
+    t = frame.time_s
+    dt = 0.0 if state.last_frame_s is None else max(0.0, t - state.last_frame_s)
+
+    estimate = update_attitude(state.estimate, frame.attitude)
+    if frame.gps is not None:
+        estimate = update_gps(estimate, frame.gps)
+    if frame.wind is not None:
+        estimate = update_wind(estimate, frame.wind, tau_s=vehicle.wind_filter_tau_s)
+    state = dataclasses.replace(state, estimate=estimate, last_frame_s=t)
+
+    # Failsafes.
+    gps_ok = estimate.gps_time_s is not None and t - estimate.gps_time_s <= vehicle.fs_gps_timeout_s
+    if not gps_ok and state.failsafe is None and state.armed:
+        state = dataclasses.replace(state, failsafe="GPS lost")
+        events.append(Event(M.MAV_SEVERITY_CRITICAL, "Failsafe: GPS lost, holding (sail eased, rudder centred)"))
+    elif gps_ok and state.failsafe == "GPS lost":
+        state = dataclasses.replace(state, failsafe=None, leg_start_xy=None)
+        events.append(Event(M.MAV_SEVERITY_INFO, f"GPS back: resuming {state.mode.name}"))
+    if gcs_lost != state.gcs_lost:
+        state = dataclasses.replace(state, gcs_lost=gcs_lost)
+        if gcs_lost:
+            action = int(vehicle.fs_gcs_action)
+            text = {GcsLossAction.CONTINUE: "continuing", GcsLossAction.RTL: "RTL", GcsLossAction.HOLD: "HOLD"}[action]
+            events.append(Event(M.MAV_SEVERITY_WARNING, f"Failsafe: ground station lost, {text}"))
+            if state.armed and action == GcsLossAction.RTL:
+                state = _enter_mode(state, Mode.RTL)
+            elif state.armed and action == GcsLossAction.HOLD:
+                state = _enter_mode(state, Mode.HOLD)
+        else:
+            events.append(Event(M.MAV_SEVERITY_INFO, "Ground station back"))
+    if gps_ok and estimate.origin is not None and (state.fence.circles or state.fence.polygons):
+        fix = estimate.last_fix
+        breach = state.fence.breached_by(fix.lat_deg, fix.lon_deg, estimate.origin) if fix else None
+        if breach and not state.fence_breach:
+            action = int(vehicle.fence_action)
+            events.append(Event(M.MAV_SEVERITY_CRITICAL, f"Fence breach: {breach}"
+                                + {FenceAction.REPORT: "", FenceAction.RTL: ", RTL", FenceAction.HOLD: ", HOLD"}[action]))
+            state = dataclasses.replace(state, fence_breach=breach)
+            if state.armed and action == FenceAction.RTL and state.mode != Mode.RTL:
+                state = _enter_mode(state, Mode.RTL)
+            elif state.armed and action == FenceAction.HOLD:
+                state = _enter_mode(state, Mode.HOLD)
+        elif not breach and state.fence_breach:
+            state = dataclasses.replace(state, fence_breach=None)
+            events.append(Event(M.MAV_SEVERITY_INFO, "Fence: back inside"))
+
+    eased = control.sail_max_rad  # the safe state: sail eased, rudder centred
+    if not state.armed or state.mode == Mode.HOLD or state.failsafe:
+        return (dataclasses.replace(state, course_ref_rad=None, target_xy=None),
+                StepOutput(rudder_rad=0.0, sail_rad=eased, events=tuple(events)))
+
+    # Navigation target for the mode.
+    state, target, start, nav_events, nav_reached = _navigate(state, t, params)
+    events.extend(nav_events)
+    reached.extend(nav_reached)
+    if target is None:
+        return (dataclasses.replace(state, course_ref_rad=None, target_xy=None),
+                StepOutput(rudder_rad=0.0, sail_rad=eased, events=tuple(events), reached_seq=tuple(reached)))
+
+    wind_toward = estimate.true_wind_toward_rad if estimate.true_wind_xy_m_s else 0.0
+    guidance_out, guidance_state = guide(state.guidance, position_xy_m=estimate.position_xy_m, start_xy_m=start,
+                                         target_xy_m=target, wind_toward_rad=wind_toward, heading_rad=estimate.yaw_rad,
+                                         t_s=t, params=vehicle)
+    if guidance_out.tacked:
+        events.append(Event(M.MAV_SEVERITY_INFO, "Tack"))
+
+    command = update_heading(state.controller, heading_ref_rad=guidance_out.course_rad, heading_rad=estimate.yaw_rad,
+                             yaw_rate_rad_s=estimate.yaw_rate_rad_s, speed_m_s=estimate.speed_m_s,
+                             roll_rad=estimate.roll_rad, drift_rad=estimate.drift_rad, dt_s=dt, gains=gains,
+                             params=control)
+    sail, next_sail = state.sail_ref_rad, state.next_sail_update_s
+    if t >= next_sail - 1e-9 and estimate.wind_time_s is not None:
+        trim = sail_reference_rad(apparent_wind_angle_rad=estimate.apparent_wind_angle_rad,
+                                  apparent_wind_speed_m_s=estimate.apparent_wind_speed_m_s,
+                                  sail_stretching=boat.sail_stretching, params=control)
+        if math.isfinite(trim):
+            sail = trim
+        next_sail = t + control.sail_period_s
+    state = dataclasses.replace(state, controller=command.state, guidance=guidance_state, sail_ref_rad=sail,
+                                next_sail_update_s=next_sail, course_ref_rad=guidance_out.course_rad, target_xy=target)
+    return state, StepOutput(rudder_rad=command.rudder_ref_rad, sail_rad=sail, events=tuple(events),
+                             reached_seq=tuple(reached), distance_m=guidance_out.distance_m,
+                             bearing_rad=guidance_out.bearing_rad, cross_track_m=guidance_out.cross_track_m)
+
+
+def _local(state: VehicleState, lat_deg: float, lon_deg: float) -> tuple[float, float]:
+    east, north, _ = state.estimate.origin.to_local(lat_deg, lon_deg, 0.0)
+    return east, north
+
+
+def _loiter_target(state: VehicleState, t: float, params: ParameterTable):
+    """Reach back and forth across the wind through the loiter centre."""
+    center = state.loiter_center_xy or state.estimate.position_xy_m
+    toward = state.estimate.true_wind_toward_rad
+    ux, uy = -math.sin(toward), math.cos(toward)  # across the wind
+    radius = params.vehicle.loiter_radius_m
+    leg = state.loiter_leg
+    target = (center[0] + leg * radius * ux, center[1] + leg * radius * uy)
+    start = (center[0] - leg * radius * ux, center[1] - leg * radius * uy)
+    px, py = state.estimate.position_xy_m
+    if math.hypot(target[0] - px, target[1] - py) < params.vehicle.nav_acceptance_m:
+        leg = -leg
+        target, start = start, target
+    return dataclasses.replace(state, loiter_center_xy=center, loiter_leg=leg), target, start
+
+
+def _navigate(state: VehicleState, t: float, params: ParameterTable):
+    """(state, target_xy, leg_start_xy, events, reached_seqs) for the current mode."""
+    events: list[Event] = []
+    reached: list[int] = []
+    estimate = state.estimate
+    if estimate.origin is None:
+        return state, None, None, events, reached
+    position = estimate.position_xy_m
+    accept_default = params.vehicle.nav_acceptance_m
+
+    if state.mode == Mode.LOITER or (state.mode == Mode.AUTO and state.mission_complete):
+        state, target, start = _loiter_target(state, t, params)
+        return state, target, start, events, reached
+
+    if state.mode in (Mode.RTL, Mode.GUIDED):
+        if state.mode == Mode.RTL:
+            target = state.home_xy or (0.0, 0.0)
+        elif state.guided_target_deg is None:
+            return _navigate(_enter_mode(state, Mode.LOITER), t, params)
+        else:
+            target = _local(state, *state.guided_target_deg)
+        start = state.leg_start_xy or position
+        state = dataclasses.replace(state, leg_start_xy=start)
+        if math.hypot(target[0] - position[0], target[1] - position[1]) < accept_default:
+            events.append(Event(M.MAV_SEVERITY_INFO, f"{state.mode.name}: arrived, loitering"))
+            state = dataclasses.replace(_enter_mode(state, Mode.LOITER), loiter_center_xy=target)
+            state, target, start = _loiter_target(state, t, params)
+        return state, target, start, events, reached
+
+    # AUTO
+    mission = state.mission
+    seq = state.current_seq
+    while seq < len(mission):
+        item = mission[seq]
+        if item.command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            events.append(Event(M.MAV_SEVERITY_INFO, f"Mission: item {seq} return to launch"))
+            state = dataclasses.replace(_enter_mode(state, Mode.RTL), current_seq=seq)
+            return _navigate(state, t, params)[:3] + (events, reached)
+        target = _local(state, item.lat_deg, item.lon_deg)
+        if item.command == M.MAV_CMD_NAV_LOITER_UNLIM:
+            state = dataclasses.replace(state, loiter_center_xy=target, current_seq=seq)
+            state, loiter_target, start = _loiter_target(state, t, params)
+            return state, loiter_target, start, events, reached
+        start = state.leg_start_xy or _previous_point(state, seq) or position
+        radius = item.param2 if math.isfinite(item.param2) and item.param2 > 0 else accept_default
+        distance = math.hypot(target[0] - position[0], target[1] - position[1])
+        if state.hold_until_s is not None:
+            if t < state.hold_until_s:
+                state = dataclasses.replace(state, loiter_center_xy=target, current_seq=seq)
+                state, loiter_target, start = _loiter_target(state, t, params)
+                return state, loiter_target, start, events, reached
+            state = dataclasses.replace(state, hold_until_s=None, leg_start_xy=target, guidance=GuidanceState())
+            seq += 1
+            state = dataclasses.replace(state, current_seq=seq)
+            continue
+        if distance < radius:
+            reached.append(seq)
+            events.append(Event(M.MAV_SEVERITY_INFO, f"Reached waypoint #{seq} dist {distance:.1f} m"))
+            hold = item.param1 if math.isfinite(item.param1) else 0.0
+            if hold > 0:
+                state = dataclasses.replace(state, hold_until_s=t + hold, current_seq=seq)
+                continue
+            seq += 1
+            state = dataclasses.replace(state, current_seq=seq, leg_start_xy=target, guidance=state.guidance)
+            continue
+        state = dataclasses.replace(state, current_seq=seq, leg_start_xy=start)
+        return state, target, start, events, reached
+    # Past the last item: done, loiter at the last waypoint.
+    last = next((i for i in reversed(mission[1:]) if i.command not in POSITIONLESS_COMMANDS), None)
+    center = _local(state, last.lat_deg, last.lon_deg) if last else position
+    events.append(Event(M.MAV_SEVERITY_INFO, "Mission complete, loitering"))
+    state = dataclasses.replace(state, mission_complete=True, current_seq=max(1, len(mission) - 1),
+                                loiter_center_xy=center)
+    state, target, start = _loiter_target(state, t, params)
+    return state, target, start, events, reached
+
+
+def _previous_point(state: VehicleState, seq: int) -> tuple[float, float] | None:
+    for item in reversed(state.mission[1:seq]):
+        if item.command not in POSITIONLESS_COMMANDS:
+            return _local(state, item.lat_deg, item.lon_deg)
+    return None

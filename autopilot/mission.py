@@ -1,0 +1,246 @@
+"""Missions and fences: items as the MAVLink mission protocol carries them, their
+validation with the precise MAV_MISSION_RESULT, the fence geometry, persistence.
+
+Item 0 of a mission is the home position, as in ArduPilot (ground stations
+treat it so); the boat navigates items 1.. . Supported mission commands:
+NAV_WAYPOINT (param1 hold s, param2 acceptance radius m, 0 = default),
+NAV_LOITER_UNLIM and NAV_RETURN_TO_LAUNCH. Fence items:
+NAV_FENCE_POLYGON_VERTEX_INCLUSION / _EXCLUSION (param1 = vertex count, the
+vertices of one polygon consecutive), NAV_FENCE_CIRCLE_INCLUSION / _EXCLUSION
+(param1 = radius m) and NAV_FENCE_RETURN_POINT.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Iterable, Sequence
+
+from sailcommon.frames import LocalFrame
+from sailcommon.simlink import mavlink
+
+__all__ = ["MissionItem", "ItemError", "Fence", "Circle", "Polygon", "validate_item", "validate_mission",
+           "fence_from_items", "StoredPlans", "point_in_polygon"]
+
+M = mavlink
+GLOBAL_FRAMES = {M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_INT,
+                 M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_FRAME_GLOBAL_TERRAIN_ALT, M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT}
+MISSION_COMMANDS = {M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LOITER_UNLIM, M.MAV_CMD_NAV_RETURN_TO_LAUNCH}
+POSITIONLESS_COMMANDS = {M.MAV_CMD_NAV_RETURN_TO_LAUNCH}
+FENCE_POLYGON_COMMANDS = {M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION}
+FENCE_CIRCLE_COMMANDS = {M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION}
+FENCE_COMMANDS = FENCE_POLYGON_COMMANDS | FENCE_CIRCLE_COMMANDS | {M.MAV_CMD_NAV_FENCE_RETURN_POINT}
+MAX_ITEMS = 500
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class MissionItem:
+    """One item as MISSION_ITEM_INT carries it (x, y in degE7; z in m)."""
+
+    seq: int
+    frame: int
+    command: int
+    param1: float = 0.0
+    param2: float = 0.0
+    param3: float = 0.0
+    param4: float = 0.0
+    x: int = 0
+    y: int = 0
+    z: float = 0.0
+    autocontinue: int = 1
+
+    @property
+    def lat_deg(self) -> float:
+        return self.x * 1e-7
+
+    @property
+    def lon_deg(self) -> float:
+        return self.y * 1e-7
+
+    def to_json(self) -> dict:
+        return {f.name: _json_number(getattr(self, f.name)) for f in dataclasses.fields(self)}
+
+    @staticmethod
+    def from_json(data: dict) -> "MissionItem":
+        return MissionItem(**{f.name: _from_json_number(data[f.name]) for f in dataclasses.fields(MissionItem)})
+
+
+class ItemError(ValueError):
+    """An item or a whole plan is refused: `result` is the MAV_MISSION_RESULT, the text says why."""
+
+    def __init__(self, result: int, text: str) -> None:
+        super().__init__(text)
+        self.result = result
+
+
+def validate_item(item: MissionItem, *, mission_type: int) -> None:
+    """Raise ItemError with the precise MAV_MISSION_RESULT for an item that cannot be flown."""
+    commands = FENCE_COMMANDS if mission_type == M.MAV_MISSION_TYPE_FENCE else MISSION_COMMANDS
+    if item.command not in commands:
+        raise ItemError(M.MAV_MISSION_UNSUPPORTED, f"item {item.seq}: command {item.command} is not supported "
+                                                   f"in a {'fence' if mission_type else 'mission'}")
+    positionless = item.command in POSITIONLESS_COMMANDS
+    if not positionless and item.frame not in GLOBAL_FRAMES:
+        raise ItemError(M.MAV_MISSION_UNSUPPORTED_FRAME, f"item {item.seq}: frame {item.frame} is not a global frame")
+    if positionless and item.frame not in GLOBAL_FRAMES | {M.MAV_FRAME_MISSION}:
+        raise ItemError(M.MAV_MISSION_UNSUPPORTED_FRAME, f"item {item.seq}: frame {item.frame} not supported")
+    if not positionless:
+        lat, lon = item.lat_deg, item.lon_deg
+        if not (math.isfinite(lat) and -90.0 <= lat <= 90.0) or item.x == 0 and item.y == 0:
+            raise ItemError(M.MAV_MISSION_INVALID_PARAM5_X, f"item {item.seq}: latitude {lat!r} is not a position")
+        if not (math.isfinite(lon) and -180.0 <= lon <= 180.0):
+            raise ItemError(M.MAV_MISSION_INVALID_PARAM6_Y, f"item {item.seq}: longitude {lon!r} is out of range")
+        if not math.isfinite(item.z):
+            raise ItemError(M.MAV_MISSION_INVALID_PARAM7, f"item {item.seq}: altitude {item.z!r} is not finite")
+    if item.command == M.MAV_CMD_NAV_WAYPOINT:
+        if not (math.isnan(item.param1) or item.param1 >= 0) or math.isinf(item.param1):
+            raise ItemError(M.MAV_MISSION_INVALID_PARAM1, f"item {item.seq}: hold time {item.param1!r} s must be >= 0")
+        if not (math.isnan(item.param2) or item.param2 >= 0) or math.isinf(item.param2):
+            raise ItemError(M.MAV_MISSION_INVALID_PARAM2,
+                            f"item {item.seq}: acceptance radius {item.param2!r} m must be >= 0 (0: default)")
+    if item.command in FENCE_CIRCLE_COMMANDS and not (math.isfinite(item.param1) and item.param1 > 0):
+        raise ItemError(M.MAV_MISSION_INVALID_PARAM1, f"item {item.seq}: fence circle radius {item.param1!r} m must be > 0")
+    if item.command in FENCE_POLYGON_COMMANDS and not (math.isfinite(item.param1) and item.param1 >= 3
+                                                       and item.param1 == int(item.param1)):
+        raise ItemError(M.MAV_MISSION_INVALID_PARAM1,
+                        f"item {item.seq}: a fence polygon needs at least 3 vertices, param1 says {item.param1!r}")
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class Circle:
+    center_lat_deg: float
+    center_lon_deg: float
+    radius_m: float
+    inclusion: bool
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class Polygon:
+    vertices_deg: tuple[tuple[float, float], ...]
+    inclusion: bool
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class Fence:
+    circles: tuple[Circle, ...] = ()
+    polygons: tuple[Polygon, ...] = ()
+    return_point_deg: tuple[float, float] | None = None
+
+    def breached_by(self, lat_deg: float, lon_deg: float, frame: LocalFrame) -> str | None:
+        """A sentence naming the zone a point violates, or None."""
+        x, y, _ = frame.to_local(lat_deg, lon_deg, 0.0)
+        for i, circle in enumerate(self.circles):
+            cx, cy, _ = frame.to_local(circle.center_lat_deg, circle.center_lon_deg, 0.0)
+            inside = math.hypot(x - cx, y - cy) < circle.radius_m
+            if inside != circle.inclusion:
+                return f"{'outside inclusion' if circle.inclusion else 'inside exclusion'} circle {i + 1}"
+        for i, polygon in enumerate(self.polygons):
+            local = [frame.to_local(lat, lon, 0.0)[:2] for lat, lon in polygon.vertices_deg]
+            inside = point_in_polygon((x, y), local)
+            if inside != polygon.inclusion:
+                return f"{'outside inclusion' if polygon.inclusion else 'inside exclusion'} polygon {i + 1}"
+        return None
+
+
+def point_in_polygon(point: tuple[float, float], vertices: Sequence[tuple[float, float]]) -> bool:
+    """Even-odd rule."""
+    x, y = point
+    inside = False
+    count = len(vertices)
+    for i in range(count):
+        x1, y1 = vertices[i]
+        x2, y2 = vertices[(i + 1) % count]
+        if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
+            inside = not inside
+    return inside
+
+
+def fence_from_items(items: Sequence[MissionItem]) -> Fence:
+    """Group validated fence items into zones; ItemError for broken polygon runs."""
+    circles: list[Circle] = []
+    polygons: list[Polygon] = []
+    return_point = None
+    index = 0
+    while index < len(items):
+        item = items[index]
+        if item.command in FENCE_CIRCLE_COMMANDS:
+            circles.append(Circle(item.lat_deg, item.lon_deg, item.param1,
+                                  item.command == M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION))
+            index += 1
+        elif item.command in FENCE_POLYGON_COMMANDS:
+            count = int(item.param1)
+            run = items[index:index + count]
+            if len(run) < count or any(v.command != item.command or int(v.param1) != count for v in run):
+                raise ItemError(M.MAV_MISSION_INVALID_PARAM1,
+                                f"item {item.seq}: polygon of {count} vertices is not followed by {count - 1} more "
+                                "vertices of the same polygon")
+            polygons.append(Polygon(tuple((v.lat_deg, v.lon_deg) for v in run),
+                                    item.command == M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION))
+            index += count
+        else:
+            return_point = (item.lat_deg, item.lon_deg)
+            index += 1
+    return Fence(tuple(circles), tuple(polygons), return_point)
+
+
+def validate_mission(items: Sequence[MissionItem], fence: Fence, frame: LocalFrame | None) -> None:
+    """Whole-plan checks: no waypoint inside an exclusion zone or outside the inclusion zone."""
+    if frame is None:
+        return
+    for item in items[1:]:
+        if item.command in POSITIONLESS_COMMANDS:
+            continue
+        breach = fence.breached_by(item.lat_deg, item.lon_deg, frame)
+        if breach:
+            raise ItemError(M.MAV_MISSION_DENIED, f"item {item.seq} lies {breach} of the fence")
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class StoredPlans:
+    """What the vehicle keeps across restarts, written atomically."""
+
+    mission: tuple[MissionItem, ...] = ()
+    fence_items: tuple[MissionItem, ...] = ()
+    parameters: dict | None = None
+
+    def save(self, path: Path) -> None:
+        data = {"version": 1, "mission": [i.to_json() for i in self.mission],
+                "fence": [i.to_json() for i in self.fence_items], "parameters": self.parameters or {}}
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle, temporary = tempfile.mkstemp(prefix=".plans-", dir=path.parent)
+        try:
+            with os.fdopen(handle, "w", encoding="utf-8") as file:
+                json.dump(data, file, indent=1)
+                file.flush()
+                os.fsync(file.fileno())
+            os.replace(temporary, path)  # atomic: a crash leaves the old file or the new, never half
+        except BaseException:
+            Path(temporary).unlink(missing_ok=True)
+            raise
+
+    @staticmethod
+    def load(path: Path) -> "StoredPlans":
+        if not path.exists():
+            return StoredPlans()
+        data = json.loads(path.read_text(encoding="utf-8"))
+        return StoredPlans(mission=tuple(MissionItem.from_json(i) for i in data.get("mission", [])),
+                           fence_items=tuple(MissionItem.from_json(i) for i in data.get("fence", [])),
+                           parameters=data.get("parameters") or {})
+
+
+def _json_number(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return repr(value)  # "nan" / "inf": JSON has no literals for them
+    return value
+
+
+def _from_json_number(value):
+    return float(value) if isinstance(value, str) else value
+
+
+def items_of(items: Iterable[MissionItem]) -> tuple[MissionItem, ...]:
+    return tuple(items)

@@ -1,0 +1,130 @@
+"""The vehicle's tunables beyond the inner loop, and the parameter table the
+ground station sees (PARAM_* protocol): one MAVLink name per field, units and
+ranges from the dataclass declarations."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+from autopilot.control.params import ControlParams
+from sailcommon.params import ParamSpec, ParamsError, load_toml, param, specs, validate
+
+__all__ = ["VehicleParams", "ParameterTable", "FenceAction", "GcsLossAction", "load_vehicle_params"]
+
+
+class FenceAction:
+    REPORT = 0
+    RTL = 1
+    HOLD = 2
+
+
+class GcsLossAction:
+    CONTINUE = 0
+    RTL = 1
+    HOLD = 2
+
+
+@dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
+class VehicleParams:
+    nav_no_go_rad: float = param(math.radians(45.0), unit="rad", doc="half-angle of the no-go zone: closest true wind angle sailed",
+                                 gt=0, lt=math.pi / 2)
+    nav_corridor_m: float = param(20.0, unit="m", doc="half-width of the tacking corridor around the track", gt=0)
+    nav_min_tack_interval_s: float = param(15.0, unit="s", doc="shortest time between two tacks", ge=0)
+    nav_acceptance_m: float = param(5.0, unit="m", doc="default waypoint acceptance radius", gt=0)
+    nav_lookahead_m: float = param(15.0, unit="m", doc="line-of-sight look-ahead along the track", gt=0)
+    loiter_radius_m: float = param(20.0, unit="m", doc="LOITER: half-length of the reach sailed across the wind", gt=0)
+    wind_filter_tau_s: float = param(10.0, unit="s", doc="time constant of the true-wind estimate (filtered on the circle)", gt=0)
+    fs_gps_timeout_s: float = param(2.0, unit="s", doc="no GPS for this long (sensor time): failsafe", gt=0)
+    fs_wind_timeout_s: float = param(5.0, unit="s", doc="no wind sensor for this long: not ready to arm", gt=0)
+    fs_gcs_timeout_s: float = param(5.0, unit="s", doc="no ground-station heartbeat for this long (wall time): GCS lost", gt=0)
+    fs_gcs_action: float = param(GcsLossAction.CONTINUE, unit="enum", doc="on GCS loss: 0 keep sailing, 1 RTL, 2 HOLD",
+                                 ge=0, le=2, integer=True)
+    fence_action: float = param(FenceAction.RTL, unit="enum", doc="on a fence breach: 0 report, 1 RTL, 2 HOLD",
+                                ge=0, le=2, integer=True)
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+def load_vehicle_params(path: str | Path) -> VehicleParams:
+    return load_toml(VehicleParams, path, table="vehicle", partial=True)
+
+
+# MAVLink parameter ids (16 characters at most) for every field.
+_NAMES: dict[str, tuple[str, str]] = {
+    "CTL_Q_HDG": ("control", "lqr_q_heading"),
+    "CTL_Q_RATE": ("control", "lqr_q_yaw_rate"),
+    "CTL_Q_INT": ("control", "lqr_q_integral"),
+    "CTL_R": ("control", "lqr_r"),
+    "CTL_RUDMAX_RAD": ("control", "rudder_limit_rad"),
+    "CTL_MINSPD_M_S": ("control", "min_control_speed_m_s"),
+    "CTL_PERIOD_S": ("control", "heading_period_s"),
+    "SAIL_PERIOD_S": ("control", "sail_period_s"),
+    "SAIL_AOA_RAD": ("control", "sail_max_angle_of_attack_rad"),
+    "SAIL_DEPWR_M_S": ("control", "sail_depower_wind_speed_m_s"),
+    "SAIL_MAX_RAD": ("control", "sail_max_rad"),
+    "NAV_NOGO_RAD": ("vehicle", "nav_no_go_rad"),
+    "NAV_CORRIDOR_M": ("vehicle", "nav_corridor_m"),
+    "NAV_TACK_MIN_S": ("vehicle", "nav_min_tack_interval_s"),
+    "NAV_ACCEPT_M": ("vehicle", "nav_acceptance_m"),
+    "NAV_LOOKAHD_M": ("vehicle", "nav_lookahead_m"),
+    "LOIT_RADIUS_M": ("vehicle", "loiter_radius_m"),
+    "WIND_TAU_S": ("vehicle", "wind_filter_tau_s"),
+    "FS_GPS_TOUT_S": ("vehicle", "fs_gps_timeout_s"),
+    "FS_WIND_TOUT_S": ("vehicle", "fs_wind_timeout_s"),
+    "FS_GCS_TOUT_S": ("vehicle", "fs_gcs_timeout_s"),
+    "FS_GCS_ACTION": ("vehicle", "fs_gcs_action"),
+    "FENCE_ACTION": ("vehicle", "fence_action"),
+}
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class ParameterTable:
+    """All ground-station-visible parameters: a control and a vehicle set, addressed by MAVLink name."""
+
+    control: ControlParams = ControlParams()
+    vehicle: VehicleParams = VehicleParams()
+
+    @staticmethod
+    def names() -> tuple[str, ...]:
+        return tuple(_NAMES)
+
+    @staticmethod
+    def spec(name: str) -> ParamSpec:
+        group, field = _NAMES[name]
+        return specs(ControlParams if group == "control" else VehicleParams)[field]
+
+    def get(self, name: str) -> float:
+        group, field = _NAMES[name]
+        return float(getattr(getattr(self, group), field))
+
+    def with_value(self, name: str, value: float) -> "ParameterTable":
+        """A new table with one parameter changed; ParamsError names the rule when the value breaks it."""
+        if name not in _NAMES:
+            raise ParamsError(f"unknown parameter {name!r}")
+        group, field = _NAMES[name]
+        spec = self.spec(name)
+        if not spec.admits(float(value)):
+            raise ParamsError(f"{name} = {value!r} [{spec.unit}] breaks the rule: must be {spec.rule()}")
+        changed = dataclasses.replace(getattr(self, group), **{field: float(value)})
+        return dataclasses.replace(self, **{group: changed})
+
+    def as_dict(self) -> dict[str, float]:
+        return {name: self.get(name) for name in _NAMES}
+
+    @staticmethod
+    def from_dict(values: dict[str, Any], *, source: str) -> "ParameterTable":
+        table = ParameterTable()
+        for name, value in values.items():
+            if name not in _NAMES:
+                raise ParamsError(f"{source}: unknown parameter {name!r}")
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParamsError(f"{source}: parameter {name} must be a number, got {value!r}")
+            table = table.with_value(name, float(value))
+        return table
+
+
+assert all(len(name) <= 16 for name in _NAMES)
