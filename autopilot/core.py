@@ -24,7 +24,7 @@ from autopilot.control.heading import HeadingControllerState, HeadingGains, upda
 from autopilot.control.sail_law import sail_reference_rad
 from autopilot.estimation import Estimate, update_attitude, update_gps, update_wind
 from autopilot.guidance import GuidanceState, guide
-from autopilot.mission import Fence, MissionItem, POSITIONLESS_COMMANDS
+from autopilot.mission import POSITIONLESS_COMMANDS, Fence, LocalFence, MissionItem
 from autopilot.params import FenceAction, GcsLossAction, ParameterTable
 from sailcommon.boat import BoatParams
 from sailcommon.simlink import ApparentWind, Attitude, GpsFix, mavlink
@@ -71,6 +71,7 @@ class VehicleState:
     last_frame_s: float | None = None
     mission: tuple[MissionItem, ...] = ()
     fence: Fence = Fence()
+    fence_local: LocalFence | None = None
     current_seq: int = 1
     leg_start_xy: tuple[float, float] | None = None
     guidance: GuidanceState = GuidanceState()
@@ -146,7 +147,7 @@ def set_mission(state: VehicleState, items: tuple[MissionItem, ...]) -> VehicleS
 
 
 def set_fence(state: VehicleState, fence: Fence) -> VehicleState:
-    return dataclasses.replace(state, fence=fence, fence_breach=None)
+    return dataclasses.replace(state, fence=fence, fence_local=None, fence_breach=None)
 
 
 def set_current(state: VehicleState, seq: int) -> tuple[VehicleState, bool]:
@@ -213,9 +214,10 @@ def step(state: VehicleState, frame: SensorFrame, *, params: ParameterTable, gai
                 state = _enter_mode(state, Mode.HOLD)
         else:
             events.append(Event(M.MAV_SEVERITY_INFO, "Ground station back"))
-    if gps_ok and estimate.origin is not None and (state.fence.circles or state.fence.polygons):
-        fix = estimate.last_fix
-        breach = state.fence.breached_by(fix.lat_deg, fix.lon_deg, estimate.origin) if fix else None
+    if gps_ok and estimate.origin is not None and not state.fence.empty:
+        if state.fence_local is None:
+            state = dataclasses.replace(state, fence_local=state.fence.localized(estimate.origin))
+        breach = state.fence_local.breached_by_xy(*estimate.position_xy_m)
         if breach and not state.fence_breach:
             action = int(vehicle.fence_action)
             events.append(Event(M.MAV_SEVERITY_CRITICAL, f"Fence breach: {breach}"

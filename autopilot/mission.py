@@ -18,12 +18,13 @@ import math
 import os
 import tempfile
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Sequence
 
 from sailcommon.frames import LocalFrame
+from sailcommon.gcslink import MissionItem
 from sailcommon.simlink import mavlink
 
-__all__ = ["MissionItem", "ItemError", "Fence", "Circle", "Polygon", "validate_item", "validate_mission",
+__all__ = ["MissionItem", "ItemError", "Fence", "LocalFence", "Circle", "Polygon", "validate_item", "validate_mission",
            "fence_from_items", "StoredPlans", "point_in_polygon"]
 
 M = mavlink
@@ -35,38 +36,6 @@ FENCE_POLYGON_COMMANDS = {M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, M.MAV_CM
 FENCE_CIRCLE_COMMANDS = {M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION}
 FENCE_COMMANDS = FENCE_POLYGON_COMMANDS | FENCE_CIRCLE_COMMANDS | {M.MAV_CMD_NAV_FENCE_RETURN_POINT}
 MAX_ITEMS = 500
-
-
-@dataclasses.dataclass(frozen=True, slots=True)
-class MissionItem:
-    """One item as MISSION_ITEM_INT carries it (x, y in degE7; z in m)."""
-
-    seq: int
-    frame: int
-    command: int
-    param1: float = 0.0
-    param2: float = 0.0
-    param3: float = 0.0
-    param4: float = 0.0
-    x: int = 0
-    y: int = 0
-    z: float = 0.0
-    autocontinue: int = 1
-
-    @property
-    def lat_deg(self) -> float:
-        return self.x * 1e-7
-
-    @property
-    def lon_deg(self) -> float:
-        return self.y * 1e-7
-
-    def to_json(self) -> dict:
-        return {f.name: _json_number(getattr(self, f.name)) for f in dataclasses.fields(self)}
-
-    @staticmethod
-    def from_json(data: dict) -> "MissionItem":
-        return MissionItem(**{f.name: _from_json_number(data[f.name]) for f in dataclasses.fields(MissionItem)})
 
 
 class ItemError(ValueError):
@@ -90,7 +59,7 @@ def validate_item(item: MissionItem, *, mission_type: int) -> None:
         raise ItemError(M.MAV_MISSION_UNSUPPORTED_FRAME, f"item {item.seq}: frame {item.frame} not supported")
     if not positionless:
         lat, lon = item.lat_deg, item.lon_deg
-        if not (math.isfinite(lat) and -90.0 <= lat <= 90.0) or item.x == 0 and item.y == 0:
+        if not (math.isfinite(lat) and -90.0 <= lat <= 90.0) or (item.x == 0 and item.y == 0):
             raise ItemError(M.MAV_MISSION_INVALID_PARAM5_X, f"item {item.seq}: latitude {lat!r} is not a position")
         if not (math.isfinite(lon) and -180.0 <= lon <= 180.0):
             raise ItemError(M.MAV_MISSION_INVALID_PARAM6_Y, f"item {item.seq}: longitude {lon!r} is out of range")
@@ -130,19 +99,37 @@ class Fence:
     polygons: tuple[Polygon, ...] = ()
     return_point_deg: tuple[float, float] | None = None
 
+    @property
+    def empty(self) -> bool:
+        return not (self.circles or self.polygons)
+
+    def localized(self, frame: LocalFrame) -> "LocalFence":
+        """The zones in a local frame, converted once (pymap3d is too slow for every vertex at every frame)."""
+        return LocalFence(
+            circles=tuple((*frame.to_local(c.center_lat_deg, c.center_lon_deg, 0.0)[:2], c.radius_m, c.inclusion)
+                          for c in self.circles),
+            polygons=tuple((tuple(frame.to_local(lat, lon, 0.0)[:2] for lat, lon in p.vertices_deg), p.inclusion)
+                           for p in self.polygons),
+        )
+
     def breached_by(self, lat_deg: float, lon_deg: float, frame: LocalFrame) -> str | None:
         """A sentence naming the zone a point violates, or None."""
         x, y, _ = frame.to_local(lat_deg, lon_deg, 0.0)
-        for i, circle in enumerate(self.circles):
-            cx, cy, _ = frame.to_local(circle.center_lat_deg, circle.center_lon_deg, 0.0)
-            inside = math.hypot(x - cx, y - cy) < circle.radius_m
-            if inside != circle.inclusion:
-                return f"{'outside inclusion' if circle.inclusion else 'inside exclusion'} circle {i + 1}"
-        for i, polygon in enumerate(self.polygons):
-            local = [frame.to_local(lat, lon, 0.0)[:2] for lat, lon in polygon.vertices_deg]
-            inside = point_in_polygon((x, y), local)
-            if inside != polygon.inclusion:
-                return f"{'outside inclusion' if polygon.inclusion else 'inside exclusion'} polygon {i + 1}"
+        return self.localized(frame).breached_by_xy(x, y)
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class LocalFence:
+    circles: tuple[tuple[float, float, float, bool], ...] = ()
+    polygons: tuple[tuple[tuple[tuple[float, float], ...], bool], ...] = ()
+
+    def breached_by_xy(self, x: float, y: float) -> str | None:
+        for i, (cx, cy, radius, inclusion) in enumerate(self.circles):
+            if (math.hypot(x - cx, y - cy) < radius) != inclusion:
+                return f"{'outside inclusion' if inclusion else 'inside exclusion'} circle {i + 1}"
+        for i, (vertices, inclusion) in enumerate(self.polygons):
+            if point_in_polygon((x, y), vertices) != inclusion:
+                return f"{'outside inclusion' if inclusion else 'inside exclusion'} polygon {i + 1}"
         return None
 
 
@@ -188,13 +175,20 @@ def fence_from_items(items: Sequence[MissionItem]) -> Fence:
 
 
 def validate_mission(items: Sequence[MissionItem], fence: Fence, frame: LocalFrame | None) -> None:
-    """Whole-plan checks: no waypoint inside an exclusion zone or outside the inclusion zone."""
-    if frame is None:
+    """Whole-plan checks: no waypoint inside an exclusion zone or outside the inclusion zone.
+
+    Any local frame near the plan serves for the geometry: before the first GPS
+    fix the first waypoint is used as the origin."""
+    positioned = [i for i in items[1:] if i.command not in POSITIONLESS_COMMANDS]
+    if fence.empty or not positioned:
         return
+    local = fence.localized(frame or LocalFrame(positioned[0].lat_deg, positioned[0].lon_deg))
+    frame = frame or LocalFrame(positioned[0].lat_deg, positioned[0].lon_deg)
     for item in items[1:]:
         if item.command in POSITIONLESS_COMMANDS:
             continue
-        breach = fence.breached_by(item.lat_deg, item.lon_deg, frame)
+        x, y, _ = frame.to_local(item.lat_deg, item.lon_deg, 0.0)
+        breach = local.breached_by_xy(x, y)
         if breach:
             raise ItemError(M.MAV_MISSION_DENIED, f"item {item.seq} lies {breach} of the fence")
 
@@ -230,17 +224,3 @@ class StoredPlans:
         return StoredPlans(mission=tuple(MissionItem.from_json(i) for i in data.get("mission", [])),
                            fence_items=tuple(MissionItem.from_json(i) for i in data.get("fence", [])),
                            parameters=data.get("parameters") or {})
-
-
-def _json_number(value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return repr(value)  # "nan" / "inf": JSON has no literals for them
-    return value
-
-
-def _from_json_number(value):
-    return float(value) if isinstance(value, str) else value
-
-
-def items_of(items: Iterable[MissionItem]) -> tuple[MissionItem, ...]:
-    return tuple(items)

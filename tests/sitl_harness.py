@@ -48,32 +48,30 @@ class SitlProcess:
 
 
 @contextlib.contextmanager
-def running_sitl(*args: str, truth: bool = True) -> Iterator[SitlProcess]:
-    stderr_file = tempfile.NamedTemporaryFile("w", prefix="sitl-stderr-", suffix=".log", delete=False)
-    command = [sys.executable, "-m", "sitl", "--port", "0", *(["--truth-port", "0"] if truth else []), *args]
+def running(command: list[str], patterns: dict[str, str]) -> Iterator[tuple[subprocess.Popen, dict[str, int], Path]]:
+    """Start a process, wait until its stdout has matched every pattern (one int group each),
+    yield (process, {name: value}, stderr path); always stop it by PID at the end."""
+    stderr_file = tempfile.NamedTemporaryFile("w", prefix="process-stderr-", suffix=".log", delete=False)
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=stderr_file, text=True)
-    sitl = None
     try:
-        port = truth_port = None
+        found_values: dict[str, int] = {}
         deadline = time.monotonic() + START_TIMEOUT_S
         assert process.stdout is not None
         # A thread reads stdout: select() on a buffered pipe misses lines already in the buffer.
         lines: queue.Queue[str] = queue.Queue()
         threading.Thread(target=_pump, args=(process.stdout, lines), daemon=True).start()
-        while port is None or (truth and truth_port is None):
+        while len(found_values) < len(patterns):
             try:
                 line = lines.get(timeout=max(0.0, deadline - time.monotonic()))
             except queue.Empty:
-                raise TimeoutError(f"sitl did not start within {START_TIMEOUT_S} s: "
+                raise TimeoutError(f"{command[2]} did not start within {START_TIMEOUT_S} s: "
                                    f"{Path(stderr_file.name).read_text()}") from None
             if not line:
-                raise RuntimeError(f"sitl exited at start: {Path(stderr_file.name).read_text()}")
-            if found := re.search(r"listening on udp:127\.0\.0\.1:(\d+)", line):
-                port = int(found[1])
-            if found := re.search(r"truth on udp:127\.0\.0\.1:(\d+)", line):
-                truth_port = int(found[1])
-        sitl = SitlProcess(process, port, truth_port, Path(stderr_file.name))
-        yield sitl
+                raise RuntimeError(f"{command[2]} exited at start: {Path(stderr_file.name).read_text()}")
+            for name, pattern in patterns.items():
+                if found := re.search(pattern, line):
+                    found_values[name] = int(found[1])
+        yield process, found_values, Path(stderr_file.name)
     finally:
         if process.poll() is None:
             process.send_signal(signal.SIGTERM)
@@ -83,6 +81,24 @@ def running_sitl(*args: str, truth: bool = True) -> Iterator[SitlProcess]:
                 process.kill()
                 process.wait(timeout=10)
         stderr_file.close()
+
+
+@contextlib.contextmanager
+def running_sitl(*args: str, truth: bool = True) -> Iterator[SitlProcess]:
+    command = [sys.executable, "-m", "sitl", "--port", "0", *(["--truth-port", "0"] if truth else []), *args]
+    patterns = {"port": r"listening on udp:127\.0\.0\.1:(\d+)"}
+    if truth:
+        patterns["truth"] = r"truth on udp:127\.0\.0\.1:(\d+)"
+    with running(command, patterns) as (process, ports, stderr_path):
+        yield SitlProcess(process, ports["port"], ports.get("truth"), stderr_path)
+
+
+@contextlib.contextmanager
+def running_autopilot(*, sim_port: int, gcs_port: int, state_file: Path, extra: tuple[str, ...] = ()):
+    command = [sys.executable, "-m", "autopilot", "--udp", f"127.0.0.1:{sim_port}", "--gcs", f"127.0.0.1:{gcs_port}",
+               "--state-file", str(state_file), *extra]
+    with running(command, {"gcs": r"gcs link on udp:127\.0\.0\.1:(\d+)"}) as (process, ports, stderr_path):
+        yield SitlProcess(process, ports["gcs"], None, stderr_path)
 
 
 def _pump(stream, lines: "queue.Queue[str]") -> None:

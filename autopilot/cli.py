@@ -1,0 +1,91 @@
+"""The `autopilot` command: the MAVLink vehicle.
+
+    autopilot --udp [HOST:PORT]     fly the boat in `sitl` (default 127.0.0.1:4560)
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import re
+import signal
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from autopilot.params import ParameterTable
+from autopilot.process import Autopilot, AutopilotConfig
+from sailcommon.boat import ParamsError, load_boat_params, reference_boat_params
+from sailcommon.gcslink import GCS_PORT
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:
+        self.print_usage(sys.stderr)
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _address(text: str) -> tuple[str, int]:
+    found = re.fullmatch(r"([\w.\-]+):(\d{1,5})", text.strip())
+    if not found or not 0 <= int(found[2]) <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} is not HOST:PORT, e.g. 127.0.0.1:4560")
+    return found[1], int(found[2])
+
+
+def _default_state_file(system_id: int) -> Path:
+    base = Path(os.environ.get("XDG_STATE_HOME") or Path.home() / ".local" / "state")
+    return base / "sailsitl" / f"autopilot-sysid{system_id}.json"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="autopilot", description="The sailboat autopilot, a MAVLink vehicle (docs/protocol.md). "
+                     "It flies the boat in the simulator over the simulator link and talks to ground stations "
+                     "(MAVProxy, QGroundControl) as an ArduPilot-style surface boat.")
+    parser.add_argument("--udp", nargs="?", const="127.0.0.1:4560", default="127.0.0.1:4560", type=_address,
+                        metavar="HOST:PORT", help="the simulator (sitl) to fly against (default 127.0.0.1:4560)")
+    parser.add_argument("--gcs", action="append", type=_address, metavar="HOST:PORT",
+                        help=f"where to send telemetry (repeatable; default 127.0.0.1:{GCS_PORT}, where MAVProxy "
+                        "and QGroundControl listen). Anyone who talks to the vehicle is answered too.")
+    parser.add_argument("--gcs-bind", type=_address, default=("127.0.0.1", 0), metavar="HOST:PORT",
+                        help="local address of the ground-station socket (default 127.0.0.1, a free port)")
+    parser.add_argument("--sysid", type=int, default=1, help="MAVLink system id (default 1)")
+    parser.add_argument("--state-file", type=Path, help="where missions, fences and parameters persist (default "
+                        "$XDG_STATE_HOME/sailsitl/autopilot-sysid<ID>.json)")
+    parser.add_argument("--boat", type=Path, help="boat parameter file (default: the reference boat)")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(stream=sys.stderr, level=logging.INFO, format="autopilot: %(message)s")
+    if not 1 <= args.sysid <= 255:
+        print(f"autopilot: --sysid must be 1-255, got {args.sysid}", file=sys.stderr)
+        return 2
+    config = AutopilotConfig(sim_address=args.udp, gcs_bind=args.gcs_bind,
+                             gcs_targets=tuple(args.gcs) if args.gcs else (("127.0.0.1", GCS_PORT),),
+                             system_id=args.sysid, state_file=args.state_file or _default_state_file(args.sysid))
+    try:
+        boat = load_boat_params(args.boat) if args.boat else reference_boat_params()
+        vehicle = Autopilot(config, boat=boat, params=ParameterTable())
+    except (ParamsError, ValueError) as err:
+        print(f"autopilot: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:
+        print(f"autopilot: {err}", file=sys.stderr)
+        return 1
+
+    def stop(_signum, _frame) -> None:
+        vehicle.stop()
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    host, port = vehicle.gcs_address
+    print(f"autopilot: gcs link on udp:{host}:{port}, simulator at udp:{args.udp[0]}:{args.udp[1]}, "
+          f"state in {config.state_file}", flush=True)
+    try:
+        vehicle.run()
+    finally:
+        vehicle.close()
+        print("autopilot: stopped", file=sys.stderr, flush=True)
+    return 0

@@ -1,0 +1,445 @@
+"""The autopilot process: the vehicle core wired to the simulator link and to ground stations.
+
+The thin shell: sockets, wall-clock timers (telemetry rates, protocol
+timeouts, link-loss detection), persistence. Control runs on sensor time,
+inside `autopilot.core.step`, once per sensor frame; every frame is answered
+with one HIL_ACTUATOR_CONTROLS, so the same process works with `sitl` in real
+time and in lockstep.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import select
+import socket
+import time
+from pathlib import Path
+from typing import Callable
+
+from autopilot import core, telemetry
+from autopilot.control.heading import design_heading_gains
+from autopilot.core import Mode, SensorFrame, StepOutput, VehicleState
+from autopilot.mission import ItemError, StoredPlans, fence_from_items, validate_mission
+from autopilot.mission_protocol import MissionProtocol, Outgoing
+from autopilot.params import ParameterTable
+from sailcommon.boat import BoatParams
+from sailcommon.gcslink import MissionItem, item_from_message, param_id_text
+from sailcommon.params import ParamsError
+from sailcommon.simlink import (
+    AUTOPILOT_COMPONENT_ID,
+    AWA_NAME,
+    AWS_NAME,
+    ActuatorCommand,
+    ApparentWind,
+    decode_attitude,
+    decode_gps,
+    decode_named_value,
+    encode_actuators,
+    mavlink,
+    new_link,
+    rudder_norm_from_angle,
+    sail_norm_from_angle,
+)
+
+__all__ = ["AutopilotConfig", "Autopilot"]
+
+M = mavlink
+log = logging.getLogger("autopilot")
+_FORCE_ARM_MAGIC = 21196
+_SIM_LINK_TIMEOUT_S = 2.0
+_MAX_GCS_PEERS = 8
+
+
+@dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
+class AutopilotConfig:
+    sim_address: tuple[str, int] = ("127.0.0.1", 4560)
+    gcs_bind: tuple[str, int] = ("127.0.0.1", 0)
+    gcs_targets: tuple[tuple[str, int], ...] = (("127.0.0.1", 14550),)
+    system_id: int = 1
+    state_file: Path = Path("autopilot-state.json")
+    status_interval_s: float = 10.0
+
+
+class Autopilot:
+    def __init__(self, config: AutopilotConfig, *, boat: BoatParams, params: ParameterTable | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.config = config
+        self.boat = boat
+        self.clock = clock
+        self.link = new_link(system_id=config.system_id, component_id=AUTOPILOT_COMPONENT_ID)
+        stored = StoredPlans.load(config.state_file)
+        table = params or ParameterTable()
+        if stored.parameters:
+            table = ParameterTable.from_dict(stored.parameters, source=str(config.state_file))
+        self.params = table
+        self.gains = design_heading_gains(boat, table.control)
+        self.state = VehicleState()
+        self.mission_items: tuple[MissionItem, ...] = ()
+        self.fence_items: tuple[MissionItem, ...] = ()
+        self._apply_stored(stored)
+        self.protocol = MissionProtocol(self.link, commit=self._commit_plan, stored=self._stored_items)
+        self.last_output: StepOutput | None = None
+        self._stop = False
+        self._frame: dict = {}
+        self._last_frame_wall: float | None = None
+        self._sim_link_lost_reported = False
+        self._gcs_peers: dict[tuple[str, int], float] = {}
+        self._gcs_heartbeat_wall: float | None = None
+        self._intervals = dict(telemetry.DEFAULT_INTERVALS_S)
+        self._next_send = {name: 0.0 for name in self._intervals}
+        self._next_sim_hello = 0.0
+        self._next_status = 0.0
+        self.counters = {"frames": 0, "bad_frames": 0, "gcs_messages": 0, "malformed": 0}
+
+        self.sim_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sim_sock.bind(("127.0.0.1" if config.sim_address[0] in ("127.0.0.1", "localhost") else "", 0))
+        self.sim_sock.setblocking(False)
+        self.gcs_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.gcs_sock.bind(config.gcs_bind)
+        self.gcs_sock.setblocking(False)
+        self.gcs_address = self.gcs_sock.getsockname()
+
+    # -- plans and persistence ----------------------------------------------------------------
+
+    def _apply_stored(self, stored: StoredPlans) -> None:
+        try:
+            fence = fence_from_items(stored.fence_items)
+        except ItemError as err:
+            log.warning("stored fence ignored: %s", err)
+            fence, stored = fence_from_items(()), dataclasses.replace(stored, fence_items=())
+        self.fence_items, self.mission_items = stored.fence_items, stored.mission
+        self.state = core.set_fence(core.set_mission(self.state, stored.mission), fence)
+
+    def _stored_items(self, mission_type: int) -> tuple[MissionItem, ...]:
+        return self.fence_items if mission_type == M.MAV_MISSION_TYPE_FENCE else self.mission_items
+
+    def _save(self) -> None:
+        StoredPlans(mission=self.mission_items, fence_items=self.fence_items,
+                    parameters=self.params.as_dict()).save(self.config.state_file)
+
+    def _commit_plan(self, mission_type: int, items: tuple[MissionItem, ...]) -> tuple[int, str]:
+        """Validate a complete plan against the other one; store it only when it is good."""
+        origin = self.state.estimate.origin
+        try:
+            if mission_type == M.MAV_MISSION_TYPE_FENCE:
+                fence = fence_from_items(items)
+                validate_mission(self.mission_items, fence, origin)
+            else:
+                fence = self.state.fence
+                validate_mission(items, fence, origin)
+        except ItemError as err:
+            return err.result, f"Plan rejected: {err}"
+        if mission_type == M.MAV_MISSION_TYPE_FENCE:
+            self.fence_items = items
+            self.state = core.set_fence(self.state, fence)
+        else:
+            self.mission_items = items
+            self.state = core.set_mission(self.state, items)
+            if self.state.mode == Mode.AUTO and not items[1:]:
+                self.state = core.request_mode(self.state, Mode.HOLD, self.params)[0]
+        self._save()
+        self._statustext(M.MAV_SEVERITY_INFO, f"{'Fence' if mission_type else 'Mission'} of {len(items)} items stored")
+        return M.MAV_MISSION_ACCEPTED, "accepted"
+
+    # -- the loop -------------------------------------------------------------------------------
+
+    def stop(self) -> None:
+        self._stop = True
+
+    def close(self) -> None:
+        self.sim_sock.close()
+        self.gcs_sock.close()
+
+    def run(self) -> None:
+        while not self._stop:
+            timeout = 0.02
+            readable, _, _ = select.select([self.sim_sock, self.gcs_sock], [], [], timeout)
+            for ready in readable:
+                self._drain(ready)
+            self._periodic()
+
+    def _drain(self, sock: socket.socket) -> None:
+        for _ in range(64):
+            try:
+                data, address = sock.recvfrom(65535)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:
+                return  # ICMP port unreachable from a peer that went away
+            parser = new_link(system_id=self.config.system_id, component_id=AUTOPILOT_COMPONENT_ID)
+            try:
+                messages = parser.parse_buffer(data) or []
+            except Exception:
+                messages = []
+            if not messages or any(m.get_type() == "BAD_DATA" for m in messages):
+                self.counters["malformed"] += 1
+            for message in messages:
+                if message.get_type() == "BAD_DATA":
+                    continue
+                if sock is self.sim_sock:
+                    self._sim_message(message)
+                else:
+                    self._gcs_message(message, address)
+
+    # -- simulator link --------------------------------------------------------------------
+
+    def _sim_message(self, message) -> None:
+        kind = message.get_type()
+        if kind == "HIL_GPS":
+            self._frame["gps"] = decode_gps(message)
+        elif kind == "NAMED_VALUE_FLOAT":
+            name, time_usec, value = decode_named_value(message)
+            if name == AWA_NAME:
+                self._frame["awa"] = (time_usec, value)
+            elif name == AWS_NAME:
+                self._frame["aws"] = (time_usec, value)
+        elif kind == "ATTITUDE":
+            self._complete_frame(decode_attitude(message))
+
+    def _complete_frame(self, attitude) -> None:
+        frame_data, self._frame = self._frame, {}
+        wind = None
+        if "awa" in frame_data and "aws" in frame_data and frame_data["awa"][0] == frame_data["aws"][0]:
+            wind = ApparentWind(time_usec=frame_data["awa"][0], awa_cw_rad=frame_data["awa"][1],
+                                aws_m_s=frame_data["aws"][1])
+        frame = SensorFrame(attitude=attitude, gps=frame_data.get("gps"), wind=wind)
+        if self.state.last_frame_s is not None and frame.time_s <= self.state.last_frame_s:
+            # A re-sent frame (lockstep after a lost answer): answer again with the same command.
+            self._answer(attitude.time_usec, self.last_output)
+            return
+        now = self.clock()
+        if self._sim_link_lost_reported:
+            self._sim_link_lost_reported = False
+            self._statustext(M.MAV_SEVERITY_INFO, "Sensor link back")
+        self._last_frame_wall = now
+        self.counters["frames"] += 1
+        gcs_lost = (self._gcs_heartbeat_wall is not None
+                    and now - self._gcs_heartbeat_wall > self.params.vehicle.fs_gcs_timeout_s)
+        self.state, output = core.step(self.state, frame, params=self.params, gains=self.gains, boat=self.boat,
+                                       gcs_lost=gcs_lost)
+        self.last_output = output
+        self._answer(attitude.time_usec, output)
+        for event in output.events:
+            self._statustext(event.severity, event.text)
+        for seq in output.reached_seq:
+            self._send_gcs(self.link.mission_item_reached_encode(seq))
+
+    def _answer(self, time_usec: int, output: StepOutput | None) -> None:
+        rudder = output.rudder_rad if output else 0.0
+        sail = output.sail_rad if output else self.params.control.sail_max_rad
+        command = ActuatorCommand(
+            time_usec=time_usec,
+            rudder_norm=rudder_norm_from_angle(rudder, rudder_max_angle_rad=self.boat.rudder_max_angle_rad),
+            sail_norm=sail_norm_from_angle(sail, sail_max_angle_rad=self.boat.sail_max_angle_rad),
+            lockstep=True, armed=self.state.armed,
+        )
+        self._send_sim(encode_actuators(self.link, command))
+
+    def _send_sim(self, message) -> None:
+        try:
+            self.sim_sock.sendto(message.pack(self.link), self.config.sim_address)
+        except OSError:
+            pass  # the simulator is not there (yet): the hello repeats
+
+    # -- ground-station link ------------------------------------------------------------------
+
+    def _gcs_message(self, message, address) -> None:
+        if message.get_srcSystem() == self.config.system_id and message.get_srcComponent() == AUTOPILOT_COMPONENT_ID:
+            return  # our own echo
+        self.counters["gcs_messages"] += 1
+        now = self.clock()
+        if address not in self._gcs_peers and len(self._gcs_peers) >= _MAX_GCS_PEERS:
+            self._gcs_peers.pop(min(self._gcs_peers, key=self._gcs_peers.get))
+        self._gcs_peers[address] = now
+        kind = message.get_type()
+        target = getattr(message, "target_system", None)
+        if target not in (None, 0, self.config.system_id):
+            return
+        if kind == "HEARTBEAT":
+            if message.type == M.MAV_TYPE_GCS:
+                if self._gcs_heartbeat_wall is None:
+                    log.info("ground station %d at %s:%d", message.get_srcSystem(), *address)
+                self._gcs_heartbeat_wall = now
+            return
+        if kind in ("COMMAND_LONG", "COMMAND_INT"):
+            self._command(message)
+        elif kind == "SET_MODE":
+            self._set_mode(int(message.custom_mode), message.base_mode, None, message)
+        elif kind == "MISSION_SET_CURRENT":
+            self._set_current(int(message.seq))
+        elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and int(message.current) == 2:
+            self._guided_item(message)
+        elif kind.startswith("MISSION_"):
+            self._send_outgoing(self.protocol.handle(message, now))
+        elif kind == "PARAM_REQUEST_LIST":
+            names = ParameterTable.names()
+            for index, name in enumerate(names):
+                self._send_gcs(self._param_value(name, index, len(names)))
+        elif kind == "PARAM_REQUEST_READ":
+            names = ParameterTable.names()
+            name = param_id_text(message.param_id)
+            index = int(message.param_index)
+            if 0 <= index < len(names):
+                name = names[index]
+            if name in names:
+                self._send_gcs(self._param_value(name, names.index(name), len(names)))
+            else:
+                self._statustext(M.MAV_SEVERITY_WARNING, f"Unknown parameter {name!r}")
+        elif kind == "PARAM_SET":
+            self._param_set(param_id_text(message.param_id), float(message.param_value))
+        elif kind == "SET_POSITION_TARGET_GLOBAL_INT":
+            self._guided(message.lat_int * 1e-7, message.lon_int * 1e-7, None)
+
+    def _param_value(self, name: str, index: int, count: int):
+        return self.link.param_value_encode(name.encode(), self.params.get(name), M.MAV_PARAM_TYPE_REAL32, count, index)
+
+    def _param_set(self, name: str, value: float) -> None:
+        names = ParameterTable.names()
+        if name not in names:
+            self._statustext(M.MAV_SEVERITY_WARNING, f"Unknown parameter {name!r}")
+            return
+        try:
+            table = self.params.with_value(name, value)
+        except ParamsError as err:
+            self._statustext(M.MAV_SEVERITY_WARNING, f"Parameter refused: {err}")
+        else:
+            self.params = table
+            self.gains = design_heading_gains(self.boat, table.control)
+            self._save()
+        self._send_gcs(self._param_value(name, names.index(name), len(names)))
+
+    def _ack(self, message, result: int, text: str | None = None) -> None:
+        if text:  # the reason first, so it is there when the ground station reads the ack
+            self._statustext(M.MAV_SEVERITY_INFO if result == M.MAV_RESULT_ACCEPTED else M.MAV_SEVERITY_WARNING, text)
+        self._send_gcs(self.link.command_ack_encode(message.command, result, 0, 0, message.get_srcSystem(),
+                                                    message.get_srcComponent()))
+
+    def _command(self, message) -> None:
+        command = int(message.command)
+        p = [message.param1, message.param2, message.param3, message.param4]
+        if command == M.MAV_CMD_COMPONENT_ARM_DISARM:
+            if p[0] not in (0.0, 1.0):
+                self._ack(message, M.MAV_RESULT_DENIED, f"Arm: param1 must be 0 or 1, got {p[0]!r}")
+                return
+            self.state, result, text = core.request_arm(self.state, arm=p[0] == 1.0,
+                                                        force=int(p[1]) == _FORCE_ARM_MAGIC, params=self.params)
+            self._ack(message, result, text)
+        elif command == M.MAV_CMD_DO_SET_MODE:
+            self._set_mode(int(p[1]) if math.isfinite(p[1]) else -1, int(p[0]) if math.isfinite(p[0]) else 0, message,
+                           message)
+        elif command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            self._set_mode(Mode.RTL, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, message, message)
+        elif command == M.MAV_CMD_DO_SET_MISSION_CURRENT:
+            ok = self._set_current(int(p[0]) if math.isfinite(p[0]) else -1)
+            self._ack(message, M.MAV_RESULT_ACCEPTED if ok else M.MAV_RESULT_DENIED)
+        elif command == M.MAV_CMD_SET_MESSAGE_INTERVAL:
+            self._set_interval(message, p[0], p[1])
+        elif command == M.MAV_CMD_REQUEST_MESSAGE:
+            names = [n for n, i in telemetry.MESSAGE_IDS.items() if i == int(p[0])] if math.isfinite(p[0]) else []
+            if names:
+                self._ack(message, M.MAV_RESULT_ACCEPTED)
+                for built in telemetry.build(names[0], self.link, self.state, self.last_output):
+                    self._send_gcs(built)
+            else:
+                self._ack(message, M.MAV_RESULT_UNSUPPORTED)
+        elif command == M.MAV_CMD_DO_REPOSITION and message.get_type() == "COMMAND_INT":
+            self._guided(message.x * 1e-7, message.y * 1e-7, message)
+        else:
+            self._ack(message, M.MAV_RESULT_UNSUPPORTED)
+
+    def _set_mode(self, custom_mode: int, base_mode: int, ack_to, message) -> None:
+        if not base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            if ack_to is not None:
+                self._ack(ack_to, M.MAV_RESULT_DENIED, "Set mode: only custom modes (base mode flag 1)")
+            return
+        self.state, result, text = core.request_mode(self.state, custom_mode, self.params)
+        if ack_to is not None:
+            self._ack(ack_to, result, text)
+        else:
+            self._statustext(M.MAV_SEVERITY_INFO if result == M.MAV_RESULT_ACCEPTED else M.MAV_SEVERITY_WARNING, text)
+        self._send_gcs(telemetry.heartbeat(self.link, self.state))
+
+    def _set_current(self, seq: int) -> bool:
+        self.state, ok = core.set_current(self.state, seq)
+        if ok:
+            self._send_gcs_all("MISSION_CURRENT")
+        else:
+            self._statustext(M.MAV_SEVERITY_WARNING, f"No mission item {seq}")
+        return ok
+
+    def _guided_item(self, message) -> None:
+        item = item_from_message(message)
+        self.state, result, text = core.set_guided_target(self.state, item.lat_deg, item.lon_deg)
+        mission_result = M.MAV_MISSION_ACCEPTED if result == M.MAV_RESULT_ACCEPTED else M.MAV_MISSION_DENIED
+        self._send_gcs(self.link.mission_ack_encode(message.get_srcSystem(), message.get_srcComponent(), mission_result,
+                                                    M.MAV_MISSION_TYPE_MISSION))
+        self._statustext(M.MAV_SEVERITY_INFO, text)
+
+    def _guided(self, lat: float, lon: float, ack_to) -> None:
+        self.state, result, text = core.set_guided_target(self.state, lat, lon)
+        if ack_to is not None:
+            self._ack(ack_to, result, text)
+        else:
+            self._statustext(M.MAV_SEVERITY_INFO, text)
+
+    def _set_interval(self, message, message_id: float, interval_us: float) -> None:
+        names = [n for n, i in telemetry.MESSAGE_IDS.items() if math.isfinite(message_id) and i == int(message_id)]
+        if not names or not math.isfinite(interval_us):
+            self._ack(message, M.MAV_RESULT_UNSUPPORTED if not names else M.MAV_RESULT_DENIED)
+            return
+        name = names[0]
+        if interval_us == 0:
+            self._intervals[name] = telemetry.DEFAULT_INTERVALS_S[name]
+        elif interval_us < 0:
+            self._intervals[name] = math.inf
+        else:
+            self._intervals[name] = max(interval_us * 1e-6, 0.01)
+        self._next_send[name] = self.clock()
+        self._ack(message, M.MAV_RESULT_ACCEPTED)
+
+    def _send_outgoing(self, outgoing: list[Outgoing]) -> None:
+        for item in outgoing:
+            if item.text:  # the reason first, so it is there when the ground station reads the ack
+                self._statustext(M.MAV_SEVERITY_WARNING, item.text)
+            self._send_gcs(item.message)
+
+    def _send_gcs(self, message) -> None:
+        data = message.pack(self.link)
+        targets = set(self.config.gcs_targets) | set(self._gcs_peers)
+        for target in targets:
+            try:
+                self.gcs_sock.sendto(data, target)
+            except OSError:
+                pass
+
+    def _send_gcs_all(self, name: str) -> None:
+        for built in telemetry.build(name, self.link, self.state, self.last_output):
+            self._send_gcs(built)
+
+    def _statustext(self, severity: int, text: str) -> None:
+        log.info("%s", text)
+        for start in range(0, max(len(text), 1), 50):
+            self._send_gcs(self.link.statustext_encode(severity, text[start:start + 50].encode()))
+
+    # -- timers ---------------------------------------------------------------------------------
+
+    def _periodic(self) -> None:
+        now = self.clock()
+        for name, interval in self._intervals.items():
+            if now >= self._next_send[name]:
+                self._next_send[name] = now + interval
+                self._send_gcs_all(name)
+        self._send_outgoing(self.protocol.poll(now))
+        silent = self._last_frame_wall is None or now - self._last_frame_wall > _SIM_LINK_TIMEOUT_S
+        if silent and now >= self._next_sim_hello:
+            # Speak first (and again while nothing comes back): the simulator answers whoever talks.
+            self._next_sim_hello = now + 1.0
+            self._send_sim(telemetry.heartbeat(self.link, self.state))
+        if self._last_frame_wall is not None and silent and not self._sim_link_lost_reported:
+            self._sim_link_lost_reported = True
+            self._statustext(M.MAV_SEVERITY_CRITICAL, f"Sensor link lost: no frame for {_SIM_LINK_TIMEOUT_S:g} s")
+        for address, heard in list(self._gcs_peers.items()):
+            if now - heard > 30.0:
+                del self._gcs_peers[address]
