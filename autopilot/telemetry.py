@@ -65,8 +65,13 @@ def build(name: str, link: mavlink.MAVLink, state: VehicleState, out: StepOutput
     if name == "HEARTBEAT":
         return [heartbeat(link, state)]
     if name == "SYS_STATUS":
-        health = _SENSORS if not state.failsafe else _SENSORS & ~M.MAV_SYS_STATUS_SENSOR_GPS
-        return [link.sys_status_encode(_SENSORS, _SENSORS, health, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0)]
+        present = _SENSORS | (M.MAV_SYS_STATUS_GEOFENCE if not state.fence.empty else 0)
+        health = present | M.MAV_SYS_STATUS_GEOFENCE  # ground stations read a clear geofence bit as a breach
+        if state.failsafe:
+            health &= ~M.MAV_SYS_STATUS_SENSOR_GPS
+        if state.fence_breach:
+            health &= ~M.MAV_SYS_STATUS_GEOFENCE
+        return [link.sys_status_encode(present, present, health, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0)]
     if name == "GLOBAL_POSITION_INT":
         fix = e.last_fix
         if fix is None:

@@ -1,0 +1,108 @@
+"""Interoperability: the real MAVProxy (from PyPI) loads a QGC WPL 110 waypoint file and a fence file,
+sets AUTO and arms our autopilot, unmodified, and the boat sails the mission."""
+
+import queue
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from inprocess import HOME, waypoint
+from sailcommon.gcslink import MissionItem, format_wpl
+from sailcommon.simlink import mavlink
+from sitl_harness import running_autopilot, running_sitl
+
+M = mavlink
+MAVPROXY = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mavproxy.py")
+
+
+class MavProxy:
+    def __init__(self, port: int, workdir: Path) -> None:
+        self.process = subprocess.Popen(
+            [sys.executable, MAVPROXY, f"--master=udpin:127.0.0.1:{port}", "--aircraft=test",
+             f"--state-basedir={workdir}", "--moddebug=0"],
+            cwd=workdir, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
+        self.lines: queue.Queue[str] = queue.Queue()
+        self.output: list[str] = []
+        threading.Thread(target=self._pump, daemon=True).start()
+
+    def _pump(self) -> None:
+        for line in self.process.stdout:
+            self.lines.put(line)
+
+    def send(self, command: str) -> None:
+        self.process.stdin.write(command + "\n")
+        self.process.stdin.flush()
+
+    def expect(self, text: str, timeout_s: float = 30.0) -> None:
+        deadline = time.monotonic() + timeout_s
+        if any(text in line for line in self.output):
+            return
+        while time.monotonic() < deadline:
+            try:
+                line = self.lines.get(timeout=0.2)
+            except queue.Empty:
+                continue
+            self.output.append(line)
+            if text in line:
+                return
+        raise AssertionError(f"MAVProxy never printed {text!r}; it printed:\n{''.join(self.output[-40:])}")
+
+    def stop(self) -> None:
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(timeout=10)
+
+
+@pytest.mark.skipif(not Path(MAVPROXY).exists(), reason="MAVProxy is a test dependency: pip install '.[test]'")
+def test_mavproxy_loads_waypoints_and_fence_sets_auto_and_arms(tmp_path):
+    waypoints = tmp_path / "mission.txt"
+    waypoints.write_text(format_wpl([waypoint(0, 0, 0), waypoint(1, 40, 40), waypoint(2, 80, 10),
+                                     waypoint(3, 20, -10)]))
+    lat, lon, _ = HOME.to_geodetic(-60.0, -60.0, 0.0)
+    fence = tmp_path / "fence.txt"
+    fence.write_text(format_wpl([MissionItem(seq=0, frame=M.MAV_FRAME_GLOBAL_INT,
+                                             command=M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, param1=15.0,
+                                             x=int(round(lat * 1e7)), y=int(round(lon * 1e7)))]))
+    gcs_port = _free_udp_port()
+    with running_sitl("--wind", "5@-135", "--lockstep", "--seed", "2", truth=False) as sitl, \
+            running_autopilot(sim_port=sitl.port, gcs_port=gcs_port, state_file=tmp_path / "state.json"):
+        proxy = MavProxy(gcs_port, tmp_path)
+        try:
+            proxy.expect("Detected vehicle 1:1")
+            proxy.expect("HOLD>")                                   # the mode display knows our modes
+            proxy.send(f"wp load {waypoints}")
+            proxy.expect("Got MISSION_ACK: TYPE_MISSION: ACCEPTED")
+            proxy.send(f"fence load {fence}")
+            proxy.expect("Got MISSION_ACK: TYPE_FENCE: ACCEPTED")
+            proxy.send("mode AUTO")
+            proxy.expect("Got COMMAND_ACK: DO_SET_MODE: ACCEPTED")
+            deadline = time.monotonic() + 30
+            while True:                                              # the pre-arm checks wait for GPS and wind
+                proxy.send("arm throttle")
+                try:
+                    proxy.expect("Got COMMAND_ACK: COMPONENT_ARM_DISARM: ACCEPTED", timeout_s=2)
+                    break
+                except AssertionError:
+                    assert time.monotonic() < deadline, "MAVProxy could not arm the vehicle"
+            proxy.expect("Reached waypoint #3", timeout_s=120)
+            assert not any("fence breach" in line for line in proxy.output)
+        finally:
+            proxy.stop()
+
+
+def _free_udp_port() -> int:
+    import socket
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    sock.close()
+    return port
