@@ -1,0 +1,184 @@
+"""The vehicle core in one process: estimation, guidance, modes, failsafes, missions (sensor time only)."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from autopilot.control.heading import design_heading_gains
+from autopilot.core import Mode, SensorFrame, VehicleState, request_arm, request_mode, set_fence, set_mission, step
+from autopilot.estimation import Estimate, update_gps, update_wind
+from autopilot.guidance import GuidanceState, guide
+from autopilot.mission import Circle, Fence
+from autopilot.params import ParameterTable, VehicleParams
+from inprocess import HOME, mission_through, sail_mission
+from sailcommon.boat import reference_boat_params
+from sailcommon.frames import awa_cw_from_model
+from sailcommon.simlink import ApparentWind, Attitude, GpsFix, mavlink
+
+M = mavlink
+PARAMS = ParameterTable()
+BOAT = reference_boat_params()
+GAINS = design_heading_gains(BOAT, PARAMS.control)
+
+
+def frame(t_s, *, east=0.0, north=0.0, yaw_ned=math.pi / 2, gps=True, wind=True, awa_cw=-math.pi / 2, aws=5.0,
+          vn=0.0, ve=0.0):
+    t_us = int(round(t_s * 1e6))
+    lat, lon, _ = HOME.to_geodetic(east, north, 0.0)
+    return SensorFrame(
+        attitude=Attitude(time_usec=t_us, roll_rad=0.0, pitch_rad=0.0, yaw_ned_rad=yaw_ned, roll_rate_rad_s=0.0,
+                          pitch_rate_rad_s=0.0, yaw_rate_rad_s=0.0),
+        gps=GpsFix(time_usec=t_us, lat_deg=lat, lon_deg=lon, alt_m=0.0, north_m_s=vn, east_m_s=ve, down_m_s=0.0)
+        if gps else None,
+        wind=ApparentWind(time_usec=t_us, awa_cw_rad=awa_cw, aws_m_s=aws) if wind else None,
+    )
+
+
+def run_frames(state, frames, **kwargs):
+    outputs = []
+    for f in frames:
+        state, out = step(state, f, params=kwargs.pop("params", PARAMS), gains=GAINS, boat=BOAT, **kwargs)
+        outputs.append(out)
+    return state, outputs
+
+
+# -- estimation -----------------------------------------------------------------------------
+
+def test_true_wind_from_apparent_wind_and_boat_velocity():
+    """Boat heading East at 1 m/s; true wind 5 m/s from the North: apparent from ahead-left."""
+    estimate = update_gps(Estimate(), frame(0.0, ve=1.0).gps)
+    estimate = dataclasses.replace(estimate, yaw_rad=0.0)
+    true = np.array([0.0, -5.0])
+    apparent = true - np.array([1.0, 0.0])                # air relative to the boat, blowing toward
+    awa_model = math.atan2(-apparent[1], -apparent[0])    # yaw 0: body = world
+    reading = ApparentWind(time_usec=0, awa_cw_rad=awa_cw_from_model(awa_model), aws_m_s=float(np.hypot(*apparent)))
+    estimate = update_wind(estimate, reading, tau_s=10.0)
+    assert estimate.true_wind_xy_m_s == pytest.approx((0.0, -5.0), abs=1e-9)
+
+
+def test_wind_is_filtered_on_the_circle():
+    """Alternating readings from 350 and 10 degrees average to North, not South."""
+    estimate = dataclasses.replace(Estimate(), yaw_rad=0.0)
+    for i in range(1000):  # 100 s = 10 time constants: the start value is forgotten
+        from_deg = 350.0 if i % 2 else 10.0
+        awa_cw = math.radians(from_deg - 90.0)              # boat heading East (compass 90)
+        estimate = update_wind(estimate, ApparentWind(time_usec=i * 100_000, awa_cw_rad=awa_cw, aws_m_s=5.0),
+                               tau_s=10.0)
+    toward = math.degrees(estimate.true_wind_toward_rad)
+    assert toward == pytest.approx(-90.0, abs=1.0)          # blowing South: from the North
+
+
+# -- guidance -------------------------------------------------------------------------------
+
+NAV = VehicleParams()
+
+
+def test_downwind_with_no_obstacle_steers_straight_at_the_target():
+    out, _ = guide(GuidanceState(), position_xy_m=(0.0, 0.0), start_xy_m=(0.0, 0.0), target_xy_m=(100.0, 40.0),
+                   wind_toward_rad=math.atan2(40, 100), heading_rad=0.0, t_s=0.0, params=NAV)
+    assert out.course_rad == pytest.approx(math.atan2(40, 100))
+    assert not out.tacked
+
+
+@settings(max_examples=200, deadline=None)
+@given(tx=st.floats(-200, 200), ty=st.floats(-200, 200), px=st.floats(-50, 50), py=st.floats(-50, 50),
+       wind=st.floats(-math.pi, math.pi), heading=st.floats(-math.pi, math.pi))
+def test_guidance_never_points_into_the_no_go_zone(tx, ty, px, py, wind, heading):
+    out, _ = guide(GuidanceState(), position_xy_m=(px, py), start_xy_m=(0.0, 0.0), target_xy_m=(tx, ty),
+                   wind_toward_rad=wind, heading_rad=heading, t_s=0.0, params=NAV)
+    twa = math.remainder(out.course_rad - (wind + math.pi), 2 * math.pi)
+    assert abs(twa) >= NAV.nav_no_go_rad - 1e-9
+
+
+def test_beating_tacks_at_the_corridor_and_not_too_often():
+    wind = -math.pi / 2                                      # blowing South: the target North is dead upwind
+    state = GuidanceState()
+    out, state = guide(state, position_xy_m=(0.0, 0.0), start_xy_m=(0.0, 0.0), target_xy_m=(0.0, 200.0),
+                       wind_toward_rad=wind, heading_rad=math.radians(45), t_s=0.0, params=NAV)
+    assert state.beating and out.course_rad == pytest.approx(math.radians(45))   # the tack nearer the heading
+    # Out of the corridor on the side this tack leads to (right of a northbound track): tack.
+    out, state = guide(state, position_xy_m=(NAV.nav_corridor_m + 1, 50.0), start_xy_m=(0.0, 0.0),
+                       target_xy_m=(0.0, 200.0), wind_toward_rad=wind, heading_rad=math.radians(45), t_s=20.0,
+                       params=NAV)
+    assert out.tacked and out.course_rad == pytest.approx(math.radians(135))
+    # Out on the other side a few seconds later: the minimum tack interval holds the tack.
+    out, state = guide(state, position_xy_m=(-NAV.nav_corridor_m - 1, 60.0), start_xy_m=(0.0, 0.0),
+                       target_xy_m=(0.0, 200.0), wind_toward_rad=wind, heading_rad=math.radians(135), t_s=25.0,
+                       params=NAV)
+    assert not out.tacked
+
+
+# -- modes, arming, failsafes ---------------------------------------------------------------
+
+def test_prearm_needs_gps_and_wind_and_auto_needs_a_mission():
+    state, _ = run_frames(VehicleState(), [frame(0.1 * i, gps=False, wind=False) for i in range(5)])
+    _, result, text = request_arm(state, arm=True, force=False, params=PARAMS)
+    assert result == M.MAV_RESULT_DENIED and "no GPS fix" in text and "wind sensor not alive" in text
+    state, _ = run_frames(state, [frame(1.0 + 0.1 * i) for i in range(3)])
+    _, result, text = request_mode(state, Mode.AUTO, PARAMS)
+    assert result == M.MAV_RESULT_DENIED and "mission" in text
+    state, result, _ = request_arm(state, arm=True, force=False, params=PARAMS)
+    assert result == M.MAV_RESULT_ACCEPTED and state.armed
+
+
+def test_hold_eases_the_sail_and_centres_the_rudder():
+    state, _ = run_frames(VehicleState(), [frame(0.1 * i) for i in range(3)])
+    state, _, _ = request_arm(state, arm=True, force=False, params=PARAMS)
+    _, outs = run_frames(state, [frame(0.3)])
+    assert outs[0].rudder_rad == 0.0 and outs[0].sail_rad == PARAMS.control.sail_max_rad
+
+
+def armed_in_auto(points=((40.0, 40.0),)):
+    state = set_mission(VehicleState(), mission_through(list(points)))
+    state, _ = run_frames(state, [frame(0.1 * i) for i in range(3)])
+    state, _, _ = request_mode(state, Mode.AUTO, PARAMS)
+    state, result, _ = request_arm(state, arm=True, force=False, params=PARAMS)
+    assert result == M.MAV_RESULT_ACCEPTED
+    return state
+
+
+def test_gps_loss_is_a_failsafe_and_resumes():
+    state = armed_in_auto()
+    state, outs = run_frames(state, [frame(0.3 + 0.1 * i, gps=False) for i in range(25)])
+    texts = [e.text for out in outs for e in out.events]
+    assert any("Failsafe: GPS lost" in t for t in texts)
+    assert outs[-1].rudder_rad == 0.0 and outs[-1].sail_rad == PARAMS.control.sail_max_rad
+    state, outs = run_frames(state, [frame(3.0)])
+    assert any("GPS back" in e.text for e in outs[0].events) and state.failsafe is None and state.mode == Mode.AUTO
+
+
+def test_fence_breach_triggers_rtl():
+    state = armed_in_auto()
+    lat, lon, _ = HOME.to_geodetic(10.0, 0.0, 0.0)
+    state = set_fence(state, Fence(circles=(Circle(lat, lon, 5.0, inclusion=False),)))
+    state, outs = run_frames(state, [frame(0.5, east=10.0, north=1.0)])
+    assert any("Fence breach: inside exclusion circle 1, RTL" in e.text for e in outs[0].events)
+    assert state.mode == Mode.RTL
+
+
+@pytest.mark.parametrize("action, mode", [(0, Mode.AUTO), (1, Mode.RTL), (2, Mode.HOLD)])
+def test_ground_station_loss_action(action, mode):
+    params = PARAMS.with_value("FS_GCS_ACTION", action)
+    state = armed_in_auto()
+    state, outs = run_frames(state, [frame(0.5, east=50.0)], params=params, gcs_lost=True)  # away from home
+    assert any("ground station lost" in e.text for e in outs[0].events)
+    assert state.mode == mode
+
+
+# -- missions in one process with the simulated world -------------------------------------
+
+def test_a_dead_upwind_waypoint_is_reached_by_tacking(model):
+    run = sail_mission(model, points=[(40.0, 40.0)], wind_toward_deg=-135.0, duration_s=600.0)
+    assert [seq for _, seq in run.reached] == [1]
+    assert sum(1 for _, text in run.events if text == "Tack") >= 1
+    assert np.hypot(*(run.track[-1] - (40.0, 40.0))) < 5.0 + 1.0   # acceptance radius (+ GPS error)
+
+
+def test_in_process_runs_are_deterministic(model):
+    first = sail_mission(model, points=[(40.0, 40.0), (80.0, 10.0)], duration_s=600.0, seed=5)
+    second = sail_mission(model, points=[(40.0, 40.0), (80.0, 10.0)], duration_s=600.0, seed=5)
+    assert first.track.tobytes() == second.track.tobytes() and first.reached == second.reached
