@@ -224,7 +224,10 @@ class Autopilot:
         for event in output.events:
             self._statustext(event.severity, event.text)
         for seq in output.reached_seq:
+            # The position and progress go with the event, so a ground station knows where and when.
+            self._send_gcs_all("GLOBAL_POSITION_INT")
             self._send_gcs(self.link.mission_item_reached_encode(seq))
+            self._send_gcs_all("MISSION_CURRENT")
 
     def _answer(self, time_usec: int, output: StepOutput | None) -> None:
         rudder = output.rudder_rad if output else 0.0

@@ -182,3 +182,24 @@ def test_in_process_runs_are_deterministic(model):
     first = sail_mission(model, points=[(40.0, 40.0), (80.0, 10.0)], duration_s=600.0, seed=5)
     second = sail_mission(model, points=[(40.0, 40.0), (80.0, 10.0)], duration_s=600.0, seed=5)
     assert first.track.tobytes() == second.track.tobytes() and first.reached == second.reached
+
+
+def test_guided_goes_to_the_point_then_loiters():
+    from autopilot.core import set_guided_target
+    state = armed_in_auto()
+    lat, lon, _ = HOME.to_geodetic(30.0, 0.0, 0.0)
+    state, result, _ = set_guided_target(state, lat, lon)
+    assert result == M.MAV_RESULT_ACCEPTED and state.mode == Mode.GUIDED
+    state, _ = run_frames(state, [frame(0.5)])
+    assert state.target_xy == pytest.approx((30.0, 0.0), abs=1e-6)
+    state, outs = run_frames(state, [frame(0.6, east=28.0)])
+    assert state.mode == Mode.LOITER and any("arrived" in e.text for e in outs[0].events)
+    _, result, _ = set_guided_target(state, math.nan, lon)
+    assert result == M.MAV_RESULT_DENIED
+
+
+def test_rtl_returns_to_the_launch_point():
+    state = armed_in_auto()
+    state, _, _ = request_mode(state, Mode.RTL, PARAMS)
+    state, _ = run_frames(state, [frame(0.5, east=60.0, north=20.0)])
+    assert state.target_xy == pytest.approx((0.0, 0.0), abs=1e-6)   # armed at the origin

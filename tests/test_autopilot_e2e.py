@@ -165,3 +165,54 @@ def test_a_restarted_autopilot_keeps_mission_fence_and_parameters(tmp_path, grou
         assert ground_station.download() == three_waypoints()
         assert ground_station.download(mission_type=M.MAV_MISSION_TYPE_FENCE) == fence
         assert ground_station.parameters()["NAV_ACCEPT_M"] == 7.0
+
+
+def test_telemetry_fields_and_message_intervals(tmp_path, ground_station):
+    with running_sitl("--wind", "5@-135", "--lockstep", "--seed", "4", truth=False) as sitl, \
+            running_autopilot(sim_port=sitl.port, gcs_port=ground_station.address[1],
+                              state_file=tmp_path / "state.json"):
+        ground_station.connect(timeout_s=30)
+        wanted = {"HEARTBEAT", "SYS_STATUS", "GLOBAL_POSITION_INT", "ATTITUDE", "VFR_HUD", "MISSION_CURRENT", "WIND",
+                  "NAMED_VALUE_FLOAT"}
+        deadline = time.monotonic() + 15
+        while not wanted <= set(ground_station.last) and time.monotonic() < deadline:
+            ground_station.poll()
+        assert wanted <= set(ground_station.last), wanted - set(ground_station.last)
+        heartbeat = ground_station.last["HEARTBEAT"]
+        assert (heartbeat.type, heartbeat.autopilot) == (M.MAV_TYPE_SURFACE_BOAT, M.MAV_AUTOPILOT_ARDUPILOTMEGA)
+        assert heartbeat.custom_mode == 4 and heartbeat.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        wind = ground_station.last["WIND"]
+        assert wind.direction == pytest.approx(45.0, abs=15.0) and wind.speed == pytest.approx(5.0, abs=1.0)
+        position = ground_station.last["GLOBAL_POSITION_INT"]
+        assert HOME.to_local(position.lat * 1e-7, position.lon * 1e-7)[0] == pytest.approx(0.0, abs=30.0)
+        # ATTITUDE at 2 Hz instead of 10 Hz, then off.
+        assert ground_station.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, 500_000) \
+            == M.MAV_RESULT_ACCEPTED
+        count = _count(ground_station, "ATTITUDE", 3.0)
+        assert 4 <= count <= 8, count
+        assert ground_station.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, -1) \
+            == M.MAV_RESULT_ACCEPTED
+        assert _count(ground_station, "ATTITUDE", 1.5) == 0
+        assert ground_station.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, 99999, 1000) == M.MAV_RESULT_UNSUPPORTED
+        assert ground_station.command(M.MAV_CMD_DO_FLIGHTTERMINATION, 1) == M.MAV_RESULT_UNSUPPORTED
+
+
+def _count(gcs, kind, seconds):
+    gcs.poll()
+    deadline = time.monotonic() + 0.3
+    while time.monotonic() < deadline:  # let what was in flight arrive first
+        gcs.poll()
+    count = 0
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        count += sum(1 for m in gcs.poll() if m.get_type() == kind)
+    return count
+
+
+def test_autopilot_cli_refuses_bad_options():
+    import subprocess
+    import sys
+    for args, message in ((["--bogus"], "unrecognized arguments"), (["--udp", "nowhere"], "is not HOST:PORT"),
+                          (["--sysid", "300"], "--sysid must be 1-255")):
+        result = subprocess.run([sys.executable, "-m", "autopilot", *args], capture_output=True, text=True, timeout=60)
+        assert result.returncode == 2 and message in result.stderr and "Traceback" not in result.stderr

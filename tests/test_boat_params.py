@@ -76,3 +76,11 @@ def test_missing_file_is_a_params_error(tmp_path):
 def test_replace_validates():
     with pytest.raises(ParamsError, match="'moi_z_kg_m2' = 0.0"):
         reference_boat_params().replace(moi_z_kg_m2=0.0)
+
+
+def test_docs_parameters_page_is_current():
+    from pathlib import Path
+
+    from autopilot.paramdoc import render
+    page = Path(__file__).resolve().parents[1] / "docs" / "parameters.md"
+    assert page.read_text() == render(), "regenerate: python -m autopilot.paramdoc > docs/parameters.md"
