@@ -9,7 +9,6 @@ import argparse
 import logging
 import os
 import re
-import signal
 import sys
 from pathlib import Path
 from typing import Sequence
@@ -17,13 +16,8 @@ from typing import Sequence
 from autopilot.params import ParameterTable
 from autopilot.process import Autopilot, AutopilotConfig
 from sailcommon.boat import ParamsError, load_boat_params, reference_boat_params
+from sailcommon.cliutil import Parser, stop_on_signals
 from sailcommon.gcslink import GCS_PORT
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        self.print_usage(sys.stderr)
-        self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 def _address(text: str) -> tuple[str, int]:
@@ -39,7 +33,7 @@ def _default_state_file(system_id: int) -> Path:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="autopilot", description="The sailboat autopilot, a MAVLink vehicle (docs/protocol.md). "
+    parser = Parser(prog="autopilot", description="The sailboat autopilot, a MAVLink vehicle (docs/protocol.md). "
                      "It flies the boat in the simulator over the simulator link and talks to ground stations "
                      "(MAVProxy, QGroundControl) as an ArduPilot-style surface boat.")
     parser.add_argument("--udp", nargs="?", const="127.0.0.1:4560", default="127.0.0.1:4560", type=_address,
@@ -75,11 +69,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"autopilot: {err}", file=sys.stderr)
         return 1
 
-    def stop(_signum, _frame) -> None:
-        vehicle.stop()
-
-    signal.signal(signal.SIGTERM, stop)
-    signal.signal(signal.SIGINT, stop)
+    stop_on_signals(vehicle.stop)
     host, port = vehicle.gcs_address
     print(f"autopilot: gcs link on udp:{host}:{port}, simulator at udp:{args.udp[0]}:{args.udp[1]}, "
           f"state in {config.state_file}", flush=True)

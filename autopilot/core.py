@@ -20,7 +20,11 @@ import dataclasses
 import enum
 import math
 
-from autopilot.control.heading import HeadingControllerState, HeadingGains, update_heading
+from autopilot.control.heading import (
+    HeadingControllerState,
+    HeadingGains,
+    update_heading,
+)
 from autopilot.control.sail_law import sail_reference_rad
 from autopilot.estimation import Estimate, update_attitude, update_gps, update_wind
 from autopilot.guidance import GuidanceState, guide

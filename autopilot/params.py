@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from autopilot.control.params import ControlParams
-from sailcommon.params import ParamSpec, ParamsError, load_toml, param, specs, validate
+from sailcommon.params import ParamsError, ParamSpec, load_toml, param, specs, validate
 
 __all__ = ["VehicleParams", "ParameterTable", "FenceAction", "GcsLossAction", "load_vehicle_params"]
 

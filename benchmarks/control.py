@@ -14,7 +14,11 @@ import math
 import platform
 import time
 
-from autopilot.control.heading import HeadingControllerState, design_heading_gains, update_heading
+from autopilot.control.heading import (
+    HeadingControllerState,
+    design_heading_gains,
+    update_heading,
+)
 from autopilot.control.params import ControlParams
 from autopilot.control.sail_law import sail_reference_rad
 from sailcommon.boat import reference_boat_params

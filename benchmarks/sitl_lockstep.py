@@ -19,7 +19,13 @@ import subprocess
 import sys
 import time
 
-from sailcommon.simlink import ActuatorCommand, encode_actuators, encode_heartbeat, mavlink, new_link
+from sailcommon.simlink import (
+    ActuatorCommand,
+    encode_actuators,
+    encode_heartbeat,
+    mavlink,
+    new_link,
+)
 
 
 def start_sitl(*extra: str) -> tuple[subprocess.Popen, int]:

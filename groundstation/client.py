@@ -14,7 +14,13 @@ import socket
 import time
 from typing import Callable, Iterable
 
-from sailcommon.gcslink import MODES, MissionItem, item_from_message, item_to_message, param_id_text
+from sailcommon.gcslink import (
+    MODES,
+    MissionItem,
+    item_from_message,
+    item_to_message,
+    param_id_text,
+)
 from sailcommon.simlink import mavlink, new_link
 
 __all__ = ["GroundStation", "GroundStationError"]

@@ -14,10 +14,16 @@ from typing import Sequence
 
 from autopilot.control.params import ControlParams, load_control_params
 from sailcommon.boat import ParamsError, load_boat_params, reference_boat_params
+from sailcommon.cliutil import Parser, number
 from sailcommon.polar import format_pol
-from sitl.argtypes import Parser, number
 from sitl.model import BoatModel
-from sitl.polar_tool import PolarPoint, PolarSettings, measure_polar, points_to_csv, to_polar
+from sitl.polar_tool import (
+    PolarPoint,
+    PolarSettings,
+    measure_polar,
+    points_to_csv,
+    to_polar,
+)
 
 
 def build_polar_parser() -> argparse.ArgumentParser:

@@ -15,7 +15,12 @@ from typing import Callable
 
 import numpy as np
 
-from autopilot.control.heading import HeadingControllerState, HeadingGains, design_heading_gains, update_heading
+from autopilot.control.heading import (
+    HeadingControllerState,
+    HeadingGains,
+    design_heading_gains,
+    update_heading,
+)
 from autopilot.control.params import ControlParams
 from autopilot.control.sail_law import sail_reference_rad
 from sitl.dynamics import FLOAT_OPS, apparent_wind

@@ -7,14 +7,13 @@ import argparse
 import logging
 import math
 import re
-import signal
 import sys
 from pathlib import Path
 from typing import Sequence
 
 from sailcommon.boat import ParamsError, load_boat_params, reference_boat_params
+from sailcommon.cliutil import Parser, number, stop_on_signals
 from sailcommon.frames import LocalFrame, wind_from_compass, wind_vector_toward_enu
-from sitl.argtypes import Parser, number
 from sitl.environment import WindParams, WindShift
 from sitl.model import BoatModel, Wave
 from sitl.sensors import SensorParams
@@ -170,11 +169,7 @@ def run_simulator(argv: Sequence[str]) -> int:
         print(f"sitl: cannot bind udp {args.host}:{args.port}: {err.strerror or err}", file=sys.stderr)
         return 1
 
-    def stop(_signum, _frame) -> None:
-        simulator.stop()
-
-    signal.signal(signal.SIGTERM, stop)
-    signal.signal(signal.SIGINT, stop)
+    stop_on_signals(simulator.stop)
     host, port = simulator.address
     mode = "lockstep" if config.lockstep else f"real time x{config.speedup:g}"
     print(f"sitl: listening on udp:{host}:{port} ({mode}, {config.sensors.frame_rate_hz:g} Hz frames)", flush=True)

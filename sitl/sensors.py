@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from sailcommon.angles import wrap_pi
 from sailcommon.frames import (
     LocalFrame,
     attitude_frd_from_flu,
@@ -21,7 +22,6 @@ from sailcommon.frames import (
     rates_frd_from_flu,
     velocity_ned_from_enu,
 )
-from sailcommon.angles import wrap_pi
 from sailcommon.simlink import ApparentWind, Attitude, GpsFix
 from sitl.dynamics import FLOAT_OPS, apparent_wind
 

@@ -16,7 +16,14 @@ from sailcommon.frames import LocalFrame
 from sailcommon.simlink import ApparentWind, Attitude, GpsFix
 from sitl.environment import GustState, WindParams, step_gusts, true_wind_xy
 from sitl.model import CALM_WATER, BoatModel, Wave
-from sitl.sensors import GpsError, SensorParams, measure_attitude, measure_gps, measure_wind, step_gps_error
+from sitl.sensors import (
+    GpsError,
+    SensorParams,
+    measure_attitude,
+    measure_gps,
+    measure_wind,
+    step_gps_error,
+)
 
 __all__ = ["WorldState", "Readings", "initial_world", "advance", "sense"]
 

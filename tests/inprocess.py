@@ -9,7 +9,15 @@ import math
 import numpy as np
 
 from autopilot.control.heading import design_heading_gains
-from autopilot.core import Mode, SensorFrame, VehicleState, request_arm, request_mode, set_mission, step
+from autopilot.core import (
+    Mode,
+    SensorFrame,
+    VehicleState,
+    request_arm,
+    request_mode,
+    set_mission,
+    step,
+)
 from autopilot.mission import MissionItem
 from autopilot.params import ParameterTable
 from sailcommon.frames import LocalFrame, yaw_enu_from_ned

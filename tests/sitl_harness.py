@@ -16,7 +16,13 @@ import time
 from pathlib import Path
 from typing import Callable, Iterator
 
-from sailcommon.simlink import ActuatorCommand, encode_actuators, encode_heartbeat, mavlink, new_link
+from sailcommon.simlink import (
+    ActuatorCommand,
+    encode_actuators,
+    encode_heartbeat,
+    mavlink,
+    new_link,
+)
 
 START_TIMEOUT_S = 60.0
 

@@ -7,14 +7,23 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from inprocess import HOME, mission_through, sail_mission
 
 from autopilot.control.heading import design_heading_gains
-from autopilot.core import Mode, SensorFrame, VehicleState, request_arm, request_mode, set_fence, set_mission, step
+from autopilot.core import (
+    Mode,
+    SensorFrame,
+    VehicleState,
+    request_arm,
+    request_mode,
+    set_fence,
+    set_mission,
+    step,
+)
 from autopilot.estimation import Estimate, update_gps, update_wind
 from autopilot.guidance import GuidanceState, guide
 from autopilot.mission import Circle, Fence
 from autopilot.params import ParameterTable, VehicleParams
-from inprocess import HOME, mission_through, sail_mission
 from sailcommon.boat import reference_boat_params
 from sailcommon.frames import awa_cw_from_model
 from sailcommon.simlink import ApparentWind, Attitude, GpsFix, mavlink

@@ -4,12 +4,12 @@ import math
 import time
 
 import pytest
+from inprocess import HOME, waypoint
+from sitl_harness import running_autopilot, running_sitl
 
 from groundstation.client import GroundStation
-from inprocess import HOME, waypoint
 from sailcommon.gcslink import MissionItem
 from sailcommon.simlink import mavlink
-from sitl_harness import running_autopilot, running_sitl
 
 M = mavlink
 

@@ -6,7 +6,12 @@ from importlib import resources
 
 import pytest
 
-from sailcommon.boat import BoatParams, ParamsError, load_boat_params, reference_boat_params
+from sailcommon.boat import (
+    BoatParams,
+    ParamsError,
+    load_boat_params,
+    reference_boat_params,
+)
 from sailcommon.params import specs
 
 REFERENCE_TEXT = resources.files("sailcommon.data").joinpath("reference_boat.toml").read_text()

@@ -25,7 +25,14 @@ from sailcommon.simlink import (
     rudder_norm_from_angle,
     sail_angle_from_norm,
 )
-from sitl.environment import GustState, WindParams, WindShift, mean_wind, step_gusts, true_wind_xy
+from sitl.environment import (
+    GustState,
+    WindParams,
+    WindShift,
+    mean_wind,
+    step_gusts,
+    true_wind_xy,
+)
 from sitl.sensors import NORMALS_PER_FRAME, SensorParams
 from sitl.world import advance, initial_world, sense
 

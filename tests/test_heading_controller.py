@@ -9,7 +9,11 @@ import scipy.linalg
 from hypothesis import given
 from hypothesis import strategies as st
 
-from autopilot.control.heading import HeadingControllerState, design_heading_gains, update_heading
+from autopilot.control.heading import (
+    HeadingControllerState,
+    design_heading_gains,
+    update_heading,
+)
 from autopilot.control.params import ControlParams, load_control_params
 from sailcommon.boat import ParamsError, reference_boat_params
 

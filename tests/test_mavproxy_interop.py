@@ -10,11 +10,11 @@ import time
 from pathlib import Path
 
 import pytest
-
 from inprocess import HOME, waypoint
+from sitl_harness import running_autopilot, running_sitl
+
 from sailcommon.gcslink import MissionItem, format_wpl
 from sailcommon.simlink import mavlink
-from sitl_harness import running_autopilot, running_sitl
 
 M = mavlink
 MAVPROXY = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mavproxy.py")

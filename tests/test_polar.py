@@ -11,7 +11,13 @@ import pytest
 
 from autopilot.control.params import ControlParams
 from autopilot.polar import reference_polar
-from sailcommon.polar import KNOTS_PER_M_S, PolarError, format_pol, load_polar, parse_pol
+from sailcommon.polar import (
+    KNOTS_PER_M_S,
+    PolarError,
+    format_pol,
+    load_polar,
+    parse_pol,
+)
 from sitl.cli import main
 from sitl.polar_tool import PolarSettings, measure_point, to_polar
 

@@ -14,18 +14,17 @@ import pytest
 os.environ["MAVLINK20"] = "1"  # before mavutil is imported: MAVLink 2 framing
 
 from pymavlink import mavutil  # noqa: E402
+from sitl_harness import RawClient, running_sitl  # noqa: E402
 
 from sailcommon.frames import LocalFrame  # noqa: E402
 from sailcommon.simlink import (  # noqa: E402
-    ActuatorCommand,
     TRUTH_FIELDS,
+    ActuatorCommand,
     decode_named_value,
     encode_actuators,
     mavlink,
     new_link,
 )
-from sitl_harness import RawClient, running_sitl  # noqa: E402
-
 
 HOME = LocalFrame(47.2667, 8.6667, 0.0)
 BEAM = ("--wind", "5@-90", "--heading", "90")   # wind from the north, boat heading east: a beam reach

@@ -1,10 +1,11 @@
-"""Command-line plumbing shared by `sitl` and `sitl polar`: a parser that names
-the command in its errors, and number arguments checked with a sentence."""
+"""Command-line plumbing shared by the programs: a parser that names the command
+in its errors, number arguments checked with a sentence, clean stop on signals."""
 
 from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
 from typing import Callable
 
@@ -29,3 +30,12 @@ def number(kind: str, *, minimum: float | None = None, exclusive: bool = False,
             raise argparse.ArgumentTypeError(f"{kind} must be {'>' if exclusive else '>='} {minimum:g}, got {text!r}")
         return value
     return convert
+
+
+def stop_on_signals(stop: Callable[[], None]) -> None:
+    """SIGINT (Ctrl-C) and SIGTERM ask the process to stop cleanly instead of raising mid-I/O."""
+    def handler(_signum, _frame) -> None:
+        stop()
+
+    signal.signal(signal.SIGTERM, handler)
+    signal.signal(signal.SIGINT, handler)
