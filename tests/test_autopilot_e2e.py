@@ -82,7 +82,7 @@ BAD_ITEMS = {
     "longitude_out_of_range": (M.MAV_MISSION_TYPE_MISSION,
                                MissionItem(seq=1, frame=M.MAV_FRAME_GLOBAL_INT, command=M.MAV_CMD_NAV_WAYPOINT,
                                            x=472_667_000, y=1_900_000_000), M.MAV_MISSION_INVALID_PARAM6_Y),
-    "nan_acceptance_radius": (M.MAV_MISSION_TYPE_MISSION, item(1, M.MAV_CMD_NAV_WAYPOINT, param2=-3.0),
+    "negative_acceptance_radius": (M.MAV_MISSION_TYPE_MISSION, item(1, M.MAV_CMD_NAV_WAYPOINT, param2=-3.0),
                               M.MAV_MISSION_INVALID_PARAM2),
     "circle_radius_zero": (M.MAV_MISSION_TYPE_FENCE, item(0, M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, param1=0.0),
                            M.MAV_MISSION_INVALID_PARAM1),
@@ -216,3 +216,20 @@ def test_autopilot_cli_refuses_bad_options():
                           (["--sysid", "300"], "--sysid must be 1-255")):
         result = subprocess.run([sys.executable, "-m", "autopilot", *args], capture_output=True, text=True, timeout=60)
         assert result.returncode == 2 and message in result.stderr and "Traceback" not in result.stderr
+
+
+def test_a_float_mission_item_with_nan_coordinates_is_refused_precisely():
+    from autopilot.mission import ItemError, validate_item
+    from sailcommon.gcslink import item_from_message
+    from sailcommon.simlink import new_link
+    link = new_link(system_id=255, component_id=190)
+    message = link.mission_item_encode(1, 1, 1, M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_CMD_NAV_WAYPOINT, 0, 1,
+                                       0, 0, 0, 0, math.nan, 8.6667, 0.0, M.MAV_MISSION_TYPE_MISSION)
+    with pytest.raises(ItemError) as excinfo:
+        validate_item(item_from_message(message), mission_type=M.MAV_MISSION_TYPE_MISSION)
+    assert excinfo.value.result == M.MAV_MISSION_INVALID_PARAM5_X
+    message = link.mission_item_encode(1, 1, 1, M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_CMD_NAV_WAYPOINT, 0, 1,
+                                       0, 0, 0, 0, 47.2, math.inf, 0.0, M.MAV_MISSION_TYPE_MISSION)
+    with pytest.raises(ItemError) as excinfo:
+        validate_item(item_from_message(message), mission_type=M.MAV_MISSION_TYPE_MISSION)
+    assert excinfo.value.result == M.MAV_MISSION_INVALID_PARAM6_Y
