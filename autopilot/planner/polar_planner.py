@@ -1,0 +1,252 @@
+"""The wind-aware planner: boat speed over the horizon follows the polar.
+
+Decision variables are the course to hold over each interval and the
+positions; the boat advances at the polar speed for that course's true wind
+angle (a smooth B-spline of cos(TWA) and the true wind speed, so the solver
+has exact derivatives and no angle wrap). Courses inside the no-go zone
+(`no_go_rad`) are infeasible, so beating upwind — tacks — is what the
+optimisation produces: a tack is a jump of the course across the no-go zone
+between two intervals, penalised like any change of course.
+
+Obstacles: a hard clearance `margin_m` (at the nodes and at the midpoints of
+the segments, which bounds the continuous path) and a soft penalty out to
+`soft_margin_m`. Cost: the distance to the goal integrated over the horizon
+(the sooner the closer, the better) plus a terminal estimate of the time
+still needed (distance over the best velocity made good), course changes,
+and the first course's change from the present heading.
+
+Each plan tries the previous plan shifted in time (warm start) and a few
+tack patterns, and keeps the best feasible answer.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import casadi as ca
+import numpy as np
+
+from autopilot.planner.problem import CircleObstacle, Plan, PlanRequest
+from sailcommon.polar import Polar
+
+__all__ = ["PolarPlannerParams", "PolarPlanner"]
+
+MAX_OBSTACLES = 10
+OBSTACLE_CAPACITIES = (0, 2, 4, MAX_OBSTACLES)
+_FAR = 1e5
+
+
+@dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
+class PolarPlannerParams:
+    horizon_s: float = 60.0
+    """the longest horizon; it shrinks to about 1.3 x the time the goal needs at the best VMG"""
+    min_horizon_s: float = 10.0
+    steps: int = 30
+    no_go_rad: float = math.radians(40.0)
+    margin_m: float = 2.0
+    soft_margin_m: float = 6.0
+    w_distance: float = 1.0
+    w_terminal: float = 1.0
+    w_turn: float = 30.0
+    """per rad^2 of course change between intervals: a tack (~1.5 rad) costs what ~10 s of sailing does"""
+    w_first_turn: float = 20.0
+    w_soft_obstacle: float = 5.0
+    tack_speed_fraction: float = 0.6
+    """below this fraction of the polar speed the boat may not tack in the first `tack_lock_s` (it would stall in irons)"""
+    tack_lock_s: float = 10.0
+    max_iterations: int = 60
+    feasibility_tolerance: float = 1e-4
+    """a solve stopped by the iteration bound is used when its constraints hold to this"""
+
+
+def _polar_function(polar: Polar) -> ca.Function:
+    """speed(cos_twa, tws) as a cubic B-spline over the shipped table."""
+    cos_grid = np.cos(polar.twa_rad)[::-1]                    # ascending: 180 deg .. 0 deg
+    speeds = polar.speed_m_s[::-1, :]                           # rows follow cos_grid
+    tws_grid = np.concatenate([[0.0], polar.tws_m_s])          # calm: no speed
+    table = np.concatenate([np.zeros((speeds.shape[0], 1)), speeds], axis=1)
+    values = table.ravel(order="F")                             # first grid dimension fastest
+    return ca.interpolant("polar", "bspline", [cos_grid.tolist(), tws_grid.tolist()], values.tolist())
+
+
+class PolarPlanner:
+    def __init__(self, polar: Polar, params: PolarPlannerParams | None = None) -> None:
+        self.params = params or PolarPlannerParams()
+        self.polar = polar
+        self._speed_of = _polar_function(polar)
+        self._solvers: dict[int, tuple[ca.Function, np.ndarray, np.ndarray]] = {}
+        self._solver_for(0)
+
+    def _solver_for(self, count: int) -> tuple[int, tuple[ca.Function, np.ndarray, np.ndarray]]:
+        """The solver for up to `capacity` obstacles, built once (unused obstacle slots cost solve time)."""
+        capacity = next(c for c in OBSTACLE_CAPACITIES if c >= count)
+        if capacity not in self._solvers:
+            self._solvers[capacity] = self._build(capacity)
+        return capacity, self._solvers[capacity]
+
+    def _build(self, capacity: int) -> tuple[ca.Function, np.ndarray, np.ndarray]:
+        p = self.params
+        speed_of = self._speed_of
+        n = p.steps
+        dt = ca.SX.sym("dt")                 # the interval: the horizon shrinks as the goal comes within reach
+        course = ca.SX.sym("course", n)
+        xy = ca.SX.sym("xy", 2, n + 1)
+        start = ca.SX.sym("start", 3)        # x, y, heading
+        wind = ca.SX.sym("wind", 2)          # wind_from (rad), tws
+        goal = ca.SX.sym("goal", 2)
+        vmg = ca.SX.sym("vmg")               # best speed made good toward the goal, for the terminal cost
+        tack_lock = ca.SX.sym("tack_lock")   # +1/-1: stay on this side of the wind for the first intervals; 0: free
+        lock_steps = ca.SX.sym("lock_steps")
+        obstacles = ca.SX.sym("obstacles", 3, capacity)
+        constraints, lower, upper = [xy[:, 0] - start[:2]], [0.0, 0.0], [0.0, 0.0]
+        cost = p.w_first_turn * (course[0] - start[2]) ** 2
+        cos_no_go = math.cos(p.no_go_rad)
+        for k in range(n):
+            cos_twa = ca.cos(course[k] - wind[0])
+            speed = speed_of(ca.vertcat(ca.fmin(ca.fmax(cos_twa, -1.0), 1.0), wind[1]))
+            step = dt * speed * ca.vertcat(ca.cos(course[k]), ca.sin(course[k]))
+            constraints.append(xy[:, k + 1] - xy[:, k] - step)
+            lower += [0.0, 0.0]
+            upper += [0.0, 0.0]
+            constraints.append(cos_twa)     # outside the no-go zone
+            lower.append(-ca.inf)
+            upper.append(cos_no_go)
+            locked = ca.if_else(k < lock_steps, tack_lock, 0.0)
+            constraints.append(locked * ca.sin(course[k] - wind[0]))
+            lower.append(0.0)
+            upper.append(ca.inf)
+            distance = ca.sqrt(ca.sumsqr(xy[:, k + 1] - goal) + 1e-6)
+            cost += p.w_distance * dt * distance
+            if k > 0:
+                cost += p.w_turn * (course[k] - course[k - 1]) ** 2
+            midpoint = 0.5 * (xy[:, k] + xy[:, k + 1])
+            for j in range(capacity):
+                for point in (midpoint, xy[:, k + 1]):
+                    d2 = ca.sumsqr(point - obstacles[:2, j])
+                    hard = obstacles[2, j] + p.margin_m
+                    constraints.append(d2 - hard ** 2 * ca.sign(obstacles[2, j]))
+                    lower.append(0.0)
+                    upper.append(ca.inf)
+                    soft = (obstacles[2, j] + p.soft_margin_m) * ca.sign(obstacles[2, j])
+                    cost += p.w_soft_obstacle * ca.fmax(0.0, soft - ca.sqrt(d2 + 1e-6)) ** 2
+        terminal = ca.sqrt(ca.sumsqr(xy[:, n] - goal) + 1e-6)
+        cost += p.w_terminal * terminal / ca.fmax(vmg, 0.05) * p.w_distance * 1.0
+        nlp = {"x": ca.vertcat(course, ca.vec(xy)), "p": ca.vertcat(start, wind, goal, vmg, dt, tack_lock, lock_steps, ca.vec(obstacles)),
+               "f": cost, "g": ca.vertcat(*constraints)}
+        options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                   "ipopt.max_iter": p.max_iterations, "ipopt.tol": 1e-4, "ipopt.acceptable_tol": 1e-2,
+                   "ipopt.acceptable_iter": 5}
+        solver = ca.nlpsol(f"polar_planner_{capacity}", "ipopt", nlp, options)
+        return solver, np.array(lower, dtype=float), np.array(upper, dtype=float)
+
+    # -- guesses ---------------------------------------------------------------------------------
+
+    def _speed(self, course: float, wind_from: float, tws: float) -> float:
+        return float(self._speed_of(ca.vertcat(math.cos(course - wind_from), tws)))
+
+    def _rollout(self, request: PlanRequest, courses: np.ndarray, wind_from: float, tws: float, dt: float) -> np.ndarray:
+        xy = np.zeros((len(courses) + 1, 2))
+        xy[0] = (request.x_m, request.y_m)
+        for k, course in enumerate(courses):
+            xy[k + 1] = xy[k] + dt * self._speed(course, wind_from, tws) * np.array([math.cos(course), math.sin(course)])
+        return xy
+
+    def _guesses(self, request: PlanRequest, wind_from: float, tws: float, dt: float) -> tuple[list[np.ndarray], bool]:
+        """Initial courses, and whether the goal is upwind (beating). Upwind: for each tack, sail it to
+        the layline, then tack onto the other (the classic two-leg beat); the solver moves the tack."""
+        p = self.params
+        n = p.steps
+        goal = np.array(request.goal_xy_m)
+        bearing = math.atan2(goal[1] - request.y_m, goal[0] - request.x_m)
+        twa = math.remainder(bearing - wind_from, 2 * math.pi)
+        unwrap = lambda angle: request.yaw_rad + math.remainder(angle - request.yaw_rad, 2 * math.pi)  # noqa: E731
+        close = p.no_go_rad + math.radians(3.0)
+        if abs(twa) >= close:
+            return [np.full(n, unwrap(bearing))], False
+        guesses = []
+        for first in (1, -1):  # +1: courses counter-clockwise of the wind
+            courses, position, side = [], np.array([request.x_m, request.y_m]), first
+            for _ in range(n):
+                to_goal = goal - position
+                goal_twa = math.remainder(math.atan2(to_goal[1], to_goal[0]) - wind_from, 2 * math.pi)
+                if side == first and goal_twa * first < 0 and abs(goal_twa) >= close:
+                    side = -first  # on the layline: the other tack fetches the goal
+                course = unwrap(wind_from + side * close)
+                courses.append(course)
+                position = position + dt * self._speed(course, wind_from, tws) * np.array([math.cos(course),
+                                                                                           math.sin(course)])
+            guesses.append(np.array(courses))
+        return guesses, True
+
+    # -- solving -------------------------------------------------------------------------------------
+
+    def plan(self, request: PlanRequest, *, t_s: float = 0.0, previous: tuple[float, Plan] | None = None) -> Plan:
+        """The best plan from here; `previous` = (its start time, the plan) warm-starts it, shifted to t_s.
+        A function of its arguments: the solvers it keeps are built once and hold no run state."""
+        p = self.params
+        wind_from = math.atan2(request.wind_xy_m_s[1], request.wind_xy_m_s[0]) + math.pi
+        tws = math.hypot(*request.wind_xy_m_s)
+        bearing = math.atan2(request.goal_xy_m[1] - request.y_m, request.goal_xy_m[0] - request.x_m)
+        vmg = max(self._speed(bearing + d, wind_from, tws) * math.cos(d) for d in np.radians(np.arange(-90, 91, 5))
+                  if abs(math.remainder(bearing + d - wind_from, 2 * math.pi)) >= p.no_go_rad)
+        capacity, (solver, lbg, ubg) = self._solver_for(len(request.obstacles))
+        distance = math.hypot(request.goal_xy_m[0] - request.x_m, request.goal_xy_m[1] - request.y_m)
+        horizon = min(p.horizon_s, max(p.min_horizon_s, 1.3 * distance / max(vmg, 0.05)))
+        dt = horizon / p.steps
+        # Without way on, a tack ends in irons: then hold the present side of the wind for a while.
+        heading_side = 1.0 if math.sin(request.yaw_rad - wind_from) >= 0 else -1.0
+        slow = request.speed_m_s < p.tack_speed_fraction * self._speed(request.yaw_rad, wind_from, tws)
+        lock = heading_side if slow else 0.0
+        parameters = np.concatenate([[request.x_m, request.y_m, request.yaw_rad], [wind_from, tws], request.goal_xy_m,
+                                     [vmg, dt, lock, math.ceil(p.tack_lock_s / dt)],
+                                     _padded(request.obstacles, capacity).T.ravel(order="F")])
+        candidates, beating = self._guesses(request, wind_from, tws, dt)
+        warm = None
+        if previous is not None and previous[1].success:
+            then, old = previous
+            shift = int(round((t_s - then) / (old.t_s[1] - old.t_s[0])))
+            if 0 <= shift < p.steps:
+                shifted = np.concatenate([old.course_rad[shift:], np.full(shift, old.course_rad[-1])])
+                shifted = shifted + (request.yaw_rad + math.remainder(shifted[0] - request.yaw_rad, 2 * math.pi)
+                                     - shifted[0])
+                warm = shifted
+        start = time.perf_counter()
+        best = None
+        # The shifted previous plan first. Off the wind it is enough when it solves; beating, the tack
+        # patterns are tried too, since no local solver moves a course across the no-go zone by itself.
+        for courses in ([warm] if warm is not None else []) + candidates:
+            xy = self._rollout(request, courses, wind_from, tws, dt)
+            x0 = np.concatenate([courses, xy.T.ravel(order="F")])
+            result = solver(x0=x0, p=parameters, lbg=lbg, ubg=ubg)
+            stats = solver.stats()
+            ok = stats["success"] or stats["return_status"] == "Solved_To_Acceptable_Level" or (
+                stats["return_status"] == "Maximum_Iterations_Exceeded"
+                and _violation(np.array(result["g"]).ravel(), lbg, ubg) < p.feasibility_tolerance)
+            value = float(result["f"])
+            if ok and (best is None or value < best[0]):
+                best = (value, np.array(result["x"]).ravel(), stats["return_status"])
+            if ok and courses is warm and not beating:
+                break
+        elapsed = time.perf_counter() - start
+        if best is None:
+            return Plan(t_s=np.arange(p.steps + 1) * dt, xy_m=np.zeros((p.steps + 1, 2)),
+                        course_rad=np.full(p.steps, request.yaw_rad), success=False, status="infeasible",
+                        solve_s=elapsed)
+        solution = best[1]
+        return Plan(t_s=np.arange(p.steps + 1) * dt, xy_m=solution[p.steps:].reshape((2, p.steps + 1), order="F").T,
+                    course_rad=solution[:p.steps].copy(), success=True, status=best[2], solve_s=elapsed)
+
+
+def _violation(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
+    return float(np.max(np.concatenate([[0.0], lower - values, values - upper])))
+
+
+def _padded(obstacles: tuple[CircleObstacle, ...], capacity: int) -> np.ndarray:
+    if len(obstacles) > capacity:
+        raise ValueError(f"at most {capacity} obstacles, got {len(obstacles)}")
+    table = np.tile([_FAR, _FAR, 0.0], (capacity, 1))
+    for i, o in enumerate(obstacles):
+        table[i] = (o.x_m, o.y_m, o.radius_m)
+    return table

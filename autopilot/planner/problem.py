@@ -1,0 +1,63 @@
+"""What a planner is asked and what it answers."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+__all__ = ["CircleObstacle", "PlanRequest", "Plan", "clearance_along"]
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class CircleObstacle:
+    x_m: float
+    y_m: float
+    radius_m: float
+
+
+@dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
+class PlanRequest:
+    x_m: float
+    y_m: float
+    yaw_rad: float
+    """heading, ENU"""
+    surge_m_s: float
+    sway_m_s: float
+    wind_xy_m_s: tuple[float, float]
+    """true wind estimate, blowing toward"""
+    goal_xy_m: tuple[float, float]
+    next_goal_xy_m: tuple[float, float] | None = None
+    obstacles: tuple[CircleObstacle, ...] = ()
+
+    @property
+    def speed_m_s(self) -> float:
+        return math.hypot(self.surge_m_s, self.sway_m_s)
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class Plan:
+    t_s: np.ndarray
+    """times from the start of planning"""
+    xy_m: np.ndarray
+    """(N + 1, 2) positions"""
+    course_rad: np.ndarray
+    """(N,) the heading (course) to hold over each interval"""
+    success: bool
+    status: str
+    solve_s: float
+
+    def course_at(self, elapsed_s: float) -> float:
+        index = int(np.clip(np.searchsorted(self.t_s, elapsed_s, side="right") - 1, 0, len(self.course_rad) - 1))
+        return float(self.course_rad[index])
+
+
+def clearance_along(xy_m: np.ndarray, obstacles: tuple[CircleObstacle, ...], *, samples_per_segment: int = 20) -> float:
+    """The smallest distance from the continuous polyline to any obstacle edge (negative inside)."""
+    if not obstacles:
+        return math.inf
+    fractions = np.linspace(0.0, 1.0, samples_per_segment, endpoint=False)
+    points = (xy_m[:-1, None, :] * (1 - fractions[None, :, None]) + xy_m[1:, None, :] * fractions[None, :, None])
+    points = np.concatenate([points.reshape(-1, 2), xy_m[-1:]])
+    return float(min(np.min(np.hypot(points[:, 0] - o.x_m, points[:, 1] - o.y_m)) - o.radius_m for o in obstacles))
