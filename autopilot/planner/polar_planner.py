@@ -164,7 +164,15 @@ class PolarPlanner:
         unwrap = lambda angle: request.yaw_rad + math.remainder(angle - request.yaw_rad, 2 * math.pi)  # noqa: E731
         close = p.no_go_rad + math.radians(3.0)
         if abs(twa) >= close:
-            return [np.full(n, unwrap(bearing))], False
+            guesses = [np.full(n, unwrap(bearing))]
+            if request.obstacles:  # the straight line may cross one: detours either side as well
+                for offset in np.radians([30.0, -30.0, 60.0, -60.0]):
+                    course = bearing + offset
+                    if abs(math.remainder(course - wind_from, 2 * math.pi)) >= close:
+                        half = n // 2
+                        guesses.append(np.concatenate([np.full(half, unwrap(course)),
+                                                       np.full(n - half, unwrap(bearing - offset / 2))]))
+            return guesses, False
         guesses = []
         for first in (1, -1):  # +1: courses counter-clockwise of the wind
             courses, position, side = [], np.array([request.x_m, request.y_m]), first
