@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Sequence
 
 from autopilot.params import ParameterTable
+from autopilot.polar import PolarError, polar_from
 from autopilot.process import Autopilot, AutopilotConfig
 from sailcommon.boat import ParamsError, load_boat_params, reference_boat_params
 from sailcommon.cliutil import Parser, stop_on_signals
@@ -47,6 +48,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--state-file", type=Path, help="where missions, fences and parameters persist (default "
                         "$XDG_STATE_HOME/sailsitl/autopilot-sysid<ID>.json)")
     parser.add_argument("--boat", type=Path, help="boat parameter file (default: the reference boat)")
+    parser.add_argument("--polar", type=Path, help="the boat's polar, a .pol table in knots (OpenCPN/qtVlm layout; "
+                        "default: the reference boat's)")
+    parser.add_argument("--lockstep", action="store_true",
+                        help="the simulator runs in lockstep: plan inside the frame, so runs are deterministic "
+                        "(in real time the planner runs beside the control loop)")
     return parser
 
 
@@ -58,11 +64,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     config = AutopilotConfig(sim_address=args.udp, gcs_bind=args.gcs_bind,
                              gcs_targets=tuple(args.gcs) if args.gcs else (("127.0.0.1", GCS_PORT),),
-                             system_id=args.sysid, state_file=args.state_file or _default_state_file(args.sysid))
+                             system_id=args.sysid, state_file=args.state_file or _default_state_file(args.sysid),
+                             synchronous_planning=args.lockstep)
     try:
         boat = load_boat_params(args.boat) if args.boat else reference_boat_params()
-        vehicle = Autopilot(config, boat=boat, params=ParameterTable())
-    except (ParamsError, ValueError) as err:
+        vehicle = Autopilot(config, boat=boat, polar=polar_from(args.polar), params=ParameterTable())
+    except (ParamsError, PolarError, ValueError) as err:
         print(f"autopilot: {err}", file=sys.stderr)
         return 2
     except OSError as err:

@@ -29,12 +29,13 @@ from autopilot.control.sail_law import sail_reference_rad
 from autopilot.estimation import Estimate, update_attitude, update_gps, update_wind
 from autopilot.guidance import GuidanceState, guide
 from autopilot.mission import POSITIONLESS_COMMANDS, Fence, LocalFence, MissionItem
-from autopilot.params import FenceAction, GcsLossAction, ParameterTable
+from autopilot.params import FenceAction, GcsLossAction, ParameterTable, Planner
+from autopilot.planner.problem import CircleObstacle, Plan, PlanRequest
 from sailcommon.boat import BoatParams
 from sailcommon.simlink import ApparentWind, Attitude, GpsFix, mavlink
 
 __all__ = ["Mode", "SensorFrame", "VehicleState", "StepOutput", "Event", "step", "request_arm", "request_mode",
-           "set_mission", "set_fence", "set_current", "set_guided_target"]
+           "set_mission", "set_fence", "set_current", "set_guided_target", "set_plan", "previous_plan", "fence_obstacles"]
 
 M = mavlink
 
@@ -90,6 +91,11 @@ class VehicleState:
     gcs_lost: bool = False
     course_ref_rad: float | None = None
     target_xy: tuple[float, float] | None = None
+    plan: Plan | None = None
+    plan_t_s: float = 0.0
+    plan_target_xy: tuple[float, float] | None = None
+    plan_requested_s: float | None = None
+    planner_fallback: bool = False
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -101,6 +107,8 @@ class StepOutput:
     distance_m: float = 0.0
     bearing_rad: float = 0.0
     cross_track_m: float = 0.0
+    plan_request: PlanRequest | None = None
+    """set when the planner should produce a new plan now (give it to set_plan)"""
 
 
 # -- requests from the ground station ---------------------------------------------
@@ -252,10 +260,30 @@ def step(state: VehicleState, frame: SensorFrame, *, params: ParameterTable, gai
     guidance_out, guidance_state = guide(state.guidance, position_xy_m=estimate.position_xy_m, start_xy_m=start,
                                          target_xy_m=target, wind_toward_rad=wind_toward, heading_rad=estimate.yaw_rad,
                                          t_s=t, params=vehicle)
+    course = guidance_out.course_rad
+    plan_request = None
+    if int(vehicle.nav_planner) != Planner.BASELINE and estimate.true_wind_xy_m_s is not None:
+        same_target = state.plan_target_xy is not None and math.dist(state.plan_target_xy, target) < 0.5
+        due = (state.plan_requested_s is None or not same_target
+               or t - state.plan_requested_s >= vehicle.nav_replan_s - 1e-9)
+        if due:
+            surge, sway = estimate.body_velocity_m_s
+            plan_request = PlanRequest(x_m=estimate.position_xy_m[0], y_m=estimate.position_xy_m[1],
+                                       yaw_rad=estimate.yaw_rad, surge_m_s=surge, sway_m_s=sway,
+                                       wind_xy_m_s=estimate.true_wind_xy_m_s, goal_xy_m=target,
+                                       obstacles=fence_obstacles(state))
+            state = dataclasses.replace(state, plan_requested_s=t)
+        plan = state.plan
+        if plan is not None and same_target and t - state.plan_t_s <= plan.t_s[-1]:
+            course = plan.course_at(t - state.plan_t_s)
+            previous = state.course_ref_rad
+            # A plan's tack is a course jump across the no-go zone.
+            tacked = previous is not None and abs(math.remainder(course - previous, 2 * math.pi)) > vehicle.nav_no_go_rad
+            guidance_out = dataclasses.replace(guidance_out, tacked=tacked)
     if guidance_out.tacked:
         events.append(Event(M.MAV_SEVERITY_INFO, "Tack"))
 
-    command = update_heading(state.controller, heading_ref_rad=guidance_out.course_rad, heading_rad=estimate.yaw_rad,
+    command = update_heading(state.controller, heading_ref_rad=course, heading_rad=estimate.yaw_rad,
                              yaw_rate_rad_s=estimate.yaw_rate_rad_s, speed_m_s=estimate.speed_m_s,
                              roll_rad=estimate.roll_rad, drift_rad=estimate.drift_rad, dt_s=dt, gains=gains,
                              params=control)
@@ -268,10 +296,48 @@ def step(state: VehicleState, frame: SensorFrame, *, params: ParameterTable, gai
             sail = trim
         next_sail = t + control.sail_period_s
     state = dataclasses.replace(state, controller=command.state, guidance=guidance_state, sail_ref_rad=sail,
-                                next_sail_update_s=next_sail, course_ref_rad=guidance_out.course_rad, target_xy=target)
+                                next_sail_update_s=next_sail, course_ref_rad=course, target_xy=target)
     return state, StepOutput(rudder_rad=command.rudder_ref_rad, sail_rad=sail, events=tuple(events),
                              reached_seq=tuple(reached), distance_m=guidance_out.distance_m,
-                             bearing_rad=guidance_out.bearing_rad, cross_track_m=guidance_out.cross_track_m)
+                             bearing_rad=guidance_out.bearing_rad, cross_track_m=guidance_out.cross_track_m,
+                             plan_request=plan_request)
+
+
+def set_plan(state: VehicleState, plan: Plan, *, t_s: float, target_xy: tuple[float, float]) -> tuple[VehicleState, tuple[Event, ...]]:
+    """Take a planner's answer to the request made at t_s. A failed plan keeps the previous one (while it
+    lasts); without any, the baseline guidance flies, and the switch is reported once each way."""
+    if plan.success:
+        events = (Event(M.MAV_SEVERITY_INFO, "Planner: plan found, following it"),) if state.planner_fallback else ()
+        return dataclasses.replace(state, plan=plan, plan_t_s=t_s, plan_target_xy=target_xy,
+                                   planner_fallback=False), events
+    if state.planner_fallback:
+        return state, ()
+    return (dataclasses.replace(state, planner_fallback=True),
+            (Event(M.MAV_SEVERITY_WARNING, f"Planner: no feasible plan ({plan.status}); keeping the last plan, "
+                                           "then baseline guidance"),))
+
+
+def previous_plan(state: VehicleState, goal_xy: tuple[float, float]) -> tuple[float, Plan] | None:
+    """The plan to warm-start from: only one made for the same goal (another goal's plan is a trap)."""
+    if state.plan is None or state.plan_target_xy is None or math.dist(state.plan_target_xy, goal_xy) >= 0.5:
+        return None
+    return state.plan_t_s, state.plan
+
+
+def fence_obstacles(state: VehicleState) -> tuple[CircleObstacle, ...]:
+    """Exclusion zones as planner obstacles: circles as they are, polygons by their circumscribed circle
+    (conservative). Inclusion zones are not planner constraints yet."""
+    local = state.fence_local
+    if local is None:
+        return ()
+    obstacles = [CircleObstacle(x, y, r) for x, y, r, inclusion in local.circles if not inclusion]
+    for vertices, inclusion in local.polygons:
+        if inclusion:
+            continue
+        cx = sum(v[0] for v in vertices) / len(vertices)
+        cy = sum(v[1] for v in vertices) / len(vertices)
+        obstacles.append(CircleObstacle(cx, cy, max(math.hypot(v[0] - cx, v[1] - cy) for v in vertices)))
+    return tuple(obstacles[:10])
 
 
 def _local(state: VehicleState, lat_deg: float, lon_deg: float) -> tuple[float, float]:

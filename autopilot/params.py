@@ -12,13 +12,19 @@ from typing import Any
 from autopilot.control.params import ControlParams
 from sailcommon.params import ParamsError, ParamSpec, load_toml, param, specs, validate
 
-__all__ = ["VehicleParams", "ParameterTable", "FenceAction", "GcsLossAction", "load_vehicle_params"]
+__all__ = ["VehicleParams", "ParameterTable", "FenceAction", "GcsLossAction", "Planner", "load_vehicle_params"]
 
 
 class FenceAction:
     REPORT = 0
     RTL = 1
     HOLD = 2
+
+
+class Planner:
+    BASELINE = 0
+    PAPER = 1
+    POLAR = 2
 
 
 class GcsLossAction:
@@ -44,6 +50,9 @@ class VehicleParams:
                                  ge=0, le=2, integer=True)
     fence_action: float = param(FenceAction.RTL, unit="enum", doc="on a fence breach: 0 report, 1 RTL, 2 HOLD",
                                 ge=0, le=2, integer=True)
+    nav_planner: float = param(2, unit="enum", doc="guidance: 0 baseline (line of sight with tacking), 1 the seed "
+                               "paper's planner, 2 the polar planner", ge=0, le=2, integer=True)
+    nav_replan_s: float = param(5.0, unit="s", doc="planner: time between re-plans (sensor time)", gt=0, le=120)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -78,6 +87,8 @@ _NAMES: dict[str, tuple[str, str]] = {
     "FS_GCS_TOUT_S": ("vehicle", "fs_gcs_timeout_s"),
     "FS_GCS_ACTION": ("vehicle", "fs_gcs_action"),
     "FENCE_ACTION": ("vehicle", "fence_action"),
+    "NAV_PLANNER": ("vehicle", "nav_planner"),
+    "NAV_REPLAN_S": ("vehicle", "nav_replan_s"),
 }
 
 

@@ -9,6 +9,7 @@ time and in lockstep.
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import logging
 import math
@@ -23,7 +24,10 @@ from autopilot.control.heading import design_heading_gains
 from autopilot.core import Mode, SensorFrame, StepOutput, VehicleState
 from autopilot.mission import ItemError, StoredPlans, fence_from_items, validate_mission
 from autopilot.mission_protocol import MissionProtocol, Outgoing
-from autopilot.params import ParameterTable
+from autopilot.params import ParameterTable, Planner
+from autopilot.planner.paper import PaperPlanner
+from autopilot.planner.polar_planner import PolarPlanner
+from autopilot.polar import Polar
 from sailcommon.boat import BoatParams
 from sailcommon.gcslink import MissionItem, item_from_message, param_id_text
 from sailcommon.params import ParamsError
@@ -60,11 +64,13 @@ class AutopilotConfig:
     system_id: int = 1
     state_file: Path = Path("autopilot-state.json")
     status_interval_s: float = 10.0
+    synchronous_planning: bool = False
+    """plan inside the frame (deterministic; for a lockstep simulator, which waits) instead of beside it"""
 
 
 class Autopilot:
-    def __init__(self, config: AutopilotConfig, *, boat: BoatParams, params: ParameterTable | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(self, config: AutopilotConfig, *, boat: BoatParams, polar: Polar,
+                 params: ParameterTable | None = None, clock: Callable[[], float] = time.monotonic) -> None:
         self.config = config
         self.boat = boat
         self.clock = clock
@@ -91,7 +97,11 @@ class Autopilot:
         self._next_send = {name: 0.0 for name in self._intervals}
         self._next_sim_hello = 0.0
         self._next_status = 0.0
-        self.counters = {"frames": 0, "bad_frames": 0, "gcs_messages": 0, "malformed": 0}
+        self.counters = {"frames": 0, "bad_frames": 0, "gcs_messages": 0, "malformed": 0, "plans": 0}
+        self._polar = polar
+        self._planners: dict[int, object] = {}
+        self._planning = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner")
+        self._plan_in_flight: tuple[concurrent.futures.Future, float, tuple[float, float]] | None = None
 
         self.sim_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sim_sock.bind(("127.0.0.1" if config.sim_address[0] in ("127.0.0.1", "localhost") else "", 0))
@@ -149,8 +159,51 @@ class Autopilot:
         self._stop = True
 
     def close(self) -> None:
+        self._planning.shutdown(wait=False, cancel_futures=True)
         self.sim_sock.close()
         self.gcs_sock.close()
+
+    # -- planning -----------------------------------------------------------------------------------
+
+    def _planner(self):
+        kind = int(self.params.vehicle.nav_planner)
+        if kind == Planner.BASELINE:
+            return None
+        if kind not in self._planners:  # built on first use: a second or two of CasADi set-up
+            self._planners[kind] = PaperPlanner() if kind == Planner.PAPER else PolarPlanner(self._polar)
+        return self._planners[kind]
+
+    def _plan(self, request, t_s: float) -> None:
+        """Plan inside the frame (synchronous) or hand the request to the planner thread; the control loop
+        never waits for it in real time, and flies the previous plan (or the baseline) meanwhile."""
+        planner = self._planner()
+        if planner is None:
+            return
+        previous = core.previous_plan(self.state, request.goal_xy_m)
+        if self.config.synchronous_planning:
+            self._take_plan(planner.plan(request, t_s=t_s, previous=previous), t_s, request.goal_xy_m)
+            return
+        if self._plan_in_flight is None:
+            future = self._planning.submit(planner.plan, request, t_s=t_s, previous=previous)
+            self._plan_in_flight = (future, t_s, request.goal_xy_m)
+
+    def _collect_plan(self) -> None:
+        if self._plan_in_flight is None or not self._plan_in_flight[0].done():
+            return
+        future, t_s, goal = self._plan_in_flight
+        self._plan_in_flight = None
+        try:
+            plan = future.result()
+        except Exception as err:  # a solver crash must not take the vehicle down
+            log.warning("planner failed: %s", err)
+            return
+        self._take_plan(plan, t_s, goal)
+
+    def _take_plan(self, plan, t_s: float, goal) -> None:
+        self.counters["plans"] += 1
+        self.state, events = core.set_plan(self.state, plan, t_s=t_s, target_xy=goal)
+        for event in events:
+            self._statustext(event.severity, event.text)
 
     def run(self) -> None:
         while not self._stop:
@@ -220,6 +273,8 @@ class Autopilot:
         self.state, output = core.step(self.state, frame, params=self.params, gains=self.gains, boat=self.boat,
                                        gcs_lost=gcs_lost)
         self.last_output = output
+        if output.plan_request is not None:
+            self._plan(output.plan_request, frame.time_s)
         self._answer(attitude.time_usec, output)
         for event in output.events:
             self._statustext(event.severity, event.text)
@@ -429,6 +484,7 @@ class Autopilot:
     # -- timers ---------------------------------------------------------------------------------
 
     def _periodic(self) -> None:
+        self._collect_plan()
         now = self.clock()
         for name, interval in self._intervals.items():
             if now >= self._next_send[name]:

@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
                              "--status-interval", "3600"], r"udp:127\.0\.0\.1:(\d+)")
     autopilot = None
     try:
-        autopilot, _ = _start([sys.executable, "-m", "autopilot", "--udp", f"127.0.0.1:{sim_port}",
+        autopilot, _ = _start([sys.executable, "-m", "autopilot", "--udp", f"127.0.0.1:{sim_port}", "--lockstep",
                                "--gcs", f"127.0.0.1:{gcs.address[1]}", "--state-file", str(state)],
                               r"gcs link on udp:127\.0\.0\.1:(\d+)")
         gcs.connect(timeout_s=30)

@@ -16,9 +16,14 @@ from autopilot.core import (
     request_arm,
     request_mode,
     set_mission,
+    previous_plan,
+    set_plan,
     step,
 )
 from autopilot.mission import MissionItem
+from autopilot.planner.paper import PaperPlanner
+from autopilot.planner.polar_planner import PolarPlanner
+from autopilot.polar import reference_polar
 from autopilot.params import ParameterTable
 from sailcommon.frames import LocalFrame, yaw_enu_from_ned
 from sailcommon.simlink import mavlink
@@ -54,6 +59,7 @@ def sail_mission(model: BoatModel, *, points, wind_speed_m_s=5.0, wind_toward_de
                  wave: Wave = Wave()) -> Run:
     params = params or ParameterTable()
     gains = design_heading_gains(model.params, params.control)
+    planner = _planner(int(params.vehicle.nav_planner))
     wind = WindParams(speed_m_s=wind_speed_m_s, toward_rad=math.radians(wind_toward_deg))
     sensors = SensorParams().scaled(noise)
     rng = np.random.default_rng(seed)
@@ -71,6 +77,11 @@ def sail_mission(model: BoatModel, *, points, wind_speed_m_s=5.0, wind_toward_de
         readings = sense(world, wind=wind, sensors=sensors, frame=HOME, normals=normals)
         frame = SensorFrame(attitude=readings.attitude, gps=readings.gps, wind=readings.wind)
         vehicle, out = step(vehicle, frame, params=params, gains=gains, boat=model.params)
+        if out.plan_request is not None and planner is not None:
+            previous = previous_plan(vehicle, out.plan_request.goal_xy_m)
+            plan = planner.plan(out.plan_request, t_s=world.time_s, previous=previous)
+            vehicle, plan_events = set_plan(vehicle, plan, t_s=world.time_s, target_xy=out.plan_request.goal_xy_m)
+            events.extend((world.time_s, e.text) for e in plan_events)
         if not armed and world.time_s >= 1.0:
             vehicle, _, _ = request_mode(vehicle, Mode.AUTO, params)
             vehicle, result, text = request_arm(vehicle, arm=True, force=False, params=params)
@@ -86,3 +97,15 @@ def sail_mission(model: BoatModel, *, points, wind_speed_m_s=5.0, wind_toward_de
                         rudder_rad=max(-model.params.rudder_max_angle_rad, min(model.params.rudder_max_angle_rad, rudder)),
                         sail_rad=max(0.0, min(model.params.sail_max_angle_rad, sail)), normals=normals)
     return Run(reached=reached, events=events, track=np.array(track), vehicle=vehicle, time_s=world.time_s)
+
+
+_PLANNERS: dict[int, object] = {}
+
+
+def _planner(kind: int):
+    """Planners are built once per test session (their solvers take a moment)."""
+    if kind == 0:
+        return None
+    if kind not in _PLANNERS:
+        _PLANNERS[kind] = PaperPlanner() if kind == 1 else PolarPlanner(reference_polar())
+    return _PLANNERS[kind]

@@ -184,7 +184,7 @@ def test_a_dead_upwind_waypoint_is_reached_by_tacking(model):
     run = sail_mission(model, points=[(40.0, 40.0)], wind_toward_deg=-135.0, duration_s=600.0)
     assert [seq for _, seq in run.reached] == [1]
     assert sum(1 for _, text in run.events if text == "Tack") >= 1
-    assert np.hypot(*(run.track[-1] - (40.0, 40.0))) < 5.0 + 1.0   # acceptance radius (+ GPS error)
+    assert np.hypot(*(run.track[-1] - (40.0, 40.0))) < 5.0 + 3.0   # acceptance radius + GPS error (1 m sigma per axis)
 
 
 def test_in_process_runs_are_deterministic(model):

@@ -235,8 +235,8 @@ class PolarPlanner:
             value = float(result["f"])
             if ok and (best is None or value < best[0]):
                 best = (value, np.array(result["x"]).ravel(), stats["return_status"])
-            if ok and courses is warm and not beating:
-                break
+            if ok and courses is warm and not beating and len(candidates) == 1 and _same_side(courses, candidates[0], wind_from):
+                break  # the warm plan and the direct course are on the same side of the wind: no other basin
         elapsed = time.perf_counter() - start
         if best is None:
             return Plan(t_s=np.arange(p.steps + 1) * dt, xy_m=np.zeros((p.steps + 1, 2)),
@@ -245,6 +245,11 @@ class PolarPlanner:
         solution = best[1]
         return Plan(t_s=np.arange(p.steps + 1) * dt, xy_m=solution[p.steps:].reshape((2, p.steps + 1), order="F").T,
                     course_rad=solution[:p.steps].copy(), success=True, status=best[2], solve_s=elapsed)
+
+
+def _same_side(a: np.ndarray, b: np.ndarray, wind_from: float) -> bool:
+    """Both first courses on the same side of the wind: the solver can move one into the other."""
+    return math.sin(a[0] - wind_from) * math.sin(b[0] - wind_from) > 0
 
 
 def _violation(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
