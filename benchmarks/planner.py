@@ -16,7 +16,6 @@ import argparse
 import math
 import platform
 import sys
-import time
 
 import numpy as np
 
