@@ -233,3 +233,19 @@ def test_a_float_mission_item_with_nan_coordinates_is_refused_precisely():
     with pytest.raises(ItemError) as excinfo:
         validate_item(item_from_message(message), mission_type=M.MAV_MISSION_TYPE_MISSION)
     assert excinfo.value.result == M.MAV_MISSION_INVALID_PARAM6_Y
+
+
+def test_real_time_with_the_planner_beside_the_control_loop(tmp_path, ground_station):
+    """sitl in real time (20x) and the autopilot planning in its worker thread: the upwind waypoint is reached."""
+    with running_sitl("--wind", "5@-135", "--speedup", "20", "--seed", "5", truth=False) as sitl, \
+            running_autopilot(sim_port=sitl.port, gcs_port=ground_station.address[1],
+                              state_file=tmp_path / "state.json") as autopilot:
+        ground_station.connect(timeout_s=30)
+        assert ground_station.upload_mission([waypoint(0, 0, 0), waypoint(1, 40.0, 40.0)]) == M.MAV_MISSION_ACCEPTED
+        assert ground_station.set_mode("AUTO") == M.MAV_RESULT_ACCEPTED
+        deadline = time.monotonic() + 30
+        while ground_station.arm() != M.MAV_RESULT_ACCEPTED:
+            assert time.monotonic() < deadline, ground_station.statustexts
+            time.sleep(0.5)
+        ground_station.wait_until_reached(1, timeout_s=60)
+        assert autopilot.process.poll() is None
