@@ -291,7 +291,7 @@ class Autopilot:
             time_usec=time_usec,
             rudder_norm=rudder_norm_from_angle(rudder, rudder_max_angle_rad=self.boat.rudder_max_angle_rad),
             sail_norm=sail_norm_from_angle(sail, sail_max_angle_rad=self.boat.sail_max_angle_rad),
-            lockstep=True, armed=self.state.armed,
+            lockstep=self.config.synchronous_planning, armed=self.state.armed,
         )
         self._send_sim(encode_actuators(self.link, command))
 

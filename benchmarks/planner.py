@@ -23,10 +23,11 @@ from autopilot.planner.paper import PaperPlanner, solve_as_the_paper_did
 from autopilot.planner.polar_planner import PolarPlanner
 from autopilot.planner.problem import CircleObstacle, PlanRequest
 from autopilot.polar import reference_polar
+from sailcommon.frames import wind_vector_toward_enu
 
 
 def wind_toward(deg: float, speed: float = 5.0) -> tuple[float, float]:
-    return speed * math.cos(math.radians(deg)), speed * math.sin(math.radians(deg))
+    return wind_vector_toward_enu(speed, math.radians(deg))
 
 
 PAPER = [

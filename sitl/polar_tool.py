@@ -27,6 +27,7 @@ import numpy as np
 
 from autopilot.control.params import ControlParams
 from autopilot.control.sail_law import sail_reference_rad
+from sailcommon.frames import wind_vector_toward_enu
 from sailcommon.polar import Polar
 from sitl.closed_loop import ClosedLoop, start_state
 from sitl.dynamics import FLOAT_OPS, apparent_wind
@@ -77,8 +78,7 @@ class PolarPoint:
 
 def wind_for(*, twa_rad: float, tws_m_s: float, heading_rad: float = 0.0) -> tuple[float, float]:
     """True wind vector (blowing toward) that comes from twa_rad off the port bow of a boat heading heading_rad."""
-    toward = heading_rad + twa_rad + math.pi
-    return tws_m_s * math.cos(toward), tws_m_s * math.sin(toward)
+    return wind_vector_toward_enu(tws_m_s, heading_rad + twa_rad + math.pi)
 
 
 def measure_point(

@@ -13,18 +13,18 @@ from autopilot.core import (
     Mode,
     SensorFrame,
     VehicleState,
+    previous_plan,
     request_arm,
     request_mode,
     set_mission,
-    previous_plan,
     set_plan,
     step,
 )
 from autopilot.mission import MissionItem
+from autopilot.params import ParameterTable
 from autopilot.planner.paper import PaperPlanner
 from autopilot.planner.polar_planner import PolarPlanner
 from autopilot.polar import reference_polar
-from autopilot.params import ParameterTable
 from sailcommon.frames import LocalFrame, yaw_enu_from_ned
 from sailcommon.simlink import mavlink
 from sitl.environment import WindParams

@@ -10,12 +10,13 @@ import time
 import numpy as np
 
 from autopilot.planner.problem import CircleObstacle, PlanRequest, clearance_along
+from sailcommon.frames import wind_vector_toward_enu
 from sitl.closed_loop import ClosedLoop, start_state
 from sitl.model import BoatModel, Wave
 
 
 def wind_toward(deg: float, speed: float = 5.0) -> tuple[float, float]:
-    return speed * math.cos(math.radians(deg)), speed * math.sin(math.radians(deg))
+    return wind_vector_toward_enu(speed, math.radians(deg))
 
 
 EXPERIMENTS = {

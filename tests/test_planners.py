@@ -5,12 +5,12 @@ import math
 
 import numpy as np
 import pytest
+from planner_loop import EXPERIMENTS, run_experiment, wind_toward
 
 from autopilot.planner.paper import PaperPlanner, solve_as_the_paper_did
 from autopilot.planner.polar_planner import PolarPlanner, _polar_function
 from autopilot.planner.problem import CircleObstacle, PlanRequest, clearance_along
 from autopilot.polar import reference_polar
-from planner_loop import EXPERIMENTS, run_experiment, wind_toward
 
 POLAR = reference_polar()
 

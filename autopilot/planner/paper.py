@@ -21,12 +21,16 @@ import time
 import casadi as ca
 import numpy as np
 
-from autopilot.planner.problem import CircleObstacle, Plan, PlanRequest
+from autopilot.planner.problem import (
+    Plan,
+    PlanRequest,
+    constraint_violation,
+    padded_obstacles,
+)
 
 __all__ = ["PaperPlannerParams", "PaperPlanner", "solve_as_the_paper_did"]
 
 MAX_OBSTACLES = 10
-_FAR = 1e5  # padding obstacles live here, with radius 0
 
 
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
@@ -45,15 +49,6 @@ class PaperPlannerParams:
 
 def _dynamics(q, u, surge, sway):
     return ca.vertcat(surge * ca.cos(q[2]) - sway * ca.sin(q[2]), surge * ca.sin(q[2]) + sway * ca.cos(q[2]), u)
-
-
-def _padded(obstacles: tuple[CircleObstacle, ...]) -> np.ndarray:
-    if len(obstacles) > MAX_OBSTACLES:
-        raise ValueError(f"at most {MAX_OBSTACLES} obstacles, got {len(obstacles)}")
-    table = np.tile([_FAR, _FAR, 0.0], (MAX_OBSTACLES, 1))
-    for i, o in enumerate(obstacles):
-        table[i] = (o.x_m, o.y_m, o.radius_m)
-    return table
 
 
 def _interpolated_guess(request: PlanRequest, steps: int) -> tuple[np.ndarray, np.ndarray]:
@@ -103,7 +98,7 @@ class PaperPlanner:
         x0 = np.concatenate([guess_q.ravel(order="F"), guess_u])
         parameters = np.concatenate([[request.x_m, request.y_m, request.yaw_rad],
                                      [request.surge_m_s, request.sway_m_s], request.goal_xy_m,
-                                     _padded(request.obstacles).T.ravel(order="F")])
+                                     padded_obstacles(request.obstacles, MAX_OBSTACLES).T.ravel(order="F")])
         start = time.perf_counter()
         result = self._solver(x0=x0, p=parameters, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
         elapsed = time.perf_counter() - start
@@ -112,14 +107,10 @@ class PaperPlanner:
         q = solution[:3 * (p.steps + 1)].reshape((3, p.steps + 1), order="F")
         # The paper flies whatever IPOPT returns; a plan is usable when it is finite and its constraints
         # nearly hold, even if the iteration bound stopped the solver.
-        usable = bool(stats["success"]) or (np.all(np.isfinite(solution)) and _violation(
+        usable = bool(stats["success"]) or (np.all(np.isfinite(solution)) and constraint_violation(
             np.array(result["g"]).ravel(), self._lbg, self._ubg) < 1e-3)
         return Plan(t_s=np.arange(p.steps + 1) * p.dt_s, xy_m=q[:2].T.copy(), course_rad=q[2, :-1].copy(),
                     success=usable, status=str(stats["return_status"]), solve_s=elapsed)
-
-
-def _violation(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
-    return float(np.max(np.concatenate([[0.0], lower - values, values - upper])))
 
 
 def solve_as_the_paper_did(request: PlanRequest, params: PaperPlannerParams | None = None) -> Plan:

@@ -28,14 +28,18 @@ import time
 import casadi as ca
 import numpy as np
 
-from autopilot.planner.problem import CircleObstacle, Plan, PlanRequest
+from autopilot.planner.problem import (
+    Plan,
+    PlanRequest,
+    constraint_violation,
+    padded_obstacles,
+)
 from sailcommon.polar import Polar
 
 __all__ = ["PolarPlannerParams", "PolarPlanner"]
 
 MAX_OBSTACLES = 10
 OBSTACLE_CAPACITIES = (0, 2, 4, MAX_OBSTACLES)
-_FAR = 1e5
 
 
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
@@ -209,7 +213,7 @@ class PolarPlanner:
         lock = heading_side if slow else 0.0
         parameters = np.concatenate([[request.x_m, request.y_m, request.yaw_rad], [wind_from, tws], request.goal_xy_m,
                                      [vmg, dt, lock, math.ceil(p.tack_lock_s / dt)],
-                                     _padded(request.obstacles, capacity).T.ravel(order="F")])
+                                     padded_obstacles(request.obstacles, capacity).T.ravel(order="F")])
         candidates, beating = self._guesses(request, wind_from, tws, dt)
         warm = None
         if previous is not None and previous[1].success:
@@ -231,7 +235,7 @@ class PolarPlanner:
             stats = solver.stats()
             ok = stats["success"] or stats["return_status"] == "Solved_To_Acceptable_Level" or (
                 stats["return_status"] == "Maximum_Iterations_Exceeded"
-                and _violation(np.array(result["g"]).ravel(), lbg, ubg) < p.feasibility_tolerance)
+                and constraint_violation(np.array(result["g"]).ravel(), lbg, ubg) < p.feasibility_tolerance)
             value = float(result["f"])
             if ok and (best is None or value < best[0]):
                 best = (value, np.array(result["x"]).ravel(), stats["return_status"])
@@ -252,14 +256,3 @@ def _same_side(a: np.ndarray, b: np.ndarray, wind_from: float) -> bool:
     return math.sin(a[0] - wind_from) * math.sin(b[0] - wind_from) > 0
 
 
-def _violation(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
-    return float(np.max(np.concatenate([[0.0], lower - values, values - upper])))
-
-
-def _padded(obstacles: tuple[CircleObstacle, ...], capacity: int) -> np.ndarray:
-    if len(obstacles) > capacity:
-        raise ValueError(f"at most {capacity} obstacles, got {len(obstacles)}")
-    table = np.tile([_FAR, _FAR, 0.0], (capacity, 1))
-    for i, o in enumerate(obstacles):
-        table[i] = (o.x_m, o.y_m, o.radius_m)
-    return table

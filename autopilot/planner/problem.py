@@ -7,7 +7,9 @@ import math
 
 import numpy as np
 
-__all__ = ["CircleObstacle", "PlanRequest", "Plan", "clearance_along"]
+__all__ = ["CircleObstacle", "PlanRequest", "Plan", "clearance_along", "padded_obstacles", "constraint_violation"]
+
+_FAR_M = 1e5  # unused obstacle slots live here, with radius 0
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -61,3 +63,18 @@ def clearance_along(xy_m: np.ndarray, obstacles: tuple[CircleObstacle, ...], *, 
     points = (xy_m[:-1, None, :] * (1 - fractions[None, :, None]) + xy_m[1:, None, :] * fractions[None, :, None])
     points = np.concatenate([points.reshape(-1, 2), xy_m[-1:]])
     return float(min(np.min(np.hypot(points[:, 0] - o.x_m, points[:, 1] - o.y_m)) - o.radius_m for o in obstacles))
+
+
+def padded_obstacles(obstacles: tuple[CircleObstacle, ...], capacity: int) -> np.ndarray:
+    """(capacity, 3) rows of (x, y, radius) for a solver built for `capacity` obstacles; spare rows harmless."""
+    if len(obstacles) > capacity:
+        raise ValueError(f"at most {capacity} obstacles, got {len(obstacles)}")
+    table = np.tile([_FAR_M, _FAR_M, 0.0], (capacity, 1))
+    for i, o in enumerate(obstacles):
+        table[i] = (o.x_m, o.y_m, o.radius_m)
+    return table
+
+
+def constraint_violation(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
+    """The largest amount by which any constraint is outside its bounds (0 when all hold)."""
+    return float(np.max(np.concatenate([[0.0], lower - values, values - upper])))
