@@ -40,6 +40,7 @@ __all__ = ["PolarPlannerParams", "PolarPlanner"]
 
 MAX_OBSTACLES = 10
 OBSTACLE_CAPACITIES = (0, 2, 4, MAX_OBSTACLES)
+POLAR_SPEED_CEILING_FACTOR = 1.2  # the boat may beat its polar a little (gusts, surfing)
 
 
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
@@ -203,17 +204,21 @@ class PolarPlanner:
         bearing = math.atan2(request.goal_xy_m[1] - request.y_m, request.goal_xy_m[0] - request.x_m)
         vmg = max(self._speed(bearing + d, wind_from, tws) * math.cos(d) for d in np.radians(np.arange(-90, 91, 5))
                   if abs(math.remainder(bearing + d - wind_from, 2 * math.pi)) >= p.no_go_rad)
-        capacity, (solver, lbg, ubg) = self._solver_for(len(request.obstacles))
         distance = math.hypot(request.goal_xy_m[0] - request.x_m, request.goal_xy_m[1] - request.y_m)
         horizon = min(p.horizon_s, max(p.min_horizon_s, 1.3 * distance / max(vmg, 0.05)))
         dt = horizon / p.steps
+        # Only obstacles the boat can reach within the horizon constrain this plan (fewer, faster solves).
+        reach = horizon * float(np.max(POLAR_SPEED_CEILING_FACTOR * self.polar.speed_m_s)) + p.soft_margin_m
+        obstacles = tuple(o for o in request.obstacles
+                          if math.hypot(o.x_m - request.x_m, o.y_m - request.y_m) - o.radius_m < reach)
+        capacity, (solver, lbg, ubg) = self._solver_for(len(obstacles))
         # Without way on, a tack ends in irons: then hold the present side of the wind for a while.
         heading_side = 1.0 if math.sin(request.yaw_rad - wind_from) >= 0 else -1.0
         slow = request.speed_m_s < p.tack_speed_fraction * self._speed(request.yaw_rad, wind_from, tws)
         lock = heading_side if slow else 0.0
         parameters = np.concatenate([[request.x_m, request.y_m, request.yaw_rad], [wind_from, tws], request.goal_xy_m,
                                      [vmg, dt, lock, math.ceil(p.tack_lock_s / dt)],
-                                     padded_obstacles(request.obstacles, capacity).T.ravel(order="F")])
+                                     padded_obstacles(obstacles, capacity).T.ravel(order="F")])
         candidates, beating = self._guesses(request, wind_from, tws, dt)
         warm = None
         if previous is not None and previous[1].success:
@@ -239,8 +244,11 @@ class PolarPlanner:
             value = float(result["f"])
             if ok and (best is None or value < best[0]):
                 best = (value, np.array(result["x"]).ravel(), stats["return_status"])
-            if ok and courses is warm and not beating and len(candidates) == 1 and _same_side(courses, candidates[0], wind_from):
-                break  # the warm plan and the direct course are on the same side of the wind: no other basin
+            if beating or not ok:
+                continue  # beating: every tack pattern is a basin of its own; a failure: try the next guess
+            if courses is not warm or _same_side(courses, candidates[0], wind_from):
+                break  # off the wind, the first success settles it (the warm plan, unless the direct course
+                # lies on the other side of the wind, a basin the solver cannot reach from it)
         elapsed = time.perf_counter() - start
         if best is None:
             return Plan(t_s=np.arange(p.steps + 1) * dt, xy_m=np.zeros((p.steps + 1, 2)),
