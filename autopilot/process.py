@@ -53,6 +53,7 @@ M = mavlink
 log = logging.getLogger("autopilot")
 _FORCE_ARM_MAGIC = 21196
 _SIM_LINK_TIMEOUT_S = 2.0
+_REAL_TIME_PLAN_BUDGET_S = 0.2  # guesses after this are skipped; the previous plan flies meanwhile
 _MAX_GCS_PEERS = 8
 
 
@@ -184,7 +185,8 @@ class Autopilot:
             self._take_plan(planner.plan(request, t_s=t_s, previous=previous), t_s, request.goal_xy_m)
             return
         if self._plan_in_flight is None:
-            future = self._planning.submit(planner.plan, request, t_s=t_s, previous=previous)
+            future = self._planning.submit(planner.plan, request, t_s=t_s, previous=previous,
+                                           budget_s=_REAL_TIME_PLAN_BUDGET_S)
             self._plan_in_flight = (future, t_s, request.goal_xy_m)
 
     def _collect_plan(self) -> None:

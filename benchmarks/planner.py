@@ -75,7 +75,7 @@ def main() -> None:
     paper, polar = PaperPlanner(), PolarPlanner(reference_polar())
     for capacity in (2, 4, 10):   # build every solver before timing (a real vehicle builds them at start)
         polar._solver_for(capacity)
-    results = {key: ([], []) for key in ("paper_own", "paper", "polar_first", "polar_replan")}
+    results = {key: ([], []) for key in ("paper_own", "paper", "polar_first", "polar_replan", "polar_budget")}
     for case in cases:
         own = solve_as_the_paper_did(case)
         results["paper_own"][0].append(own.solve_s)
@@ -95,6 +95,9 @@ def main() -> None:
             again = polar.plan(later, t_s=5.0, previous=(0.0, first))
             results["polar_replan"][0].append(again.solve_s)
             results["polar_replan"][1].append(again.success)
+            budgeted = polar.plan(later, t_s=5.0, previous=(0.0, first), budget_s=0.02)
+            results["polar_budget"][0].append(budgeted.solve_s)
+            results["polar_budget"][1].append(budgeted.success)
     print(f"machine: {platform.machine()}, Python {sys.version.split()[0]}, one core; {len(cases)} problems "
           f"(paper's 5 + {args.random} random, seed {args.seed}); every problem answered (a plan or the fallback)")
     print(f"{'method':<34} {'median':>8} {'p95':>8} {'max':>8} {'success':>8} {'count':>6}   [ms]")
@@ -102,6 +105,7 @@ def main() -> None:
     print(row("paper formulation, built once", *results["paper"]))
     print(row("polar, first plan (multi-start)", *results["polar_first"]))
     print(row("polar, receding-horizon re-plan", *results["polar_replan"]))
+    print(row("polar, re-plan, 20 ms guess budget", *results["polar_budget"]))
     ratio = np.median(results["paper_own"][0]) / np.median(results["polar_replan"][0])
     print(f"median speed-up of the polar re-plan over the paper's own method: {ratio:.0f}x")
 

@@ -124,3 +124,12 @@ def test_closed_loop_paper_experiments_with_the_polar_planner(model, polar_plann
 def test_closed_loop_channel_in_waves_with_the_polar_planner(model, polar_planner):
     outcome = run_experiment(model, polar_planner, "E_channel_in_waves", duration_s=400.0)
     assert outcome.reached and outcome.clearance_m > 0.0
+
+
+def test_a_time_budget_stops_further_guesses(polar_planner):
+    """Beating tries several tack patterns; with no budget left after the first, only one is solved."""
+    case = request(wind_deg=-135.0, goal=(20.0, 20.0))
+    full = polar_planner.plan(case)
+    hurried = polar_planner.plan(case, budget_s=0.0)
+    assert full.success and hurried.success       # one guess is always solved, and here it is enough
+    assert hurried.solve_s < full.solve_s

@@ -91,7 +91,8 @@ class PaperPlanner:
         self._lbg = np.concatenate([np.zeros(self._n_equal), np.zeros(self._n_clear)])
         self._ubg = np.concatenate([np.zeros(self._n_equal), np.full(self._n_clear, np.inf)])
 
-    def plan(self, request: PlanRequest, *, t_s: float = 0.0, previous: tuple[float, Plan] | None = None) -> Plan:
+    def plan(self, request: PlanRequest, *, t_s: float = 0.0, previous: tuple[float, Plan] | None = None,
+             budget_s: float | None = None) -> Plan:
         """The paper warm-starts every solve by linear interpolation from start to goal; so does this."""
         p = self.params
         guess_q, guess_u = _interpolated_guess(request, p.steps)

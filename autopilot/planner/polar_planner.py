@@ -195,9 +195,13 @@ class PolarPlanner:
 
     # -- solving -------------------------------------------------------------------------------------
 
-    def plan(self, request: PlanRequest, *, t_s: float = 0.0, previous: tuple[float, Plan] | None = None) -> Plan:
+    def plan(self, request: PlanRequest, *, t_s: float = 0.0, previous: tuple[float, Plan] | None = None,
+             budget_s: float | None = None) -> Plan:
         """The best plan from here; `previous` = (its start time, the plan) warm-starts it, shifted to t_s.
-        A function of its arguments: the solvers it keeps are built once and hold no run state."""
+        A function of its arguments: the solvers it keeps are built once and hold no run state.
+
+        budget_s: in real time, no further guess is tried once this much wall time is spent (the
+        answer then depends on the machine's speed, so lockstep runs pass None: iteration bounds only)."""
         p = self.params
         wind_from = math.atan2(request.wind_xy_m_s[1], request.wind_xy_m_s[0]) + math.pi
         tws = math.hypot(*request.wind_xy_m_s)
@@ -233,7 +237,9 @@ class PolarPlanner:
         best = None
         # The shifted previous plan first. Off the wind it is enough when it solves; beating, the tack
         # patterns are tried too, since no local solver moves a course across the no-go zone by itself.
-        for courses in ([warm] if warm is not None else []) + candidates:
+        for index, courses in enumerate(([warm] if warm is not None else []) + candidates):
+            if index > 0 and budget_s is not None and time.perf_counter() - start > budget_s:
+                break  # at least one guess is always solved
             xy = self._rollout(request, courses, wind_from, tws, dt)
             x0 = np.concatenate([courses, xy.T.ravel(order="F")])
             result = solver(x0=x0, p=parameters, lbg=lbg, ubg=ubg)
