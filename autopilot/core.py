@@ -183,9 +183,9 @@ def _nav_items(mission: tuple[MissionItem, ...]) -> tuple[MissionItem, ...]:
 
 
 def _enter_mode(state: VehicleState, mode: Mode) -> VehicleState:
-    center = state.estimate.position_xy_m if mode == Mode.LOITER else state.loiter_center_xy
+    # LOITER circles the point where it began; the other modes set their own centre when they loiter.
     return dataclasses.replace(state, mode=mode, leg_start_xy=None, guidance=GuidanceState(),
-                               loiter_center_xy=center if mode == Mode.LOITER else None,
+                               loiter_center_xy=state.estimate.position_xy_m if mode == Mode.LOITER else None,
                                mission_complete=False if mode == Mode.AUTO else state.mission_complete)
 
 

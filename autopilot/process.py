@@ -64,7 +64,6 @@ class AutopilotConfig:
     gcs_targets: tuple[tuple[str, int], ...] = (("127.0.0.1", 14550),)
     system_id: int = 1
     state_file: Path = Path("autopilot-state.json")
-    status_interval_s: float = 10.0
     synchronous_planning: bool = False
     """plan inside the frame (deterministic; for a lockstep simulator, which waits) instead of beside it"""
 
@@ -97,8 +96,7 @@ class Autopilot:
         self._intervals = dict(telemetry.DEFAULT_INTERVALS_S)
         self._next_send = {name: 0.0 for name in self._intervals}
         self._next_sim_hello = 0.0
-        self._next_status = 0.0
-        self.counters = {"frames": 0, "bad_frames": 0, "gcs_messages": 0, "malformed": 0, "plans": 0}
+        self.counters = {"frames": 0, "gcs_messages": 0, "malformed": 0, "plans": 0}
         self._polar = polar
         self._planners: dict[int, object] = {}
         self._planning = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner")

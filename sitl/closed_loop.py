@@ -146,6 +146,9 @@ class ClosedLoop:
             gybes.extend(gybe_times)
             times[i + 1], states[i + 1] = loop.t_s, loop.boat
             refs[i], rudders[i], sails[i] = ref, rudder, loop.sail_ref_rad
-        refs[steps], rudders[steps], sails[steps] = refs[steps - 1] if steps else 0.0, rudders[steps - 1] if steps else 0.0, loop.sail_ref_rad
+        # The last sample starts no interval: it repeats the commands in force.
+        refs[steps] = refs[steps - 1] if steps else float(reference(loop.t_s))
+        rudders[steps] = rudders[steps - 1] if steps else loop.controller.rudder_ref_rad
+        sails[steps] = loop.sail_ref_rad
         return Trajectory(t_s=times, states=states, heading_ref_rad=refs, rudder_ref_rad=rudders, sail_ref_rad=sails,
                           boom_flip_times_s=tuple(gybes), final=loop)

@@ -243,7 +243,7 @@ class Simulator:
                 self._receive_until(min(resend_at, self._clock() + 0.25), until_answer=True)
                 if self._answered_time_us != self.world.time_us and self._clock() >= resend_at:
                     self.counters.resent_frames += 1
-                    self._send_frame(frame, resend=True)
+                    self._send_frame(frame)  # the same bytes: a lost datagram, or a late autopilot
                     resend_at = self._clock() + self.config.resend_after_s
                 self._maybe_status()
             if self._stop:
@@ -310,7 +310,7 @@ class Simulator:
             except OSError as err:
                 self._problem("truth-send", f"cannot send truth to {subscriber}: {err}")
 
-    def _send_frame(self, frame: bytes, *, resend: bool = False) -> None:
+    def _send_frame(self, frame: bytes) -> None:
         if self._peer is None:
             return
         try:

@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from typing import Callable
 
 import casadi as ca
 import numpy as np
@@ -40,6 +41,7 @@ __all__ = ["PolarPlannerParams", "PolarPlanner"]
 
 MAX_OBSTACLES = 10
 OBSTACLE_CAPACITIES = (0, 2, 4, MAX_OBSTACLES)
+_CURVE_COS = np.cos(np.radians(np.arange(180.0, -0.25, -0.5)))  # ascending cos(TWA), 0.5 deg apart
 POLAR_SPEED_CEILING_FACTOR = 1.2  # the boat may beat its polar a little (gusts, surfing)
 
 
@@ -61,7 +63,7 @@ class PolarPlannerParams:
     tack_speed_fraction: float = 0.6
     """below this fraction of the polar speed the boat may not tack in the first `tack_lock_s` (it would stall in irons)"""
     tack_lock_s: float = 10.0
-    max_iterations: int = 60
+    max_iterations: int = 100
     feasibility_tolerance: float = 1e-4
     """a solve stopped by the iteration bound is used when its constraints hold to this"""
 
@@ -81,6 +83,9 @@ class PolarPlanner:
         self.params = params or PolarPlannerParams()
         self.polar = polar
         self._speed_of = _polar_function(polar)
+        # One call evaluates the spline along a fine TWA grid at this plan's wind speed; guesses and
+        # roll-outs then interpolate that curve (a CasADi call per point costs ~20 us, hundreds per plan).
+        self._speed_along = self._speed_of.map(_CURVE_COS.size)
         self._solvers: dict[int, tuple[ca.Function, np.ndarray, np.ndarray]] = {}
         self._solver_for(0)
 
@@ -148,17 +153,18 @@ class PolarPlanner:
 
     # -- guesses ---------------------------------------------------------------------------------
 
-    def _speed(self, course: float, wind_from: float, tws: float) -> float:
-        return float(self._speed_of(ca.vertcat(math.cos(course - wind_from), tws)))
+    def _speed_curve(self, wind_from: float, tws: float) -> Callable[[np.ndarray | float], np.ndarray]:
+        """Boat speed as a function of course (scalar or array) for this wind, from one spline evaluation."""
+        curve = np.array(self._speed_along(np.vstack([_CURVE_COS, np.full(_CURVE_COS.size, tws)]))).ravel()
+        return lambda course: np.interp(np.cos(np.asarray(course) - wind_from), _CURVE_COS, curve)
 
-    def _rollout(self, request: PlanRequest, courses: np.ndarray, wind_from: float, tws: float, dt: float) -> np.ndarray:
-        xy = np.zeros((len(courses) + 1, 2))
-        xy[0] = (request.x_m, request.y_m)
-        for k, course in enumerate(courses):
-            xy[k + 1] = xy[k] + dt * self._speed(course, wind_from, tws) * np.array([math.cos(course), math.sin(course)])
-        return xy
+    @staticmethod
+    def _rollout(request: PlanRequest, courses: np.ndarray, speed: Callable, dt: float) -> np.ndarray:
+        start = np.array([request.x_m, request.y_m])
+        steps = dt * speed(courses)[:, None] * np.stack([np.cos(courses), np.sin(courses)], axis=1)
+        return np.vstack([start, start + np.cumsum(steps, axis=0)])
 
-    def _guesses(self, request: PlanRequest, wind_from: float, tws: float, dt: float) -> tuple[list[np.ndarray], bool]:
+    def _guesses(self, request: PlanRequest, wind_from: float, speed: Callable, dt: float) -> tuple[list[np.ndarray], bool]:
         """Initial courses, and whether the goal is upwind (beating). Upwind: for each tack, sail it to
         the layline, then tack onto the other (the classic two-leg beat); the solver moves the tack."""
         p = self.params
@@ -188,8 +194,7 @@ class PolarPlanner:
                     side = -first  # on the layline: the other tack fetches the goal
                 course = unwrap(wind_from + side * close)
                 courses.append(course)
-                position = position + dt * self._speed(course, wind_from, tws) * np.array([math.cos(course),
-                                                                                           math.sin(course)])
+                position = position + dt * float(speed(course)) * np.array([math.cos(course), math.sin(course)])
             guesses.append(np.array(courses))
         return guesses, True
 
@@ -203,11 +208,14 @@ class PolarPlanner:
         budget_s: in real time, no further guess is tried once this much wall time is spent (the
         answer then depends on the machine's speed, so lockstep runs pass None: iteration bounds only)."""
         p = self.params
+        start = time.perf_counter()  # the whole answer is timed: guesses and roll-outs too, not only the solves
         wind_from = math.atan2(request.wind_xy_m_s[1], request.wind_xy_m_s[0]) + math.pi
         tws = math.hypot(*request.wind_xy_m_s)
+        speed = self._speed_curve(wind_from, tws)
         bearing = math.atan2(request.goal_xy_m[1] - request.y_m, request.goal_xy_m[0] - request.x_m)
-        vmg = max(self._speed(bearing + d, wind_from, tws) * math.cos(d) for d in np.radians(np.arange(-90, 91, 5))
-                  if abs(math.remainder(bearing + d - wind_from, 2 * math.pi)) >= p.no_go_rad)
+        offsets = np.radians(np.arange(-90, 91, 5))
+        sailable = np.abs(np.remainder(bearing + offsets - wind_from + math.pi, 2 * math.pi) - math.pi) >= p.no_go_rad
+        vmg = float(np.max((speed(bearing + offsets) * np.cos(offsets))[sailable]))
         distance = math.hypot(request.goal_xy_m[0] - request.x_m, request.goal_xy_m[1] - request.y_m)
         horizon = min(p.horizon_s, max(p.min_horizon_s, 1.3 * distance / max(vmg, 0.05)))
         dt = horizon / p.steps
@@ -218,12 +226,12 @@ class PolarPlanner:
         capacity, (solver, lbg, ubg) = self._solver_for(len(obstacles))
         # Without way on, a tack ends in irons: then hold the present side of the wind for a while.
         heading_side = 1.0 if math.sin(request.yaw_rad - wind_from) >= 0 else -1.0
-        slow = request.speed_m_s < p.tack_speed_fraction * self._speed(request.yaw_rad, wind_from, tws)
+        slow = request.speed_m_s < p.tack_speed_fraction * float(speed(request.yaw_rad))
         lock = heading_side if slow else 0.0
         parameters = np.concatenate([[request.x_m, request.y_m, request.yaw_rad], [wind_from, tws], request.goal_xy_m,
                                      [vmg, dt, lock, math.ceil(p.tack_lock_s / dt)],
                                      padded_obstacles(obstacles, capacity).T.ravel(order="F")])
-        candidates, beating = self._guesses(request, wind_from, tws, dt)
+        candidates, beating = self._guesses(request, wind_from, speed, dt)
         warm = None
         if previous is not None and previous[1].success:
             then, old = previous
@@ -233,14 +241,13 @@ class PolarPlanner:
                 shifted = shifted + (request.yaw_rad + math.remainder(shifted[0] - request.yaw_rad, 2 * math.pi)
                                      - shifted[0])
                 warm = shifted
-        start = time.perf_counter()
         best = None
         # The shifted previous plan first. Off the wind it is enough when it solves; beating, the tack
         # patterns are tried too, since no local solver moves a course across the no-go zone by itself.
         for index, courses in enumerate(([warm] if warm is not None else []) + candidates):
             if index > 0 and budget_s is not None and time.perf_counter() - start > budget_s:
                 break  # at least one guess is always solved
-            xy = self._rollout(request, courses, wind_from, tws, dt)
+            xy = self._rollout(request, courses, speed, dt)
             x0 = np.concatenate([courses, xy.T.ravel(order="F")])
             result = solver(x0=x0, p=parameters, lbg=lbg, ubg=ubg)
             stats = solver.stats()
