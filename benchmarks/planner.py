@@ -73,8 +73,7 @@ def main() -> None:
     args = parser.parse_args()
     cases = problems(args.random, args.seed)
     paper, polar = PaperPlanner(), PolarPlanner(reference_polar())
-    for capacity in (2, 4, 10):   # build every solver before timing (a real vehicle builds them at start)
-        polar._solver_for(capacity)
+    polar.build_all()   # before timing (a real vehicle builds them at start)
     results = {key: ([], []) for key in ("paper_own", "paper", "polar_first", "polar_replan", "polar_budget")}
     for case in cases:
         own = solve_as_the_paper_did(case)

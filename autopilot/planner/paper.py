@@ -22,6 +22,7 @@ import casadi as ca
 import numpy as np
 
 from autopilot.planner.problem import (
+    CircleObstacle,
     Plan,
     PlanRequest,
     constraint_violation,
@@ -127,6 +128,8 @@ def solve_as_the_paper_did(request: PlanRequest, params: PaperPlannerParams | No
         opti.subject_to(q[:, k + 1] == q[:, k] + p.dt_s * _dynamics(q[:, k], u[0, k], request.surge_m_s, request.sway_m_s))
         cost += p.dt_s * (p.q_position * ca.sumsqr(q[:2, k + 1] - ca.DM(request.goal_xy_m)) + p.r_yaw_rate * u[0, k] ** 2)
         for obstacle in request.obstacles:
+            if not isinstance(obstacle, CircleObstacle):
+                continue  # the paper's formulation knows circles only
             opti.subject_to(ca.sumsqr(q[:2, k + 1] - ca.DM([obstacle.x_m, obstacle.y_m])) >= obstacle.radius_m ** 2)
     opti.subject_to(opti.bounded(-p.yaw_rate_max_rad_s, u, p.yaw_rate_max_rad_s))
     opti.minimize(cost)

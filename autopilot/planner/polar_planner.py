@@ -32,15 +32,17 @@ import numpy as np
 from autopilot.planner.problem import (
     Plan,
     PlanRequest,
+    capsule_table,
+    clearances,
     constraint_violation,
-    padded_obstacles,
 )
 from sailcommon.polar import Polar
 
 __all__ = ["PolarPlannerParams", "PolarPlanner"]
 
-MAX_OBSTACLES = 10
-OBSTACLE_CAPACITIES = (0, 2, 4, MAX_OBSTACLES)
+SLOT_CAPACITIES = (0, 2, 4)
+"""solvers are built for this many obstacle slots per stage: each stage is kept clear of the obstacles
+nearest to it (chosen per plan from the guess, checked against all of them after the solve)"""
 _CURVE_COS = np.cos(np.radians(np.arange(180.0, -0.25, -0.5)))  # ascending cos(TWA), 0.5 deg apart
 POLAR_SPEED_CEILING_FACTOR = 1.2  # the boat may beat its polar a little (gusts, surfing)
 
@@ -66,6 +68,12 @@ class PolarPlannerParams:
     max_iterations: int = 100
     feasibility_tolerance: float = 1e-4
     """a solve stopped by the iteration bound is used when its constraints hold to this"""
+    slot_rounds: int = 2
+    """solves per guess at most: the second re-chooses each stage's obstacle slots from the first's path"""
+    clearance_slack_m: float = 0.25
+    """a solution is accepted when its continuous path (sampled between the nodes too) keeps the margin to within
+    this: the constraints hold at nodes and midpoints, which bounds the dip between them (mm for circles, up to
+    ~0.2 m past a wall's end)"""
 
 
 def _polar_function(polar: Polar) -> ca.Function:
@@ -86,17 +94,22 @@ class PolarPlanner:
         # One call evaluates the spline along a fine TWA grid at this plan's wind speed; guesses and
         # roll-outs then interpolate that curve (a CasADi call per point costs ~20 us, hundreds per plan).
         self._speed_along = self._speed_of.map(_CURVE_COS.size)
-        self._solvers: dict[int, tuple[ca.Function, np.ndarray, np.ndarray]] = {}
+        self._solvers: dict[int, tuple[ca.Function, ca.Function, np.ndarray, np.ndarray]] = {}
         self._solver_for(0)
 
-    def _solver_for(self, count: int) -> tuple[int, tuple[ca.Function, np.ndarray, np.ndarray]]:
-        """The solver for up to `capacity` obstacles, built once (unused obstacle slots cost solve time)."""
-        capacity = next(c for c in OBSTACLE_CAPACITIES if c >= count)
+    def _solver_for(self, count: int) -> tuple[int, tuple[ca.Function, ca.Function, np.ndarray, np.ndarray]]:
+        """The solver with obstacle slots for `count` obstacles (at most the largest capacity), built once."""
+        capacity = next((c for c in SLOT_CAPACITIES if c >= count), SLOT_CAPACITIES[-1])
         if capacity not in self._solvers:
             self._solvers[capacity] = self._build(capacity)
         return capacity, self._solvers[capacity]
 
-    def _build(self, capacity: int) -> tuple[ca.Function, np.ndarray, np.ndarray]:
+    def build_all(self) -> None:
+        """Build every solver now (a vehicle does so at start, so the first fence does not wait for it)."""
+        for capacity in SLOT_CAPACITIES:
+            self._solver_for(capacity)
+
+    def _build(self, capacity: int) -> tuple[ca.Function, ca.Function, np.ndarray, np.ndarray]:
         p = self.params
         speed_of = self._speed_of
         n = p.steps
@@ -109,7 +122,8 @@ class PolarPlanner:
         vmg = ca.SX.sym("vmg")               # best speed made good toward the goal, for the terminal cost
         tack_lock = ca.SX.sym("tack_lock")   # +1/-1: stay on this side of the wind for the first intervals; 0: free
         lock_steps = ca.SX.sym("lock_steps")
-        obstacles = ca.SX.sym("obstacles", 3, capacity)
+        # Per stage k, `capacity` capsules (ax, ay, bx, by, radius) that its midpoint and end node keep clear of.
+        slots = ca.SX.sym("slots", 5, capacity * n)
         constraints, lower, upper = [xy[:, 0] - start[:2]], [0.0, 0.0], [0.0, 0.0]
         cost = p.w_first_turn * (course[0] - start[2]) ** 2
         cos_no_go = math.cos(p.no_go_rad)
@@ -133,23 +147,24 @@ class PolarPlanner:
                 cost += p.w_turn * (course[k] - course[k - 1]) ** 2
             midpoint = 0.5 * (xy[:, k] + xy[:, k + 1])
             for j in range(capacity):
+                capsule = slots[:, k * capacity + j]
                 for point in (midpoint, xy[:, k + 1]):
-                    d2 = ca.sumsqr(point - obstacles[:2, j])
-                    hard = obstacles[2, j] + p.margin_m
-                    constraints.append(d2 - hard ** 2 * ca.sign(obstacles[2, j]))
+                    d2 = _squared_distance_to_segment(point, capsule[0:2], capsule[2:4])
+                    constraints.append(d2 - (capsule[4] + p.margin_m) ** 2)
                     lower.append(0.0)
                     upper.append(ca.inf)
-                    soft = (obstacles[2, j] + p.soft_margin_m) * ca.sign(obstacles[2, j])
+                    soft = capsule[4] + p.soft_margin_m
                     cost += p.w_soft_obstacle * ca.fmax(0.0, soft - ca.sqrt(d2 + 1e-6)) ** 2
         terminal = ca.sqrt(ca.sumsqr(xy[:, n] - goal) + 1e-6)
         cost += p.w_terminal * terminal / ca.fmax(vmg, 0.05) * p.w_distance * 1.0
-        nlp = {"x": ca.vertcat(course, ca.vec(xy)), "p": ca.vertcat(start, wind, goal, vmg, dt, tack_lock, lock_steps, ca.vec(obstacles)),
+        nlp = {"x": ca.vertcat(course, ca.vec(xy)), "p": ca.vertcat(start, wind, goal, vmg, dt, tack_lock, lock_steps, ca.vec(slots)),
                "f": cost, "g": ca.vertcat(*constraints)}
         options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
                    "ipopt.max_iter": p.max_iterations, "ipopt.tol": 1e-4, "ipopt.acceptable_tol": 1e-2,
                    "ipopt.acceptable_iter": 5}
         solver = ca.nlpsol(f"polar_planner_{capacity}", "ipopt", nlp, options)
-        return solver, np.array(lower, dtype=float), np.array(upper, dtype=float)
+        objective = ca.Function(f"polar_cost_{capacity}", [nlp["x"], nlp["p"]], [cost])
+        return solver, objective, np.array(lower, dtype=float), np.array(upper, dtype=float)
 
     # -- guesses ---------------------------------------------------------------------------------
 
@@ -221,16 +236,15 @@ class PolarPlanner:
         dt = horizon / p.steps
         # Only obstacles the boat can reach within the horizon constrain this plan (fewer, faster solves).
         reach = horizon * float(np.max(POLAR_SPEED_CEILING_FACTOR * self.polar.speed_m_s)) + p.soft_margin_m
-        obstacles = tuple(o for o in request.obstacles
-                          if math.hypot(o.x_m - request.x_m, o.y_m - request.y_m) - o.radius_m < reach)
-        capacity, (solver, lbg, ubg) = self._solver_for(len(obstacles))
+        table = capsule_table(request.obstacles)
+        table = table[clearances([[request.x_m, request.y_m]], table)[0] < reach]
+        capacity, (solver, objective, lbg, ubg) = self._solver_for(len(table))
         # Without way on, a tack ends in irons: then hold the present side of the wind for a while.
         heading_side = 1.0 if math.sin(request.yaw_rad - wind_from) >= 0 else -1.0
         slow = request.speed_m_s < p.tack_speed_fraction * float(speed(request.yaw_rad))
         lock = heading_side if slow else 0.0
         parameters = np.concatenate([[request.x_m, request.y_m, request.yaw_rad], [wind_from, tws], request.goal_xy_m,
-                                     [vmg, dt, lock, math.ceil(p.tack_lock_s / dt)],
-                                     padded_obstacles(obstacles, capacity).T.ravel(order="F")])
+                                     [vmg, dt, lock, math.ceil(p.tack_lock_s / dt)]])
         candidates, beating = self._guesses(request, wind_from, speed, dt)
         warm = None
         if previous is not None and previous[1].success:
@@ -242,23 +256,29 @@ class PolarPlanner:
                                      - shifted[0])
                 warm = shifted
         best = None
-        # The shifted previous plan first. Off the wind it is enough when it solves; beating, the tack
-        # patterns are tried too, since no local solver moves a course across the no-go zone by itself.
-        for index, courses in enumerate(([warm] if warm is not None else []) + candidates):
-            if index > 0 and budget_s is not None and time.perf_counter() - start > budget_s:
+        guesses = ([warm] if warm is not None else []) + candidates
+        if beating:
+            # Every tack pattern is a basin of its own (no local solver moves a course across the no-go
+            # zone). Solve the warm plan, or else the most promising pattern, then only those whose guess
+            # already costs less than the best solution so far.
+            x0s = [self._initial(request, courses, speed, dt) for courses in guesses]
+            guess_costs = [float(objective(x0, np.concatenate([parameters, _slots(_xy_of(x0, p.steps), table,
+                                                                                   capacity)]))) for x0 in x0s]
+            order = list(range(len(guesses))) if warm is not None else list(np.argsort(guess_costs))
+        else:
+            order = list(range(len(guesses)))
+        for rank, index in enumerate(order):
+            courses = guesses[index]
+            if rank > 0 and budget_s is not None and time.perf_counter() - start > budget_s:
                 break  # at least one guess is always solved
-            xy = self._rollout(request, courses, speed, dt)
-            x0 = np.concatenate([courses, xy.T.ravel(order="F")])
-            result = solver(x0=x0, p=parameters, lbg=lbg, ubg=ubg)
-            stats = solver.stats()
-            ok = stats["success"] or stats["return_status"] == "Solved_To_Acceptable_Level" or (
-                stats["return_status"] == "Maximum_Iterations_Exceeded"
-                and constraint_violation(np.array(result["g"]).ravel(), lbg, ubg) < p.feasibility_tolerance)
-            value = float(result["f"])
+            if beating and best is not None and guess_costs[index] >= best[0]:
+                continue
+            ok, value, solution, status = self._solve(solver, self._initial(request, courses, speed, dt), parameters,
+                                                      table, capacity, lbg, ubg)
             if ok and (best is None or value < best[0]):
-                best = (value, np.array(result["x"]).ravel(), stats["return_status"])
+                best = (value, solution, status)
             if beating or not ok:
-                continue  # beating: every tack pattern is a basin of its own; a failure: try the next guess
+                continue  # a failure: try the next guess
             if courses is not warm or _same_side(courses, candidates[0], wind_from):
                 break  # off the wind, the first success settles it (the warm plan, unless the direct course
                 # lies on the other side of the wind, a basin the solver cannot reach from it)
@@ -268,8 +288,62 @@ class PolarPlanner:
                         course_rad=np.full(p.steps, request.yaw_rad), success=False, status="infeasible",
                         solve_s=elapsed)
         solution = best[1]
-        return Plan(t_s=np.arange(p.steps + 1) * dt, xy_m=solution[p.steps:].reshape((2, p.steps + 1), order="F").T,
-                    course_rad=solution[:p.steps].copy(), success=True, status=best[2], solve_s=elapsed)
+        return Plan(t_s=np.arange(p.steps + 1) * dt, xy_m=_xy_of(solution, p.steps), course_rad=solution[:p.steps].copy(),
+                    success=True, status=best[2], solve_s=elapsed)
+
+    def _initial(self, request: PlanRequest, courses: np.ndarray, speed: Callable, dt: float) -> np.ndarray:
+        return np.concatenate([courses, self._rollout(request, courses, speed, dt).T.ravel(order="F")])
+
+    def _solve(self, solver: ca.Function, x0: np.ndarray, parameters: np.ndarray, table: np.ndarray, capacity: int,
+               lbg: np.ndarray, ubg: np.ndarray) -> tuple[bool, float, np.ndarray, str]:
+        """One guess: (usable, cost, solution, status). Each stage's obstacle slots come from where the guess,
+        then the last solution, goes; a solution is usable only when its continuous path clears every
+        obstacle, not only the ones in its slots."""
+        p = self.params
+        for _ in range(p.slot_rounds):
+            slots = _slots(_xy_of(x0, p.steps), table, capacity)
+            result = solver(x0=x0, p=np.concatenate([parameters, slots]), lbg=lbg, ubg=ubg)
+            stats = solver.stats()
+            ok = stats["success"] or stats["return_status"] == "Solved_To_Acceptable_Level" or (
+                stats["return_status"] == "Maximum_Iterations_Exceeded"
+                and constraint_violation(np.array(result["g"]).ravel(), lbg, ubg) < p.feasibility_tolerance)
+            x0 = np.array(result["x"]).ravel()
+            clear = len(table) <= capacity or (
+                _continuous_clearance(_xy_of(x0, p.steps), table) >= p.margin_m - p.clearance_slack_m)
+            if not ok or clear:
+                break
+        return ok and clear, float(result["f"]), x0, stats["return_status"]
+
+
+def _xy_of(x: np.ndarray, steps: int) -> np.ndarray:
+    return x[steps:].reshape((2, steps + 1), order="F").T
+
+
+def _squared_distance_to_segment(point, a, b):
+    along = b - a
+    t = ca.fmin(ca.fmax(ca.dot(point - a, along) / (ca.sumsqr(along) + 1e-9), 0.0), 1.0)
+    return ca.sumsqr(point - a - t * along)
+
+
+_FAR_SLOT = np.array([1e5, 1e5, 1e5, 1e5, 0.0])  # an unused slot: a point far away
+
+
+def _slots(xy: np.ndarray, table: np.ndarray, capacity: int) -> np.ndarray:
+    """For each stage, the `capacity` capsules nearest its midpoint or end node, as solver parameters."""
+    steps = len(xy) - 1
+    chosen = np.tile(_FAR_SLOT, (steps, capacity, 1))
+    if capacity and len(table):
+        points = np.concatenate([0.5 * (xy[:-1] + xy[1:]), xy[1:]])
+        nearest = np.minimum(*np.split(clearances(points, table), 2))           # (steps, M)
+        order = np.argsort(nearest, axis=1)[:, :capacity]
+        chosen[:, :order.shape[1]] = table[order]
+    return chosen.reshape((steps * capacity, 5)).T.ravel(order="F")
+
+
+def _continuous_clearance(xy: np.ndarray, table: np.ndarray, samples_per_segment: int = 4) -> float:
+    fractions = np.linspace(0.0, 1.0, samples_per_segment, endpoint=False)
+    points = xy[:-1, None, :] * (1 - fractions[None, :, None]) + xy[1:, None, :] * fractions[None, :, None]
+    return float(np.min(clearances(np.concatenate([points.reshape(-1, 2), xy[-1:]]), table)))
 
 
 def _same_side(a: np.ndarray, b: np.ndarray, wind_from: float) -> bool:
