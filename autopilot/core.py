@@ -291,7 +291,8 @@ def step(state: VehicleState, frame: SensorFrame, *, params: ParameterTable, gai
     if t >= next_sail - 1e-9 and estimate.wind_time_s is not None:
         trim = sail_reference_rad(apparent_wind_angle_rad=estimate.apparent_wind_angle_rad,
                                   apparent_wind_speed_m_s=estimate.apparent_wind_speed_m_s,
-                                  sail_stretching=boat.sail_stretching, params=control)
+                                  sail_stretching=boat.sail_stretching, params=control,
+                                  relief_rad=command.state.sail_relief_rad)
         if math.isfinite(trim):
             sail = trim
         next_sail = t + control.sail_period_s

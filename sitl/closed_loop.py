@@ -106,7 +106,8 @@ class ClosedLoop:
             _, _, awa, aws = apparent_wind(FLOAT_OPS, yaw=x[5], vel_x=u, vel_y=v,
                                            wind_x=self.wind_xy_m_s[0], wind_y=self.wind_xy_m_s[1])
             trim = sail_reference_rad(apparent_wind_angle_rad=awa, apparent_wind_speed_m_s=aws,
-                                      sail_stretching=self.model.params.sail_stretching, params=self.control)
+                                      sail_stretching=self.model.params.sail_stretching, params=self.control,
+                                      relief_rad=command.state.sail_relief_rad)
             if math.isfinite(trim):
                 sail_ref = trim
             next_sail = loop.t_s + self.control.sail_period_s

@@ -134,3 +134,64 @@ def test_control_params_file_states_only_what_it_changes(tmp_path):
 def test_control_params_validate_on_construction():
     with pytest.raises(ParamsError, match="heading_period_s"):
         dataclasses.replace(PARAMS, heading_period_s=0.0)
+
+
+# The seaway filters and the helm relief.
+
+from autopilot.control.heading import low_pass  # noqa: E402
+
+
+def test_low_pass_is_the_exact_first_order_filter():
+    """Oracle: for a held input the filter 1/(tau s + 1) gives 1 - exp(-t/tau); DC gain 1; no history passes through."""
+    tau, dt = 3.0, 0.1
+    y = 0.0
+    for step in range(1, 301):
+        y = low_pass(y, 1.0, dt_s=dt, tau_s=tau)
+        assert y == pytest.approx(1.0 - math.exp(-step * dt / tau), rel=1e-12)
+    assert low_pass(math.nan, 0.7, dt_s=dt, tau_s=tau) == 0.7
+    assert low_pass(0.2, 0.7, dt_s=dt, tau_s=0.0) == 0.7
+    # Sampled sinusoid at the wave encounter frequency: amplitude 1 / sqrt(1 + (w tau)^2) in steady state.
+    w, y, peak = 1.7, 0.0, 0.0
+    for step in range(6000):
+        y = low_pass(y, math.sin(w * step * 0.01), dt_s=0.01, tau_s=tau)
+        if step > 3000:
+            peak = max(peak, abs(y))
+    assert peak == pytest.approx(1.0 / math.sqrt(1.0 + (w * tau) ** 2), rel=0.02)
+
+
+def test_filters_pass_a_steady_input_unchanged():
+    """In steady sailing the filtered speed and leeway equal the measured ones: calm-water behaviour is the spec's."""
+    state = HeadingControllerState()
+    for _ in range(50):
+        command = update(state, heading_ref_rad=0.1, heading_rad=0.1, speed_m_s=0.8, drift_rad=0.05)
+        state = command.state
+    assert state.speed_m_s == pytest.approx(0.8, rel=1e-12)
+    assert state.drift_rad == pytest.approx(0.05, rel=1e-12)
+
+
+def test_leeway_correction_is_limited():
+    """A wave that stops the boat makes the drift angle meaningless (up to 180 deg): the integral sees at most the limit."""
+    command = update(heading_ref_rad=0.0, heading_rad=0.0, drift_rad=math.pi * 0.99, dt_s=0.1)
+    assert command.state.integral_rad_s == pytest.approx(-0.1 * PARAMS.drift_limit_rad, rel=1e-12)
+
+
+def test_a_brief_saturation_on_course_holds_the_integral():
+    """A wave's yaw rate saturates the rudder near the course: the integral (the mean helm) is kept, not reset."""
+    state = HeadingControllerState(integral_rad_s=0.3, speed_m_s=0.8)
+    command = update(state, heading_ref_rad=0.02, heading_rad=0.0, yaw_rate_rad_s=0.3, speed_m_s=0.8)
+    assert command.saturated
+    assert command.state.integral_rad_s == 0.3
+    # Far off course (a course change) the spec's reset applies.
+    far = update(state, heading_ref_rad=1.0, heading_rad=0.0, speed_m_s=0.8)
+    assert far.saturated and far.state.integral_rad_s != pytest.approx(0.3 + 0.1 * 1.0)
+
+
+def test_helm_relief_comes_in_under_heavy_helm_and_out_slowly():
+    heavy = HeadingControllerState(helm_rad=-PARAMS.rudder_limit_rad)
+    command = update(heavy, heading_ref_rad=0.5, heading_rad=0.0, dt_s=1.0)   # saturated: full helm
+    assert command.state.sail_relief_rad == pytest.approx(PARAMS.sail_helm_relief_rate_rad_s * 1.0, rel=0.05)
+    light = HeadingControllerState(helm_rad=0.0, sail_relief_rad=0.3)
+    command = update(light, heading_ref_rad=0.0, heading_rad=0.0, dt_s=1.0)
+    assert 0.3 - PARAMS.sail_helm_release_rate_rad_s * 1.0 <= command.state.sail_relief_rad < 0.3
+    mid = HeadingControllerState(helm_rad=0.5 * PARAMS.rudder_limit_rad, sail_relief_rad=0.3)
+    assert update(mid, heading_ref_rad=0.0, heading_rad=0.0, dt_s=0.1).state.sail_relief_rad > 0.29

@@ -68,3 +68,19 @@ def test_non_finite_input_gives_nan_not_a_made_up_trim(awa, aws):
 def test_sail_limit_parameter():
     params = ControlParams(sail_max_rad=1.2)
     assert law(150.0, params=params) == 1.2
+
+
+def test_helm_relief_holds_an_eased_sail_in_but_not_below_its_floor():
+    aws = 4.0
+    eased = sail_reference_rad(apparent_wind_angle_rad=math.radians(-160.0), apparent_wind_speed_m_s=aws,
+                               sail_stretching=S_S, params=PARAMS)
+    relieved = sail_reference_rad(apparent_wind_angle_rad=math.radians(-160.0), apparent_wind_speed_m_s=aws,
+                                  sail_stretching=S_S, params=PARAMS, relief_rad=0.2)
+    assert relieved == pytest.approx(eased - 0.2)
+    floor = sail_reference_rad(apparent_wind_angle_rad=math.radians(-160.0), apparent_wind_speed_m_s=aws,
+                               sail_stretching=S_S, params=PARAMS, relief_rad=1.5)
+    assert floor == pytest.approx(PARAMS.sail_helm_relief_min_rad)
+    close = sail_reference_rad(apparent_wind_angle_rad=math.radians(40.0), apparent_wind_speed_m_s=aws,
+                               sail_stretching=S_S, params=PARAMS)
+    assert sail_reference_rad(apparent_wind_angle_rad=math.radians(40.0), apparent_wind_speed_m_s=aws,
+                              sail_stretching=S_S, params=PARAMS, relief_rad=0.2) == close   # already in: untouched

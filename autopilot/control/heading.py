@@ -21,7 +21,8 @@ from autopilot.control.params import ControlParams
 from sailcommon.angles import wrap_pi
 from sailcommon.boat import BoatParams
 
-__all__ = ["HeadingGains", "HeadingControllerState", "HeadingCommand", "design_heading_gains", "update_heading"]
+__all__ = ["HeadingGains", "HeadingControllerState", "HeadingCommand", "design_heading_gains", "update_heading",
+           "low_pass"]
 
 # Below this cos(roll) the 1/cos schedule would demand absurd rudder; a boat
 # heeled past ~84 deg is being knocked down, and full rudder is all there is.
@@ -46,6 +47,14 @@ class HeadingControllerState:
     """integral of (heading error - drift) [rad s]"""
     rudder_ref_rad: float = 0.0
     """the last command, held when an update's inputs are invalid"""
+    speed_m_s: float = math.nan
+    """the low-passed speed of the gain schedule (NaN: not yet measured, the first update takes its input)"""
+    drift_rad: float = math.nan
+    """the low-passed, limited leeway the integral corrects for (NaN: not yet measured)"""
+    helm_rad: float = 0.0
+    """the low-passed rudder command: the mean helm the boat is carrying"""
+    sail_relief_rad: float = 0.0
+    """helm relief: how far the sail is held in from the sail law's angle (grows while the helm is overloaded)"""
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -70,6 +79,17 @@ def design_heading_gains(boat: BoatParams, params: ControlParams) -> HeadingGain
     return HeadingGains(k_p=float(k[0]), k_i=float(-k[2]), k_d=float(k[1]), plant_gain=plant_gain)
 
 
+def low_pass(previous: float, value: float, *, dt_s: float, tau_s: float) -> float:
+    """One step of the first-order low-pass 1 / (tau s + 1), discretised exactly for an input held over dt_s.
+
+    A NaN `previous` (no history yet) or tau_s = 0 gives the input itself; DC gain 1, and a step settles as
+    1 - exp(-t / tau).
+    """
+    if tau_s <= 0.0 or not math.isfinite(previous):
+        return value
+    return previous + (1.0 - math.exp(-dt_s / tau_s)) * (value - previous)
+
+
 def update_heading(
     state: HeadingControllerState,
     *,
@@ -90,17 +110,50 @@ def update_heading(
     if not all(math.isfinite(value) for value in inputs) or dt_s < 0:
         return HeadingCommand(state.rudder_ref_rad, state, valid=False, saturated=False, heading_error_rad=math.nan)
     error = wrap_pi(heading_ref_rad - heading_rad)
-    integral = state.integral_rad_s + dt_s * (error - drift_rad)
-    speed = max(abs(speed_m_s), params.min_control_speed_m_s)
+    limit = params.drift_limit_rad
+    drift = low_pass(state.drift_rad, min(max(drift_rad, -limit), limit), dt_s=dt_s, tau_s=params.drift_filter_s)
+    integral = state.integral_rad_s + dt_s * (error - drift)
+    filtered_speed = low_pass(state.speed_m_s, abs(speed_m_s), dt_s=dt_s, tau_s=params.speed_filter_s)
+    speed = max(filtered_speed, params.min_control_speed_m_s)
     schedule = gains.plant_gain * speed * speed * max(math.cos(roll_rad), _MIN_COS_ROLL)
     rudder = -(gains.k_p * error + gains.k_i * integral - gains.k_d * yaw_rate_rad_s) / schedule
     limit = params.rudder_limit_rad
     saturated = abs(rudder) > limit
     if saturated:
         rudder = math.copysign(limit, rudder)
-        # Anti-windup: the integral for which the unclipped law gives exactly the limit.
-        integral = (-rudder * schedule - gains.k_p * error + gains.k_d * yaw_rate_rad_s) / gains.k_i
+        if abs(error) < params.integral_hold_error_rad and gains.k_i * abs(integral) <= limit * schedule:
+            # On course, the P and D terms saturate the rudder for a moment (a wave): hold the integral, the
+            # mean helm it carries; the reset would take the wave into it.
+            integral = state.integral_rad_s
+        else:
+            # The spec's anti-windup: the integral for which the unclipped law gives exactly the limit.
+            integral = (-rudder * schedule - gains.k_p * error + gains.k_d * yaw_rate_rad_s) / gains.k_i
+    helm = low_pass(state.helm_rad, rudder, dt_s=dt_s, tau_s=params.helm_filter_s)
+    relief = _relieve_helm(state.sail_relief_rad, helm, dt_s=dt_s, params=params)
     return HeadingCommand(
-        rudder, HeadingControllerState(integral_rad_s=integral, rudder_ref_rad=rudder),
+        rudder, HeadingControllerState(integral_rad_s=integral, rudder_ref_rad=rudder, speed_m_s=filtered_speed,
+                                       drift_rad=drift, helm_rad=helm,
+                                       sail_relief_rad=relief),
         valid=True, saturated=saturated, heading_error_rad=error,
     )
+
+
+def _relieve_helm(relief_rad: float, helm_rad: float, *, dt_s: float, params: ControlParams) -> float:
+    """Helm relief: an integral loop from the helm to how far the sail is held in from the sail law's angle.
+
+    Eased out, the sail's drive acts off the centreline and turns the boat; when that (plus a seaway's mean
+    yaw moment) takes more than sail_helm_relief_start of the rudder limit, the sail comes in, at up to
+    sail_helm_relief_rate_rad_s at full helm. Below sail_helm_relief_release it goes out again, slowly; in
+    between it stays. The sail law applies it (`sail_reference_rad(..., relief_rad=...)`), never below
+    sail_helm_relief_min_rad.
+    """
+    start, release = params.sail_helm_relief_start, params.sail_helm_relief_release
+    fraction = min(abs(helm_rad) / params.rudder_limit_rad, 1.0)
+    if start < 1.0 and fraction > start:
+        rate = params.sail_helm_relief_rate_rad_s * (fraction - start) / (1.0 - start)
+    elif fraction < release:
+        rate = -params.sail_helm_release_rate_rad_s * (release - fraction) / release
+    else:
+        rate = 0.0
+    most = max(params.sail_max_rad - params.sail_helm_relief_min_rad, 0.0)
+    return min(max(relief_rad + rate * dt_s, 0.0), most)

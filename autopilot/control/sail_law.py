@@ -15,13 +15,16 @@ def sail_reference_rad(
     apparent_wind_speed_m_s: float,
     sail_stretching: float,
     params: ControlParams,
+    relief_rad: float = 0.0,
 ) -> float:
     """The sail angle to command, >= 0 (the boom goes to leeward by itself).
 
     apparent_wind_angle_rad: where the apparent wind comes from relative to
     the bow, 0 = head to wind, positive = from port. Returns NaN for
     non-finite inputs so the caller's validity check sees it (a sheet
-    command is never invented).
+    command is never invented). relief_rad (the heading controller's helm
+    relief, HeadingControllerState.sail_relief_rad) holds an eased sail that
+    much further in, never below sail_helm_relief_min_rad.
     """
     awa = apparent_wind_angle_rad
     aws = apparent_wind_speed_m_s
@@ -40,7 +43,10 @@ def sail_reference_rad(
     if aws > params.sail_depower_wind_speed_m_s:
         angle_of_attack *= (params.sail_depower_wind_speed_m_s / aws) ** 2
     sail = abs(min(max(awa - angle_of_attack, -math.pi / 2), math.pi / 2))
-    return min(sail, params.sail_max_rad)
+    sail = min(sail, params.sail_max_rad)
+    if relief_rad > 0.0 and sail > params.sail_helm_relief_min_rad:
+        sail = max(sail - relief_rad, params.sail_helm_relief_min_rad)
+    return sail
 
 
 def _sign(value: float) -> float:
