@@ -118,9 +118,10 @@ def test_closed_loop_paper_experiments_with_the_polar_planner(model, polar_plann
     assert outcome.clearance_m > 0.0                                      # never touched an obstacle
 
 
-@pytest.mark.xfail(strict=True, reason="in 0.5 m, 20 m waves travelling toward 45 deg the reference heading "
-                   "controller cannot hold courses between about -25 and 115 deg (rudder saturated by the wave "
-                   "yaw moment), so the boat cannot steer for the channel: see docs/planner.md")
+@pytest.mark.xfail(strict=True, reason="in 0.5 m, 20 m waves travelling toward 45 deg the boat is stopped and pushed "
+                   "astern in every trough; with the seaway filters, conditional anti-windup and helm relief "
+                   "(docs/control.md) it now holds the 20-40 deg courses and passes the channel clear of both "
+                   "obstacles, but its mean progress (~0.25 m/s) leaves it 5-14 m short of the goal after 400 s")
 def test_closed_loop_channel_in_waves_with_the_polar_planner(model, polar_planner):
     outcome = run_experiment(model, polar_planner, "E_channel_in_waves", duration_s=400.0)
     assert outcome.reached and outcome.clearance_m > 0.0
