@@ -20,6 +20,8 @@ import dataclasses
 import enum
 import math
 
+import numpy as np
+
 from autopilot.control.heading import (
     HeadingControllerState,
     HeadingGains,
@@ -27,10 +29,11 @@ from autopilot.control.heading import (
 )
 from autopilot.control.sail_law import sail_reference_rad
 from autopilot.estimation import Estimate, update_attitude, update_gps, update_wind
+from autopilot.fence_guard import guarded_course
 from autopilot.guidance import GuidanceState, guide
 from autopilot.mission import POSITIONLESS_COMMANDS, Fence, LocalFence, MissionItem
 from autopilot.params import FenceAction, GcsLossAction, ParameterTable, Planner
-from autopilot.planner.problem import CircleObstacle, Plan, PlanRequest
+from autopilot.planner.problem import CircleObstacle, Obstacle, Plan, PlanRequest, WallObstacle
 from sailcommon.boat import BoatParams
 from sailcommon.simlink import ApparentWind, Attitude, GpsFix, mavlink
 
@@ -96,6 +99,8 @@ class VehicleState:
     plan_target_xy: tuple[float, float] | None = None
     plan_requested_s: float | None = None
     planner_fallback: bool = False
+    fence_guard_s: float | None = None
+    """when the baseline course was last turned away from a fence (None: clear for FENCE_GUARD_CLEAR_S)"""
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -274,12 +279,28 @@ def step(state: VehicleState, frame: SensorFrame, *, params: ParameterTable, gai
                                        obstacles=fence_obstacles(state))
             state = dataclasses.replace(state, plan_requested_s=t)
         plan = state.plan
-        if plan is not None and same_target and t - state.plan_t_s <= plan.t_s[-1]:
+        planned = plan is not None and same_target and t - state.plan_t_s <= plan.t_s[-1]
+        if planned:
             course = plan.course_at(t - state.plan_t_s)
             previous = state.course_ref_rad
             # A plan's tack is a course jump across the no-go zone.
             tacked = previous is not None and abs(math.remainder(course - previous, 2 * math.pi)) > vehicle.nav_no_go_rad
             guidance_out = dataclasses.replace(guidance_out, tacked=tacked)
+    else:
+        planned = False
+    if not planned and state.fence_local is not None:
+        course, guarded = guarded_course(position_xy_m=estimate.position_xy_m, course_rad=course,
+                                         wind_toward_rad=wind_toward, obstacles=fence_obstacles(state),
+                                         no_go_rad=vehicle.nav_no_go_rad, margin_m=vehicle.fence_margin_m,
+                                         lookahead_m=max(vehicle.fence_margin_m, estimate.speed_m_s * vehicle.fence_lookahead_s),
+                                         held_course_rad=state.course_ref_rad if state.fence_guard_s is not None else None)
+        if guarded:
+            if state.fence_guard_s is None:
+                events.append(Event(M.MAV_SEVERITY_WARNING, "Fence guard: steering clear of the fence"))
+            state = dataclasses.replace(state, fence_guard_s=t)
+        elif state.fence_guard_s is not None and t - state.fence_guard_s >= FENCE_GUARD_CLEAR_S:
+            events.append(Event(M.MAV_SEVERITY_INFO, "Fence guard: clear"))
+            state = dataclasses.replace(state, fence_guard_s=None)
     if guidance_out.tacked:
         events.append(Event(M.MAV_SEVERITY_INFO, "Tack"))
 
@@ -325,20 +346,30 @@ def previous_plan(state: VehicleState, goal_xy: tuple[float, float]) -> tuple[fl
     return state.plan_t_s, state.plan
 
 
-def fence_obstacles(state: VehicleState) -> tuple[CircleObstacle, ...]:
-    """Exclusion zones as planner obstacles: circles as they are, polygons by their circumscribed circle
-    (conservative). Inclusion zones are not planner constraints yet."""
+FENCE_GUARD_CLEAR_S = 10.0
+"""the guard reports "clear" once it has not been needed for this long (noise would make it chatter)"""
+INCLUSION_CIRCLE_SIDES = 16
+"""an inclusion circle is kept by the walls of its inscribed polygon (conservative by 2 % of its radius)"""
+
+
+def fence_obstacles(state: VehicleState) -> tuple[Obstacle, ...]:
+    """The fence as planner obstacles: exclusion circles as circles, every polygon edge (inclusion or
+    exclusion) as a wall, inclusion circles by the walls of their inscribed polygon. The boat starts on
+    the allowed side of each wall and a plan never comes within the margin of one, so it stays there."""
     local = state.fence_local
     if local is None:
         return ()
-    obstacles = [CircleObstacle(x, y, r) for x, y, r, inclusion in local.circles if not inclusion]
-    for vertices, inclusion in local.polygons:
-        if inclusion:
+    obstacles: list[Obstacle] = []
+    for x, y, radius, inclusion in local.circles:
+        if not inclusion:
+            obstacles.append(CircleObstacle(x, y, radius))
             continue
-        cx = sum(v[0] for v in vertices) / len(vertices)
-        cy = sum(v[1] for v in vertices) / len(vertices)
-        obstacles.append(CircleObstacle(cx, cy, max(math.hypot(v[0] - cx, v[1] - cy) for v in vertices)))
-    return tuple(obstacles[:10])
+        angles = np.linspace(0.0, 2 * math.pi, INCLUSION_CIRCLE_SIDES + 1)
+        corners = [(x + radius * math.cos(a), y + radius * math.sin(a)) for a in angles]
+        obstacles.extend(WallObstacle(*a, *b) for a, b in zip(corners[:-1], corners[1:]))
+    for vertices, _ in local.polygons:
+        obstacles.extend(WallObstacle(*vertices[i], *vertices[(i + 1) % len(vertices)]) for i in range(len(vertices)))
+    return tuple(obstacles)
 
 
 def _local(state: VehicleState, lat_deg: float, lon_deg: float) -> tuple[float, float]:

@@ -50,6 +50,10 @@ class VehicleParams:
                                  ge=0, le=2, integer=True)
     fence_action: float = param(FenceAction.RTL, unit="enum", doc="on a fence breach: 0 report, 1 RTL, 2 HOLD",
                                 ge=0, le=2, integer=True)
+    fence_margin_m: float = param(5.0, unit="m", doc="the baseline guidance keeps this far from fence walls and "
+                                  "exclusions (the planners keep their own margin)", ge=0, le=50)
+    fence_lookahead_s: float = param(15.0, unit="s", doc="the baseline guidance looks this far ahead (at the present "
+                                     "speed) for a fence on its course", gt=0, le=120)
     nav_planner: float = param(2, unit="enum", doc="guidance: 0 baseline (line of sight with tacking), 1 the seed "
                                "paper's planner, 2 the polar planner", ge=0, le=2, integer=True)
     nav_replan_s: float = param(5.0, unit="s", doc="planner: time between re-plans (sensor time)", gt=0, le=120)
@@ -87,6 +91,8 @@ _NAMES: dict[str, tuple[str, str]] = {
     "FS_GCS_TOUT_S": ("vehicle", "fs_gcs_timeout_s"),
     "FS_GCS_ACTION": ("vehicle", "fs_gcs_action"),
     "FENCE_ACTION": ("vehicle", "fence_action"),
+    "FENCE_MARGIN": ("vehicle", "fence_margin_m"),
+    "FENCE_LOOK_S": ("vehicle", "fence_lookahead_s"),
     "NAV_PLANNER": ("vehicle", "nav_planner"),
     "NAV_REPLAN_S": ("vehicle", "nav_replan_s"),
 }

@@ -16,11 +16,12 @@ from autopilot.core import (
     previous_plan,
     request_arm,
     request_mode,
+    set_fence,
     set_mission,
     set_plan,
     step,
 )
-from autopilot.mission import MissionItem
+from autopilot.mission import Fence, MissionItem, Polygon
 from autopilot.params import ParameterTable
 from autopilot.planner.paper import PaperPlanner
 from autopilot.planner.polar_planner import PolarPlanner
@@ -41,6 +42,10 @@ def waypoint(seq: int, east_m: float, north_m: float, **params) -> MissionItem:
                        x=int(round(lat * 1e7)), y=int(round(lon * 1e7)), **params)
 
 
+def polygon(corners_east_north_m, *, inclusion: bool) -> Polygon:
+    return Polygon(tuple(HOME.to_geodetic(e, n, 0.0)[:2] for e, n in corners_east_north_m), inclusion)
+
+
 def mission_through(points: list[tuple[float, float]]) -> tuple[MissionItem, ...]:
     return (waypoint(0, 0.0, 0.0),) + tuple(waypoint(i + 1, e, n) for i, (e, n) in enumerate(points))
 
@@ -56,7 +61,7 @@ class Run:
 
 def sail_mission(model: BoatModel, *, points, wind_speed_m_s=5.0, wind_toward_deg=-135.0, duration_s=900.0,
                  seed=1, noise=1.0, heading_compass_deg=90.0, params: ParameterTable | None = None,
-                 wave: Wave = Wave()) -> Run:
+                 wave: Wave = Wave(), fence: Fence | None = None) -> Run:
     params = params or ParameterTable()
     gains = design_heading_gains(model.params, params.control)
     planner = _planner(int(params.vehicle.nav_planner))
@@ -67,6 +72,8 @@ def sail_mission(model: BoatModel, *, points, wind_speed_m_s=5.0, wind_toward_de
     boat[5] = yaw_enu_from_ned(math.radians(heading_compass_deg))
     world = initial_world(boat_state=boat)
     vehicle = set_mission(VehicleState(), mission_through(points))
+    if fence is not None:
+        vehicle = set_fence(vehicle, fence)
     rudder = 0.0
     sail = math.pi / 2
     reached, events, track = [], [], []

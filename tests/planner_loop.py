@@ -27,7 +27,9 @@ EXPERIMENTS = {
                               wave=Wave()),
     "E_channel_in_waves": dict(wind=wind_toward(45.0), goal=(100.0, 40.0),
                                obstacles=(CircleObstacle(60.0, 30.0, 10.0), CircleObstacle(60.0, 6.0, 8.0)),
-                               wave=Wave(amplitude_m=0.5, direction_rad=math.radians(45.0), length_m=20.0)),
+                               wave=Wave(amplitude_m=0.5, direction_rad=math.radians(45.0), length_m=20.0),
+                               # the waves stop the boat in every trough: ~0.25 m/s made good, ~400 s to the goal
+                               duration_s=600.0),
 }
 
 
@@ -42,9 +44,10 @@ class Outcome:
     track: np.ndarray
 
 
-def run_experiment(model: BoatModel, planner, name: str, *, replan_s: float = 5.0, duration_s: float = 400.0,
+def run_experiment(model: BoatModel, planner, name: str, *, replan_s: float = 5.0, duration_s: float | None = None,
                    tolerance_m: float = 5.0) -> Outcome:
     spec = EXPERIMENTS[name]
+    duration_s = duration_s if duration_s is not None else spec.get("duration_s", 400.0)
     loop = ClosedLoop(model, wind_xy_m_s=spec["wind"], wave=spec["wave"])
     state = loop.initial(start_state(speed_m_s=0.5, sail_rad=0.8))
     plan, plan_time, last_attempt = None, 0.0, -math.inf

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from inprocess import HOME, mission_through, sail_mission
+from inprocess import HOME, mission_through, polygon, sail_mission
 
 from autopilot.control.heading import design_heading_gains
 from autopilot.core import (
@@ -22,7 +22,7 @@ from autopilot.core import (
 )
 from autopilot.estimation import Estimate, update_gps, update_wind
 from autopilot.guidance import GuidanceState, guide
-from autopilot.mission import Circle, Fence
+from autopilot.mission import Circle, Fence, point_in_polygon
 from autopilot.params import ParameterTable, VehicleParams
 from sailcommon.boat import reference_boat_params
 from sailcommon.frames import awa_cw_from_model
@@ -212,3 +212,59 @@ def test_rtl_returns_to_the_launch_point():
     state, _, _ = request_mode(state, Mode.RTL, PARAMS)
     state, _ = run_frames(state, [frame(0.5, east=60.0, north=20.0)])
     assert state.target_xy == pytest.approx((0.0, 0.0), abs=1e-6)   # armed at the origin
+
+
+# -- fences in guidance and planning --------------------------------------------------------
+
+def test_fence_zones_become_planner_walls_and_circles():
+    from autopilot.core import INCLUSION_CIRCLE_SIDES, fence_obstacles
+    from autopilot.planner.problem import CircleObstacle, WallObstacle, clearance_along
+    state = armed_in_auto()
+    lat, lon, _ = HOME.to_geodetic(0.0, 0.0, 0.0)
+    square = [(20.0, -5.0), (30.0, -5.0), (30.0, 5.0), (20.0, 5.0)]
+    state = set_fence(state, Fence(circles=(Circle(lat, lon, 100.0, inclusion=True), Circle(lat, lon, 3.0, inclusion=False)),
+                                   polygons=(polygon(square, inclusion=False),)))
+    state, _ = run_frames(state, [frame(0.5)])
+    obstacles = fence_obstacles(state)
+    walls = [o for o in obstacles if isinstance(o, WallObstacle)]
+    assert [o for o in obstacles if isinstance(o, CircleObstacle)] == [CircleObstacle(pytest.approx(0.0, abs=1e-6),
+                                                                                      pytest.approx(0.0, abs=1e-6), 3.0)]
+    assert len(walls) == INCLUSION_CIRCLE_SIDES + 4
+    ring = np.array([[w.ax_m, w.ay_m] for w in walls[:INCLUSION_CIRCLE_SIDES]])
+    np.testing.assert_allclose(np.hypot(*ring.T), 100.0, atol=0.01)        # the inscribed polygon's corners
+    square_walls = tuple(walls[INCLUSION_CIRCLE_SIDES:])
+    assert clearance_along(np.array([[25.0, 0.0], [25.0, 0.0]]), square_walls) == pytest.approx(5.0, abs=0.01)
+
+
+def test_the_fence_guard_turns_a_course_off_a_wall_and_stops_when_boxed_in():
+    from autopilot.fence_guard import guarded_course
+    from autopilot.planner.problem import WallObstacle
+    wall = (WallObstacle(10.0, -50.0, 10.0, 50.0),)
+    common = dict(position_xy_m=(0.0, 0.0), wind_toward_rad=math.pi / 2, no_go_rad=math.radians(45.0), margin_m=2.0)
+    assert guarded_course(course_rad=math.pi, obstacles=wall, lookahead_m=15.0, **common) == (math.pi, False)
+    course, guarded = guarded_course(course_rad=0.0, obstacles=wall, lookahead_m=15.0, **common)
+    assert guarded and 15.0 * math.cos(course) <= 8.0 + 1e-9               # the ray stops 2 m short of the wall
+    box = tuple(WallObstacle(*a, *b) for a, b in [((-3, -3), (3, -3)), ((3, -3), (3, 3)), ((3, 3), (-3, 3)),
+                                                   ((-3, 3), (-3, -3))])
+    course, guarded = guarded_course(course_rad=0.0, obstacles=box, lookahead_m=15.0, **common)
+    assert guarded and course == pytest.approx(-math.pi / 2)               # head to wind: the wind comes from the south
+
+
+def test_the_planned_mission_keeps_out_of_an_exclusion_polygon_and_inside_the_inclusion(model):
+    block = [(15.0, 10.0), (30.0, 10.0), (30.0, 30.0), (15.0, 30.0)]      # across the straight line to (40, 40)
+    field = [(-20.0, -20.0), (70.0, -20.0), (70.0, 70.0), (-20.0, 70.0)]
+    fence = Fence(polygons=(polygon(block, inclusion=False), polygon(field, inclusion=True)))
+    run = sail_mission(model, points=[(40.0, 40.0)], wind_toward_deg=-135.0, duration_s=600.0, fence=fence)
+    assert [seq for _, seq in run.reached] == [1]
+    assert not any(point_in_polygon(tuple(p), block) for p in run.track)
+    assert all(point_in_polygon(tuple(p), field) for p in run.track)
+    assert not any("Fence breach" in text for _, text in run.events)
+
+
+def test_the_baseline_guidance_never_sails_into_an_exclusion_polygon(model):
+    block = [(25.0, 25.0), (55.0, 25.0), (55.0, 55.0), (25.0, 55.0)]      # the waypoint lies beyond it, downwind
+    fence = Fence(polygons=(polygon(block, inclusion=False),))
+    run = sail_mission(model, points=[(70.0, 70.0)], wind_toward_deg=45.0, duration_s=300.0, fence=fence,
+                       params=PARAMS.with_value("NAV_PLANNER", 0))
+    assert not any(point_in_polygon(tuple(p), block) for p in run.track)
+    assert any("Fence guard: steering clear" in text for _, text in run.events)

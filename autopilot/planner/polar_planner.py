@@ -179,7 +179,7 @@ class PolarPlanner:
         steps = dt * speed(courses)[:, None] * np.stack([np.cos(courses), np.sin(courses)], axis=1)
         return np.vstack([start, start + np.cumsum(steps, axis=0)])
 
-    def _guesses(self, request: PlanRequest, wind_from: float, speed: Callable, dt: float) -> tuple[list[np.ndarray], bool]:
+    def _guesses(self, request: PlanRequest, wind_from: float, speed: Callable, dt: float, table: np.ndarray) -> tuple[list[np.ndarray], bool]:
         """Initial courses, and whether the goal is upwind (beating). Upwind: for each tack, sail it to
         the layline, then tack onto the other (the classic two-leg beat); the solver moves the tack."""
         p = self.params
@@ -200,16 +200,21 @@ class PolarPlanner:
                                                        np.full(n - half, unwrap(bearing - offset / 2))]))
             return guesses, False
         guesses = []
+        step_of = lambda course: dt * float(speed(course)) * np.array([math.cos(course), math.sin(course)])  # noqa: E731
+        near = lambda point: len(table) and float(np.min(clearances(point[None, :], table))) < p.margin_m + 2.0  # noqa: E731
         for first in (1, -1):  # +1: courses counter-clockwise of the wind
             courses, position, side = [], np.array([request.x_m, request.y_m]), first
             for _ in range(n):
                 to_goal = goal - position
                 goal_twa = math.remainder(math.atan2(to_goal[1], to_goal[0]) - wind_from, 2 * math.pi)
-                if side == first and goal_twa * first < 0 and abs(goal_twa) >= close:
-                    side = -first  # on the layline: the other tack fetches the goal
+                if goal_twa * side < 0 and abs(goal_twa) >= close:
+                    side = -side  # on the layline: the other tack fetches the goal
+                elif near(position + step_of(unwrap(wind_from + side * close))) and not near(
+                        position + step_of(unwrap(wind_from - side * close))):
+                    side = -side  # a fence or an obstacle ahead: tack before it (short tacks up a channel)
                 course = unwrap(wind_from + side * close)
                 courses.append(course)
-                position = position + dt * float(speed(course)) * np.array([math.cos(course), math.sin(course)])
+                position = position + step_of(course)
             guesses.append(np.array(courses))
         return guesses, True
 
@@ -245,7 +250,7 @@ class PolarPlanner:
         lock = heading_side if slow else 0.0
         parameters = np.concatenate([[request.x_m, request.y_m, request.yaw_rad], [wind_from, tws], request.goal_xy_m,
                                      [vmg, dt, lock, math.ceil(p.tack_lock_s / dt)]])
-        candidates, beating = self._guesses(request, wind_from, speed, dt)
+        candidates, beating = self._guesses(request, wind_from, speed, dt, table)
         warm = None
         if previous is not None and previous[1].success:
             then, old = previous
@@ -255,7 +260,7 @@ class PolarPlanner:
                 shifted = shifted + (request.yaw_rad + math.remainder(shifted[0] - request.yaw_rad, 2 * math.pi)
                                      - shifted[0])
                 warm = shifted
-        best = None
+        best, solves = None, 0
         guesses = ([warm] if warm is not None else []) + candidates
         if beating:
             # Every tack pattern is a basin of its own (no local solver moves a course across the no-go
@@ -273,6 +278,7 @@ class PolarPlanner:
                 break  # at least one guess is always solved
             if beating and best is not None and guess_costs[index] >= best[0]:
                 continue
+            solves += 1
             ok, value, solution, status = self._solve(solver, self._initial(request, courses, speed, dt), parameters,
                                                       table, capacity, lbg, ubg)
             if ok and (best is None or value < best[0]):
@@ -286,10 +292,10 @@ class PolarPlanner:
         if best is None:
             return Plan(t_s=np.arange(p.steps + 1) * dt, xy_m=np.zeros((p.steps + 1, 2)),
                         course_rad=np.full(p.steps, request.yaw_rad), success=False, status="infeasible",
-                        solve_s=elapsed)
+                        solve_s=elapsed, solves=solves)
         solution = best[1]
         return Plan(t_s=np.arange(p.steps + 1) * dt, xy_m=_xy_of(solution, p.steps), course_rad=solution[:p.steps].copy(),
-                    success=True, status=best[2], solve_s=elapsed)
+                    success=True, status=best[2], solve_s=elapsed, solves=solves)
 
     def _initial(self, request: PlanRequest, courses: np.ndarray, speed: Callable, dt: float) -> np.ndarray:
         return np.concatenate([courses, self._rollout(request, courses, speed, dt).T.ravel(order="F")])

@@ -83,6 +83,8 @@ class Plan:
     success: bool
     status: str
     solve_s: float
+    solves: int = 1
+    """NLP solves it took (guesses tried, slot rounds)"""
 
     def course_at(self, elapsed_s: float) -> float:
         index = int(np.clip(np.searchsorted(self.t_s, elapsed_s, side="right") - 1, 0, len(self.course_rad) - 1))
