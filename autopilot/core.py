@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import math
 
 import numpy as np
@@ -33,7 +34,13 @@ from autopilot.fence_guard import guarded_course
 from autopilot.guidance import GuidanceState, guide
 from autopilot.mission import POSITIONLESS_COMMANDS, Fence, LocalFence, MissionItem
 from autopilot.params import FenceAction, GcsLossAction, ParameterTable, Planner
-from autopilot.planner.problem import CircleObstacle, Obstacle, Plan, PlanRequest, WallObstacle
+from autopilot.planner.problem import (
+    CircleObstacle,
+    Obstacle,
+    Plan,
+    PlanRequest,
+    WallObstacle,
+)
 from sailcommon.boat import BoatParams
 from sailcommon.simlink import ApparentWind, Attitude, GpsFix, mavlink
 
@@ -356,9 +363,12 @@ def fence_obstacles(state: VehicleState) -> tuple[Obstacle, ...]:
     """The fence as planner obstacles: exclusion circles as circles, every polygon edge (inclusion or
     exclusion) as a wall, inclusion circles by the walls of their inscribed polygon. The boat starts on
     the allowed side of each wall and a plan never comes within the margin of one, so it stays there."""
-    local = state.fence_local
-    if local is None:
-        return ()
+    return () if state.fence_local is None else _obstacles_of(state.fence_local)
+
+
+@functools.lru_cache(maxsize=4)
+def _obstacles_of(local: LocalFence) -> tuple[Obstacle, ...]:
+    # The fence changes only on upload, the guard asks at every control step: build the walls once.
     obstacles: list[Obstacle] = []
     for x, y, radius, inclusion in local.circles:
         if not inclusion:

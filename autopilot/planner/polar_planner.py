@@ -262,11 +262,11 @@ class PolarPlanner:
                 warm = shifted
         best, solves = None, 0
         guesses = ([warm] if warm is not None else []) + candidates
+        x0s = [self._initial(request, courses, speed, dt) for courses in guesses]
         if beating:
             # Every tack pattern is a basin of its own (no local solver moves a course across the no-go
             # zone). Solve the warm plan, or else the most promising pattern, then only those whose guess
             # already costs less than the best solution so far.
-            x0s = [self._initial(request, courses, speed, dt) for courses in guesses]
             guess_costs = [float(objective(x0, np.concatenate([parameters, _slots(_xy_of(x0, p.steps), table,
                                                                                    capacity)]))) for x0 in x0s]
             order = list(range(len(guesses))) if warm is not None else list(np.argsort(guess_costs))
@@ -279,8 +279,7 @@ class PolarPlanner:
             if beating and best is not None and guess_costs[index] >= best[0]:
                 continue
             solves += 1
-            ok, value, solution, status = self._solve(solver, self._initial(request, courses, speed, dt), parameters,
-                                                      table, capacity, lbg, ubg)
+            ok, value, solution, status = self._solve(solver, x0s[index], parameters, table, capacity, lbg, ubg)
             if ok and (best is None or value < best[0]):
                 best = (value, solution, status)
             if beating or not ok:
