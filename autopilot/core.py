@@ -283,7 +283,7 @@ def step(state: VehicleState, frame: SensorFrame, *, params: ParameterTable, gai
             plan_request = PlanRequest(x_m=estimate.position_xy_m[0], y_m=estimate.position_xy_m[1],
                                        yaw_rad=estimate.yaw_rad, surge_m_s=surge, sway_m_s=sway,
                                        wind_xy_m_s=estimate.true_wind_xy_m_s, goal_xy_m=target,
-                                       obstacles=fence_obstacles(state))
+                                       next_goal_xy_m=_next_point(state), obstacles=fence_obstacles(state))
             state = dataclasses.replace(state, plan_requested_s=t)
         plan = state.plan
         planned = plan is not None and same_target and t - state.plan_t_s <= plan.t_s[-1]
@@ -478,6 +478,21 @@ def _navigate(state: VehicleState, t: float, params: ParameterTable):
                                 loiter_center_xy=center)
     state, target, start = _loiter_target(state, t, params)
     return state, target, start, events, reached
+
+
+def _next_point(state: VehicleState) -> tuple[float, float] | None:
+    """Where the boat goes after the waypoint it sails for in AUTO (None: it stops or loiters there)."""
+    mission, seq = state.mission, state.current_seq
+    if state.mode != Mode.AUTO or state.mission_complete or state.hold_until_s is not None or seq >= len(mission):
+        return None
+    item = mission[seq]
+    if item.command != M.MAV_CMD_NAV_WAYPOINT or (math.isfinite(item.param1) and item.param1 > 0):
+        return None   # a hold time: the boat loiters at it first
+    for following in mission[seq + 1:]:
+        if following.command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            return state.home_xy or (0.0, 0.0)
+        return _local(state, following.lat_deg, following.lon_deg) if following.command == M.MAV_CMD_NAV_WAYPOINT else None
+    return None
 
 
 def _previous_point(state: VehicleState, seq: int) -> tuple[float, float] | None:

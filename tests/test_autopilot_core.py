@@ -268,3 +268,18 @@ def test_the_baseline_guidance_never_sails_into_an_exclusion_polygon(model):
                        params=PARAMS.with_value("NAV_PLANNER", 0))
     assert not any(point_in_polygon(tuple(p), block) for p in run.track)
     assert any("Fence guard: steering clear" in text for _, text in run.events)
+
+
+def test_plan_requests_carry_the_next_waypoint_until_the_last():
+    from inprocess import waypoint
+    state = armed_in_auto(points=((40.0, 0.0), (40.0, 30.0)))
+    state, outs = run_frames(state, [frame(0.3)])
+    request = outs[0].plan_request
+    assert request.goal_xy_m == pytest.approx((40.0, 0.0), abs=0.01)
+    assert request.next_goal_xy_m == pytest.approx((40.0, 30.0), abs=0.01)
+    state, outs = run_frames(state, [frame(6.0, east=40.0, north=1.0)])   # waypoint 1 reached: the last leg
+    assert outs[0].reached_seq == (1,) and outs[0].plan_request.next_goal_xy_m is None
+    held = set_mission(state, mission_through([(40.0, 0.0)])[:1] + (waypoint(1, 40.0, 0.0, param1=10.0),
+                                                                      waypoint(2, 40.0, 30.0)))
+    state, outs = run_frames(held, [frame(12.0)])
+    assert outs[0].plan_request.next_goal_xy_m is None                      # a hold at waypoint 1: it stops there

@@ -1,6 +1,7 @@
 """Planners: clearance on the continuous path, the channel, tacking upwind, straight downwind,
 infeasible starts; the paper's planner against the paper's own solving method."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -177,3 +178,21 @@ def test_many_obstacles_beyond_the_slots_are_all_kept_clear(polar_planner):
     plan = polar_planner.plan(request(wind_deg=-90.0, goal=(80.0, 10.0), obstacles=obstacles))
     assert plan.success, plan.status
     assert clearance_along(plan.xy_m, tuple(obstacles), samples_per_segment=50) >= polar_planner.params.margin_m - 0.25
+
+
+def test_the_next_waypoint_shapes_the_approach(polar_planner):
+    """With the goal within the horizon, the plan arrives pointing more toward the next leg."""
+    def arrival(next_goal):
+        case = dataclasses.replace(request(wind_deg=0.0, goal=(30.0, 0.0)), next_goal_xy_m=next_goal)
+        plan = polar_planner.plan(case)
+        assert plan.success
+        return math.remainder(plan.course_rad[-1], 2 * math.pi)
+    alone, north, south = arrival(None), arrival((30.0, 30.0)), arrival((30.0, -30.0))
+    assert abs(alone) < math.radians(5.0)                     # downwind, alone: straight at it (oracle above)
+    assert north > alone + math.radians(10.0) and south < alone - math.radians(10.0)
+
+
+def test_a_far_goal_ignores_the_next_waypoint(polar_planner):
+    case = request(wind_deg=0.0, goal=(150.0, 0.0))
+    with_next = polar_planner.plan(dataclasses.replace(case, next_goal_xy_m=(150.0, 60.0)))
+    np.testing.assert_allclose(with_next.course_rad, polar_planner.plan(case).course_rad, atol=1e-9)

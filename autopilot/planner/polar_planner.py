@@ -61,6 +61,8 @@ class PolarPlannerParams:
     w_turn: float = 30.0
     """per rad^2 of course change between intervals: a tack (~1.5 rad) costs what ~10 s of sailing does"""
     w_first_turn: float = 20.0
+    w_next_leg: float = 1.0
+    """the turn at the goal onto the next leg, as a fraction of w_turn (when the horizon reaches the goal)"""
     w_soft_obstacle: float = 5.0
     tack_speed_fraction: float = 0.6
     """below this fraction of the polar speed the boat may not tack in the first `tack_lock_s` (it would stall in irons)"""
@@ -119,6 +121,7 @@ class PolarPlanner:
         start = ca.SX.sym("start", 3)        # x, y, heading
         wind = ca.SX.sym("wind", 2)          # wind_from (rad), tws
         goal = ca.SX.sym("goal", 2)
+        next_leg = ca.SX.sym("next_leg", 2)  # the course onto the next leg at the goal, and 1 if it counts (else 0)
         vmg = ca.SX.sym("vmg")               # best speed made good toward the goal, for the terminal cost
         tack_lock = ca.SX.sym("tack_lock")   # +1/-1: stay on this side of the wind for the first intervals; 0: free
         lock_steps = ca.SX.sym("lock_steps")
@@ -156,8 +159,12 @@ class PolarPlanner:
                     soft = capsule[4] + p.soft_margin_m
                     cost += p.w_soft_obstacle * ca.fmax(0.0, soft - ca.sqrt(d2 + 1e-6)) ** 2
         terminal = ca.sqrt(ca.sumsqr(xy[:, n] - goal) + 1e-6)
-        cost += p.w_terminal * terminal / ca.fmax(vmg, 0.05) * p.w_distance * 1.0
-        nlp = {"x": ca.vertcat(course, ca.vec(xy)), "p": ca.vertcat(start, wind, goal, vmg, dt, tack_lock, lock_steps, ca.vec(slots)),
+        cost += p.w_terminal * terminal / ca.fmax(vmg, 0.05) * p.w_distance
+        # The next waypoint in view: the turn at the goal is charged like a course change within the plan
+        # (2 (1 - cos d) ~ d^2 for small turns, bounded for a tack), so the approach sets up the next leg.
+        cost += next_leg[1] * p.w_next_leg * p.w_turn * 2.0 * (1.0 - ca.cos(course[n - 1] - next_leg[0]))
+        nlp = {"x": ca.vertcat(course, ca.vec(xy)),
+               "p": ca.vertcat(start, wind, goal, next_leg, vmg, dt, tack_lock, lock_steps, ca.vec(slots)),
                "f": cost, "g": ca.vertcat(*constraints)}
         options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
                    "ipopt.max_iter": p.max_iterations, "ipopt.tol": 1e-4, "ipopt.acceptable_tol": 1e-2,
@@ -249,6 +256,7 @@ class PolarPlanner:
         slow = request.speed_m_s < p.tack_speed_fraction * float(speed(request.yaw_rad))
         lock = heading_side if slow else 0.0
         parameters = np.concatenate([[request.x_m, request.y_m, request.yaw_rad], [wind_from, tws], request.goal_xy_m,
+                                     self._next_leg(request, wind_from, reaches_goal=horizon < p.horizon_s),
                                      [vmg, dt, lock, math.ceil(p.tack_lock_s / dt)]])
         candidates, beating = self._guesses(request, wind_from, speed, dt, table)
         warm = None
@@ -295,6 +303,18 @@ class PolarPlanner:
         solution = best[1]
         return Plan(t_s=np.arange(p.steps + 1) * dt, xy_m=_xy_of(solution, p.steps), course_rad=solution[:p.steps].copy(),
                     success=True, status=best[2], solve_s=elapsed, solves=solves)
+
+    def _next_leg(self, request: PlanRequest, wind_from: float, *, reaches_goal: bool) -> tuple[float, float]:
+        """(course onto the next leg, weight 1 or 0). A next leg inside the no-go zone starts close-hauled on
+        the tack nearer its bearing."""
+        if request.next_goal_xy_m is None or not reaches_goal:
+            return 0.0, 0.0
+        (gx, gy), (nx, ny) = request.goal_xy_m, request.next_goal_xy_m
+        bearing = math.atan2(ny - gy, nx - gx)
+        twa = math.remainder(bearing - wind_from, 2 * math.pi)
+        if abs(twa) < self.params.no_go_rad:
+            bearing = wind_from + math.copysign(self.params.no_go_rad, twa)
+        return bearing, 1.0   # no unwrapping needed: the cost is periodic in it
 
     def _initial(self, request: PlanRequest, courses: np.ndarray, speed: Callable, dt: float) -> np.ndarray:
         return np.concatenate([courses, self._rollout(request, courses, speed, dt).T.ravel(order="F")])
