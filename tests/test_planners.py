@@ -196,3 +196,14 @@ def test_a_far_goal_ignores_the_next_waypoint(polar_planner):
     case = request(wind_deg=0.0, goal=(150.0, 0.0))
     with_next = polar_planner.plan(dataclasses.replace(case, next_goal_xy_m=(150.0, 60.0)))
     np.testing.assert_allclose(with_next.course_rad, polar_planner.plan(case).course_rad, atol=1e-9)
+
+
+@pytest.mark.parametrize("tws", [10.0, 14.0])
+def test_wind_beyond_the_table_plans_with_its_strongest_column(polar_planner, tws):
+    """The spline is zero outside its support: at or past the last column the boat would seem unable to move."""
+    case = request(wind_deg=-90.0, goal=(60.0, 0.0))
+    case = dataclasses.replace(case, wind_xy_m_s=(0.0, -tws))
+    plan = polar_planner.plan(case)
+    assert plan.success
+    travelled = float(np.sum(np.hypot(*np.diff(plan.xy_m, axis=0).T)))
+    assert travelled / plan.t_s[-1] > 0.8 * float(np.max(POLAR.speed_m_s[:, -1]))   # a beam reach at table speed

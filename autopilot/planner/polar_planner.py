@@ -93,6 +93,7 @@ class PolarPlanner:
         self.params = params or PolarPlannerParams()
         self.polar = polar
         self._speed_of = _polar_function(polar)
+        self._tws_max = float(polar.tws_m_s[-1]) * (1.0 - 1e-9)   # the spline's support ends at the last column
         # One call evaluates the spline along a fine TWA grid at this plan's wind speed; guesses and
         # roll-outs then interpolate that curve (a CasADi call per point costs ~20 us, hundreds per plan).
         self._speed_along = self._speed_of.map(_CURVE_COS.size)
@@ -132,7 +133,8 @@ class PolarPlanner:
         cos_no_go = math.cos(p.no_go_rad)
         for k in range(n):
             cos_twa = ca.cos(course[k] - wind[0])
-            speed = speed_of(ca.vertcat(ca.fmin(ca.fmax(cos_twa, -1.0), 1.0), wind[1]))
+            # >= 0: the spline rings next to the table's stalled (zero) courses
+            speed = ca.fmax(speed_of(ca.vertcat(ca.fmin(ca.fmax(cos_twa, -1.0), 1.0), wind[1])), 0.0)
             step = dt * speed * ca.vertcat(ca.cos(course[k]), ca.sin(course[k]))
             constraints.append(xy[:, k + 1] - xy[:, k] - step)
             lower += [0.0, 0.0]
@@ -177,7 +179,7 @@ class PolarPlanner:
 
     def _speed_curve(self, wind_from: float, tws: float) -> Callable[[np.ndarray | float], np.ndarray]:
         """Boat speed as a function of course (scalar or array) for this wind, from one spline evaluation."""
-        curve = np.array(self._speed_along(np.vstack([_CURVE_COS, np.full(_CURVE_COS.size, tws)]))).ravel()
+        curve = np.maximum(np.array(self._speed_along(np.vstack([_CURVE_COS, np.full(_CURVE_COS.size, tws)]))).ravel(), 0.0)
         return lambda course: np.interp(np.cos(np.asarray(course) - wind_from), _CURVE_COS, curve)
 
     @staticmethod
@@ -237,7 +239,8 @@ class PolarPlanner:
         p = self.params
         start = time.perf_counter()  # the whole answer is timed: guesses and roll-outs too, not only the solves
         wind_from = math.atan2(request.wind_xy_m_s[1], request.wind_xy_m_s[0]) + math.pi
-        tws = math.hypot(*request.wind_xy_m_s)
+        # Beyond the table's strongest wind the spline is zero: plan with its last column (what is known).
+        tws = min(math.hypot(*request.wind_xy_m_s), self._tws_max)
         speed = self._speed_curve(wind_from, tws)
         bearing = math.atan2(request.goal_xy_m[1] - request.y_m, request.goal_xy_m[0] - request.x_m)
         offsets = np.radians(np.arange(-90, 91, 5))
