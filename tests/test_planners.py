@@ -207,3 +207,27 @@ def test_wind_beyond_the_table_plans_with_its_strongest_column(polar_planner, tw
     assert plan.success
     travelled = float(np.sum(np.hypot(*np.diff(plan.xy_m, axis=0).T)))
     assert travelled / plan.t_s[-1] > 0.8 * float(np.max(POLAR.speed_m_s[:, -1]))   # a beam reach at table speed
+
+
+def test_a_replan_from_the_previous_multipliers_finds_the_same_plan(polar_planner):
+    """The warm-start solver (previous plan's multipliers, small barrier) is a faster road to the same optimum."""
+    case = request(wind_deg=-90.0, goal=(80.0, 30.0), obstacles=(CircleObstacle(40.0, 14.0, 5.0),))
+    first = polar_planner.plan(case)
+    assert first.success and first.duals is not None
+    index = int(np.searchsorted(first.t_s, 5.0))
+    later = dataclasses.replace(case, x_m=float(first.xy_m[index, 0]) + 0.4, y_m=float(first.xy_m[index, 1]) - 0.3,
+                                yaw_rad=first.course_at(5.0))
+    warm = polar_planner.plan(later, t_s=5.0, previous=(0.0, first))
+    primal_only = polar_planner.plan(later, t_s=5.0, previous=(0.0, dataclasses.replace(first, duals=None)))
+    assert warm.success and primal_only.success
+    np.testing.assert_allclose(warm.course_rad, primal_only.course_rad, atol=2e-3)
+    np.testing.assert_allclose(warm.xy_m, primal_only.xy_m, atol=2e-2)
+
+
+def test_shifted_multipliers_follow_their_stages():
+    from autopilot.planner.polar_planner import _shifted_duals
+    steps, rows = 4, 3
+    duals = np.concatenate([[7.0, 8.0], np.arange(steps * rows, dtype=float) + 1.0])
+    shifted = _shifted_duals(duals, 1, steps)
+    np.testing.assert_array_equal(shifted[:2], [7.0, 8.0])
+    np.testing.assert_array_equal(shifted[2:].reshape(steps, rows), [[4, 5, 6], [7, 8, 9], [10, 11, 12], [0, 0, 0]])

@@ -40,7 +40,7 @@ from sailcommon.polar import Polar
 
 __all__ = ["PolarPlannerParams", "PolarPlanner"]
 
-SLOT_CAPACITIES = (0, 2, 4)
+SLOT_CAPACITIES = (0, 2)
 """solvers are built for this many obstacle slots per stage: each stage is kept clear of the obstacles
 nearest to it (chosen per plan from the guess, checked against all of them after the solve)"""
 _CURVE_COS = np.cos(np.radians(np.arange(180.0, -0.25, -0.5)))  # ascending cos(TWA), 0.5 deg apart
@@ -72,6 +72,10 @@ class PolarPlannerParams:
     """a solve stopped by the iteration bound is used when its constraints hold to this"""
     slot_rounds: int = 2
     """solves per guess at most: the second re-chooses each stage's obstacle slots from the first's path"""
+    switch_gain: float = 0.1
+    """re-planning, another tack pattern is tried only when its guess costs this fraction less than the plan kept"""
+    warm_mu_init: float = 1e-3
+    """IPOPT's first barrier parameter for a re-plan started from the previous plan's multipliers"""
     clearance_slack_m: float = 0.25
     """a solution is accepted when its continuous path (sampled between the nodes too) keeps the margin to within
     this: the constraints hold at nodes and midpoints, which bounds the dip between them (mm for circles, up to
@@ -97,10 +101,10 @@ class PolarPlanner:
         # One call evaluates the spline along a fine TWA grid at this plan's wind speed; guesses and
         # roll-outs then interpolate that curve (a CasADi call per point costs ~20 us, hundreds per plan).
         self._speed_along = self._speed_of.map(_CURVE_COS.size)
-        self._solvers: dict[int, tuple[ca.Function, ca.Function, np.ndarray, np.ndarray]] = {}
+        self._solvers: dict[int, _Solvers] = {}
         self._solver_for(0)
 
-    def _solver_for(self, count: int) -> tuple[int, tuple[ca.Function, ca.Function, np.ndarray, np.ndarray]]:
+    def _solver_for(self, count: int) -> tuple[int, _Solvers]:
         """The solver with obstacle slots for `count` obstacles (at most the largest capacity), built once."""
         capacity = next((c for c in SLOT_CAPACITIES if c >= count), SLOT_CAPACITIES[-1])
         if capacity not in self._solvers:
@@ -112,7 +116,7 @@ class PolarPlanner:
         for capacity in SLOT_CAPACITIES:
             self._solver_for(capacity)
 
-    def _build(self, capacity: int) -> tuple[ca.Function, ca.Function, np.ndarray, np.ndarray]:
+    def _build(self, capacity: int) -> _Solvers:
         p = self.params
         speed_of = self._speed_of
         n = p.steps
@@ -171,9 +175,15 @@ class PolarPlanner:
         options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
                    "ipopt.max_iter": p.max_iterations, "ipopt.tol": 1e-4, "ipopt.acceptable_tol": 1e-2,
                    "ipopt.acceptable_iter": 5}
-        solver = ca.nlpsol(f"polar_planner_{capacity}", "ipopt", nlp, options)
-        objective = ca.Function(f"polar_cost_{capacity}", [nlp["x"], nlp["p"]], [cost])
-        return solver, objective, np.array(lower, dtype=float), np.array(upper, dtype=float)
+        # A re-plan starts from the shifted previous solution and its multipliers: told to trust them (a small
+        # barrier parameter, no push away from active bounds) IPOPT needs ~4 iterations instead of ~11.
+        warm_options = {**options, "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": p.warm_mu_init,
+                        "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_slack_bound_push": 1e-6,
+                        "ipopt.warm_start_mult_bound_push": 1e-6}
+        return _Solvers(cold=ca.nlpsol(f"polar_planner_{capacity}", "ipopt", nlp, options),
+                        warm=ca.nlpsol(f"polar_planner_warm_{capacity}", "ipopt", nlp, warm_options),
+                        objective=ca.Function(f"polar_cost_{capacity}", [nlp["x"], nlp["p"]], [cost]),
+                        lbg=np.array(lower, dtype=float), ubg=np.array(upper, dtype=float))
 
     # -- guesses ---------------------------------------------------------------------------------
 
@@ -253,7 +263,7 @@ class PolarPlanner:
         reach = horizon * float(np.max(POLAR_SPEED_CEILING_FACTOR * self.polar.speed_m_s)) + p.soft_margin_m
         table = capsule_table(request.obstacles)
         table = table[clearances([[request.x_m, request.y_m]], table)[0] < reach]
-        capacity, (solver, objective, lbg, ubg) = self._solver_for(len(table))
+        capacity, solvers = self._solver_for(len(table))
         # Without way on, a tack ends in irons: then hold the present side of the wind for a while.
         heading_side = 1.0 if math.sin(request.yaw_rad - wind_from) >= 0 else -1.0
         slow = request.speed_m_s < p.tack_speed_fraction * float(speed(request.yaw_rad))
@@ -262,23 +272,25 @@ class PolarPlanner:
                                      self._next_leg(request, wind_from, reaches_goal=horizon < p.horizon_s),
                                      [vmg, dt, lock, math.ceil(p.tack_lock_s / dt)]])
         candidates, beating = self._guesses(request, wind_from, speed, dt, table)
-        warm = None
+        warm, warm_duals = None, None
         if previous is not None and previous[1].success:
             then, old = previous
             shift = int(round((t_s - then) / (old.t_s[1] - old.t_s[0])))
             if 0 <= shift < p.steps:
+                if old.duals is not None and old.duals[0] == capacity:
+                    warm_duals = _shifted_duals(old.duals[1], shift, p.steps)
                 shifted = np.concatenate([old.course_rad[shift:], np.full(shift, old.course_rad[-1])])
                 shifted = shifted + (request.yaw_rad + math.remainder(shifted[0] - request.yaw_rad, 2 * math.pi)
                                      - shifted[0])
                 warm = shifted
-        best, solves = None, 0
+        best, best_is_warm, solves = None, False, 0
         guesses = ([warm] if warm is not None else []) + candidates
         x0s = [self._initial(request, courses, speed, dt) for courses in guesses]
         if beating:
             # Every tack pattern is a basin of its own (no local solver moves a course across the no-go
             # zone). Solve the warm plan, or else the most promising pattern, then only those whose guess
             # already costs less than the best solution so far.
-            guess_costs = [float(objective(x0, np.concatenate([parameters, _slots(_xy_of(x0, p.steps), table,
+            guess_costs = [float(solvers.objective(x0, np.concatenate([parameters, _slots(_xy_of(x0, p.steps), table,
                                                                                    capacity)]))) for x0 in x0s]
             order = list(range(len(guesses))) if warm is not None else list(np.argsort(guess_costs))
         else:
@@ -287,12 +299,15 @@ class PolarPlanner:
             courses = guesses[index]
             if rank > 0 and budget_s is not None and time.perf_counter() - start > budget_s:
                 break  # at least one guess is always solved
-            if beating and best is not None and guess_costs[index] >= best[0]:
-                continue
+            if beating and best is not None and guess_costs[index] >= best[0] * (
+                    1.0 - (p.switch_gain if best_is_warm else 0.0)):
+                continue   # re-planning, another tack pattern must promise a clear gain (no dithering)
             solves += 1
-            ok, value, solution, status = self._solve(solver, x0s[index], parameters, table, capacity, lbg, ubg)
+            ok, value, solution, status, duals = self._solve(solvers, x0s[index], parameters, table, capacity,
+                                                             duals=warm_duals if courses is warm else None)
             if ok and (best is None or value < best[0]):
-                best = (value, solution, status)
+                best = (value, solution, status, duals)
+                best_is_warm = courses is warm
             if beating or not ok:
                 continue  # a failure: try the next guess
             if courses is not warm or _same_side(courses, candidates[0], wind_from):
@@ -305,7 +320,7 @@ class PolarPlanner:
                         solve_s=elapsed, solves=solves)
         solution = best[1]
         return Plan(t_s=np.arange(p.steps + 1) * dt, xy_m=_xy_of(solution, p.steps), course_rad=solution[:p.steps].copy(),
-                    success=True, status=best[2], solve_s=elapsed, solves=solves)
+                    success=True, status=best[2], solve_s=elapsed, solves=solves, duals=(capacity, best[3]))
 
     def _next_leg(self, request: PlanRequest, wind_from: float, *, reaches_goal: bool) -> tuple[float, float]:
         """(course onto the next leg, weight 1 or 0). A next leg inside the no-go zone starts close-hauled on
@@ -322,15 +337,30 @@ class PolarPlanner:
     def _initial(self, request: PlanRequest, courses: np.ndarray, speed: Callable, dt: float) -> np.ndarray:
         return np.concatenate([courses, self._rollout(request, courses, speed, dt).T.ravel(order="F")])
 
-    def _solve(self, solver: ca.Function, x0: np.ndarray, parameters: np.ndarray, table: np.ndarray, capacity: int,
-               lbg: np.ndarray, ubg: np.ndarray) -> tuple[bool, float, np.ndarray, str]:
-        """One guess: (usable, cost, solution, status). Each stage's obstacle slots come from where the guess,
-        then the last solution, goes; a solution is usable only when its continuous path clears every
-        obstacle, not only the ones in its slots."""
+    def _solve(self, solvers: _Solvers, x0: np.ndarray, parameters: np.ndarray, table: np.ndarray, capacity: int, *,
+               duals: np.ndarray | None) -> tuple[bool, float, np.ndarray, str, np.ndarray]:
+        """One guess: (usable, cost, solution, status, constraint multipliers). With `duals` (a re-plan) the
+        warm-start solver goes first; should it fail, the guess is solved the ordinary way."""
+        if duals is not None:
+            answer = self._solve_rounds(solvers, x0, parameters, table, capacity, duals)
+            if answer[0]:
+                return answer
+        return self._solve_rounds(solvers, x0, parameters, table, capacity, None)
+
+    def _solve_rounds(self, solvers: _Solvers, x0: np.ndarray, parameters: np.ndarray, table: np.ndarray,
+                      capacity: int, duals: np.ndarray | None) -> tuple[bool, float, np.ndarray, str, np.ndarray]:
+        """Each stage's obstacle slots come from where the guess, then the last solution, goes; a solution is
+        usable only when its continuous path clears every obstacle, not only the ones in its slots."""
         p = self.params
-        for _ in range(p.slot_rounds):
+        lbg, ubg = solvers.lbg, solvers.ubg
+        for round_ in range(p.slot_rounds):
             slots = _slots(_xy_of(x0, p.steps), table, capacity)
-            result = solver(x0=x0, p=np.concatenate([parameters, slots]), lbg=lbg, ubg=ubg)
+            arguments = dict(x0=x0, p=np.concatenate([parameters, slots]), lbg=lbg, ubg=ubg)
+            solver = solvers.cold
+            if round_ == 0 and duals is not None:   # re-slotted rows no longer match the old multipliers
+                solver = solvers.warm
+                arguments.update(lam_g0=duals, lam_x0=np.zeros(x0.size))
+            result = solver(**arguments)
             stats = solver.stats()
             ok = stats["success"] or stats["return_status"] == "Solved_To_Acceptable_Level" or (
                 stats["return_status"] == "Maximum_Iterations_Exceeded"
@@ -340,7 +370,27 @@ class PolarPlanner:
                 _continuous_clearance(_xy_of(x0, p.steps), table) >= p.margin_m - p.clearance_slack_m)
             if not ok or clear:
                 break
-        return ok and clear, float(result["f"]), x0, stats["return_status"]
+        return ok and clear, float(result["f"]), x0, stats["return_status"], np.array(result["lam_g"]).ravel()
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class _Solvers:
+    """One NLP (for a number of obstacle slots), built once."""
+
+    cold: ca.Function
+    warm: ca.Function
+    """the same NLP, started from given multipliers (re-plans)"""
+    objective: ca.Function
+    lbg: np.ndarray
+    ubg: np.ndarray
+
+
+def _shifted_duals(duals: np.ndarray, shift: int, steps: int) -> np.ndarray:
+    """The previous plan's constraint multipliers moved `shift` stages earlier, as its courses are: the two
+    start rows, then one block of rows per stage; the stages shifted in start with none (inactive)."""
+    stages = duals[2:].reshape((steps, -1))
+    moved = np.vstack([stages[shift:], np.zeros((shift, stages.shape[1]))])
+    return np.concatenate([duals[:2], moved.ravel()])
 
 
 def _xy_of(x: np.ndarray, steps: int) -> np.ndarray:
@@ -377,5 +427,6 @@ def _continuous_clearance(xy: np.ndarray, table: np.ndarray, samples_per_segment
 def _same_side(a: np.ndarray, b: np.ndarray, wind_from: float) -> bool:
     """Both first courses on the same side of the wind: the solver can move one into the other."""
     return math.sin(a[0] - wind_from) * math.sin(b[0] - wind_from) > 0
+
 
 

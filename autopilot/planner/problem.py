@@ -84,7 +84,9 @@ class Plan:
     status: str
     solve_s: float
     solves: int = 1
-    """NLP solves it took (guesses tried, slot rounds)"""
+    """guesses solved"""
+    duals: tuple[int, np.ndarray] | None = None
+    """(the solver's obstacle slots, its constraint multipliers): the polar planner warm-starts the next plan"""
 
     def course_at(self, elapsed_s: float) -> float:
         index = int(np.clip(np.searchsorted(self.t_s, elapsed_s, side="right") - 1, 0, len(self.course_rad) - 1))
