@@ -9,7 +9,7 @@ import pytest
 from planner_loop import EXPERIMENTS, run_experiment, wind_toward
 
 from autopilot.planner.paper import PaperPlanner, solve_as_the_paper_did
-from autopilot.planner.polar_planner import PolarPlanner, _polar_function
+from autopilot.planner.polar_planner import DEAD_RUN_FIT_DEG, PolarPlanner, _polar_function
 from autopilot.mission import point_in_polygon
 from autopilot.planner.problem import (
     CircleObstacle,
@@ -44,7 +44,19 @@ def test_the_spline_polar_matches_the_table_at_its_points():
     for i in range(0, len(POLAR.twa_rad), 3):
         for j in range(len(POLAR.tws_m_s)):
             value = float(speed(np.array([math.cos(POLAR.twa_rad[i]), POLAR.tws_m_s[j]])))
-            assert value == pytest.approx(POLAR.speed_m_s[i, j], abs=1e-6)
+            exact = math.degrees(POLAR.twa_rad[i]) < DEAD_RUN_FIT_DEG      # the dead-run end is an even fit
+            assert value == pytest.approx(POLAR.speed_m_s[i, j], abs=1e-6 if exact else 0.01)
+
+
+def test_the_dead_run_end_is_smooth_in_the_course():
+    """Even about 180 deg and without wiggles: the speed's curvature in the course stays moderate there."""
+    speed = _polar_function(POLAR)
+    course = np.radians(np.linspace(160.0, 200.0, 161))
+    for tws in (2.0, 5.0, 8.0, 10.0):   # the raw table: 1.0, 2.2, 6.2, 2.1 m/s per rad^2
+        values = np.array([float(speed(np.array([math.cos(c), tws]))) for c in course])
+        np.testing.assert_allclose(values, values[::-1], atol=1e-9)
+        curvature = np.diff(values, 2) / (course[1] - course[0]) ** 2
+        assert np.max(np.abs(curvature)) < 0.9, f"{tws} m/s: {np.max(np.abs(curvature)):.1f} m/s per rad^2"
 
 
 @pytest.mark.parametrize("obstacles", [

@@ -36,6 +36,7 @@ from autopilot.planner.problem import (
     clearances,
     constraint_violation,
 )
+from autopilot.planner.steering import clear_course
 from sailcommon.polar import Polar
 
 __all__ = ["PolarPlannerParams", "PolarPlanner"]
@@ -83,13 +84,35 @@ class PolarPlannerParams:
 
 
 def _polar_function(polar: Polar) -> ca.Function:
-    """speed(cos_twa, tws) as a cubic B-spline over the shipped table."""
+    """speed(cos_twa, tws) as a cubic B-spline over the table, each wind speed's column first smoothed in
+    angle (see _even_smoothed)."""
     cos_grid = np.cos(polar.twa_rad)[::-1]                    # ascending: 180 deg .. 0 deg
-    speeds = polar.speed_m_s[::-1, :]                           # rows follow cos_grid
+    speeds = _even_smoothed(polar)[::-1, :]                     # rows follow cos_grid
     tws_grid = np.concatenate([[0.0], polar.tws_m_s])          # calm: no speed
     table = np.concatenate([np.zeros((speeds.shape[0], 1)), speeds], axis=1)
     values = table.ravel(order="F")                             # first grid dimension fastest
     return ca.interpolant("polar", "bspline", [cos_grid.tolist(), tws_grid.tolist()], values.tolist())
+
+
+DEAD_RUN_FIT_DEG = 145.0
+"""from this true wind angle to 180 deg the table is replaced by an even fit (see _even_smoothed)"""
+
+
+def _even_smoothed(polar: Polar) -> np.ndarray:
+    """The speed table with its dead-run end (DEAD_RUN_FIT_DEG to 180 deg) replaced, per wind speed, by a
+    least-squares fit in (TWA - 180 deg)^2: even about the dead run, as a polar is. Why: the planner's spline
+    runs in cos(TWA), which crowds the 5 deg grid there (cos(175 deg) - cos(180 deg) = 0.004), so a measured
+    dip of 3 mm/s at the dead run became a steep wiggle and downwind plans took 176 IPOPT iterations
+    instead of 4. The fit stays within 8 mm/s of the shipped table. (The other crowded end, near 0 deg,
+    lies in the no-go zone, which plans never enter.)"""
+    degrees = np.degrees(polar.twa_rad)
+    end = degrees >= DEAD_RUN_FIT_DEG
+    u = (degrees[end] - 180.0) ** 2
+    basis = np.column_stack([np.ones_like(u), u, u ** 2])
+    table = polar.speed_m_s.copy()
+    coefficients, *_ = np.linalg.lstsq(basis, table[end], rcond=None)
+    table[end] = basis @ coefficients
+    return np.maximum(table, 0.0)
 
 
 class PolarPlanner:
@@ -210,13 +233,10 @@ class PolarPlanner:
         close = p.no_go_rad + math.radians(3.0)
         if abs(twa) >= close:
             guesses = [np.full(n, unwrap(bearing))]
-            if request.obstacles:  # the straight line may cross one: detours either side as well
-                for offset in np.radians([30.0, -30.0, 60.0, -60.0]):
-                    course = bearing + offset
-                    if abs(math.remainder(course - wind_from, 2 * math.pi)) >= close:
-                        half = n // 2
-                        guesses.append(np.concatenate([np.full(half, unwrap(course)),
-                                                       np.full(n - half, unwrap(bearing - offset / 2))]))
+            for side in (1, -1) if len(table) else ():  # the straight line may cross one: around either side
+                courses = np.array([unwrap(c) for c in self._steered(request, table, wind_from, speed, dt, side)])
+                if not any(np.allclose(courses, g) for g in guesses):
+                    guesses.append(courses)
             return guesses, False
         guesses = []
         step_of = lambda course: dt * float(speed(course)) * np.array([math.cos(course), math.sin(course)])  # noqa: E731
@@ -236,6 +256,25 @@ class PolarPlanner:
                 position = position + step_of(course)
             guesses.append(np.array(courses))
         return guesses, True
+
+    def _steered(self, request: PlanRequest, table: np.ndarray, wind_from: float, speed: Callable, dt: float,
+                 side: int) -> list[float]:
+        """Courses of a roll-out that steers for the goal and, when an obstacle lies ahead, takes the nearest
+        clear course turning to `side` first (held while it stays clear): a path around the obstacles."""
+        p = self.params
+        goal = np.array(request.goal_xy_m)
+        position, held, courses = np.array([request.x_m, request.y_m]), None, []
+        for _ in range(p.steps):
+            bearing = math.atan2(goal[1] - position[1], goal[0] - position[0])
+            step_m = dt * float(speed(bearing))
+            course = clear_course(table, position_xy_m=position, course_rad=bearing, wind_from_rad=wind_from,
+                                  no_go_rad=p.no_go_rad, margin_m=p.margin_m + 1.0, lookahead_m=max(10.0, 4.0 * step_m),
+                                  held_course_rad=held, side=side)
+            course = bearing if course is None else course
+            held = None if course == bearing else course
+            courses.append(course)
+            position = position + dt * float(speed(course)) * np.array([math.cos(course), math.sin(course)])
+        return courses
 
     # -- solving -------------------------------------------------------------------------------------
 
