@@ -75,6 +75,8 @@ class PolarPlannerParams:
     """solves per guess at most: the second re-chooses each stage's obstacle slots from the first's path"""
     switch_gain: float = 0.1
     """re-planning, another tack pattern is tried only when its guess costs this fraction less than the plan kept"""
+    explore_iterations: int = 30
+    """IPOPT iterations for further guesses once a usable plan is in hand"""
     warm_mu_init: float = 1e-3
     """IPOPT's first barrier parameter for a re-plan started from the previous plan's multipliers"""
     clearance_slack_m: float = 0.25
@@ -203,7 +205,9 @@ class PolarPlanner:
         warm_options = {**options, "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": p.warm_mu_init,
                         "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_slack_bound_push": 1e-6,
                         "ipopt.warm_start_mult_bound_push": 1e-6}
+        explore_options = {**options, "ipopt.max_iter": p.explore_iterations}
         return _Solvers(cold=ca.nlpsol(f"polar_planner_{capacity}", "ipopt", nlp, options),
+                        explore=ca.nlpsol(f"polar_planner_explore_{capacity}", "ipopt", nlp, explore_options),
                         warm=ca.nlpsol(f"polar_planner_warm_{capacity}", "ipopt", nlp, warm_options),
                         objective=ca.Function(f"polar_cost_{capacity}", [nlp["x"], nlp["p"]], [cost]),
                         lbg=np.array(lower, dtype=float), ubg=np.array(upper, dtype=float))
@@ -343,7 +347,8 @@ class PolarPlanner:
                 continue   # re-planning, another tack pattern must promise a clear gain (no dithering)
             solves += 1
             ok, value, solution, status, duals = self._solve(solvers, x0s[index], parameters, table, capacity,
-                                                             duals=warm_duals if courses is warm else None)
+                                                             duals=warm_duals if courses is warm else None,
+                                                             explore=best is not None)
             if ok and (best is None or value < best[0]):
                 best = (value, solution, status, duals)
                 best_is_warm = courses is warm
@@ -377,17 +382,20 @@ class PolarPlanner:
         return np.concatenate([courses, self._rollout(request, courses, speed, dt).T.ravel(order="F")])
 
     def _solve(self, solvers: _Solvers, x0: np.ndarray, parameters: np.ndarray, table: np.ndarray, capacity: int, *,
-               duals: np.ndarray | None) -> tuple[bool, float, np.ndarray, str, np.ndarray]:
+               duals: np.ndarray | None, explore: bool) -> tuple[bool, float, np.ndarray, str, np.ndarray]:
         """One guess: (usable, cost, solution, status, constraint multipliers). With `duals` (a re-plan) the
-        warm-start solver goes first; should it fail, the guess is solved the ordinary way."""
+        warm-start solver goes first; should it fail, the guess is solved the ordinary way. explore: a usable
+        plan is already in hand, so this guess gets the tighter iteration bound."""
         if duals is not None:
-            answer = self._solve_rounds(solvers, x0, parameters, table, capacity, duals)
+            answer = self._solve_rounds(solvers, x0, parameters, table, capacity, duals, solvers.cold)
             if answer[0]:
                 return answer
-        return self._solve_rounds(solvers, x0, parameters, table, capacity, None)
+        return self._solve_rounds(solvers, x0, parameters, table, capacity, None,
+                                  solvers.explore if explore else solvers.cold)
 
     def _solve_rounds(self, solvers: _Solvers, x0: np.ndarray, parameters: np.ndarray, table: np.ndarray,
-                      capacity: int, duals: np.ndarray | None) -> tuple[bool, float, np.ndarray, str, np.ndarray]:
+                      capacity: int, duals: np.ndarray | None,
+                      ordinary: ca.Function) -> tuple[bool, float, np.ndarray, str, np.ndarray]:
         """Each stage's obstacle slots come from where the guess, then the last solution, goes; a solution is
         usable only when its continuous path clears every obstacle, not only the ones in its slots."""
         p = self.params
@@ -395,7 +403,7 @@ class PolarPlanner:
         for round_ in range(p.slot_rounds):
             slots = _slots(_xy_of(x0, p.steps), table, capacity)
             arguments = dict(x0=x0, p=np.concatenate([parameters, slots]), lbg=lbg, ubg=ubg)
-            solver = solvers.cold
+            solver = ordinary
             if round_ == 0 and duals is not None:   # re-slotted rows no longer match the old multipliers
                 solver = solvers.warm
                 arguments.update(lam_g0=duals, lam_x0=np.zeros(x0.size))
@@ -417,6 +425,8 @@ class _Solvers:
     """One NLP (for a number of obstacle slots), built once."""
 
     cold: ca.Function
+    explore: ca.Function
+    """the same NLP with a tighter iteration bound: further guesses once a usable plan is in hand"""
     warm: ca.Function
     """the same NLP, started from given multipliers (re-plans)"""
     objective: ca.Function
