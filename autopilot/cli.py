@@ -1,6 +1,6 @@
 """The `autopilot` command: the MAVLink vehicle.
 
-    autopilot --udp [HOST:PORT]     fly the boat in `sitl` (default 127.0.0.1:4560)
+autopilot --udp [HOST:PORT]     fly the boat in `sitl` (default 127.0.0.1:4560)
 """
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ import logging
 import os
 import re
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from autopilot.params import ParameterTable
 from autopilot.polar import PolarError, polar_from
@@ -34,25 +34,55 @@ def _default_state_file(system_id: int) -> Path:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = Parser(prog="autopilot", description="The sailboat autopilot, a MAVLink vehicle (docs/protocol.md). "
-                     "It flies the boat in the simulator over the simulator link and talks to ground stations "
-                     "(MAVProxy, QGroundControl) as an ArduPilot-style surface boat.")
-    parser.add_argument("--udp", nargs="?", const="127.0.0.1:4560", default="127.0.0.1:4560", type=_address,
-                        metavar="HOST:PORT", help="the simulator (sitl) to fly against (default 127.0.0.1:4560)")
-    parser.add_argument("--gcs", action="append", type=_address, metavar="HOST:PORT",
-                        help=f"where to send telemetry (repeatable; default 127.0.0.1:{GCS_PORT}, where MAVProxy "
-                        "and QGroundControl listen). Anyone who talks to the vehicle is answered too.")
-    parser.add_argument("--gcs-bind", type=_address, default=("127.0.0.1", 0), metavar="HOST:PORT",
-                        help="local address of the ground-station socket (default 127.0.0.1, a free port)")
+    parser = Parser(
+        prog="autopilot",
+        description="The sailboat autopilot, a MAVLink vehicle (docs/protocol.md). "
+        "It flies the boat in the simulator over the simulator link and talks to ground stations "
+        "(MAVProxy, QGroundControl) as an ArduPilot-style surface boat.",
+    )
+    parser.add_argument(
+        "--udp",
+        nargs="?",
+        const="127.0.0.1:4560",
+        default="127.0.0.1:4560",
+        type=_address,
+        metavar="HOST:PORT",
+        help="the simulator (sitl) to fly against (default 127.0.0.1:4560)",
+    )
+    parser.add_argument(
+        "--gcs",
+        action="append",
+        type=_address,
+        metavar="HOST:PORT",
+        help=f"where to send telemetry (repeatable; default 127.0.0.1:{GCS_PORT}, where MAVProxy "
+        "and QGroundControl listen). Anyone who talks to the vehicle is answered too.",
+    )
+    parser.add_argument(
+        "--gcs-bind",
+        type=_address,
+        default=("127.0.0.1", 0),
+        metavar="HOST:PORT",
+        help="local address of the ground-station socket (default 127.0.0.1, a free port)",
+    )
     parser.add_argument("--sysid", type=int, default=1, help="MAVLink system id (default 1)")
-    parser.add_argument("--state-file", type=Path, help="where missions, fences and parameters persist (default "
-                        "$XDG_STATE_HOME/sailsitl/autopilot-sysid<ID>.json)")
+    parser.add_argument(
+        "--state-file",
+        type=Path,
+        help="where missions, fences and parameters persist (default "
+        "$XDG_STATE_HOME/sailsitl/autopilot-sysid<ID>.json)",
+    )
     parser.add_argument("--boat", type=Path, help="boat parameter file (default: the reference boat)")
-    parser.add_argument("--polar", type=Path, help="the boat's polar, a .pol table in knots (OpenCPN/qtVlm layout; "
-                        "default: the reference boat's)")
-    parser.add_argument("--lockstep", action="store_true",
-                        help="the simulator runs in lockstep: plan inside the frame, so runs are deterministic "
-                        "(in real time the planner runs beside the control loop)")
+    parser.add_argument(
+        "--polar",
+        type=Path,
+        help="the boat's polar, a .pol table in knots (OpenCPN/qtVlm layout; default: the reference boat's)",
+    )
+    parser.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="the simulator runs in lockstep: plan inside the frame, so runs are deterministic "
+        "(in real time the planner runs beside the control loop)",
+    )
     return parser
 
 
@@ -62,10 +92,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not 1 <= args.sysid <= 255:
         print(f"autopilot: --sysid must be 1-255, got {args.sysid}", file=sys.stderr)
         return 2
-    config = AutopilotConfig(sim_address=args.udp, gcs_bind=args.gcs_bind,
-                             gcs_targets=tuple(args.gcs) if args.gcs else (("127.0.0.1", GCS_PORT),),
-                             system_id=args.sysid, state_file=args.state_file or _default_state_file(args.sysid),
-                             synchronous_planning=args.lockstep)
+    config = AutopilotConfig(
+        sim_address=args.udp,
+        gcs_bind=args.gcs_bind,
+        gcs_targets=tuple(args.gcs) if args.gcs else (("127.0.0.1", GCS_PORT),),
+        system_id=args.sysid,
+        state_file=args.state_file or _default_state_file(args.sysid),
+        synchronous_planning=args.lockstep,
+    )
     try:
         boat = load_boat_params(args.boat) if args.boat else reference_boat_params()
         vehicle = Autopilot(config, boat=boat, polar=polar_from(args.polar), params=ParameterTable())
@@ -78,8 +112,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     stop_on_signals(vehicle.stop)
     host, port = vehicle.gcs_address
-    print(f"autopilot: gcs link on udp:{host}:{port}, simulator at udp:{args.udp[0]}:{args.udp[1]}, "
-          f"state in {config.state_file}", flush=True)
+    print(
+        f"autopilot: gcs link on udp:{host}:{port}, simulator at udp:{args.udp[0]}:{args.udp[1]}, "
+        f"state in {config.state_file}",
+        flush=True,
+    )
     try:
         vehicle.run()
     finally:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import functools
+import itertools
 import math
 
 import numpy as np
@@ -44,8 +45,23 @@ from autopilot.planner.problem import (
 from sailcommon.boat import BoatParams
 from sailcommon.simlink import ApparentWind, Attitude, GpsFix, mavlink
 
-__all__ = ["Mode", "SensorFrame", "VehicleState", "StepOutput", "Event", "step", "request_arm", "request_mode",
-           "set_mission", "set_fence", "set_current", "set_guided_target", "set_plan", "previous_plan", "fence_obstacles"]
+__all__ = [
+    "Mode",
+    "SensorFrame",
+    "VehicleState",
+    "StepOutput",
+    "Event",
+    "step",
+    "request_arm",
+    "request_mode",
+    "set_mission",
+    "set_fence",
+    "set_current",
+    "set_guided_target",
+    "set_plan",
+    "previous_plan",
+    "fence_obstacles",
+]
 
 M = mavlink
 
@@ -125,6 +141,7 @@ class StepOutput:
 
 # -- requests from the ground station ---------------------------------------------
 
+
 def prearm_failures(state: VehicleState, params: ParameterTable, *, mode: Mode | None = None) -> list[str]:
     estimate, now = state.estimate, state.last_frame_s
     problems = []
@@ -139,7 +156,9 @@ def prearm_failures(state: VehicleState, params: ParameterTable, *, mode: Mode |
     return problems
 
 
-def request_arm(state: VehicleState, *, arm: bool, force: bool, params: ParameterTable) -> tuple[VehicleState, int, str]:
+def request_arm(
+    state: VehicleState, *, arm: bool, force: bool, params: ParameterTable
+) -> tuple[VehicleState, int, str]:
     """(state, MAV_RESULT, text). Pre-arm checks refuse with the reason; force (21196) skips them."""
     if not arm:
         return dataclasses.replace(state, armed=False), M.MAV_RESULT_ACCEPTED, "Disarmed"
@@ -149,8 +168,9 @@ def request_arm(state: VehicleState, *, arm: bool, force: bool, params: Paramete
     if problems:
         return state, M.MAV_RESULT_DENIED, "PreArm: " + "; ".join(problems)
     home = state.estimate.position_xy_m if state.estimate.gps_time_s is not None else (0.0, 0.0)
-    armed = dataclasses.replace(state, armed=True, home_xy=home, controller=HeadingControllerState(),
-                                mission_complete=False)
+    armed = dataclasses.replace(
+        state, armed=True, home_xy=home, controller=HeadingControllerState(), mission_complete=False
+    )
     armed = _enter_mode(armed, armed.mode)
     return armed, M.MAV_RESULT_ACCEPTED, "Armed"
 
@@ -166,8 +186,15 @@ def request_mode(state: VehicleState, mode: int, params: ParameterTable) -> tupl
 
 
 def set_mission(state: VehicleState, items: tuple[MissionItem, ...]) -> VehicleState:
-    return dataclasses.replace(state, mission=items, current_seq=1, mission_complete=False, leg_start_xy=None,
-                               guidance=GuidanceState(), hold_until_s=None)
+    return dataclasses.replace(
+        state,
+        mission=items,
+        current_seq=1,
+        mission_complete=False,
+        leg_start_xy=None,
+        guidance=GuidanceState(),
+        hold_until_s=None,
+    )
 
 
 def set_fence(state: VehicleState, fence: Fence) -> VehicleState:
@@ -177,8 +204,9 @@ def set_fence(state: VehicleState, fence: Fence) -> VehicleState:
 def set_current(state: VehicleState, seq: int) -> tuple[VehicleState, bool]:
     if not 1 <= seq < len(state.mission):
         return state, False
-    return dataclasses.replace(state, current_seq=seq, mission_complete=False, leg_start_xy=None,
-                               guidance=GuidanceState(), hold_until_s=None), True
+    return dataclasses.replace(
+        state, current_seq=seq, mission_complete=False, leg_start_xy=None, guidance=GuidanceState(), hold_until_s=None
+    ), True
 
 
 def set_guided_target(state: VehicleState, lat_deg: float, lon_deg: float) -> tuple[VehicleState, int, str]:
@@ -186,7 +214,9 @@ def set_guided_target(state: VehicleState, lat_deg: float, lon_deg: float) -> tu
         return state, M.MAV_RESULT_DENIED, f"Guided target {lat_deg!r}, {lon_deg!r} is not a position"
     if state.estimate.origin is not None and state.fence.breached_by(lat_deg, lon_deg, state.estimate.origin):
         return state, M.MAV_RESULT_DENIED, "Guided target is outside the fence"
-    moved = dataclasses.replace(state, guided_target_deg=(lat_deg, lon_deg), leg_start_xy=None, guidance=GuidanceState())
+    moved = dataclasses.replace(
+        state, guided_target_deg=(lat_deg, lon_deg), leg_start_xy=None, guidance=GuidanceState()
+    )
     return _enter_mode(moved, Mode.GUIDED), M.MAV_RESULT_ACCEPTED, "Guided target set"
 
 
@@ -196,15 +226,28 @@ def _nav_items(mission: tuple[MissionItem, ...]) -> tuple[MissionItem, ...]:
 
 def _enter_mode(state: VehicleState, mode: Mode) -> VehicleState:
     # LOITER circles the point where it began; the other modes set their own centre when they loiter.
-    return dataclasses.replace(state, mode=mode, leg_start_xy=None, guidance=GuidanceState(),
-                               loiter_center_xy=state.estimate.position_xy_m if mode == Mode.LOITER else None,
-                               mission_complete=False if mode == Mode.AUTO else state.mission_complete)
+    return dataclasses.replace(
+        state,
+        mode=mode,
+        leg_start_xy=None,
+        guidance=GuidanceState(),
+        loiter_center_xy=state.estimate.position_xy_m if mode == Mode.LOITER else None,
+        mission_complete=False if mode == Mode.AUTO else state.mission_complete,
+    )
 
 
 # -- the step -------------------------------------------------------------------------------
 
-def step(state: VehicleState, frame: SensorFrame, *, params: ParameterTable, gains: HeadingGains,
-         boat: BoatParams, gcs_lost: bool = False) -> tuple[VehicleState, StepOutput]:
+
+def step(
+    state: VehicleState,
+    frame: SensorFrame,
+    *,
+    params: ParameterTable,
+    gains: HeadingGains,
+    boat: BoatParams,
+    gcs_lost: bool = False,
+) -> tuple[VehicleState, StepOutput]:
     vehicle, control = params.vehicle, params.control
     events: list[Event] = []
     reached: list[int] = []
@@ -239,13 +282,20 @@ def step(state: VehicleState, frame: SensorFrame, *, params: ParameterTable, gai
         else:
             events.append(Event(M.MAV_SEVERITY_INFO, "Ground station back"))
     if gps_ok and estimate.origin is not None and not state.fence.empty:
-        if state.fence_local is None:
-            state = dataclasses.replace(state, fence_local=state.fence.localized(estimate.origin))
-        breach = state.fence_local.breached_by_xy(*estimate.position_xy_m)
+        fence_local = state.fence_local
+        if fence_local is None:
+            fence_local = state.fence.localized(estimate.origin)
+            state = dataclasses.replace(state, fence_local=fence_local)
+        breach = fence_local.breached_by_xy(*estimate.position_xy_m)
         if breach and not state.fence_breach:
             action = int(vehicle.fence_action)
-            events.append(Event(M.MAV_SEVERITY_CRITICAL, f"Fence breach: {breach}"
-                                + {FenceAction.REPORT: "", FenceAction.RTL: ", RTL", FenceAction.HOLD: ", HOLD"}[action]))
+            events.append(
+                Event(
+                    M.MAV_SEVERITY_CRITICAL,
+                    f"Fence breach: {breach}"
+                    + {FenceAction.REPORT: "", FenceAction.RTL: ", RTL", FenceAction.HOLD: ", HOLD"}[action],
+                )
+            )
             state = dataclasses.replace(state, fence_breach=breach)
             if state.armed and action == FenceAction.RTL and state.mode != Mode.RTL:
                 state = _enter_mode(state, Mode.RTL)
@@ -257,50 +307,78 @@ def step(state: VehicleState, frame: SensorFrame, *, params: ParameterTable, gai
 
     eased = control.sail_max_rad  # the safe state: sail eased, rudder centred
     if not state.armed or state.mode == Mode.HOLD or state.failsafe:
-        return (dataclasses.replace(state, course_ref_rad=None, target_xy=None),
-                StepOutput(rudder_rad=0.0, sail_rad=eased, events=tuple(events)))
+        return (
+            dataclasses.replace(state, course_ref_rad=None, target_xy=None),
+            StepOutput(rudder_rad=0.0, sail_rad=eased, events=tuple(events)),
+        )
 
     # Navigation target for the mode.
     state, target, start, nav_events, nav_reached = _navigate(state, t, params)
     events.extend(nav_events)
     reached.extend(nav_reached)
     if target is None:
-        return (dataclasses.replace(state, course_ref_rad=None, target_xy=None),
-                StepOutput(rudder_rad=0.0, sail_rad=eased, events=tuple(events), reached_seq=tuple(reached)))
+        return (
+            dataclasses.replace(state, course_ref_rad=None, target_xy=None),
+            StepOutput(rudder_rad=0.0, sail_rad=eased, events=tuple(events), reached_seq=tuple(reached)),
+        )
 
     wind_toward = estimate.true_wind_toward_rad if estimate.true_wind_xy_m_s else 0.0
-    guidance_out, guidance_state = guide(state.guidance, position_xy_m=estimate.position_xy_m, start_xy_m=start,
-                                         target_xy_m=target, wind_toward_rad=wind_toward, heading_rad=estimate.yaw_rad,
-                                         t_s=t, params=vehicle)
+    guidance_out, guidance_state = guide(
+        state.guidance,
+        position_xy_m=estimate.position_xy_m,
+        start_xy_m=start,
+        target_xy_m=target,
+        wind_toward_rad=wind_toward,
+        heading_rad=estimate.yaw_rad,
+        t_s=t,
+        params=vehicle,
+    )
     course = guidance_out.course_rad
     plan_request = None
     if int(vehicle.nav_planner) != Planner.BASELINE and estimate.true_wind_xy_m_s is not None:
         same_target = state.plan_target_xy is not None and math.dist(state.plan_target_xy, target) < 0.5
-        due = (state.plan_requested_s is None or not same_target
-               or t - state.plan_requested_s >= vehicle.nav_replan_s - 1e-9)
+        due = (
+            state.plan_requested_s is None
+            or not same_target
+            or t - state.plan_requested_s >= vehicle.nav_replan_s - 1e-9
+        )
         if due:
             surge, sway = estimate.body_velocity_m_s
-            plan_request = PlanRequest(x_m=estimate.position_xy_m[0], y_m=estimate.position_xy_m[1],
-                                       yaw_rad=estimate.yaw_rad, surge_m_s=surge, sway_m_s=sway,
-                                       wind_xy_m_s=estimate.true_wind_xy_m_s, goal_xy_m=target,
-                                       next_goal_xy_m=_next_point(state), obstacles=fence_obstacles(state))
+            plan_request = PlanRequest(
+                x_m=estimate.position_xy_m[0],
+                y_m=estimate.position_xy_m[1],
+                yaw_rad=estimate.yaw_rad,
+                surge_m_s=surge,
+                sway_m_s=sway,
+                wind_xy_m_s=estimate.true_wind_xy_m_s,
+                goal_xy_m=target,
+                next_goal_xy_m=_next_point(state),
+                obstacles=fence_obstacles(state),
+            )
             state = dataclasses.replace(state, plan_requested_s=t)
         plan = state.plan
         planned = plan is not None and same_target and t - state.plan_t_s <= plan.t_s[-1]
-        if planned:
+        if planned and plan is not None:  # (planned implies a plan; the test narrows its type)
             course = plan.course_at(t - state.plan_t_s)
             previous = state.course_ref_rad
             # A plan's tack is a course jump across the no-go zone.
-            tacked = previous is not None and abs(math.remainder(course - previous, 2 * math.pi)) > vehicle.nav_no_go_rad
+            tacked = (
+                previous is not None and abs(math.remainder(course - previous, 2 * math.pi)) > vehicle.nav_no_go_rad
+            )
             guidance_out = dataclasses.replace(guidance_out, tacked=tacked)
     else:
         planned = False
     if not planned and state.fence_local is not None:
-        course, guarded = guarded_course(position_xy_m=estimate.position_xy_m, course_rad=course,
-                                         wind_toward_rad=wind_toward, obstacles=fence_obstacles(state),
-                                         no_go_rad=vehicle.nav_no_go_rad, margin_m=vehicle.fence_margin_m,
-                                         lookahead_m=max(vehicle.fence_margin_m, estimate.speed_m_s * vehicle.fence_lookahead_s),
-                                         held_course_rad=state.course_ref_rad if state.fence_guard_s is not None else None)
+        course, guarded = guarded_course(
+            position_xy_m=estimate.position_xy_m,
+            course_rad=course,
+            wind_toward_rad=wind_toward,
+            obstacles=fence_obstacles(state),
+            no_go_rad=vehicle.nav_no_go_rad,
+            margin_m=vehicle.fence_margin_m,
+            lookahead_m=max(vehicle.fence_margin_m, estimate.speed_m_s * vehicle.fence_lookahead_s),
+            held_course_rad=state.course_ref_rad if state.fence_guard_s is not None else None,
+        )
         if guarded:
             if state.fence_guard_s is None:
                 events.append(Event(M.MAV_SEVERITY_WARNING, "Fence guard: steering clear of the fence"))
@@ -311,39 +389,72 @@ def step(state: VehicleState, frame: SensorFrame, *, params: ParameterTable, gai
     if guidance_out.tacked:
         events.append(Event(M.MAV_SEVERITY_INFO, "Tack"))
 
-    command = update_heading(state.controller, heading_ref_rad=course, heading_rad=estimate.yaw_rad,
-                             yaw_rate_rad_s=estimate.yaw_rate_rad_s, speed_m_s=estimate.speed_m_s,
-                             roll_rad=estimate.roll_rad, drift_rad=estimate.drift_rad, dt_s=dt, gains=gains,
-                             params=control)
+    command = update_heading(
+        state.controller,
+        heading_ref_rad=course,
+        heading_rad=estimate.yaw_rad,
+        yaw_rate_rad_s=estimate.yaw_rate_rad_s,
+        speed_m_s=estimate.speed_m_s,
+        roll_rad=estimate.roll_rad,
+        drift_rad=estimate.drift_rad,
+        dt_s=dt,
+        gains=gains,
+        params=control,
+    )
     sail, next_sail = state.sail_ref_rad, state.next_sail_update_s
     if t >= next_sail - 1e-9 and estimate.wind_time_s is not None:
-        trim = sail_reference_rad(apparent_wind_angle_rad=estimate.apparent_wind_angle_rad,
-                                  apparent_wind_speed_m_s=estimate.apparent_wind_speed_m_s,
-                                  sail_stretching=boat.sail_stretching, params=control,
-                                  relief_rad=command.state.sail_relief_rad)
+        trim = sail_reference_rad(
+            apparent_wind_angle_rad=estimate.apparent_wind_angle_rad,
+            apparent_wind_speed_m_s=estimate.apparent_wind_speed_m_s,
+            sail_stretching=boat.sail_stretching,
+            params=control,
+            relief_rad=command.state.sail_relief_rad,
+        )
         if math.isfinite(trim):
             sail = trim
         next_sail = t + control.sail_period_s
-    state = dataclasses.replace(state, controller=command.state, guidance=guidance_state, sail_ref_rad=sail,
-                                next_sail_update_s=next_sail, course_ref_rad=course, target_xy=target)
-    return state, StepOutput(rudder_rad=command.rudder_ref_rad, sail_rad=sail, events=tuple(events),
-                             reached_seq=tuple(reached), distance_m=guidance_out.distance_m,
-                             bearing_rad=guidance_out.bearing_rad, cross_track_m=guidance_out.cross_track_m,
-                             plan_request=plan_request)
+    state = dataclasses.replace(
+        state,
+        controller=command.state,
+        guidance=guidance_state,
+        sail_ref_rad=sail,
+        next_sail_update_s=next_sail,
+        course_ref_rad=course,
+        target_xy=target,
+    )
+    return state, StepOutput(
+        rudder_rad=command.rudder_ref_rad,
+        sail_rad=sail,
+        events=tuple(events),
+        reached_seq=tuple(reached),
+        distance_m=guidance_out.distance_m,
+        bearing_rad=guidance_out.bearing_rad,
+        cross_track_m=guidance_out.cross_track_m,
+        plan_request=plan_request,
+    )
 
 
-def set_plan(state: VehicleState, plan: Plan, *, t_s: float, target_xy: tuple[float, float]) -> tuple[VehicleState, tuple[Event, ...]]:
+def set_plan(
+    state: VehicleState, plan: Plan, *, t_s: float, target_xy: tuple[float, float]
+) -> tuple[VehicleState, tuple[Event, ...]]:
     """Take a planner's answer to the request made at t_s. A failed plan keeps the previous one (while it
     lasts); without any, the baseline guidance flies, and the switch is reported once each way."""
     if plan.success:
         events = (Event(M.MAV_SEVERITY_INFO, "Planner: plan found, following it"),) if state.planner_fallback else ()
-        return dataclasses.replace(state, plan=plan, plan_t_s=t_s, plan_target_xy=target_xy,
-                                   planner_fallback=False), events
+        return dataclasses.replace(
+            state, plan=plan, plan_t_s=t_s, plan_target_xy=target_xy, planner_fallback=False
+        ), events
     if state.planner_fallback:
         return state, ()
-    return (dataclasses.replace(state, planner_fallback=True),
-            (Event(M.MAV_SEVERITY_WARNING, f"Planner: no feasible plan ({plan.status}); keeping the last plan, "
-                                           "then baseline guidance"),))
+    return (
+        dataclasses.replace(state, planner_fallback=True),
+        (
+            Event(
+                M.MAV_SEVERITY_WARNING,
+                f"Planner: no feasible plan ({plan.status}); keeping the last plan, then baseline guidance",
+            ),
+        ),
+    )
 
 
 def previous_plan(state: VehicleState, goal_xy: tuple[float, float]) -> tuple[float, Plan] | None:
@@ -376,14 +487,17 @@ def _obstacles_of(local: LocalFence) -> tuple[Obstacle, ...]:
             continue
         angles = np.linspace(0.0, 2 * math.pi, INCLUSION_CIRCLE_SIDES + 1)
         corners = [(x + radius * math.cos(a), y + radius * math.sin(a)) for a in angles]
-        obstacles.extend(WallObstacle(*a, *b) for a, b in zip(corners[:-1], corners[1:]))
+        obstacles.extend(WallObstacle(*a, *b) for a, b in itertools.pairwise(corners))
     for vertices, _ in local.polygons:
         obstacles.extend(WallObstacle(*vertices[i], *vertices[(i + 1) % len(vertices)]) for i in range(len(vertices)))
     return tuple(obstacles)
 
 
 def _local(state: VehicleState, lat_deg: float, lon_deg: float) -> tuple[float, float]:
-    east, north, _ = state.estimate.origin.to_local(lat_deg, lon_deg, 0.0)
+    origin = state.estimate.origin
+    if origin is None:  # never: there is no navigation target without an origin (see _navigate)
+        raise ValueError("no local frame yet: the estimate has no origin")
+    east, north, _ = origin.to_local(lat_deg, lon_deg, 0.0)
     return east, north
 
 
@@ -440,7 +554,7 @@ def _navigate(state: VehicleState, t: float, params: ParameterTable):
         if item.command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             events.append(Event(M.MAV_SEVERITY_INFO, f"Mission: item {seq} return to launch"))
             state = dataclasses.replace(_enter_mode(state, Mode.RTL), current_seq=seq)
-            return _navigate(state, t, params)[:3] + (events, reached)
+            return (*_navigate(state, t, params)[:3], events, reached)
         target = _local(state, item.lat_deg, item.lon_deg)
         if item.command == M.MAV_CMD_NAV_LOITER_UNLIM:
             state = dataclasses.replace(state, loiter_center_xy=target, current_seq=seq)
@@ -474,8 +588,9 @@ def _navigate(state: VehicleState, t: float, params: ParameterTable):
     last = next((i for i in reversed(mission[1:]) if i.command not in POSITIONLESS_COMMANDS), None)
     center = _local(state, last.lat_deg, last.lon_deg) if last else position
     events.append(Event(M.MAV_SEVERITY_INFO, "Mission complete, loitering"))
-    state = dataclasses.replace(state, mission_complete=True, current_seq=max(1, len(mission) - 1),
-                                loiter_center_xy=center)
+    state = dataclasses.replace(
+        state, mission_complete=True, current_seq=max(1, len(mission) - 1), loiter_center_xy=center
+    )
     state, target, start = _loiter_target(state, t, params)
     return state, target, start, events, reached
 
@@ -487,11 +602,13 @@ def _next_point(state: VehicleState) -> tuple[float, float] | None:
         return None
     item = mission[seq]
     if item.command != M.MAV_CMD_NAV_WAYPOINT or (math.isfinite(item.param1) and item.param1 > 0):
-        return None   # a hold time: the boat loiters at it first
-    for following in mission[seq + 1:]:
+        return None  # a hold time: the boat loiters at it first
+    for following in mission[seq + 1 :]:
         if following.command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             return state.home_xy or (0.0, 0.0)
-        return _local(state, following.lat_deg, following.lon_deg) if following.command == M.MAV_CMD_NAV_WAYPOINT else None
+        return (
+            _local(state, following.lat_deg, following.lon_deg) if following.command == M.MAV_CMD_NAV_WAYPOINT else None
+        )
     return None
 
 

@@ -84,8 +84,14 @@ def update_gps(estimate: Estimate, fix: GpsFix) -> Estimate:
     origin = estimate.origin or LocalFrame(fix.lat_deg, fix.lon_deg, fix.alt_m)
     east, north, _ = origin.to_local(fix.lat_deg, fix.lon_deg, fix.alt_m)
     ve, vn, _ = velocity_enu_from_ned(fix.north_m_s, fix.east_m_s, fix.down_m_s)
-    return dataclasses.replace(estimate, origin=origin, gps_time_s=fix.time_usec * 1e-6, position_xy_m=(east, north),
-                               velocity_xy_m_s=(ve, vn), last_fix=fix)
+    return dataclasses.replace(
+        estimate,
+        origin=origin,
+        gps_time_s=fix.time_usec * 1e-6,
+        position_xy_m=(east, north),
+        velocity_xy_m_s=(ve, vn),
+        last_fix=fix,
+    )
 
 
 def update_attitude(estimate: Estimate, attitude: Attitude) -> Estimate:
@@ -94,8 +100,14 @@ def update_attitude(estimate: Estimate, attitude: Attitude) -> Estimate:
         return estimate
     roll, pitch, yaw = attitude_flu_from_frd(attitude.roll_rad, attitude.pitch_rad, attitude.yaw_ned_rad)
     _, _, yaw_rate = rates_flu_from_frd(attitude.roll_rate_rad_s, attitude.pitch_rate_rad_s, attitude.yaw_rate_rad_s)
-    return dataclasses.replace(estimate, attitude_time_s=attitude.time_usec * 1e-6, roll_rad=roll, pitch_rad=pitch,
-                               yaw_rad=yaw, yaw_rate_rad_s=yaw_rate)
+    return dataclasses.replace(
+        estimate,
+        attitude_time_s=attitude.time_usec * 1e-6,
+        roll_rad=roll,
+        pitch_rad=pitch,
+        yaw_rad=yaw,
+        yaw_rate_rad_s=yaw_rate,
+    )
 
 
 def update_wind(estimate: Estimate, reading: ApparentWind, *, tau_s: float) -> Estimate:
@@ -114,5 +126,10 @@ def update_wind(estimate: Estimate, reading: ApparentWind, *, tau_s: float) -> E
         alpha = 1.0 - math.exp(-max(0.0, t_s - estimate.wind_time_s) / tau_s)
         old = estimate.true_wind_xy_m_s
         filtered = (old[0] + alpha * (measured[0] - old[0]), old[1] + alpha * (measured[1] - old[1]))
-    return dataclasses.replace(estimate, wind_time_s=t_s, apparent_wind_angle_rad=awa,
-                               apparent_wind_speed_m_s=reading.aws_m_s, true_wind_xy_m_s=filtered)
+    return dataclasses.replace(
+        estimate,
+        wind_time_s=t_s,
+        apparent_wind_angle_rad=awa,
+        apparent_wind_speed_m_s=reading.aws_m_s,
+        true_wind_xy_m_s=filtered,
+    )

@@ -95,14 +95,21 @@ def guide(
             course = wind_from + twa
         # Leaving a beat across the wind onto the layline is the last tack of the beat.
         tacked = state.beating and state.tack != 0 and (twa > 0) != (state.tack > 0)
-        return (GuidanceOutput(course_rad=wrap_pi(course), distance_m=distance, bearing_rad=bearing,
-                               cross_track_m=cross, tacked=tacked),
-                GuidanceState(beating=False, tack=0, last_tack_s=t_s if tacked else state.last_tack_s))
+        return (
+            GuidanceOutput(
+                course_rad=wrap_pi(course), distance_m=distance, bearing_rad=bearing, cross_track_m=cross, tacked=tacked
+            ),
+            GuidanceState(beating=False, tack=0, last_tack_s=t_s if tacked else state.last_tack_s),
+        )
 
     tack = state.tack
     if not state.beating or tack == 0:
         # Start on the tack nearer the present heading: no needless tack.
-        tack = 1 if abs(wrap_pi(heading_rad - (wind_from + no_go))) <= abs(wrap_pi(heading_rad - (wind_from - no_go))) else -1
+        tack = (
+            1
+            if abs(wrap_pi(heading_rad - (wind_from + no_go))) <= abs(wrap_pi(heading_rad - (wind_from - no_go)))
+            else -1
+        )
     tacked = False
     tack_course = wind_from + tack * no_go
     # Which side of the track does this tack lead to? (+1 left)
@@ -115,6 +122,9 @@ def guide(
         tack = -tack
         tacked = True
     course = wind_from + tack * no_go
-    return (GuidanceOutput(course_rad=wrap_pi(course), distance_m=distance, bearing_rad=bearing, cross_track_m=cross,
-                           tacked=tacked),
-            GuidanceState(beating=True, tack=tack, last_tack_s=t_s if tacked else state.last_tack_s))
+    return (
+        GuidanceOutput(
+            course_rad=wrap_pi(course), distance_m=distance, bearing_rad=bearing, cross_track_m=cross, tacked=tacked
+        ),
+        GuidanceState(beating=True, tack=tack, last_tack_s=t_s if tacked else state.last_tack_s),
+    )

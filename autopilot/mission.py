@@ -17,19 +17,36 @@ import json
 import math
 import os
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from sailcommon.frames import LocalFrame
 from sailcommon.gcslink import MissionItem
 from sailcommon.simlink import mavlink
 
-__all__ = ["MissionItem", "ItemError", "Fence", "LocalFence", "Circle", "Polygon", "validate_item", "validate_mission",
-           "fence_from_items", "StoredPlans", "point_in_polygon"]
+__all__ = [
+    "MissionItem",
+    "ItemError",
+    "Fence",
+    "LocalFence",
+    "Circle",
+    "Polygon",
+    "validate_item",
+    "validate_mission",
+    "fence_from_items",
+    "StoredPlans",
+    "point_in_polygon",
+]
 
 M = mavlink
-GLOBAL_FRAMES = {M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_INT,
-                 M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_FRAME_GLOBAL_TERRAIN_ALT, M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT}
+GLOBAL_FRAMES = {
+    M.MAV_FRAME_GLOBAL,
+    M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    M.MAV_FRAME_GLOBAL_INT,
+    M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    M.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+    M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+}
 MISSION_COMMANDS = {M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LOITER_UNLIM, M.MAV_CMD_NAV_RETURN_TO_LAUNCH}
 POSITIONLESS_COMMANDS = {M.MAV_CMD_NAV_RETURN_TO_LAUNCH}
 FENCE_POLYGON_COMMANDS = {M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION}
@@ -50,8 +67,10 @@ def validate_item(item: MissionItem, *, mission_type: int) -> None:
     """Raise ItemError with the precise MAV_MISSION_RESULT for an item that cannot be flown."""
     commands = FENCE_COMMANDS if mission_type == M.MAV_MISSION_TYPE_FENCE else MISSION_COMMANDS
     if item.command not in commands:
-        raise ItemError(M.MAV_MISSION_UNSUPPORTED, f"item {item.seq}: command {item.command} is not supported "
-                                                   f"in a {'fence' if mission_type else 'mission'}")
+        raise ItemError(
+            M.MAV_MISSION_UNSUPPORTED,
+            f"item {item.seq}: command {item.command} is not supported in a {'fence' if mission_type else 'mission'}",
+        )
     positionless = item.command in POSITIONLESS_COMMANDS
     if not positionless and item.frame not in GLOBAL_FRAMES:
         raise ItemError(M.MAV_MISSION_UNSUPPORTED_FRAME, f"item {item.seq}: frame {item.frame} is not a global frame")
@@ -69,14 +88,21 @@ def validate_item(item: MissionItem, *, mission_type: int) -> None:
         if not (math.isnan(item.param1) or item.param1 >= 0) or math.isinf(item.param1):
             raise ItemError(M.MAV_MISSION_INVALID_PARAM1, f"item {item.seq}: hold time {item.param1!r} s must be >= 0")
         if not (math.isnan(item.param2) or item.param2 >= 0) or math.isinf(item.param2):
-            raise ItemError(M.MAV_MISSION_INVALID_PARAM2,
-                            f"item {item.seq}: acceptance radius {item.param2!r} m must be >= 0 (0: default)")
+            raise ItemError(
+                M.MAV_MISSION_INVALID_PARAM2,
+                f"item {item.seq}: acceptance radius {item.param2!r} m must be >= 0 (0: default)",
+            )
     if item.command in FENCE_CIRCLE_COMMANDS and not (math.isfinite(item.param1) and item.param1 > 0):
-        raise ItemError(M.MAV_MISSION_INVALID_PARAM1, f"item {item.seq}: fence circle radius {item.param1!r} m must be > 0")
-    if item.command in FENCE_POLYGON_COMMANDS and not (math.isfinite(item.param1) and item.param1 >= 3
-                                                       and item.param1 == int(item.param1)):
-        raise ItemError(M.MAV_MISSION_INVALID_PARAM1,
-                        f"item {item.seq}: a fence polygon needs at least 3 vertices, param1 says {item.param1!r}")
+        raise ItemError(
+            M.MAV_MISSION_INVALID_PARAM1, f"item {item.seq}: fence circle radius {item.param1!r} m must be > 0"
+        )
+    if item.command in FENCE_POLYGON_COMMANDS and not (
+        math.isfinite(item.param1) and item.param1 >= 3 and item.param1 == int(item.param1)
+    ):
+        raise ItemError(
+            M.MAV_MISSION_INVALID_PARAM1,
+            f"item {item.seq}: a fence polygon needs at least 3 vertices, param1 says {item.param1!r}",
+        )
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -103,13 +129,17 @@ class Fence:
     def empty(self) -> bool:
         return not (self.circles or self.polygons)
 
-    def localized(self, frame: LocalFrame) -> "LocalFence":
+    def localized(self, frame: LocalFrame) -> LocalFence:
         """The zones in a local frame, converted once (pymap3d is too slow for every vertex at every frame)."""
         return LocalFence(
-            circles=tuple((*frame.to_local(c.center_lat_deg, c.center_lon_deg, 0.0)[:2], c.radius_m, c.inclusion)
-                          for c in self.circles),
-            polygons=tuple((tuple(frame.to_local(lat, lon, 0.0)[:2] for lat, lon in p.vertices_deg), p.inclusion)
-                           for p in self.polygons),
+            circles=tuple(
+                (*frame.to_local(c.center_lat_deg, c.center_lon_deg, 0.0)[:2], c.radius_m, c.inclusion)
+                for c in self.circles
+            ),
+            polygons=tuple(
+                (tuple(frame.to_local(lat, lon, 0.0)[:2] for lat, lon in p.vertices_deg), p.inclusion)
+                for p in self.polygons
+            ),
         )
 
     def breached_by(self, lat_deg: float, lon_deg: float, frame: LocalFrame) -> str | None:
@@ -155,18 +185,25 @@ def fence_from_items(items: Sequence[MissionItem]) -> Fence:
     while index < len(items):
         item = items[index]
         if item.command in FENCE_CIRCLE_COMMANDS:
-            circles.append(Circle(item.lat_deg, item.lon_deg, item.param1,
-                                  item.command == M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION))
+            circles.append(
+                Circle(item.lat_deg, item.lon_deg, item.param1, item.command == M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION)
+            )
             index += 1
         elif item.command in FENCE_POLYGON_COMMANDS:
             count = int(item.param1)
-            run = items[index:index + count]
+            run = items[index : index + count]
             if len(run) < count or any(v.command != item.command or int(v.param1) != count for v in run):
-                raise ItemError(M.MAV_MISSION_INVALID_PARAM1,
-                                f"item {item.seq}: polygon of {count} vertices is not followed by {count - 1} more "
-                                "vertices of the same polygon")
-            polygons.append(Polygon(tuple((v.lat_deg, v.lon_deg) for v in run),
-                                    item.command == M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION))
+                raise ItemError(
+                    M.MAV_MISSION_INVALID_PARAM1,
+                    f"item {item.seq}: polygon of {count} vertices is not followed by {count - 1} more "
+                    "vertices of the same polygon",
+                )
+            polygons.append(
+                Polygon(
+                    tuple((v.lat_deg, v.lon_deg) for v in run),
+                    item.command == M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+                )
+            )
             index += count
         else:
             return_point = (item.lat_deg, item.lon_deg)
@@ -202,8 +239,12 @@ class StoredPlans:
     parameters: dict | None = None
 
     def save(self, path: Path) -> None:
-        data = {"version": 1, "mission": [i.to_json() for i in self.mission],
-                "fence": [i.to_json() for i in self.fence_items], "parameters": self.parameters or {}}
+        data = {
+            "version": 1,
+            "mission": [i.to_json() for i in self.mission],
+            "fence": [i.to_json() for i in self.fence_items],
+            "parameters": self.parameters or {},
+        }
         path.parent.mkdir(parents=True, exist_ok=True)
         handle, temporary = tempfile.mkstemp(prefix=".plans-", dir=path.parent)
         try:
@@ -217,10 +258,12 @@ class StoredPlans:
             raise
 
     @staticmethod
-    def load(path: Path) -> "StoredPlans":
+    def load(path: Path) -> StoredPlans:
         if not path.exists():
             return StoredPlans()
         data = json.loads(path.read_text(encoding="utf-8"))
-        return StoredPlans(mission=tuple(MissionItem.from_json(i) for i in data.get("mission", [])),
-                           fence_items=tuple(MissionItem.from_json(i) for i in data.get("fence", [])),
-                           parameters=data.get("parameters") or {})
+        return StoredPlans(
+            mission=tuple(MissionItem.from_json(i) for i in data.get("mission", [])),
+            fence_items=tuple(MissionItem.from_json(i) for i in data.get("fence", [])),
+            parameters=data.get("parameters") or {},
+        )

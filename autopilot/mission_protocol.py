@@ -19,7 +19,7 @@ items) -> (MAV_MISSION_RESULT, text)` to validate and store a complete plan.
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable
+from collections.abc import Callable
 
 from autopilot.mission import MAX_ITEMS, ItemError, validate_item
 from sailcommon.gcslink import MissionItem, item_from_message, item_to_message
@@ -52,9 +52,15 @@ class _Upload:
 
 
 class MissionProtocol:
-    def __init__(self, link: mavlink.MAVLink, *, commit: Callable[[int, tuple[MissionItem, ...]], tuple[int, str]],
-                 stored: Callable[[int], tuple[MissionItem, ...]], request_timeout_s: float = 1.0,
-                 cancel_timeout_s: float = 5.0) -> None:
+    def __init__(
+        self,
+        link: mavlink.MAVLink,
+        *,
+        commit: Callable[[int, tuple[MissionItem, ...]], tuple[int, str]],
+        stored: Callable[[int], tuple[MissionItem, ...]],
+        request_timeout_s: float = 1.0,
+        cancel_timeout_s: float = 5.0,
+    ) -> None:
         self.link = link
         self.commit = commit
         self.stored = stored
@@ -94,16 +100,37 @@ class MissionProtocol:
             items = self.stored(mission_type) if mission_type in SUPPORTED_TYPES else ()
             seq = int(message.seq)
             if not 0 <= seq < len(items):
-                return [self._ack(peer, M.MAV_MISSION_INVALID_SEQUENCE, mission_type,
-                                  f"Mission item {seq} requested, there are {len(items)}")]
+                return [
+                    self._ack(
+                        peer,
+                        M.MAV_MISSION_INVALID_SEQUENCE,
+                        mission_type,
+                        f"Mission item {seq} requested, there are {len(items)}",
+                    )
+                ]
             item = items[seq]
             if kind == "MISSION_REQUEST":
-                out = self.link.mission_item_encode(peer[0], peer[1], item.seq, item.frame, item.command, 0,
-                                                    item.autocontinue, item.param1, item.param2, item.param3,
-                                                    item.param4, item.lat_deg, item.lon_deg, item.z, mission_type)
+                out = self.link.mission_item_encode(
+                    peer[0],
+                    peer[1],
+                    item.seq,
+                    item.frame,
+                    item.command,
+                    0,
+                    item.autocontinue,
+                    item.param1,
+                    item.param2,
+                    item.param3,
+                    item.param4,
+                    item.lat_deg,
+                    item.lon_deg,
+                    item.z,
+                    mission_type,
+                )
             else:
-                out = item_to_message(self.link, item, target_system=peer[0], target_component=peer[1],
-                                      mission_type=mission_type)
+                out = item_to_message(
+                    self.link, item, target_system=peer[0], target_component=peer[1], mission_type=mission_type
+                )
             return [Outgoing(out, peer)]
         if kind == "MISSION_CLEAR_ALL":
             if mission_type == M.MAV_MISSION_TYPE_ALL:
@@ -120,8 +147,14 @@ class MissionProtocol:
         if mission_type not in SUPPORTED_TYPES:
             return [self._ack(peer, M.MAV_MISSION_UNSUPPORTED, mission_type, "Rally points are not supported")]
         if self.upload is not None and self.upload.peer != peer:
-            return [self._ack(peer, M.MAV_MISSION_DENIED, mission_type,
-                              f"Mission upload refused: system {self.upload.peer[0]} is uploading")]
+            return [
+                self._ack(
+                    peer,
+                    M.MAV_MISSION_DENIED,
+                    mission_type,
+                    f"Mission upload refused: system {self.upload.peer[0]} is uploading",
+                )
+            ]
         if count > MAX_ITEMS:
             return [self._ack(peer, M.MAV_MISSION_NO_SPACE, mission_type, f"At most {MAX_ITEMS} items, got {count}")]
         if count < 0:
@@ -130,8 +163,9 @@ class MissionProtocol:
         if count == 0:
             result, text = self.commit(mission_type, ())
             return [self._ack(peer, result, mission_type, None if result == M.MAV_MISSION_ACCEPTED else text)]
-        self.upload = _Upload(peer=peer, mission_type=mission_type, count=count, items=[], last_heard_s=now_s,
-                              last_request_s=now_s)
+        self.upload = _Upload(
+            peer=peer, mission_type=mission_type, count=count, items=[], last_heard_s=now_s, last_request_s=now_s
+        )
         return [self._request(self.upload)]
 
     def _item(self, peer, message, mission_type, now_s) -> list[Outgoing]:
@@ -170,8 +204,14 @@ class MissionProtocol:
             return []
         if now_s - upload.last_heard_s > self.cancel_timeout_s:
             self.upload = None
-            return [self._ack(upload.peer, M.MAV_MISSION_OPERATION_CANCELLED, upload.mission_type,
-                              f"Mission upload cancelled: no item {len(upload.items)} for {self.cancel_timeout_s:g} s")]
+            return [
+                self._ack(
+                    upload.peer,
+                    M.MAV_MISSION_OPERATION_CANCELLED,
+                    upload.mission_type,
+                    f"Mission upload cancelled: no item {len(upload.items)} for {self.cancel_timeout_s:g} s",
+                )
+            ]
         if now_s - upload.last_request_s > self.request_timeout_s:
             upload.last_request_s = now_s
             return [self._request(upload)]

@@ -35,27 +35,54 @@ class GcsLossAction:
 
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
 class VehicleParams:
-    nav_no_go_rad: float = param(math.radians(45.0), unit="rad", doc="half-angle of the no-go zone: closest true wind angle sailed",
-                                 gt=0, lt=math.pi / 2)
+    nav_no_go_rad: float = param(
+        math.radians(45.0),
+        unit="rad",
+        doc="half-angle of the no-go zone: closest true wind angle sailed",
+        gt=0,
+        lt=math.pi / 2,
+    )
     nav_corridor_m: float = param(20.0, unit="m", doc="half-width of the tacking corridor around the track", gt=0)
     nav_min_tack_interval_s: float = param(15.0, unit="s", doc="shortest time between two tacks", ge=0)
     nav_acceptance_m: float = param(5.0, unit="m", doc="default waypoint acceptance radius", gt=0)
     nav_lookahead_m: float = param(15.0, unit="m", doc="line-of-sight look-ahead along the track", gt=0)
     loiter_radius_m: float = param(20.0, unit="m", doc="LOITER: half-length of the reach sailed across the wind", gt=0)
-    wind_filter_tau_s: float = param(10.0, unit="s", doc="time constant of the true-wind estimate (filtered on the circle)", gt=0)
+    wind_filter_tau_s: float = param(
+        10.0, unit="s", doc="time constant of the true-wind estimate (filtered on the circle)", gt=0
+    )
     fs_gps_timeout_s: float = param(2.0, unit="s", doc="no GPS for this long (sensor time): failsafe", gt=0)
     fs_wind_timeout_s: float = param(5.0, unit="s", doc="no wind sensor for this long: not ready to arm", gt=0)
-    fs_gcs_timeout_s: float = param(5.0, unit="s", doc="no ground-station heartbeat for this long (wall time): GCS lost", gt=0)
-    fs_gcs_action: float = param(GcsLossAction.CONTINUE, unit="enum", doc="on GCS loss: 0 keep sailing, 1 RTL, 2 HOLD",
-                                 ge=0, le=2, integer=True)
-    fence_action: float = param(FenceAction.RTL, unit="enum", doc="on a fence breach: 0 report, 1 RTL, 2 HOLD",
-                                ge=0, le=2, integer=True)
-    fence_margin_m: float = param(5.0, unit="m", doc="the baseline guidance keeps this far from fence walls and "
-                                  "exclusions (the planners keep their own margin)", ge=0, le=50)
-    fence_lookahead_s: float = param(15.0, unit="s", doc="the baseline guidance looks this far ahead (at the present "
-                                     "speed) for a fence on its course", gt=0, le=120)
-    nav_planner: float = param(2, unit="enum", doc="guidance: 0 baseline (line of sight with tacking), 1 the seed "
-                               "paper's planner, 2 the polar planner", ge=0, le=2, integer=True)
+    fs_gcs_timeout_s: float = param(
+        5.0, unit="s", doc="no ground-station heartbeat for this long (wall time): GCS lost", gt=0
+    )
+    fs_gcs_action: float = param(
+        GcsLossAction.CONTINUE, unit="enum", doc="on GCS loss: 0 keep sailing, 1 RTL, 2 HOLD", ge=0, le=2, integer=True
+    )
+    fence_action: float = param(
+        FenceAction.RTL, unit="enum", doc="on a fence breach: 0 report, 1 RTL, 2 HOLD", ge=0, le=2, integer=True
+    )
+    fence_margin_m: float = param(
+        5.0,
+        unit="m",
+        doc="the baseline guidance keeps this far from fence walls and exclusions (the planners keep their own margin)",
+        ge=0,
+        le=50,
+    )
+    fence_lookahead_s: float = param(
+        15.0,
+        unit="s",
+        doc="the baseline guidance looks this far ahead (at the present speed) for a fence on its course",
+        gt=0,
+        le=120,
+    )
+    nav_planner: float = param(
+        2,
+        unit="enum",
+        doc="guidance: 0 baseline (line of sight with tacking), 1 the seed paper's planner, 2 the polar planner",
+        ge=0,
+        le=2,
+        integer=True,
+    )
     nav_replan_s: float = param(5.0, unit="s", doc="planner: time between re-plans (sensor time)", gt=0, le=120)
 
     def __post_init__(self) -> None:
@@ -118,7 +145,7 @@ class ParameterTable:
         group, field = _NAMES[name]
         return float(getattr(getattr(self, group), field))
 
-    def with_value(self, name: str, value: float) -> "ParameterTable":
+    def with_value(self, name: str, value: float) -> ParameterTable:
         """A new table with one parameter changed; ParamsError names the rule when the value breaks it."""
         if name not in _NAMES:
             raise ParamsError(f"unknown parameter {name!r}")
@@ -133,7 +160,7 @@ class ParameterTable:
         return {name: self.get(name) for name in _NAMES}
 
     @staticmethod
-    def from_dict(values: dict[str, Any], *, source: str) -> "ParameterTable":
+    def from_dict(values: dict[str, Any], *, source: str) -> ParameterTable:
         table = ParameterTable()
         for name, value in values.items():
             if name not in _NAMES:

@@ -10,14 +10,15 @@ time and in lockstep.
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import dataclasses
 import logging
 import math
 import select
 import socket
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from autopilot import core, telemetry
 from autopilot.control.heading import design_heading_gains
@@ -69,8 +70,15 @@ class AutopilotConfig:
 
 
 class Autopilot:
-    def __init__(self, config: AutopilotConfig, *, boat: BoatParams, polar: Polar,
-                 params: ParameterTable | None = None, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        config: AutopilotConfig,
+        *,
+        boat: BoatParams,
+        polar: Polar,
+        params: ParameterTable | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.config = config
         self.boat = boat
         self.clock = clock
@@ -125,8 +133,9 @@ class Autopilot:
         return self.fence_items if mission_type == M.MAV_MISSION_TYPE_FENCE else self.mission_items
 
     def _save(self) -> None:
-        StoredPlans(mission=self.mission_items, fence_items=self.fence_items,
-                    parameters=self.params.as_dict()).save(self.config.state_file)
+        StoredPlans(mission=self.mission_items, fence_items=self.fence_items, parameters=self.params.as_dict()).save(
+            self.config.state_file
+        )
 
     def _commit_plan(self, mission_type: int, items: tuple[MissionItem, ...]) -> tuple[int, str]:
         """Validate a complete plan against the other one; store it only when it is good."""
@@ -183,8 +192,9 @@ class Autopilot:
             self._take_plan(planner.plan(request, t_s=t_s, previous=previous), t_s, request.goal_xy_m)
             return
         if self._plan_in_flight is None:
-            future = self._planning.submit(planner.plan, request, t_s=t_s, previous=previous,
-                                           budget_s=_REAL_TIME_PLAN_BUDGET_S)
+            future = self._planning.submit(
+                planner.plan, request, t_s=t_s, previous=previous, budget_s=_REAL_TIME_PLAN_BUDGET_S
+            )
             self._plan_in_flight = (future, t_s, request.goal_xy_m)
 
     def _collect_plan(self) -> None:
@@ -255,8 +265,9 @@ class Autopilot:
         frame_data, self._frame = self._frame, {}
         wind = None
         if "awa" in frame_data and "aws" in frame_data and frame_data["awa"][0] == frame_data["aws"][0]:
-            wind = ApparentWind(time_usec=frame_data["awa"][0], awa_cw_rad=frame_data["awa"][1],
-                                aws_m_s=frame_data["aws"][1])
+            wind = ApparentWind(
+                time_usec=frame_data["awa"][0], awa_cw_rad=frame_data["awa"][1], aws_m_s=frame_data["aws"][1]
+            )
         frame = SensorFrame(attitude=attitude, gps=frame_data.get("gps"), wind=wind)
         if self.state.last_frame_s is not None and frame.time_s <= self.state.last_frame_s:
             # A re-sent frame (lockstep after a lost answer): answer again with the same command.
@@ -268,10 +279,13 @@ class Autopilot:
             self._statustext(M.MAV_SEVERITY_INFO, "Sensor link back")
         self._last_frame_wall = now
         self.counters["frames"] += 1
-        gcs_lost = (self._gcs_heartbeat_wall is not None
-                    and now - self._gcs_heartbeat_wall > self.params.vehicle.fs_gcs_timeout_s)
-        self.state, output = core.step(self.state, frame, params=self.params, gains=self.gains, boat=self.boat,
-                                       gcs_lost=gcs_lost)
+        gcs_lost = (
+            self._gcs_heartbeat_wall is not None
+            and now - self._gcs_heartbeat_wall > self.params.vehicle.fs_gcs_timeout_s
+        )
+        self.state, output = core.step(
+            self.state, frame, params=self.params, gains=self.gains, boat=self.boat, gcs_lost=gcs_lost
+        )
         self.last_output = output
         if output.plan_request is not None:
             self._plan(output.plan_request, frame.time_s)
@@ -291,15 +305,14 @@ class Autopilot:
             time_usec=time_usec,
             rudder_norm=rudder_norm_from_angle(rudder, rudder_max_angle_rad=self.boat.rudder_max_angle_rad),
             sail_norm=sail_norm_from_angle(sail, sail_max_angle_rad=self.boat.sail_max_angle_rad),
-            lockstep=self.config.synchronous_planning, armed=self.state.armed,
+            lockstep=self.config.synchronous_planning,
+            armed=self.state.armed,
         )
         self._send_sim(encode_actuators(self.link, command))
 
     def _send_sim(self, message) -> None:
-        try:
+        with contextlib.suppress(OSError):  # the simulator is not there (yet): the hello repeats
             self.sim_sock.sendto(message.pack(self.link), self.config.sim_address)
-        except OSError:
-            pass  # the simulator is not there (yet): the hello repeats
 
     # -- ground-station link ------------------------------------------------------------------
 
@@ -309,7 +322,7 @@ class Autopilot:
         self.counters["gcs_messages"] += 1
         now = self.clock()
         if address not in self._gcs_peers and len(self._gcs_peers) >= _MAX_GCS_PEERS:
-            self._gcs_peers.pop(min(self._gcs_peers, key=self._gcs_peers.get))
+            self._gcs_peers.pop(min(self._gcs_peers, key=self._gcs_peers.__getitem__))
         self._gcs_peers[address] = now
         kind = message.get_type()
         target = getattr(message, "target_system", None)
@@ -371,8 +384,11 @@ class Autopilot:
     def _ack(self, message, result: int, text: str | None = None) -> None:
         if text:  # the reason first, so it is there when the ground station reads the ack
             self._statustext(M.MAV_SEVERITY_INFO if result == M.MAV_RESULT_ACCEPTED else M.MAV_SEVERITY_WARNING, text)
-        self._send_gcs(self.link.command_ack_encode(message.command, result, 0, 0, message.get_srcSystem(),
-                                                    message.get_srcComponent()))
+        self._send_gcs(
+            self.link.command_ack_encode(
+                message.command, result, 0, 0, message.get_srcSystem(), message.get_srcComponent()
+            )
+        )
 
     def _command(self, message) -> None:
         command = int(message.command)
@@ -381,12 +397,14 @@ class Autopilot:
             if p[0] not in (0.0, 1.0):
                 self._ack(message, M.MAV_RESULT_DENIED, f"Arm: param1 must be 0 or 1, got {p[0]!r}")
                 return
-            self.state, result, text = core.request_arm(self.state, arm=p[0] == 1.0,
-                                                        force=int(p[1]) == _FORCE_ARM_MAGIC, params=self.params)
+            self.state, result, text = core.request_arm(
+                self.state, arm=p[0] == 1.0, force=int(p[1]) == _FORCE_ARM_MAGIC, params=self.params
+            )
             self._ack(message, result, text)
         elif command == M.MAV_CMD_DO_SET_MODE:
-            self._set_mode(int(p[1]) if math.isfinite(p[1]) else -1, int(p[0]) if math.isfinite(p[0]) else 0, message,
-                           message)
+            self._set_mode(
+                int(p[1]) if math.isfinite(p[1]) else -1, int(p[0]) if math.isfinite(p[0]) else 0, message, message
+            )
         elif command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             self._set_mode(Mode.RTL, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, message, message)
         elif command == M.MAV_CMD_DO_SET_MISSION_CURRENT:
@@ -431,8 +449,11 @@ class Autopilot:
         item = item_from_message(message)
         self.state, result, text = core.set_guided_target(self.state, item.lat_deg, item.lon_deg)
         mission_result = M.MAV_MISSION_ACCEPTED if result == M.MAV_RESULT_ACCEPTED else M.MAV_MISSION_DENIED
-        self._send_gcs(self.link.mission_ack_encode(message.get_srcSystem(), message.get_srcComponent(), mission_result,
-                                                    M.MAV_MISSION_TYPE_MISSION))
+        self._send_gcs(
+            self.link.mission_ack_encode(
+                message.get_srcSystem(), message.get_srcComponent(), mission_result, M.MAV_MISSION_TYPE_MISSION
+            )
+        )
         self._statustext(M.MAV_SEVERITY_INFO, text)
 
     def _guided(self, lat: float, lon: float, ack_to) -> None:
@@ -467,10 +488,8 @@ class Autopilot:
         data = message.pack(self.link)
         targets = set(self.config.gcs_targets) | set(self._gcs_peers)
         for target in targets:
-            try:
+            with contextlib.suppress(OSError):
                 self.gcs_sock.sendto(data, target)
-            except OSError:
-                pass
 
     def _send_gcs_all(self, name: str) -> None:
         for built in telemetry.build(name, self.link, self.state, self.last_output):
@@ -479,7 +498,7 @@ class Autopilot:
     def _statustext(self, severity: int, text: str) -> None:
         log.info("%s", text)
         for start in range(0, max(len(text), 1), 50):
-            self._send_gcs(self.link.statustext_encode(severity, text[start:start + 50].encode()))
+            self._send_gcs(self.link.statustext_encode(severity, text[start : start + 50].encode()))
 
     # -- timers ---------------------------------------------------------------------------------
 

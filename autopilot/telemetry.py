@@ -33,14 +33,23 @@ DEFAULT_INTERVALS_S = {
     "APPARENT_WIND": 1.0,
 }
 MESSAGE_IDS = {
-    "HEARTBEAT": M.MAVLINK_MSG_ID_HEARTBEAT, "SYS_STATUS": M.MAVLINK_MSG_ID_SYS_STATUS,
-    "GLOBAL_POSITION_INT": M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, "ATTITUDE": M.MAVLINK_MSG_ID_ATTITUDE,
-    "VFR_HUD": M.MAVLINK_MSG_ID_VFR_HUD, "NAV_CONTROLLER_OUTPUT": M.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT,
-    "MISSION_CURRENT": M.MAVLINK_MSG_ID_MISSION_CURRENT, "WIND": M.MAVLINK_MSG_ID_WIND,
+    "HEARTBEAT": M.MAVLINK_MSG_ID_HEARTBEAT,
+    "SYS_STATUS": M.MAVLINK_MSG_ID_SYS_STATUS,
+    "GLOBAL_POSITION_INT": M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
+    "ATTITUDE": M.MAVLINK_MSG_ID_ATTITUDE,
+    "VFR_HUD": M.MAVLINK_MSG_ID_VFR_HUD,
+    "NAV_CONTROLLER_OUTPUT": M.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT,
+    "MISSION_CURRENT": M.MAVLINK_MSG_ID_MISSION_CURRENT,
+    "WIND": M.MAVLINK_MSG_ID_WIND,
     "APPARENT_WIND": M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,
 }
-_SENSORS = (M.MAV_SYS_STATUS_SENSOR_GPS | M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-            | M.MAV_SYS_STATUS_SENSOR_3D_MAG | M.MAV_SYS_STATUS_AHRS)
+_SENSORS = (
+    M.MAV_SYS_STATUS_SENSOR_GPS
+    | M.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+    | M.MAV_SYS_STATUS_SENSOR_3D_MAG
+    | M.MAV_SYS_STATUS_AHRS
+)
 
 
 def heartbeat(link: mavlink.MAVLink, state: VehicleState) -> mavlink.MAVLink_message:
@@ -49,10 +58,7 @@ def heartbeat(link: mavlink.MAVLink, state: VehicleState) -> mavlink.MAVLink_mes
         base |= M.MAV_MODE_FLAG_SAFETY_ARMED
     if state.mode in (Mode.AUTO, Mode.RTL, Mode.GUIDED, Mode.LOITER):
         base |= M.MAV_MODE_FLAG_GUIDED_ENABLED | M.MAV_MODE_FLAG_STABILIZE_ENABLED
-    if state.failsafe:
-        status = M.MAV_STATE_CRITICAL
-    else:
-        status = M.MAV_STATE_ACTIVE if state.armed else M.MAV_STATE_STANDBY
+    status = M.MAV_STATE_CRITICAL if state.failsafe else (M.MAV_STATE_ACTIVE if state.armed else M.MAV_STATE_STANDBY)
     return link.heartbeat_encode(VEHICLE_TYPE, AUTOPILOT_TYPE, base, int(state.mode), status)
 
 
@@ -78,10 +84,19 @@ def build(name: str, link: mavlink.MAVLink, state: VehicleState, out: StepOutput
             return []
         vn, ve, vd = velocity_ned_from_enu(*e.velocity_xy_m_s, 0.0)
         heading_cdeg = int(round(math.degrees(compass_rad(yaw_ned_from_enu(e.yaw_rad))) * 100)) % 36000
-        return [link.global_position_int_encode(_time_ms(state), int(round(fix.lat_deg * 1e7)),
-                                                int(round(fix.lon_deg * 1e7)), int(round(fix.alt_m * 1000)), 0,
-                                                int(round(vn * 100)), int(round(ve * 100)), int(round(vd * 100)),
-                                                heading_cdeg)]
+        return [
+            link.global_position_int_encode(
+                _time_ms(state),
+                int(round(fix.lat_deg * 1e7)),
+                int(round(fix.lon_deg * 1e7)),
+                int(round(fix.alt_m * 1000)),
+                0,
+                int(round(vn * 100)),
+                int(round(ve * 100)),
+                int(round(vd * 100)),
+                heading_cdeg,
+            )
+        ]
     if name == "ATTITUDE":
         roll, pitch, yaw = attitude_frd_from_flu(e.roll_rad, e.pitch_rad, e.yaw_rad)
         return [link.attitude_encode(_time_ms(state), roll, pitch, yaw, 0.0, 0.0, -e.yaw_rate_rad_s)]
@@ -97,8 +112,11 @@ def build(name: str, link: mavlink.MAVLink, state: VehicleState, out: StepOutput
             nav -= 360
         if target > 180:
             target -= 360
-        return [link.nav_controller_output_encode(0.0, 0.0, nav, target, min(int(out.distance_m), 65535), 0.0, 0.0,
-                                                  out.cross_track_m)]
+        return [
+            link.nav_controller_output_encode(
+                0.0, 0.0, nav, target, min(int(out.distance_m), 65535), 0.0, 0.0, out.cross_track_m
+            )
+        ]
     if name == "MISSION_CURRENT":
         total = max(0, len(state.mission) - 1)
         if not state.mission:
@@ -109,7 +127,9 @@ def build(name: str, link: mavlink.MAVLink, state: VehicleState, out: StepOutput
             mission_state = M.MISSION_STATE_ACTIVE
         else:
             mission_state = M.MISSION_STATE_NOT_STARTED if state.current_seq <= 1 else M.MISSION_STATE_PAUSED
-        return [link.mission_current_encode(state.current_seq, total, mission_state, 1 if state.mode == Mode.AUTO else 2)]
+        return [
+            link.mission_current_encode(state.current_seq, total, mission_state, 1 if state.mode == Mode.AUTO else 2)
+        ]
     if name == "WIND":
         if e.true_wind_xy_m_s is None:
             return []
@@ -119,6 +139,8 @@ def build(name: str, link: mavlink.MAVLink, state: VehicleState, out: StepOutput
         if e.wind_time_s is None:
             return []
         ms = _time_ms(state)
-        return [link.named_value_float_encode(ms, AWA_NAME.encode(), awa_cw_from_model(e.apparent_wind_angle_rad)),
-                link.named_value_float_encode(ms, AWS_NAME.encode(), e.apparent_wind_speed_m_s)]
+        return [
+            link.named_value_float_encode(ms, AWA_NAME.encode(), awa_cw_from_model(e.apparent_wind_angle_rad)),
+            link.named_value_float_encode(ms, AWS_NAME.encode(), e.apparent_wind_speed_m_s),
+        ]
     raise KeyError(name)

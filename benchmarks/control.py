@@ -35,8 +35,18 @@ def time_heading_update() -> float:
     state = HeadingControllerState()
     start = time.perf_counter()
     for i in range(CALLS):
-        command = update_heading(state, heading_ref_rad=0.3, heading_rad=0.001 * (i % 100), yaw_rate_rad_s=0.01,
-                                 speed_m_s=0.8, roll_rad=0.05, drift_rad=0.01, dt_s=0.1, gains=gains, params=params)
+        command = update_heading(
+            state,
+            heading_ref_rad=0.3,
+            heading_rad=0.001 * (i % 100),
+            yaw_rate_rad_s=0.01,
+            speed_m_s=0.8,
+            roll_rad=0.05,
+            drift_rad=0.01,
+            dt_s=0.1,
+            gains=gains,
+            params=params,
+        )
         state = command.state
     return (time.perf_counter() - start) / CALLS * 1e6
 
@@ -45,8 +55,12 @@ def time_sail_law() -> float:
     params = ControlParams()
     start = time.perf_counter()
     for i in range(CALLS):
-        sail_reference_rad(apparent_wind_angle_rad=0.5 + 0.001 * (i % 100), apparent_wind_speed_m_s=5.0,
-                           sail_stretching=0.961, params=params)
+        sail_reference_rad(
+            apparent_wind_angle_rad=0.5 + 0.001 * (i % 100),
+            apparent_wind_speed_m_s=5.0,
+            sail_stretching=0.961,
+            params=params,
+        )
     return (time.perf_counter() - start) / CALLS * 1e6
 
 
@@ -70,8 +84,10 @@ def main() -> None:
     print(f"sail law:                  {time_sail_law():.2f} us per call")
     for name, twa in (("beam reach", 90.0), ("close reach", 55.0)):
         rtf, speed = closed_loop_rtf(model, twa, args.duration)
-        print(f"closed loop, {name:<11} ({args.duration:g} s, control 0.1 s): {rtf:,.0f}x real time, "
-              f"final speed {speed:.3f} m/s")
+        print(
+            f"closed loop, {name:<11} ({args.duration:g} s, control 0.1 s): {rtf:,.0f}x real time, "
+            f"final speed {speed:.3f} m/s"
+        )
 
 
 if __name__ == "__main__":

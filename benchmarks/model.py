@@ -57,7 +57,12 @@ def run_compiled(model: BoatModel, wind: tuple[float, float], sail_rad: float, d
         rudder = helm(state)
         start = time.perf_counter()
         result = model.advance(
-            i * DT_S, state, DT_S, rudder_ref_rad=rudder, sail_ref_rad=sail_rad, wind_xy_m_s=wind,
+            i * DT_S,
+            state,
+            DT_S,
+            rudder_ref_rad=rudder,
+            sail_ref_rad=sail_rad,
+            wind_xy_m_s=wind,
             boom_side=None if result is None else result.boom_side,
             first_step_s=None if result is None else result.next_step_s,
         )
@@ -65,8 +70,13 @@ def run_compiled(model: BoatModel, wind: tuple[float, float], sail_rad: float, d
         state = result.state
         substeps += result.substeps
     loop_s = time.perf_counter() - loop_start
-    return {"physics_rtf": duration_s / physics_s, "loop_rtf": duration_s / loop_s, "substeps": substeps,
-            "speed_m_s": math.hypot(state[6], state[7]), "yaw_deg": math.degrees(state[5])}
+    return {
+        "physics_rtf": duration_s / physics_s,
+        "loop_rtf": duration_s / loop_s,
+        "substeps": substeps,
+        "speed_m_s": math.hypot(state[6], state[7]),
+        "yaw_deg": math.degrees(state[5]),
+    }
 
 
 def run_scalar_python(wind: tuple[float, float], sail_rad: float, duration_s: float) -> float:
@@ -79,8 +89,18 @@ def run_scalar_python(wind: tuple[float, float], sail_rad: float, duration_s: fl
 
         def rhs(t, x, rudder=rudder):
             return boat_derivatives(
-                FLOAT_OPS, params, constants, t=t, state=x, rudder_ref=rudder, sail_ref=sail_rad,
-                wind_x=wind[0], wind_y=wind[1], wave_length=50.0, wave_direction=0.0, wave_amplitude=0.0,
+                FLOAT_OPS,
+                params,
+                constants,
+                t=t,
+                state=x,
+                rudder_ref=rudder,
+                sail_ref=sail_rad,
+                wind_x=wind[0],
+                wind_y=wind[1],
+                wave_length=50.0,
+                wave_direction=0.0,
+                wave_amplitude=0.0,
                 boom_side=0,
             )
 
@@ -95,8 +115,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--duration", type=float, default=600.0, help="simulated seconds per case (default 600)")
     parser.add_argument("--backend", choices=["auto", "jit", "vm"], default="auto")
-    parser.add_argument("--baseline-duration", type=float, default=30.0,
-                        help="simulated seconds for the scalar-Python baseline (default 30)")
+    parser.add_argument(
+        "--baseline-duration",
+        type=float,
+        default=30.0,
+        help="simulated seconds for the scalar-Python baseline (default 30)",
+    )
     parser.add_argument("--no-baseline", action="store_true", help="skip the scalar-Python baseline")
     args = parser.parse_args()
 
@@ -104,15 +128,21 @@ def main() -> None:
     model = BoatModel(backend=args.backend)
     build_s = time.perf_counter() - start
     print(f"machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}, one core")
-    print(f"model backend: {model.backend} (built in {build_s:.2f} s); {args.duration:g} s per case, "
-          f"{DT_S} s control interval, true wind {TRUE_WIND_SPEED_M_S} m/s")
-    print(f"{'case':<12} {'physics RTF':>12} {'loop RTF':>10} {'substeps':>9} {'speed m/s':>10} {'yaw deg':>8}"
-          + ("" if args.no_baseline else f" {'scalar-Python RK45 RTF':>23}"))
+    print(
+        f"model backend: {model.backend} (built in {build_s:.2f} s); {args.duration:g} s per case, "
+        f"{DT_S} s control interval, true wind {TRUE_WIND_SPEED_M_S} m/s"
+    )
+    print(
+        f"{'case':<12} {'physics RTF':>12} {'loop RTF':>10} {'substeps':>9} {'speed m/s':>10} {'yaw deg':>8}"
+        + ("" if args.no_baseline else f" {'scalar-Python RK45 RTF':>23}")
+    )
     for name, (twa_rad, sail_rad) in CASES.items():
         wind = wind_for(twa_rad)
         figures = run_compiled(model, wind, sail_rad, args.duration)
-        line = (f"{name:<12} {figures['physics_rtf']:>11.0f}x {figures['loop_rtf']:>9.0f}x {figures['substeps']:>9d} "
-                f"{figures['speed_m_s']:>10.3f} {figures['yaw_deg']:>8.2f}")
+        line = (
+            f"{name:<12} {figures['physics_rtf']:>11.0f}x {figures['loop_rtf']:>9.0f}x {figures['substeps']:>9d} "
+            f"{figures['speed_m_s']:>10.3f} {figures['yaw_deg']:>8.2f}"
+        )
         if not args.no_baseline:
             line += f" {run_scalar_python(wind, sail_rad, args.baseline_duration):>22.0f}x"
         print(line, flush=True)

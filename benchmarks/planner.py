@@ -41,8 +41,19 @@ PAPER = [
 
 def problems(count: int, seed: int) -> list[PlanRequest]:
     rng = np.random.default_rng(seed)
-    result = [PlanRequest(x_m=0.0, y_m=0.0, yaw_rad=0.0, surge_m_s=0.5, sway_m_s=0.0, wind_xy_m_s=wind, goal_xy_m=goal,
-                          obstacles=obstacles) for _, wind, goal, obstacles in PAPER]
+    result = [
+        PlanRequest(
+            x_m=0.0,
+            y_m=0.0,
+            yaw_rad=0.0,
+            surge_m_s=0.5,
+            sway_m_s=0.0,
+            wind_xy_m_s=wind,
+            goal_xy_m=goal,
+            obstacles=obstacles,
+        )
+        for _, wind, goal, obstacles in PAPER
+    ]
     while len(result) < len(PAPER) + count:
         distance, bearing = rng.uniform(30, 120), rng.uniform(-math.pi, math.pi)
         goal = (distance * math.cos(bearing), distance * math.sin(bearing))
@@ -53,17 +64,27 @@ def problems(count: int, seed: int) -> list[PlanRequest]:
             clear = all(math.hypot(center[0] - p[0], center[1] - p[1]) > radius + 8 for p in ((0.0, 0.0), goal))
             if clear:
                 obstacles.append(CircleObstacle(center[0], center[1], radius))
-        result.append(PlanRequest(x_m=0.0, y_m=0.0, yaw_rad=float(rng.uniform(-math.pi, math.pi)),
-                                  surge_m_s=float(rng.uniform(0.2, 0.9)), sway_m_s=0.0,
-                                  wind_xy_m_s=wind_toward(float(rng.uniform(-180, 180)), float(rng.uniform(3, 8))),
-                                  goal_xy_m=goal, obstacles=tuple(obstacles)))
+        result.append(
+            PlanRequest(
+                x_m=0.0,
+                y_m=0.0,
+                yaw_rad=float(rng.uniform(-math.pi, math.pi)),
+                surge_m_s=float(rng.uniform(0.2, 0.9)),
+                sway_m_s=0.0,
+                wind_xy_m_s=wind_toward(float(rng.uniform(-180, 180)), float(rng.uniform(3, 8))),
+                goal_xy_m=goal,
+                obstacles=tuple(obstacles),
+            )
+        )
     return result
 
 
 def row(name: str, times: list[float], successes: list[bool]) -> str:
     ms = np.array(times) * 1e3
-    return (f"{name:<34} {np.median(ms):8.1f} {np.percentile(ms, 95):8.1f} {ms.max():8.1f} "
-            f"{100 * np.mean(successes):7.1f}% {len(times):6d}")
+    return (
+        f"{name:<34} {np.median(ms):8.1f} {np.percentile(ms, 95):8.1f} {ms.max():8.1f} "
+        f"{100 * np.mean(successes):7.1f}% {len(times):6d}"
+    )
 
 
 def main() -> None:
@@ -73,7 +94,7 @@ def main() -> None:
     args = parser.parse_args()
     cases = problems(args.random, args.seed)
     paper, polar = PaperPlanner(), PolarPlanner(reference_polar())
-    polar.build_all()   # before timing (a real vehicle builds them at start)
+    polar.build_all()  # before timing (a real vehicle builds them at start)
     results = {key: ([], []) for key in ("paper_own", "paper", "polar_first", "polar_replan", "polar_budget")}
     for case in cases:
         own = solve_as_the_paper_did(case)
@@ -88,17 +109,26 @@ def main() -> None:
         if first.success:
             index = int(np.searchsorted(first.t_s, 5.0))
             x, y = first.xy_m[min(index, len(first.xy_m) - 1)]
-            later = PlanRequest(x_m=float(x), y_m=float(y), yaw_rad=first.course_at(5.0), surge_m_s=case.surge_m_s,
-                                sway_m_s=0.0, wind_xy_m_s=case.wind_xy_m_s, goal_xy_m=case.goal_xy_m,
-                                obstacles=case.obstacles)
+            later = PlanRequest(
+                x_m=float(x),
+                y_m=float(y),
+                yaw_rad=first.course_at(5.0),
+                surge_m_s=case.surge_m_s,
+                sway_m_s=0.0,
+                wind_xy_m_s=case.wind_xy_m_s,
+                goal_xy_m=case.goal_xy_m,
+                obstacles=case.obstacles,
+            )
             again = polar.plan(later, t_s=5.0, previous=(0.0, first))
             results["polar_replan"][0].append(again.solve_s)
             results["polar_replan"][1].append(again.success)
             budgeted = polar.plan(later, t_s=5.0, previous=(0.0, first), budget_s=0.02)
             results["polar_budget"][0].append(budgeted.solve_s)
             results["polar_budget"][1].append(budgeted.success)
-    print(f"machine: {platform.machine()}, Python {sys.version.split()[0]}, one core; {len(cases)} problems "
-          f"(paper's 5 + {args.random} random, seed {args.seed}); every problem answered (a plan or the fallback)")
+    print(
+        f"machine: {platform.machine()}, Python {sys.version.split()[0]}, one core; {len(cases)} problems "
+        f"(paper's 5 + {args.random} random, seed {args.seed}); every problem answered (a plan or the fallback)"
+    )
     print(f"{'method':<34} {'median':>8} {'p95':>8} {'max':>8} {'success':>8} {'count':>6}   [ms]")
     print(row("paper's own (Opti, cold, IPOPT)", *results["paper_own"]))
     print(row("paper formulation, built once", *results["paper"]))

@@ -29,8 +29,12 @@ from sailcommon.simlink import (
 
 
 def start_sitl(*extra: str) -> tuple[subprocess.Popen, int]:
-    process = subprocess.Popen([sys.executable, "-m", "sitl", "--port", "0", *extra],
-                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    process = subprocess.Popen(
+        [sys.executable, "-m", "sitl", "--port", "0", *extra],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
     assert process.stdout is not None
     line = process.stdout.readline()
     found = re.search(r"udp:127\.0\.0\.1:(\d+)", line)
@@ -45,8 +49,19 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=600.0, help="simulated seconds (default 600)")
     parser.add_argument("--rate", type=float, default=10.0, help="frame and control rate, Hz (default 10)")
     args = parser.parse_args()
-    process, port = start_sitl("--lockstep", "--wind", "5@-90", "--seed", "1", "--rate", f"{args.rate:g}",
-                               "--duration", f"{args.duration:g}", "--status-interval", "3600")
+    process, port = start_sitl(
+        "--lockstep",
+        "--wind",
+        "5@-90",
+        "--seed",
+        "1",
+        "--rate",
+        f"{args.rate:g}",
+        "--duration",
+        f"{args.duration:g}",
+        "--status-interval",
+        "3600",
+    )
     try:
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         sock.bind(("127.0.0.1", 0))
@@ -72,9 +87,11 @@ def main() -> None:
         process.wait(timeout=10)
         simulated_s = last_time_us * 1e-6
         print(f"machine: {os.uname().machine}, Python {sys.version.split()[0]}")
-        print(f"lockstep over UDP loopback, {args.rate:g} Hz frames, {frames} frames answered: "
-              f"{simulated_s:.1f} s simulated in {elapsed:.2f} s wall = {simulated_s / elapsed:,.0f}x real time "
-              f"({elapsed / max(frames, 1) * 1e6:.0f} us per frame round trip)")
+        print(
+            f"lockstep over UDP loopback, {args.rate:g} Hz frames, {frames} frames answered: "
+            f"{simulated_s:.1f} s simulated in {elapsed:.2f} s wall = {simulated_s / elapsed:,.0f}x real time "
+            f"({elapsed / max(frames, 1) * 1e6:.0f} us per frame round trip)"
+        )
     finally:
         if process.poll() is None:
             process.terminate()

@@ -69,11 +69,16 @@ class BoatParams:
     sail_gain_1_s: float = param(unit="1/s", doc="sheet winch gain (gamma' = -k (gamma - gamma_ref))", gt=0)
     sail_rate_max_rad_s: float = param(unit="rad/s", doc="sheet slew-rate limit", gt=0)
     rudder_max_angle_rad: float = param(
-        unit="rad", doc="mechanical rudder stop: commands beyond +-this are clipped (HIL_ACTUATOR_CONTROLS +-1)",
-        gt=0, le=math.pi / 2,
+        unit="rad",
+        doc="mechanical rudder stop: commands beyond +-this are clipped (HIL_ACTUATOR_CONTROLS +-1)",
+        gt=0,
+        le=math.pi / 2,
     )
     sail_max_angle_rad: float = param(
-        unit="rad", doc="largest sheet (sail) angle the sheet allows (HIL_ACTUATOR_CONTROLS 1)", gt=0, le=math.pi / 2,
+        unit="rad",
+        doc="largest sheet (sail) angle the sheet allows (HIL_ACTUATOR_CONTROLS 1)",
+        gt=0,
+        le=math.pi / 2,
     )
     gybe_hysteresis_rad: float = param(
         unit="rad",
@@ -84,14 +89,16 @@ class BoatParams:
     # Environment
     water_density_kg_m3: float = param(unit="kg/m^3", doc="water density rho_w", gt=0)
     air_density_kg_m3: float = param(unit="kg/m^3", doc="air density rho_a", gt=0)
-    water_viscosity_m2_s: float = param(unit="m^2/s", doc="water kinematic viscosity nu_w (as the reference uses it)", gt=0)
+    water_viscosity_m2_s: float = param(
+        unit="m^2/s", doc="water kinematic viscosity nu_w (as the reference uses it)", gt=0
+    )
     air_viscosity_m2_s: float = param(unit="m^2/s", doc="air kinematic viscosity nu_a (as the reference uses it)", gt=0)
     gravity_m_s2: float = param(unit="m/s^2", doc="gravitational acceleration g", gt=0)
 
     def __post_init__(self) -> None:
         validate(self)
 
-    def replace(self, **changes: float) -> "BoatParams":
+    def replace(self, **changes: float) -> BoatParams:
         """A copy with some fields changed, validated like a loaded file."""
         return dataclasses.replace(self, **changes)
 

@@ -34,14 +34,29 @@ _TWO_PI = 2.0 * math.pi
 _HALF_PI = 0.5 * math.pi
 
 __all__ = [
-    "yaw_ned_from_enu", "yaw_enu_from_ned", "compass_rad", "attitude_frd_from_flu", "attitude_flu_from_frd",
-    "rates_frd_from_flu", "rates_flu_from_frd", "velocity_ned_from_enu", "velocity_enu_from_ned",
-    "wind_from_compass", "wind_vector_from_compass", "wind_vector_toward_enu", "wind_toward_enu_rad",
-    "awa_cw_from_model", "awa_model_from_cw", "course_over_ground_ned_rad", "LocalFrame", "quaternion_from_euler",
+    "yaw_ned_from_enu",
+    "yaw_enu_from_ned",
+    "compass_rad",
+    "attitude_frd_from_flu",
+    "attitude_flu_from_frd",
+    "rates_frd_from_flu",
+    "rates_flu_from_frd",
+    "velocity_ned_from_enu",
+    "velocity_enu_from_ned",
+    "wind_from_compass",
+    "wind_vector_from_compass",
+    "wind_vector_toward_enu",
+    "wind_toward_enu_rad",
+    "awa_cw_from_model",
+    "awa_model_from_cw",
+    "course_over_ground_ned_rad",
+    "LocalFrame",
+    "quaternion_from_euler",
 ]
 
 
 # -- headings -----------------------------------------------------------------
+
 
 def yaw_ned_from_enu(yaw_enu_rad: float) -> float:
     """Heading clockwise from North in [-pi, pi] from yaw counter-clockwise from East."""
@@ -61,6 +76,7 @@ def compass_rad(angle_ned_rad: float) -> float:
 
 
 # -- attitude, rates, velocities ----------------------------------------------
+
 
 def attitude_frd_from_flu(roll_rad: float, pitch_rad: float, yaw_enu_rad: float) -> tuple[float, float, float]:
     """(roll, pitch, yaw_ned) of the FRD body in NED from the model's FLU-in-ENU angles."""
@@ -95,6 +111,7 @@ def course_over_ground_ned_rad(north_m_s: float, east_m_s: float) -> float:
 
 # -- wind -----------------------------------------------------------------------
 
+
 def wind_from_compass(wind_xy_m_s: tuple[float, float]) -> tuple[float, float]:
     """(speed_m_s, direction it comes from, clockwise from North in [0, 2 pi)) of a wind vector."""
     wind_x, wind_y = wind_xy_m_s
@@ -128,6 +145,7 @@ def awa_model_from_cw(awa_cw_rad: float) -> float:
 
 # -- local tangent plane <-> WGS84 ------------------------------------------------
 
+
 @dataclasses.dataclass(frozen=True, slots=True)
 class LocalFrame:
     """The local ENU frame with its origin at a home point (WGS84, altitude above the ellipsoid)."""
@@ -146,14 +164,16 @@ class LocalFrame:
 
     def to_geodetic(self, east_m: float, north_m: float, up_m: float = 0.0) -> tuple[float, float, float]:
         """(lat_deg, lon_deg, alt_m) of a local point."""
-        lat, lon, alt = pymap3d.enu2geodetic(east_m, north_m, up_m, self.home_lat_deg, self.home_lon_deg,
-                                             self.home_alt_m)
+        lat, lon, alt = pymap3d.enu2geodetic(
+            east_m, north_m, up_m, self.home_lat_deg, self.home_lon_deg, self.home_alt_m
+        )
         return float(lat), float(lon), float(alt)
 
     def to_local(self, lat_deg: float, lon_deg: float, alt_m: float = 0.0) -> tuple[float, float, float]:
         """(east_m, north_m, up_m) of a geodetic point."""
-        east, north, up = pymap3d.geodetic2enu(lat_deg, lon_deg, alt_m, self.home_lat_deg, self.home_lon_deg,
-                                               self.home_alt_m)
+        east, north, up = pymap3d.geodetic2enu(
+            lat_deg, lon_deg, alt_m, self.home_lat_deg, self.home_lon_deg, self.home_alt_m
+        )
         return float(east), float(north), float(up)
 
 

@@ -10,8 +10,20 @@ from pathlib import Path
 
 from sailcommon.simlink import mavlink
 
-__all__ = ["VEHICLE_TYPE", "AUTOPILOT_TYPE", "GCS_PORT", "MODES", "MODE_NUMBERS", "MissionItem", "item_from_message",
-           "item_to_message", "format_wpl", "parse_wpl", "WplError", "param_id_text"]
+__all__ = [
+    "VEHICLE_TYPE",
+    "AUTOPILOT_TYPE",
+    "GCS_PORT",
+    "MODES",
+    "MODE_NUMBERS",
+    "MissionItem",
+    "item_from_message",
+    "item_to_message",
+    "format_wpl",
+    "parse_wpl",
+    "WplError",
+    "param_id_text",
+]
 
 M = mavlink
 # A surface boat flown by an "ArduPilot" autopilot: MAVProxy and QGroundControl
@@ -51,7 +63,7 @@ class MissionItem:
         return {f.name: _json_number(getattr(self, f.name)) for f in dataclasses.fields(self)}
 
     @staticmethod
-    def from_json(data: dict) -> "MissionItem":
+    def from_json(data: dict) -> MissionItem:
         return MissionItem(**{f.name: _from_json_number(data[f.name]) for f in dataclasses.fields(MissionItem)})
 
 
@@ -62,16 +74,47 @@ def item_from_message(message: mavlink.MAVLink_message) -> MissionItem:
     else:
         x = _degrees_to_e7(message.x)
         y = _degrees_to_e7(message.y)
-    return MissionItem(seq=int(message.seq), frame=int(message.frame), command=int(message.command),
-                       param1=float(message.param1), param2=float(message.param2), param3=float(message.param3),
-                       param4=float(message.param4), x=x, y=y, z=float(message.z), autocontinue=int(message.autocontinue))
+    return MissionItem(
+        seq=int(message.seq),
+        frame=int(message.frame),
+        command=int(message.command),
+        param1=float(message.param1),
+        param2=float(message.param2),
+        param3=float(message.param3),
+        param4=float(message.param4),
+        x=x,
+        y=y,
+        z=float(message.z),
+        autocontinue=int(message.autocontinue),
+    )
 
 
-def item_to_message(link: mavlink.MAVLink, item: MissionItem, *, target_system: int, target_component: int,
-                    mission_type: int, current: int = 0) -> mavlink.MAVLink_message:
-    return link.mission_item_int_encode(target_system, target_component, item.seq, item.frame, item.command, current,
-                                        item.autocontinue, item.param1, item.param2, item.param3, item.param4, item.x,
-                                        item.y, item.z, mission_type)
+def item_to_message(
+    link: mavlink.MAVLink,
+    item: MissionItem,
+    *,
+    target_system: int,
+    target_component: int,
+    mission_type: int,
+    current: int = 0,
+) -> mavlink.MAVLink_message:
+    return link.mission_item_int_encode(
+        target_system,
+        target_component,
+        item.seq,
+        item.frame,
+        item.command,
+        current,
+        item.autocontinue,
+        item.param1,
+        item.param2,
+        item.param3,
+        item.param4,
+        item.x,
+        item.y,
+        item.z,
+        mission_type,
+    )
 
 
 class WplError(ValueError):
@@ -81,9 +124,21 @@ class WplError(ValueError):
 def format_wpl(items: list[MissionItem]) -> str:
     lines = ["QGC WPL 110"]
     for item in items:
-        lines.append("\t".join([str(item.seq), "1" if item.seq == 0 else "0", str(item.frame), str(item.command),
-                                *(f"{p:.8f}" for p in (item.param1, item.param2, item.param3, item.param4)),
-                                f"{item.lat_deg:.8f}", f"{item.lon_deg:.8f}", f"{item.z:.6f}", str(item.autocontinue)]))
+        lines.append(
+            "\t".join(
+                [
+                    str(item.seq),
+                    "1" if item.seq == 0 else "0",
+                    str(item.frame),
+                    str(item.command),
+                    *(f"{p:.8f}" for p in (item.param1, item.param2, item.param3, item.param4)),
+                    f"{item.lat_deg:.8f}",
+                    f"{item.lon_deg:.8f}",
+                    f"{item.z:.6f}",
+                    str(item.autocontinue),
+                ]
+            )
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -104,8 +159,21 @@ def parse_wpl(text: str, *, source: str = "<waypoints>") -> list[MissionItem]:
             autocontinue = int(cells[11])
         except ValueError as err:
             raise WplError(f"{source}:{number}: {err}") from None
-        items.append(MissionItem(seq=seq, frame=frame, command=command, param1=p1, param2=p2, param3=p3, param4=p4,
-                                 x=_degrees_to_e7(lat), y=_degrees_to_e7(lon), z=alt, autocontinue=autocontinue))
+        items.append(
+            MissionItem(
+                seq=seq,
+                frame=frame,
+                command=command,
+                param1=p1,
+                param2=p2,
+                param3=p3,
+                param4=p4,
+                x=_degrees_to_e7(lat),
+                y=_degrees_to_e7(lon),
+                z=alt,
+                autocontinue=autocontinue,
+            )
+        )
     return items
 
 

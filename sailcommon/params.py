@@ -13,8 +13,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping, TypeVar
+from typing import Any, TypeVar
 
 T = TypeVar("T")
 
@@ -48,13 +49,13 @@ class ParamSpec:
             return False
         if self.integer and value != int(value):
             return False
-        if self.minimum is not None:
-            if value < self.minimum or (self.exclusive_minimum and value == self.minimum):
-                return False
-        if self.maximum is not None:
-            if value > self.maximum or (self.exclusive_maximum and value == self.maximum):
-                return False
-        return True
+        below = self.minimum is not None and (
+            value < self.minimum or (self.exclusive_minimum and value == self.minimum)
+        )
+        above = self.maximum is not None and (
+            value > self.maximum or (self.exclusive_maximum and value == self.maximum)
+        )
+        return not (below or above)
 
 
 def param(
@@ -120,8 +121,7 @@ def from_mapping(cls: type[T], table: Mapping[str, Any], *, source: str, partial
     unknown = sorted(set(table) - set(known))
     if unknown:
         raise ParamsError(
-            f"{source}: unknown key(s) {', '.join(repr(k) for k in unknown)}; "
-            f"known keys are: {', '.join(known)}"
+            f"{source}: unknown key(s) {', '.join(repr(k) for k in unknown)}; known keys are: {', '.join(known)}"
         )
     values: dict[str, float] = {}
     for name, spec in known.items():
@@ -132,14 +132,10 @@ def from_mapping(cls: type[T], table: Mapping[str, Any], *, source: str, partial
         raw = table[name]
         # bool is an int in Python; a `true` in a boat file is a mistake, not 1.0.
         if isinstance(raw, bool) or not isinstance(raw, (int, float)):
-            raise ParamsError(
-                f"{source}: '{name}' must be a number in {spec.unit}, got {type(raw).__name__} {raw!r}"
-            )
+            raise ParamsError(f"{source}: '{name}' must be a number in {spec.unit}, got {type(raw).__name__} {raw!r}")
         value = float(raw)
         if not spec.admits(value):
-            raise ParamsError(
-                f"{source}: '{name}' = {raw!r} [{spec.unit}] breaks the rule: must be {spec.rule()}"
-            )
+            raise ParamsError(f"{source}: '{name}' = {raw!r} [{spec.unit}] breaks the rule: must be {spec.rule()}")
         values[name] = value
     return cls(**values)
 

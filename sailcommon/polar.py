@@ -82,9 +82,7 @@ def parse_pol(text: str, *, source: str = "<polar>") -> Polar:
     for number, line in rows[1:]:
         cells = _SEPARATORS.split(line)
         if len(cells) != len(tws_kn) + 1:
-            raise PolarError(
-                f"{source}:{number}: expected a TWA and {len(tws_kn)} boat speeds, got {len(cells)} cells"
-            )
+            raise PolarError(f"{source}:{number}: expected a TWA and {len(tws_kn)} boat speeds, got {len(cells)} cells")
         twa_deg.append(_number(cells[0], source, number, "true wind angle"))
         speeds_kn.append([_number(cell, source, number, "boat speed") for cell in cells[1:]])
     try:

@@ -21,11 +21,35 @@ import math
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 __all__ = [
-    "mavlink", "SIM_SYSTEM_ID", "SIM_COMPONENT_ID", "AUTOPILOT_COMPONENT_ID", "AWA_NAME", "AWS_NAME", "TRUTH_NAME",
-    "TRUTH_FIELDS", "GpsFix", "Attitude", "ApparentWind", "ActuatorCommand", "SimLinkError", "new_link",
-    "encode_gps", "decode_gps", "encode_attitude", "decode_attitude", "encode_apparent_wind", "decode_named_value",
-    "encode_actuators", "decode_actuators", "encode_truth", "encode_truth_state", "encode_heartbeat",
-    "rudder_angle_from_norm", "sail_angle_from_norm", "rudder_norm_from_angle", "sail_norm_from_angle",
+    "mavlink",
+    "SIM_SYSTEM_ID",
+    "SIM_COMPONENT_ID",
+    "AUTOPILOT_COMPONENT_ID",
+    "AWA_NAME",
+    "AWS_NAME",
+    "TRUTH_NAME",
+    "TRUTH_FIELDS",
+    "GpsFix",
+    "Attitude",
+    "ApparentWind",
+    "ActuatorCommand",
+    "SimLinkError",
+    "new_link",
+    "encode_gps",
+    "decode_gps",
+    "encode_attitude",
+    "decode_attitude",
+    "encode_apparent_wind",
+    "decode_named_value",
+    "encode_actuators",
+    "decode_actuators",
+    "encode_truth",
+    "encode_truth_state",
+    "encode_heartbeat",
+    "rudder_angle_from_norm",
+    "sail_angle_from_norm",
+    "rudder_norm_from_angle",
+    "sail_norm_from_angle",
 ]
 
 SIM_SYSTEM_ID = 1
@@ -35,8 +59,25 @@ AWA_NAME = "AWA_RAD"
 AWS_NAME = "AWS_M_S"
 TRUTH_NAME = "TRUTH"
 TRUTH_FIELDS = (
-    "pos_x", "pos_y", "pos_z", "roll", "pitch", "yaw", "vel_x", "vel_y", "vel_z", "roll_rate", "pitch_rate",
-    "yaw_rate", "rudder", "sail", "wind_x", "wind_y", "rudder_cmd", "sail_cmd", "boom_side",
+    "pos_x",
+    "pos_y",
+    "pos_z",
+    "roll",
+    "pitch",
+    "yaw",
+    "vel_x",
+    "vel_y",
+    "vel_z",
+    "roll_rate",
+    "pitch_rate",
+    "yaw_rate",
+    "rudder",
+    "sail",
+    "wind_x",
+    "wind_y",
+    "rudder_cmd",
+    "sail_cmd",
+    "boom_side",
 )
 
 _UINT16_MAX = 65535
@@ -54,6 +95,7 @@ def new_link(*, system_id: int, component_id: int) -> mavlink.MAVLink:
 
 
 # -- sensor messages, simulator -> autopilot ------------------------------------
+
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class GpsFix:
@@ -82,19 +124,35 @@ def encode_gps(link: mavlink.MAVLink, fix: GpsFix) -> mavlink.MAVLink_message:
     else:
         cog_cdeg = _UINT16_MAX
     return link.hil_gps_encode(
-        fix.time_usec, fix.fix_type, int(round(fix.lat_deg * 1e7)), int(round(fix.lon_deg * 1e7)),
-        int(round(fix.alt_m * 1000.0)), int(round(fix.hdop * 100.0)), int(round(fix.vdop * 100.0)),
-        min(int(round(speed_cm_s)), _UINT16_MAX - 1), _cm(fix.north_m_s), _cm(fix.east_m_s), _cm(fix.down_m_s),
-        cog_cdeg, fix.satellites,
+        fix.time_usec,
+        fix.fix_type,
+        int(round(fix.lat_deg * 1e7)),
+        int(round(fix.lon_deg * 1e7)),
+        int(round(fix.alt_m * 1000.0)),
+        int(round(fix.hdop * 100.0)),
+        int(round(fix.vdop * 100.0)),
+        min(int(round(speed_cm_s)), _UINT16_MAX - 1),
+        _cm(fix.north_m_s),
+        _cm(fix.east_m_s),
+        _cm(fix.down_m_s),
+        cog_cdeg,
+        fix.satellites,
     )
 
 
 def decode_gps(message: mavlink.MAVLink_message) -> GpsFix:
     return GpsFix(
-        time_usec=int(message.time_usec), lat_deg=message.lat * 1e-7, lon_deg=message.lon * 1e-7,
-        alt_m=message.alt * 1e-3, north_m_s=message.vn * 0.01, east_m_s=message.ve * 0.01,
-        down_m_s=message.vd * 0.01, fix_type=int(message.fix_type), satellites=int(message.satellites_visible),
-        hdop=message.eph * 0.01, vdop=message.epv * 0.01,
+        time_usec=int(message.time_usec),
+        lat_deg=message.lat * 1e-7,
+        lon_deg=message.lon * 1e-7,
+        alt_m=message.alt * 1e-3,
+        north_m_s=message.vn * 0.01,
+        east_m_s=message.ve * 0.01,
+        down_m_s=message.vd * 0.01,
+        fix_type=int(message.fix_type),
+        satellites=int(message.satellites_visible),
+        hdop=message.eph * 0.01,
+        vdop=message.epv * 0.01,
     )
 
 
@@ -114,15 +172,24 @@ class Attitude:
 def encode_attitude(link: mavlink.MAVLink, attitude: Attitude) -> mavlink.MAVLink_message:
     """ATTITUDE (time_boot_ms = simulation time in ms). It closes every frame."""
     return link.attitude_encode(
-        _ms(attitude.time_usec), attitude.roll_rad, attitude.pitch_rad, attitude.yaw_ned_rad,
-        attitude.roll_rate_rad_s, attitude.pitch_rate_rad_s, attitude.yaw_rate_rad_s,
+        _ms(attitude.time_usec),
+        attitude.roll_rad,
+        attitude.pitch_rad,
+        attitude.yaw_ned_rad,
+        attitude.roll_rate_rad_s,
+        attitude.pitch_rate_rad_s,
+        attitude.yaw_rate_rad_s,
     )
 
 
 def decode_attitude(message: mavlink.MAVLink_message) -> Attitude:
     return Attitude(
-        time_usec=int(message.time_boot_ms) * 1000, roll_rad=message.roll, pitch_rad=message.pitch,
-        yaw_ned_rad=message.yaw, roll_rate_rad_s=message.rollspeed, pitch_rate_rad_s=message.pitchspeed,
+        time_usec=int(message.time_boot_ms) * 1000,
+        roll_rad=message.roll,
+        pitch_rad=message.pitch,
+        yaw_ned_rad=message.yaw,
+        roll_rate_rad_s=message.rollspeed,
+        pitch_rate_rad_s=message.pitchspeed,
         yaw_rate_rad_s=message.yawspeed,
     )
 
@@ -156,11 +223,13 @@ def decode_named_value(message: mavlink.MAVLink_message) -> tuple[str, int, floa
 
 def encode_heartbeat(link: mavlink.MAVLink) -> mavlink.MAVLink_message:
     """The simulator's own heartbeat (1 Hz of simulation time): not a vehicle, a peripheral."""
-    return link.heartbeat_encode(mavlink.MAV_TYPE_GENERIC, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
-                                 mavlink.MAV_STATE_ACTIVE)
+    return link.heartbeat_encode(
+        mavlink.MAV_TYPE_GENERIC, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE
+    )
 
 
 # -- actuator commands, autopilot -> simulator ----------------------------------
+
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class ActuatorCommand:
@@ -197,7 +266,9 @@ def decode_actuators(message: mavlink.MAVLink_message) -> tuple[ActuatorCommand,
         clipped.append(f"sail {sail:g} outside [0, 1]")
         sail = min(max(sail, 0.0), 1.0)
     command = ActuatorCommand(
-        time_usec=int(message.time_usec), rudder_norm=rudder, sail_norm=sail,
+        time_usec=int(message.time_usec),
+        rudder_norm=rudder,
+        sail_norm=sail,
         lockstep=bool(message.flags & mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP),
         armed=bool(message.mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED),
     )
@@ -222,6 +293,7 @@ def sail_norm_from_angle(sail_rad: float, *, sail_max_angle_rad: float) -> float
 
 # -- truth, simulator -> evaluation tools only ------------------------------------
 
+
 def encode_truth(link: mavlink.MAVLink, *, time_usec: int, values: tuple[float, ...]) -> mavlink.MAVLink_message:
     """DEBUG_FLOAT_ARRAY "TRUTH": the model's full state and inputs, model frames (see TRUTH_FIELDS)."""
     if len(values) != len(TRUTH_FIELDS):
@@ -231,16 +303,31 @@ def encode_truth(link: mavlink.MAVLink, *, time_usec: int, values: tuple[float, 
 
 
 def encode_truth_state(
-    link: mavlink.MAVLink, *, time_usec: int, lat_deg: float, lon_deg: float, alt_m: float,
-    quaternion: tuple[float, float, float, float], rates_frd_rad_s: tuple[float, float, float],
+    link: mavlink.MAVLink,
+    *,
+    time_usec: int,
+    lat_deg: float,
+    lon_deg: float,
+    alt_m: float,
+    quaternion: tuple[float, float, float, float],
+    rates_frd_rad_s: tuple[float, float, float],
     velocity_ned_m_s: tuple[float, float, float],
 ) -> mavlink.MAVLink_message:
     """HIL_STATE_QUATERNION: the true state in the form PX4's simulators publish ground truth."""
     speed_cm_s = int(round(math.hypot(velocity_ned_m_s[0], velocity_ned_m_s[1]) * 100.0))
     return link.hil_state_quaternion_encode(
-        time_usec, list(quaternion), *rates_frd_rad_s, int(round(lat_deg * 1e7)), int(round(lon_deg * 1e7)),
-        int(round(alt_m * 1000.0)), *(_cm(v) for v in velocity_ned_m_s), min(speed_cm_s, _UINT16_MAX),
-        min(speed_cm_s, _UINT16_MAX), 0, 0, 0,
+        time_usec,
+        list(quaternion),
+        *rates_frd_rad_s,
+        int(round(lat_deg * 1e7)),
+        int(round(lon_deg * 1e7)),
+        int(round(alt_m * 1000.0)),
+        *(_cm(v) for v in velocity_ned_m_s),
+        min(speed_cm_s, _UINT16_MAX),
+        min(speed_cm_s, _UINT16_MAX),
+        0,
+        0,
+        0,
     )
 
 

@@ -1,7 +1,7 @@
 """The `sitl` command.
 
-    sitl [--wind 5@-135] [--lockstep] ...      run the simulator (MAVLink over UDP)
-    sitl polar --tws 5 [--tws 8 ...] ...       measure the boat's polar
+sitl [--wind 5@-135] [--lockstep] ...      run the simulator (MAVLink over UDP)
+sitl polar --tws 5 [--tws 8 ...] ...       measure the boat's polar
 """
 
 from __future__ import annotations
@@ -9,8 +9,9 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
+from typing import cast
 
 from autopilot.control.params import ControlParams, load_control_params
 from sailcommon.boat import ParamsError, load_boat_params, reference_boat_params
@@ -33,8 +34,14 @@ def build_polar_parser() -> argparse.ArgumentParser:
         description="Measure the boat's polar: sail the 6-DoF model on every true wind angle 0-180 deg with the "
         "autopilot's heading controller and sail law, and report the steady speed, heel and leeway.",
     )
-    polar.add_argument("--tws", action="append", type=positive, required=True, metavar="M_S",
-                       help="true wind speed in m/s (repeat for several)")
+    polar.add_argument(
+        "--tws",
+        action="append",
+        type=positive,
+        required=True,
+        metavar="M_S",
+        help="true wind speed in m/s (repeat for several)",
+    )
     polar.add_argument("--step-deg", type=positive, default=5.0, help="true wind angle step (default 5)")
     polar.add_argument("--csv", type=Path, help="write the points as CSV")
     polar.add_argument("--png", type=Path, help="write a polar plot (needs matplotlib: pip install 'sailsitl[plot]')")
@@ -59,10 +66,14 @@ def format_table(points: Sequence[PolarPoint]) -> str:
             cells.append(f"{p.speed_m_s:>9.3f} {p.heel_deg:>6.1f} {p.leeway_deg:>6.1f} {p.status:>12}")
         lines.append(f"{angle:>5g} " + " ".join(cells))
     for w in speeds:
-        upwind = max((p for p in points if p.tws_m_s == w and p.status == "ok" and p.twa_deg < 90),
-                     key=lambda p: p.vmg_m_s, default=None)
-        fastest = max((p for p in points if p.tws_m_s == w and p.status != "stalled"),
-                      key=lambda p: p.speed_m_s, default=None)
+        upwind = max(
+            (p for p in points if p.tws_m_s == w and p.status == "ok" and p.twa_deg < 90),
+            key=lambda p: p.vmg_m_s,
+            default=None,
+        )
+        fastest = max(
+            (p for p in points if p.tws_m_s == w and p.status != "stalled"), key=lambda p: p.speed_m_s, default=None
+        )
         summary = f"TWS {w:g} m/s:"
         if fastest:
             summary += f" fastest {fastest.speed_m_s:.3f} m/s at TWA {fastest.twa_deg:g};"
@@ -80,9 +91,10 @@ def write_png(points: Sequence[PolarPoint], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
+    from matplotlib.projections.polar import PolarAxes
 
     figure = plt.figure(figsize=(8, 7))
-    axes = figure.add_subplot(projection="polar")
+    axes = cast(PolarAxes, figure.add_subplot(projection="polar"))  # the stubs type it as plain Axes
     axes.set_theta_zero_location("N")
     axes.set_theta_direction(-1)
     axes.set_thetamin(0)
@@ -93,9 +105,9 @@ def write_png(points: Sequence[PolarPoint], path: Path) -> None:
         # A stalled course is a gap in the curve, not a line to the origin.
         speed = np.array([math.nan if p.status == "stalled" else p.speed_m_s for p in series])
         (line,) = axes.plot(angles, speed, label=f"TWS {w:g} m/s")
-        unsteady = [(a, s) for a, s, p in zip(angles, speed, series) if p.status == "unsteady"]
+        unsteady = [(a, s) for a, s, p in zip(angles, speed, series, strict=True) if p.status == "unsteady"]
         if unsteady:
-            axes.plot(*zip(*unsteady), "x", color=line.get_color())
+            axes.plot(*zip(*unsteady, strict=True), "x", color=line.get_color())
     axes.set_title("Boat speed [m/s] by true wind angle\n(x: unsteady; gaps: stalled, the course cannot be sailed)")
     axes.legend(loc="center left", bbox_to_anchor=(1.05, 0.5))
     figure.savefig(path, dpi=100, bbox_inches="tight")
@@ -107,8 +119,9 @@ def run_polar(args: argparse.Namespace) -> int:
         boat = load_boat_params(args.boat) if args.boat else reference_boat_params()
         control = load_control_params(args.control) if args.control else ControlParams()
         settings = PolarSettings(settle_s=args.settle_s, average_s=args.average_s)
-        points = measure_polar(BoatModel(boat), tws_m_s=args.tws, twa_step_deg=args.step_deg,
-                               control=control, settings=settings)
+        points = measure_polar(
+            BoatModel(boat), tws_m_s=args.tws, twa_step_deg=args.step_deg, control=control, settings=settings
+        )
     except (ParamsError, ValueError) as err:
         print(f"sitl polar: {err}", file=sys.stderr)
         return 2

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -54,7 +54,7 @@ class Trajectory:
     """Samples at every control interval (the initial state first)."""
 
     t_s: np.ndarray
-    states: np.ndarray          # (n, 14)
+    states: np.ndarray  # (n, 14)
     heading_ref_rad: np.ndarray
     rudder_ref_rad: np.ndarray
     sail_ref_rad: np.ndarray
@@ -80,11 +80,19 @@ class ClosedLoop:
         self.wave = wave
 
     def initial(self, boat_state: np.ndarray, *, t_s: float = 0.0) -> LoopState:
-        return LoopState(t_s=t_s, boat=np.asarray(boat_state, dtype=float).copy(), boom_side=None, next_step_s=None,
-                         controller=HeadingControllerState(), sail_ref_rad=float(boat_state[13]),
-                         next_sail_update_s=t_s)
+        return LoopState(
+            t_s=t_s,
+            boat=np.asarray(boat_state, dtype=float).copy(),
+            boom_side=None,
+            next_step_s=None,
+            controller=HeadingControllerState(),
+            sail_ref_rad=float(boat_state[13]),
+            next_sail_update_s=t_s,
+        )
 
-    def step(self, loop: LoopState, *, heading_ref_rad: float, heading_noise_rad: float = 0.0) -> tuple[LoopState, tuple[float, ...], float]:
+    def step(
+        self, loop: LoopState, *, heading_ref_rad: float, heading_noise_rad: float = 0.0
+    ) -> tuple[LoopState, tuple[float, ...], float]:
         """One control interval: measure, control, trim, advance the model.
 
         Returns the new loop state, the gybe times within the interval and the
@@ -96,28 +104,53 @@ class ClosedLoop:
         speed = math.hypot(u, v)
         drift = math.atan2(v, u) if speed > 0 else 0.0
         command = update_heading(
-            loop.controller, heading_ref_rad=heading_ref_rad, heading_rad=x[5] + heading_noise_rad,
-            yaw_rate_rad_s=x[11], speed_m_s=speed, roll_rad=x[3], drift_rad=drift, dt_s=dt_s,
-            gains=self.gains, params=self.control,
+            loop.controller,
+            heading_ref_rad=heading_ref_rad,
+            heading_rad=x[5] + heading_noise_rad,
+            yaw_rate_rad_s=x[11],
+            speed_m_s=speed,
+            roll_rad=x[3],
+            drift_rad=drift,
+            dt_s=dt_s,
+            gains=self.gains,
+            params=self.control,
         )
         sail_ref = loop.sail_ref_rad
         next_sail = loop.next_sail_update_s
         if loop.t_s >= next_sail - 1e-9:
-            _, _, awa, aws = apparent_wind(FLOAT_OPS, yaw=x[5], vel_x=u, vel_y=v,
-                                           wind_x=self.wind_xy_m_s[0], wind_y=self.wind_xy_m_s[1])
-            trim = sail_reference_rad(apparent_wind_angle_rad=awa, apparent_wind_speed_m_s=aws,
-                                      sail_stretching=self.model.params.sail_stretching, params=self.control,
-                                      relief_rad=command.state.sail_relief_rad)
+            _, _, awa, aws = apparent_wind(
+                FLOAT_OPS, yaw=x[5], vel_x=u, vel_y=v, wind_x=self.wind_xy_m_s[0], wind_y=self.wind_xy_m_s[1]
+            )
+            trim = sail_reference_rad(
+                apparent_wind_angle_rad=awa,
+                apparent_wind_speed_m_s=aws,
+                sail_stretching=self.model.params.sail_stretching,
+                params=self.control,
+                relief_rad=command.state.sail_relief_rad,
+            )
             if math.isfinite(trim):
                 sail_ref = trim
             next_sail = loop.t_s + self.control.sail_period_s
         result = self.model.advance(
-            loop.t_s, x, dt_s, rudder_ref_rad=command.rudder_ref_rad, sail_ref_rad=sail_ref,
-            wind_xy_m_s=self.wind_xy_m_s, wave=self.wave, boom_side=loop.boom_side, first_step_s=loop.next_step_s,
+            loop.t_s,
+            x,
+            dt_s,
+            rudder_ref_rad=command.rudder_ref_rad,
+            sail_ref_rad=sail_ref,
+            wind_xy_m_s=self.wind_xy_m_s,
+            wave=self.wave,
+            boom_side=loop.boom_side,
+            first_step_s=loop.next_step_s,
         )
-        new = LoopState(t_s=loop.t_s + dt_s, boat=result.state, boom_side=result.boom_side,
-                        next_step_s=result.next_step_s, controller=command.state, sail_ref_rad=sail_ref,
-                        next_sail_update_s=next_sail)
+        new = LoopState(
+            t_s=loop.t_s + dt_s,
+            boat=result.state,
+            boom_side=result.boom_side,
+            next_step_s=result.next_step_s,
+            controller=command.state,
+            sail_ref_rad=sail_ref,
+            next_sail_update_s=next_sail,
+        )
         return new, result.boom_flip_times_s, command.rudder_ref_rad
 
     def run(
@@ -151,5 +184,12 @@ class ClosedLoop:
         refs[steps] = refs[steps - 1] if steps else float(reference(loop.t_s))
         rudders[steps] = rudders[steps - 1] if steps else loop.controller.rudder_ref_rad
         sails[steps] = loop.sail_ref_rad
-        return Trajectory(t_s=times, states=states, heading_ref_rad=refs, rudder_ref_rad=rudders, sail_ref_rad=sails,
-                          boom_flip_times_s=tuple(gybes), final=loop)
+        return Trajectory(
+            t_s=times,
+            states=states,
+            heading_ref_rad=refs,
+            rudder_ref_rad=rudders,
+            sail_ref_rad=sails,
+            boom_flip_times_s=tuple(gybes),
+            final=loop,
+        )

@@ -9,7 +9,8 @@ interval, and one extra stage is cheaper than passing k7 back and forth.
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import casadi as ca
 
@@ -28,7 +29,7 @@ _A = (
 _C = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0)
 _B5 = (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0)
 _B4 = (5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40)
-_E = tuple(b5 - b4 for b5, b4 in zip(_B5, _B4))
+_E = tuple(b5 - b4 for b5, b4 in zip(_B5, _B4, strict=True))
 
 ERROR_EXPONENT = -1.0 / 5.0  # step-size law h_new = h * (safety * err^(-1/5))
 
@@ -49,15 +50,15 @@ def build_step_function(expression: Callable[..., Any]) -> ca.Function:
     tol = ca.SX.sym("tol", 2)
 
     stages: list[Any] = []
-    for a_row, c in zip(_A, _C):
+    for a_row, c in zip(_A, _C, strict=True):
         x_stage = x
-        for a, k in zip(a_row, stages):
+        for a, k in zip(a_row, stages, strict=True):  # stage i has i coefficients
             if a != 0.0:
                 x_stage = x_stage + (h * a) * k
         stages.append(expression(t + c * h, x_stage, u, env, boom))
     x_new = x
     error = 0
-    for b, e, k in zip(_B5, _E, stages):
+    for b, e, k in zip(_B5, _E, stages, strict=True):
         if b != 0.0:
             x_new = x_new + (h * b) * k
         if e != 0.0:

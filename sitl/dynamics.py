@@ -14,18 +14,30 @@ short-circuit), so every denominator is made safe before use.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from types import SimpleNamespace
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import casadi as ca
 
 from sailcommon.boat import BoatParams
 
 STATE_NAMES = (
-    "pos_x", "pos_y", "pos_z", "roll", "pitch", "yaw",
-    "vel_x", "vel_y", "vel_z", "roll_rate", "pitch_rate", "yaw_rate",
-    "rudder", "sail",
+    "pos_x",
+    "pos_y",
+    "pos_z",
+    "roll",
+    "pitch",
+    "yaw",
+    "vel_x",
+    "vel_y",
+    "vel_z",
+    "roll_rate",
+    "pitch_rate",
+    "yaw_rate",
+    "rudder",
+    "sail",
 )
 STATE_SIZE = len(STATE_NAMES)
 
@@ -35,16 +47,31 @@ def _float_sign(value: float) -> float:
 
 
 FLOAT_OPS = SimpleNamespace(
-    sin=math.sin, cos=math.cos, sqrt=math.sqrt, exp=math.exp, atan=math.atan,
-    atan2=math.atan2, fabs=math.fabs, sign=_float_sign,
+    sin=math.sin,
+    cos=math.cos,
+    sqrt=math.sqrt,
+    exp=math.exp,
+    atan=math.atan,
+    atan2=math.atan2,
+    fabs=math.fabs,
+    sign=_float_sign,
     if_else=lambda condition, if_true, if_false: if_true if condition else if_false,
-    fmin=min, fmax=max,
+    fmin=min,
+    fmax=max,
 )
 
 CASADI_OPS = SimpleNamespace(
-    sin=ca.sin, cos=ca.cos, sqrt=ca.sqrt, exp=ca.exp, atan=ca.atan,
-    atan2=ca.atan2, fabs=ca.fabs, sign=ca.sign,
-    if_else=ca.if_else, fmin=ca.fmin, fmax=ca.fmax,
+    sin=ca.sin,
+    cos=ca.cos,
+    sqrt=ca.sqrt,
+    exp=ca.exp,
+    atan=ca.atan,
+    atan2=ca.atan2,
+    fabs=ca.fabs,
+    sign=ca.sign,
+    if_else=ca.if_else,
+    fmin=ca.fmin,
+    fmax=ca.fmax,
 )
 
 _SEPARATION_SCALE_RAD = 25.0 * math.pi / 180.0
@@ -65,7 +92,7 @@ class DerivedConstants:
     keel_separated_lever_m: float
 
     @staticmethod
-    def of(p: BoatParams) -> "DerivedConstants":
+    def of(p: BoatParams) -> DerivedConstants:
         m, g, rho_w = p.mass_kg, p.gravity_m_s2, p.water_density_kg_m3
         h_x = p.buoyancy_height_m + rho_w / m * p.geometric_moi_x_m4
         h_y = p.buoyancy_height_m + rho_w / m * p.geometric_moi_y_m4
@@ -171,8 +198,12 @@ def boat_derivatives(
     sep_keel = separation(leeway_e)
     coeff = -(friction_keel + 4.0 * pi * leeway_e * leeway_e * sep_keel / p.keel_stretching)
     sin_leeway, cos_leeway = sin(leeway), cos(leeway)
-    lateral_x = (1.0 - sep_keel) * (coeff * cos_leeway + 2.0 * pi * leeway_e * sin_leeway) * pressure_water * p.lateral_area_m2
-    lateral_y = (1.0 - sep_keel) * (coeff * sin_leeway - 2.0 * pi * leeway_e * cos_leeway) * pressure_water * p.lateral_area_m2 + sep_keel * (
+    lateral_x = (
+        (1.0 - sep_keel) * (coeff * cos_leeway + 2.0 * pi * leeway_e * sin_leeway) * pressure_water * p.lateral_area_m2
+    )
+    lateral_y = (1.0 - sep_keel) * (
+        coeff * sin_leeway - 2.0 * pi * leeway_e * cos_leeway
+    ) * pressure_water * p.lateral_area_m2 + sep_keel * (
         -sign(leeway) * pressure_water * p.sail_area_m2 * sin_leeway * sin_leeway
     )
 
@@ -213,13 +244,23 @@ def boat_derivatives(
     d_w = (side_force * sin_roll + buoyancy - m * g + c.damping_z * w) / m
     h_s = p.sail_pressure_height_m
     d_p = (buoyancy * roll_lever - sail_y * h_s + c.damping_roll * roll_rate) / p.moi_x_kg_m2
-    d_q = (sail_x * h_s - buoyancy * pitch_lever * cos_roll + c.damping_pitch * pitch_rate
-           - (p.moi_x_kg_m2 - p.moi_z_kg_m2) * roll_rate * yaw_rate) / p.moi_y_kg_m2
-    d_r = (c.damping_yaw * yaw_rate - rudder_y * p.rudder_lever_m + sail_y * p.sail_lever_m
-           + sail_x * sin(sail_set) * p.mast_sail_lever_m
-           + lateral_y * (p.keel_lever_m * (1.0 - sep_keel) + c.keel_separated_lever_m * sep_keel)) / p.moi_z_kg_m2
+    d_q = (
+        sail_x * h_s
+        - buoyancy * pitch_lever * cos_roll
+        + c.damping_pitch * pitch_rate
+        - (p.moi_x_kg_m2 - p.moi_z_kg_m2) * roll_rate * yaw_rate
+    ) / p.moi_y_kg_m2
+    d_r = (
+        c.damping_yaw * yaw_rate
+        - rudder_y * p.rudder_lever_m
+        + sail_y * p.sail_lever_m
+        + sail_x * sin(sail_set) * p.mast_sail_lever_m
+        + lateral_y * (p.keel_lever_m * (1.0 - sep_keel) + c.keel_separated_lever_m * sep_keel)
+    ) / p.moi_z_kg_m2
 
-    rudder_rate = ops.fmin(ops.fmax(-p.rudder_gain_1_s * (rudder - rudder_ref), -p.rudder_rate_max_rad_s), p.rudder_rate_max_rad_s)
+    rudder_rate = ops.fmin(
+        ops.fmax(-p.rudder_gain_1_s * (rudder - rudder_ref), -p.rudder_rate_max_rad_s), p.rudder_rate_max_rad_s
+    )
     sail_rate = ops.fmin(ops.fmax(-p.sail_gain_1_s * (sail - sail_ref), -p.sail_rate_max_rad_s), p.sail_rate_max_rad_s)
 
     return [
@@ -229,7 +270,12 @@ def boat_derivatives(
         roll_rate,
         pitch_rate * cos_roll - yaw_rate * sin_roll,
         yaw_dot,
-        d_u, d_v, d_w, d_p, d_q, d_r,
+        d_u,
+        d_v,
+        d_w,
+        d_p,
+        d_q,
+        d_r,
         rudder_rate,
         sail_rate,
     ]
@@ -245,20 +291,34 @@ def symbolic_derivatives(p: BoatParams) -> tuple[ca.Function, Callable[..., Any]
     constants = DerivedConstants.of(p)
 
     def expression(t: Any, x: Any, u: Any, env: Any, boom: Any) -> Any:
-        return ca.vertcat(*boat_derivatives(
-            CASADI_OPS, p, constants,
-            t=t, state=[x[i] for i in range(STATE_SIZE)],
-            rudder_ref=u[0], sail_ref=u[1],
-            wind_x=env[0], wind_y=env[1],
-            wave_length=env[2], wave_direction=env[3], wave_amplitude=env[4],
-            boom_side=boom,
-        ))
+        return ca.vertcat(
+            *boat_derivatives(
+                CASADI_OPS,
+                p,
+                constants,
+                t=t,
+                state=[x[i] for i in range(STATE_SIZE)],
+                rudder_ref=u[0],
+                sail_ref=u[1],
+                wind_x=env[0],
+                wind_y=env[1],
+                wave_length=env[2],
+                wave_direction=env[3],
+                wave_amplitude=env[4],
+                boom_side=boom,
+            )
+        )
 
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", STATE_SIZE)
     u = ca.SX.sym("u", 2)
     env = ca.SX.sym("env", 5)
     boom = ca.SX.sym("boom")
-    function = ca.Function("boat_derivatives", [t, x, u, env, boom], [expression(t, x, u, env, boom)],
-                           ["t", "x", "u", "env", "boom"], ["xdot"])
+    function = ca.Function(
+        "boat_derivatives",
+        [t, x, u, env, boom],
+        [expression(t, x, u, env, boom)],
+        ["t", "x", "u", "env", "boom"],
+        ["xdot"],
+    )
     return function, expression

@@ -57,7 +57,9 @@ class WindParams:
         if not (math.isfinite(self.gust_sigma_m_s) and self.gust_sigma_m_s >= 0):
             raise ValueError(f"gust intensity must be >= 0 m/s, got {self.gust_sigma_m_s!r}")
         if not (math.isfinite(self.gust_direction_sigma_rad) and 0 <= self.gust_direction_sigma_rad <= math.pi / 2):
-            raise ValueError(f"gust direction intensity must be in [0, 90] deg, got {self.gust_direction_sigma_rad!r} rad")
+            raise ValueError(
+                f"gust direction intensity must be in [0, 90] deg, got {self.gust_direction_sigma_rad!r} rad"
+            )
         if not (math.isfinite(self.gust_tau_s) and self.gust_tau_s > 0):
             raise ValueError(f"gust time constant must be > 0 s, got {self.gust_tau_s!r}")
         times = [shift.at_s for shift in self.shifts]
@@ -83,8 +85,9 @@ def mean_wind(params: WindParams, t_s: float) -> tuple[float, float]:
     return speed, wrap_pi(toward)
 
 
-def step_gusts(state: GustState, params: WindParams, *, dt_s: float, normal_speed: float,
-               normal_direction: float) -> GustState:
+def step_gusts(
+    state: GustState, params: WindParams, *, dt_s: float, normal_speed: float, normal_direction: float
+) -> GustState:
     decay = math.exp(-dt_s / params.gust_tau_s)
     spread = math.sqrt(max(0.0, 1.0 - decay * decay))
     return GustState(

@@ -24,7 +24,8 @@ import math
 import os
 import shutil
 import tempfile
-from typing import Literal, Sequence
+from collections.abc import MutableSequence, Sequence
+from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
@@ -91,7 +92,7 @@ def _find_c_compiler() -> str | None:
     return None
 
 
-def _compile(function: ca.Function, backend: Backend, directory: str) -> tuple[ca.Function, str]:
+def _compile(function: ca.Function, backend: Backend, directory: str) -> tuple[ca.Function, Backend]:
     """JIT-compile `function` through the system C compiler when asked or available.
 
     The interpreted CasADi virtual machine is ~5x slower for the step function
@@ -109,18 +110,24 @@ def _compile(function: ca.Function, backend: Backend, directory: str) -> tuple[c
             raise RuntimeError("backend='jit' needs a C compiler: put gcc, cc or clang on PATH or set $CC")
         return function, "vm"
     inputs = function.sx_in()
-    options = {
+    options: dict[str, Any] = {
         "jit": True,
         "compiler": "shell",
         # We remove the directory ourselves once the library is loaded.
         "jit_cleanup": False,
         "jit_name": function.name(),
-        "jit_options": {"compiler": compiler, "flags": ["-O2"], "verbose": False, "directory": directory,
-                        "cleanup": False},
+        "jit_options": {
+            "compiler": compiler,
+            "flags": ["-O2"],
+            "verbose": False,
+            "directory": directory,
+            "cleanup": False,
+        },
     }
     try:
-        compiled = ca.Function(function.name(), inputs, function.call(inputs),
-                               function.name_in(), function.name_out(), options)
+        compiled = ca.Function(
+            function.name(), inputs, function.call(inputs), function.name_in(), function.name_out(), options
+        )
     except RuntimeError:
         if backend == "jit":
             raise
@@ -143,9 +150,9 @@ class _Buffers:
         self.result_arrays = [np.frombuffer(a, dtype=float) for a in self.results]
         self._buffer, self.call = function.buffer()
         for i, memory in enumerate(self.args):
-            self._buffer.set_arg(i, memoryview(memory))
+            self._buffer.set_arg(i, memoryview(memory))  # type: ignore[call-arg]  # stub gap: SWIG takes size from the buffer
         for i, memory in enumerate(self.results):
-            self._buffer.set_res(i, memoryview(memory))
+            self._buffer.set_res(i, memoryview(memory))  # type: ignore[call-arg]  # (as set_arg)
 
 
 class BoatModel:
@@ -236,9 +243,13 @@ class BoatModel:
         carry the boom (and the step size) from one interval to the next.
         """
         return self.advance(
-            t_s, state, dt_s,
-            rudder_ref_rad=rudder_ref_rad, sail_ref_rad=sail_ref_rad,
-            wind_xy_m_s=wind_xy_m_s, wave=wave,
+            t_s,
+            state,
+            dt_s,
+            rudder_ref_rad=rudder_ref_rad,
+            sail_ref_rad=sail_ref_rad,
+            wind_xy_m_s=wind_xy_m_s,
+            wave=wave,
         ).state
 
     def advance(
@@ -299,7 +310,7 @@ class BoatModel:
                 substeps += 1
                 t = t_end if last else t + step_h
                 x[:] = x_new
-                factor = _MAX_FACTOR if err == 0.0 else min(_MAX_FACTOR, _SAFETY * err ** ERROR_EXPONENT)
+                factor = _MAX_FACTOR if err == 0.0 else min(_MAX_FACTOR, _SAFETY * err**ERROR_EXPONENT)
                 proposal = min(step_h * factor, self.max_step_s)
                 if not last:
                     h = proposal
@@ -314,7 +325,7 @@ class BoatModel:
                 if not err > 1.0:
                     _check_inputs(t_s, x, rudder_ref_rad, sail_ref_rad, env_arg, dt_s=dt_s)
                 rejected += 1
-                factor = _SAFETY * err ** ERROR_EXPONENT if err > 1.0 else _MIN_FACTOR
+                factor = _SAFETY * err**ERROR_EXPONENT if err > 1.0 else _MIN_FACTOR
                 h = step_h * max(_MIN_FACTOR, factor)
                 if h < min_step:
                     raise IntegrationError(
@@ -324,15 +335,21 @@ class BoatModel:
         # The reference keeps yaw in (-2 pi, 2 pi); so do we, so states compare.
         result[5] = math.fmod(result[5], _TWO_PI)
         return StepResult(
-            state=result, boom_side=boom, next_step_s=proposal,
-            boom_flip_times_s=tuple(gybes), substeps=substeps, rejected=rejected,
+            state=result,
+            boom_side=boom,
+            next_step_s=proposal,
+            boom_flip_times_s=tuple(gybes),
+            substeps=substeps,
+            rejected=rejected,
         )
 
 
 def _as_state(state: Sequence[float] | np.ndarray) -> np.ndarray:
     array = np.asarray(state, dtype=float)
     if array.shape != (STATE_SIZE,):
-        raise ValueError(f"state must have shape ({STATE_SIZE},) in the order {', '.join(STATE_NAMES)}; got shape {array.shape}")
+        raise ValueError(
+            f"state must have shape ({STATE_SIZE},) in the order {', '.join(STATE_NAMES)}; got shape {array.shape}"
+        )
     return array
 
 
@@ -342,24 +359,34 @@ def _check_boom_side(boom_side: int) -> int:
     return int(boom_side)
 
 
-def _set_environment(env: np.ndarray, wind_xy_m_s: Sequence[float], wave: Wave) -> None:
+def _set_environment(env: MutableSequence[float], wind_xy_m_s: Sequence[float], wave: Wave) -> None:
     if len(wind_xy_m_s) != 2:
         raise ValueError(f"wind_xy_m_s must be (wind_x, wind_y) in m/s, got {wind_xy_m_s!r}")
     env[0], env[1] = wind_xy_m_s
     env[2], env[3], env[4] = wave.length_m, wave.direction_rad, wave.amplitude_m
 
 
-def _check_scalars(t_s: float, x: np.ndarray, rudder_ref: float, sail_ref: float, env: np.ndarray, *, dt_s: float) -> None:
+def _check_scalars(
+    t_s: float, x: np.ndarray, rudder_ref: float, sail_ref: float, env: Sequence[float], *, dt_s: float
+) -> None:
     # The clipped actuator law turns a NaN reference into a finite rate, so
     # references must be checked up front; one sum keeps the hot path cheap.
     if not math.isfinite(t_s + rudder_ref + sail_ref + env[0] + env[1]):
         _check_inputs(t_s, x, rudder_ref, sail_ref, env, dt_s=dt_s)
 
 
-def _check_inputs(t_s: float, x: np.ndarray, rudder_ref: float, sail_ref: float, env: np.ndarray, *, dt_s: float) -> None:
+def _check_inputs(
+    t_s: float, x: np.ndarray, rudder_ref: float, sail_ref: float, env: Sequence[float], *, dt_s: float
+) -> None:
     """Raise ValueError naming the first non-finite input (called only on failure)."""
-    named = {"t_s": t_s, "dt_s": dt_s, "rudder_ref_rad": rudder_ref, "sail_ref_rad": sail_ref,
-             "wind_xy_m_s[0]": env[0], "wind_xy_m_s[1]": env[1]}
+    named = {
+        "t_s": t_s,
+        "dt_s": dt_s,
+        "rudder_ref_rad": rudder_ref,
+        "sail_ref_rad": sail_ref,
+        "wind_xy_m_s[0]": env[0],
+        "wind_xy_m_s[1]": env[1],
+    }
     named.update({f"state[{i}] ({name})": x[i] for i, name in enumerate(STATE_NAMES)})
     for name, value in named.items():
         if not math.isfinite(value):

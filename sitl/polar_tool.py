@@ -21,7 +21,7 @@ import csv
 import dataclasses
 import io
 import math
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
@@ -35,8 +35,17 @@ from sitl.model import BoatModel
 
 __all__ = ["PolarPoint", "PolarSettings", "measure_point", "measure_polar", "to_polar", "points_to_csv"]
 
-CSV_COLUMNS = ("twa_deg", "tws_m_s", "speed_m_s", "heel_deg", "leeway_deg", "vmg_m_s", "course_error_deg",
-               "speed_spread_m_s", "status")
+CSV_COLUMNS = (
+    "twa_deg",
+    "tws_m_s",
+    "speed_m_s",
+    "heel_deg",
+    "leeway_deg",
+    "vmg_m_s",
+    "course_error_deg",
+    "speed_spread_m_s",
+    "status",
+)
 
 
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
@@ -91,8 +100,12 @@ def measure_point(
     # so the settling time is spent converging, not accelerating from rest.
     initial = start_state(speed_m_s=0.1 * tws_m_s)
     _, _, awa, aws = apparent_wind(FLOAT_OPS, yaw=0.0, vel_x=initial[6], vel_y=0.0, wind_x=wind[0], wind_y=wind[1])
-    initial[13] = sail_reference_rad(apparent_wind_angle_rad=awa, apparent_wind_speed_m_s=aws,
-                                     sail_stretching=model.params.sail_stretching, params=control)
+    initial[13] = sail_reference_rad(
+        apparent_wind_angle_rad=awa,
+        apparent_wind_speed_m_s=aws,
+        sail_stretching=model.params.sail_stretching,
+        params=control,
+    )
     state = loop.initial(initial)
     state = loop.run(state, duration_s=settings.settle_s, heading_ref_rad=0.0).final
     window = loop.run(state, duration_s=settings.average_s, heading_ref_rad=0.0).states[1:]
@@ -115,9 +128,16 @@ def measure_point(
         status = "unsteady"
     else:
         status = "ok"
-    return PolarPoint(twa_deg=twa_deg, tws_m_s=tws_m_s, speed_m_s=mean_speed, heel_deg=heel_deg,
-                      leeway_deg=leeway_deg, course_error_deg=course_error_deg, speed_spread_m_s=spread,
-                      status=status)
+    return PolarPoint(
+        twa_deg=twa_deg,
+        tws_m_s=tws_m_s,
+        speed_m_s=mean_speed,
+        heel_deg=heel_deg,
+        leeway_deg=leeway_deg,
+        course_error_deg=course_error_deg,
+        speed_spread_m_s=spread,
+        status=status,
+    )
 
 
 def measure_polar(
@@ -133,8 +153,11 @@ def measure_polar(
     if not (0 < twa_step_deg <= 90 and math.isclose(180.0 / twa_step_deg, round(180.0 / twa_step_deg))):
         raise ValueError(f"twa_step_deg must divide 180 evenly, got {twa_step_deg}")
     angles = np.linspace(0.0, 180.0, int(round(180.0 / twa_step_deg)) + 1)
-    return [measure_point(model, twa_deg=float(a), tws_m_s=float(w), control=control, settings=settings)
-            for w in tws_m_s for a in angles]
+    return [
+        measure_point(model, twa_deg=float(a), tws_m_s=float(w), control=control, settings=settings)
+        for w in tws_m_s
+        for a in angles
+    ]
 
 
 def to_polar(points: Iterable[PolarPoint]) -> Polar:
@@ -153,7 +176,17 @@ def points_to_csv(points: Iterable[PolarPoint]) -> str:
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(CSV_COLUMNS)
     for p in points:
-        writer.writerow([f"{p.twa_deg:g}", f"{p.tws_m_s:g}", f"{p.speed_m_s:.4f}", f"{p.heel_deg:.2f}",
-                         f"{p.leeway_deg:.2f}", f"{p.vmg_m_s:.4f}", f"{p.course_error_deg:.2f}",
-                         f"{p.speed_spread_m_s:.4f}", p.status])
+        writer.writerow(
+            [
+                f"{p.twa_deg:g}",
+                f"{p.tws_m_s:g}",
+                f"{p.speed_m_s:.4f}",
+                f"{p.heel_deg:.2f}",
+                f"{p.leeway_deg:.2f}",
+                f"{p.vmg_m_s:.4f}",
+                f"{p.course_error_deg:.2f}",
+                f"{p.speed_spread_m_s:.4f}",
+                p.status,
+            ]
+        )
     return buffer.getvalue()

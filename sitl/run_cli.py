@@ -8,8 +8,8 @@ import logging
 import math
 import re
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from sailcommon.boat import ParamsError, load_boat_params, reference_boat_params
 from sailcommon.cliutil import Parser, number, stop_on_signals
@@ -41,18 +41,29 @@ def parse_wind(text: str) -> tuple[float, float]:
 def parse_waves(text: str) -> Wave:
     found = _match(rf"({_NUMBER})@({_NUMBER})(?::({_NUMBER}))?", text, "waves", "AMP@DIR[:LENGTH], e.g. 0.5@45:20")
     try:
-        return Wave(amplitude_m=float(found[1]), direction_rad=math.radians(float(found[2])),
-                    length_m=float(found[3]) if found[3] else 50.0)
+        return Wave(
+            amplitude_m=float(found[1]),
+            direction_rad=math.radians(float(found[2])),
+            length_m=float(found[3]) if found[3] else 50.0,
+        )
     except ValueError as err:
         raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def parse_shift(text: str) -> WindShift:
-    found = _match(rf"({_NUMBER})@({_NUMBER})@({_NUMBER})(?::({_NUMBER}))?", text, "wind shift",
-                   "TIME@SPEED@DIR[:RAMP], e.g. 120@6@-100:30")
+    found = _match(
+        rf"({_NUMBER})@({_NUMBER})@({_NUMBER})(?::({_NUMBER}))?",
+        text,
+        "wind shift",
+        "TIME@SPEED@DIR[:RAMP], e.g. 120@6@-100:30",
+    )
     try:
-        return WindShift(at_s=float(found[1]), speed_m_s=float(found[2]), toward_rad=math.radians(float(found[3])),
-                         ramp_s=float(found[4]) if found[4] else 10.0)
+        return WindShift(
+            at_s=float(found[1]),
+            speed_m_s=float(found[2]),
+            toward_rad=math.radians(float(found[3])),
+            ramp_s=float(found[4]) if found[4] else 10.0,
+        )
     except ValueError as err:
         raise argparse.ArgumentTypeError(str(err)) from None
 
@@ -79,79 +90,195 @@ def build_parser() -> argparse.ArgumentParser:
         "  sitl --wind 4@0 --shift 300@6@-30:60  a shift at t=300 s to 6 m/s toward -30 deg over 60 s",
     )
     world = parser.add_argument_group("world")
-    world.add_argument("--wind", type=parse_wind, default=(5.0, math.radians(-135.0)), metavar="SPEED@DIR",
-                       help="true wind: speed in m/s @ the direction it blows TOWARD, degrees counter-clockwise from "
-                       "East (the seed paper's convention). 5@-135 comes FROM compass 045 (north-east). "
-                       "Default 5@-135")
-    world.add_argument("--gusts", type=number("gust intensity", minimum=0), default=0.0, metavar="SIGMA_M_S",
-                       help="gust intensity: standard deviation of the wind speed, m/s (default 0: steady)")
-    world.add_argument("--gust-direction", type=number("gust direction", minimum=0), default=None, metavar="SIGMA_DEG",
-                       help="standard deviation of the wind direction, degrees (default 5 per m/s of --gusts)")
-    world.add_argument("--gust-tau", type=number("gust time constant", minimum=0, exclusive=True), default=10.0,
-                       metavar="S", help="gust time constant, s (default 10)")
-    world.add_argument("--shift", type=parse_shift, action="append", default=[], metavar="T@SPEED@DIR[:RAMP]",
-                       help="scheduled wind shift: from T s the mean wind ramps to SPEED m/s toward DIR deg over "
-                       "RAMP s (default 10); repeat for more")
-    world.add_argument("--waves", type=parse_waves, default=Wave(), metavar="AMP@DIR[:LENGTH]",
-                       help="one wave train: amplitude m @ direction of travel (deg, CCW from East) [: wavelength m, "
-                       "default 50]; default flat water")
-    world.add_argument("--home", type=parse_home, default=LocalFrame(47.2667, 8.6667, 0.0), metavar="LAT,LON[,ALT]",
-                       help="WGS84 position of the local origin, where the boat starts (default 47.2667,8.6667, "
-                       "Lake Zurich)")
-    world.add_argument("--heading", type=number("heading"), default=90.0, metavar="DEG",
-                       help="initial heading, compass degrees clockwise from North (default 90: East, yaw 0)")
+    world.add_argument(
+        "--wind",
+        type=parse_wind,
+        default=(5.0, math.radians(-135.0)),
+        metavar="SPEED@DIR",
+        help="true wind: speed in m/s @ the direction it blows TOWARD, degrees counter-clockwise from "
+        "East (the seed paper's convention). 5@-135 comes FROM compass 045 (north-east). "
+        "Default 5@-135",
+    )
+    world.add_argument(
+        "--gusts",
+        type=number("gust intensity", minimum=0),
+        default=0.0,
+        metavar="SIGMA_M_S",
+        help="gust intensity: standard deviation of the wind speed, m/s (default 0: steady)",
+    )
+    world.add_argument(
+        "--gust-direction",
+        type=number("gust direction", minimum=0),
+        default=None,
+        metavar="SIGMA_DEG",
+        help="standard deviation of the wind direction, degrees (default 5 per m/s of --gusts)",
+    )
+    world.add_argument(
+        "--gust-tau",
+        type=number("gust time constant", minimum=0, exclusive=True),
+        default=10.0,
+        metavar="S",
+        help="gust time constant, s (default 10)",
+    )
+    world.add_argument(
+        "--shift",
+        type=parse_shift,
+        action="append",
+        default=[],
+        metavar="T@SPEED@DIR[:RAMP]",
+        help="scheduled wind shift: from T s the mean wind ramps to SPEED m/s toward DIR deg over "
+        "RAMP s (default 10); repeat for more",
+    )
+    world.add_argument(
+        "--waves",
+        type=parse_waves,
+        default=Wave(),
+        metavar="AMP@DIR[:LENGTH]",
+        help="one wave train: amplitude m @ direction of travel (deg, CCW from East) [: wavelength m, "
+        "default 50]; default flat water",
+    )
+    world.add_argument(
+        "--home",
+        type=parse_home,
+        default=LocalFrame(47.2667, 8.6667, 0.0),
+        metavar="LAT,LON[,ALT]",
+        help="WGS84 position of the local origin, where the boat starts (default 47.2667,8.6667, Lake Zurich)",
+    )
+    world.add_argument(
+        "--heading",
+        type=number("heading"),
+        default=90.0,
+        metavar="DEG",
+        help="initial heading, compass degrees clockwise from North (default 90: East, yaw 0)",
+    )
     world.add_argument("--boat", type=Path, help="boat parameter file (default: the reference boat)")
 
     clock = parser.add_argument_group("clock")
-    clock.add_argument("--lockstep", action="store_true",
-                       help="advance one frame only when the autopilot has answered the last one "
-                       "(deterministic, as fast as both processes allow)")
-    clock.add_argument("--speedup", type=number("speedup", minimum=0, exclusive=True), default=1.0, metavar="K",
-                       help="run K times faster than the wall clock (real-time mode; default 1)")
-    clock.add_argument("--duration", type=number("duration", minimum=0, exclusive=True), metavar="S",
-                       help="stop after S simulated seconds (default: run until Ctrl-C)")
-    clock.add_argument("--seed", type=number("seed", minimum=0, integer=True), metavar="N",
-                       help="seed of the gusts and sensor noise (default: a fresh one each run)")
+    clock.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="advance one frame only when the autopilot has answered the last one "
+        "(deterministic, as fast as both processes allow)",
+    )
+    clock.add_argument(
+        "--speedup",
+        type=number("speedup", minimum=0, exclusive=True),
+        default=1.0,
+        metavar="K",
+        help="run K times faster than the wall clock (real-time mode; default 1)",
+    )
+    clock.add_argument(
+        "--duration",
+        type=number("duration", minimum=0, exclusive=True),
+        metavar="S",
+        help="stop after S simulated seconds (default: run until Ctrl-C)",
+    )
+    clock.add_argument(
+        "--seed",
+        type=number("seed", minimum=0, integer=True),
+        metavar="N",
+        help="seed of the gusts and sensor noise (default: a fresh one each run)",
+    )
 
     sensors = parser.add_argument_group("sensors")
-    sensors.add_argument("--rate", type=number("frame rate", minimum=0, exclusive=True), default=10.0, metavar="HZ",
-                         help="frame rate = AHRS rate = physics step, Hz, a whole number of ms (default 10)")
-    sensors.add_argument("--gps-rate", type=number("GPS rate", minimum=0, exclusive=True), default=5.0, metavar="HZ",
-                         help="GPS rate, Hz (default 5)")
-    sensors.add_argument("--wind-rate", type=number("wind sensor rate", minimum=0, exclusive=True), default=5.0,
-                         metavar="HZ", help="masthead wind sensor rate, Hz (default 5)")
-    sensors.add_argument("--noise", type=number("noise scale", minimum=0), default=1.0, metavar="K",
-                         help="scale of all sensor noise: 0 perfect sensors, 1 the defaults of docs/protocol.md "
-                         "(GPS 1 m wander and 5 cm/s, AHRS 0.5 deg and 1 deg heading, wind 3 deg and 0.2 m/s)")
+    sensors.add_argument(
+        "--rate",
+        type=number("frame rate", minimum=0, exclusive=True),
+        default=10.0,
+        metavar="HZ",
+        help="frame rate = AHRS rate = physics step, Hz, a whole number of ms (default 10)",
+    )
+    sensors.add_argument(
+        "--gps-rate",
+        type=number("GPS rate", minimum=0, exclusive=True),
+        default=5.0,
+        metavar="HZ",
+        help="GPS rate, Hz (default 5)",
+    )
+    sensors.add_argument(
+        "--wind-rate",
+        type=number("wind sensor rate", minimum=0, exclusive=True),
+        default=5.0,
+        metavar="HZ",
+        help="masthead wind sensor rate, Hz (default 5)",
+    )
+    sensors.add_argument(
+        "--noise",
+        type=number("noise scale", minimum=0),
+        default=1.0,
+        metavar="K",
+        help="scale of all sensor noise: 0 perfect sensors, 1 the defaults of docs/protocol.md "
+        "(GPS 1 m wander and 5 cm/s, AHRS 0.5 deg and 1 deg heading, wind 3 deg and 0.2 m/s)",
+    )
 
     link = parser.add_argument_group("link")
-    link.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1; only loopback "
-                      "unless you say otherwise)")
-    link.add_argument("--port", type=number("port", minimum=0, integer=True), default=4560,
-                      help="UDP port of the autopilot link (default 4560; 0 picks a free one, printed at start)")
-    link.add_argument("--truth-port", type=number("truth port", minimum=0, integer=True), default=None,
-                      help="UDP port of the truth stream for evaluation tools (default off; 0 picks a free one)")
-    link.add_argument("--autopilot-sysid", type=number("system id", minimum=1, integer=True), default=1,
-                      help="MAVLink system id whose commands are obeyed (default 1); others are counted and ignored")
-    link.add_argument("--truth-log", type=Path, metavar="FILE",
-                      help="write the true state at every frame to FILE (.csv, or .parquet with pyarrow)")
-    link.add_argument("--status-interval", type=number("status interval", minimum=0, exclusive=True), default=5.0,
-                      metavar="S", help="wall seconds between status lines on stderr (default 5)")
+    link.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address to bind (default 127.0.0.1; only loopback unless you say otherwise)",
+    )
+    link.add_argument(
+        "--port",
+        type=number("port", minimum=0, integer=True),
+        default=4560,
+        help="UDP port of the autopilot link (default 4560; 0 picks a free one, printed at start)",
+    )
+    link.add_argument(
+        "--truth-port",
+        type=number("truth port", minimum=0, integer=True),
+        default=None,
+        help="UDP port of the truth stream for evaluation tools (default off; 0 picks a free one)",
+    )
+    link.add_argument(
+        "--autopilot-sysid",
+        type=number("system id", minimum=1, integer=True),
+        default=1,
+        help="MAVLink system id whose commands are obeyed (default 1); others are counted and ignored",
+    )
+    link.add_argument(
+        "--truth-log",
+        type=Path,
+        metavar="FILE",
+        help="write the true state at every frame to FILE (.csv, or .parquet with pyarrow)",
+    )
+    link.add_argument(
+        "--status-interval",
+        type=number("status interval", minimum=0, exclusive=True),
+        default=5.0,
+        metavar="S",
+        help="wall seconds between status lines on stderr (default 5)",
+    )
     return parser
 
 
 def config_from_args(args: argparse.Namespace) -> SimConfig:
     speed, toward = args.wind
     direction_sigma_deg = args.gust_direction if args.gust_direction is not None else 5.0 * args.gusts
-    wind = WindParams(speed_m_s=speed, toward_rad=toward, gust_sigma_m_s=args.gusts,
-                      gust_direction_sigma_rad=math.radians(direction_sigma_deg), gust_tau_s=args.gust_tau,
-                      shifts=tuple(sorted(args.shift, key=lambda shift: shift.at_s)))
+    wind = WindParams(
+        speed_m_s=speed,
+        toward_rad=toward,
+        gust_sigma_m_s=args.gusts,
+        gust_direction_sigma_rad=math.radians(direction_sigma_deg),
+        gust_tau_s=args.gust_tau,
+        shifts=tuple(sorted(args.shift, key=lambda shift: shift.at_s)),
+    )
     sensors = SensorParams(frame_rate_hz=args.rate, gps_rate_hz=args.gps_rate, wind_rate_hz=args.wind_rate)
     return SimConfig(
-        host=args.host, port=args.port, truth_port=args.truth_port, lockstep=args.lockstep, speedup=args.speedup,
-        duration_s=args.duration, seed=args.seed, home=args.home, heading_ned_rad=math.radians(args.heading),
-        wind=wind, wave=args.waves, sensors=sensors.scaled(args.noise), autopilot_system_id=args.autopilot_sysid,
-        truth_log=args.truth_log, status_interval_s=args.status_interval,
+        host=args.host,
+        port=args.port,
+        truth_port=args.truth_port,
+        lockstep=args.lockstep,
+        speedup=args.speedup,
+        duration_s=args.duration,
+        seed=args.seed,
+        home=args.home,
+        heading_ned_rad=math.radians(args.heading),
+        wind=wind,
+        wave=args.waves,
+        sensors=sensors.scaled(args.noise),
+        autopilot_system_id=args.autopilot_sysid,
+        truth_log=args.truth_log,
+        status_interval_s=args.status_interval,
     )
 
 
@@ -177,9 +304,11 @@ def run_simulator(argv: Sequence[str]) -> int:
         print(f"sitl: truth on udp:{simulator.truth_address[0]}:{simulator.truth_address[1]}", flush=True)
     speed, toward = args.wind
     _, from_ned = wind_from_compass(wind_vector_toward_enu(speed, toward))
-    print(f"sitl: wind {speed:g} m/s toward {math.degrees(toward):g} deg (CCW from East) = from "
-          f"{math.degrees(from_ned):05.1f} deg (compass)" + (f", gusts {args.gusts:g} m/s" if args.gusts else ""),
-          flush=True)
+    print(
+        f"sitl: wind {speed:g} m/s toward {math.degrees(toward):g} deg (CCW from East) = from "
+        f"{math.degrees(from_ned):05.1f} deg (compass)" + (f", gusts {args.gusts:g} m/s" if args.gusts else ""),
+        flush=True,
+    )
     try:
         simulator.run()
     finally:

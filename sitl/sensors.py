@@ -25,8 +25,16 @@ from sailcommon.frames import (
 from sailcommon.simlink import ApparentWind, Attitude, GpsFix
 from sitl.dynamics import FLOAT_OPS, apparent_wind
 
-__all__ = ["SensorParams", "GpsError", "NORMALS_PER_FRAME", "step_gps_error", "measure_gps", "measure_attitude",
-           "measure_wind", "world_velocity_enu"]
+__all__ = [
+    "SensorParams",
+    "GpsError",
+    "NORMALS_PER_FRAME",
+    "step_gps_error",
+    "measure_gps",
+    "measure_attitude",
+    "measure_wind",
+    "world_velocity_enu",
+]
 
 # Standard-normal draws a frame consumes, always the same number whichever
 # sensors are due, so a seed fixes the whole run: 2 gusts, 2 GPS error walk,
@@ -54,13 +62,22 @@ class SensorParams:
     def __post_init__(self) -> None:
         period_us = 1e6 / self.frame_rate_hz if self.frame_rate_hz > 0 else math.nan
         if not (math.isfinite(period_us) and 1.0 <= self.frame_rate_hz <= 1000.0 and period_us % 1000 == 0):
-            raise ValueError(f"frame rate must be 1-1000 Hz with a whole-millisecond period, got {self.frame_rate_hz!r} Hz")
+            raise ValueError(
+                f"frame rate must be 1-1000 Hz with a whole-millisecond period, got {self.frame_rate_hz!r} Hz"
+            )
         for name in ("gps_rate_hz", "wind_rate_hz"):
             rate = getattr(self, name)
             if not (math.isfinite(rate) and 0 < rate <= self.frame_rate_hz):
                 raise ValueError(f"{name} must be > 0 and <= the frame rate {self.frame_rate_hz:g} Hz, got {rate!r}")
-        for name in ("gps_position_sigma_m", "gps_velocity_sigma_m_s", "attitude_sigma_rad", "heading_sigma_rad",
-                     "rate_sigma_rad_s", "awa_sigma_rad", "aws_sigma_m_s"):
+        for name in (
+            "gps_position_sigma_m",
+            "gps_velocity_sigma_m_s",
+            "attitude_sigma_rad",
+            "heading_sigma_rad",
+            "rate_sigma_rad_s",
+            "awa_sigma_rad",
+            "aws_sigma_m_s",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
@@ -75,7 +92,7 @@ class SensorParams:
         """A sensor at rate_hz reports every this many frames (its rate rounded to the frame grid)."""
         return max(1, int(round(self.frame_rate_hz / rate_hz)))
 
-    def scaled(self, factor: float) -> "SensorParams":
+    def scaled(self, factor: float) -> SensorParams:
         """All noise intensities times factor (0: perfect sensors)."""
         if not (math.isfinite(factor) and factor >= 0):
             raise ValueError(f"noise scale must be a finite number >= 0, got {factor!r}")
@@ -102,8 +119,9 @@ class GpsError:
 def step_gps_error(error: GpsError, params: SensorParams, *, dt_s: float, normals: np.ndarray) -> GpsError:
     decay = math.exp(-dt_s / params.gps_position_tau_s)
     spread = params.gps_position_sigma_m * math.sqrt(max(0.0, 1.0 - decay * decay))
-    return GpsError(east_m=decay * error.east_m + spread * normals[0],
-                    north_m=decay * error.north_m + spread * normals[1])
+    return GpsError(
+        east_m=decay * error.east_m + spread * normals[0], north_m=decay * error.north_m + spread * normals[1]
+    )
 
 
 def world_velocity_enu(state: np.ndarray) -> tuple[float, float, float]:
@@ -112,30 +130,51 @@ def world_velocity_enu(state: np.ndarray) -> tuple[float, float, float]:
     return u * math.cos(yaw) - v * math.sin(yaw), v * math.cos(yaw) + u * math.sin(yaw), w
 
 
-def measure_gps(state: np.ndarray, *, time_usec: int, error: GpsError, frame: LocalFrame, params: SensorParams,
-                normals: np.ndarray) -> GpsFix:
+def measure_gps(
+    state: np.ndarray, *, time_usec: int, error: GpsError, frame: LocalFrame, params: SensorParams, normals: np.ndarray
+) -> GpsFix:
     east, north, up = world_velocity_enu(state)
     lat, lon, alt = frame.to_geodetic(state[0] + error.east_m, state[1] + error.north_m, state[2])
     vn, ve, vd = velocity_ned_from_enu(east, north, up)
     sigma = params.gps_velocity_sigma_m_s
-    return GpsFix(time_usec=time_usec, lat_deg=lat, lon_deg=lon, alt_m=alt,
-                  north_m_s=vn + sigma * normals[0], east_m_s=ve + sigma * normals[1], down_m_s=vd + sigma * normals[2],
-                  fix_type=3, satellites=params.satellites, hdop=params.hdop, vdop=params.vdop)
+    return GpsFix(
+        time_usec=time_usec,
+        lat_deg=lat,
+        lon_deg=lon,
+        alt_m=alt,
+        north_m_s=vn + sigma * normals[0],
+        east_m_s=ve + sigma * normals[1],
+        down_m_s=vd + sigma * normals[2],
+        fix_type=3,
+        satellites=params.satellites,
+        hdop=params.hdop,
+        vdop=params.vdop,
+    )
 
 
 def measure_attitude(state: np.ndarray, *, time_usec: int, params: SensorParams, normals: np.ndarray) -> Attitude:
     roll, pitch, yaw_ned = attitude_frd_from_flu(state[3], state[4], state[5])
     p, q, r = rates_frd_from_flu(state[9], state[10], state[11])
     a, h, w = params.attitude_sigma_rad, params.heading_sigma_rad, params.rate_sigma_rad_s
-    return Attitude(time_usec=time_usec, roll_rad=roll + a * normals[0], pitch_rad=pitch + a * normals[1],
-                    yaw_ned_rad=wrap_pi(yaw_ned + h * normals[2]), roll_rate_rad_s=p + w * normals[3],
-                    pitch_rate_rad_s=q + w * normals[4], yaw_rate_rad_s=r + w * normals[5])
+    return Attitude(
+        time_usec=time_usec,
+        roll_rad=roll + a * normals[0],
+        pitch_rad=pitch + a * normals[1],
+        yaw_ned_rad=wrap_pi(yaw_ned + h * normals[2]),
+        roll_rate_rad_s=p + w * normals[3],
+        pitch_rate_rad_s=q + w * normals[4],
+        yaw_rate_rad_s=r + w * normals[5],
+    )
 
 
-def measure_wind(state: np.ndarray, *, time_usec: int, wind_xy_m_s: tuple[float, float], params: SensorParams,
-                 normals: np.ndarray) -> ApparentWind:
-    _, _, awa_model, aws = apparent_wind(FLOAT_OPS, yaw=state[5], vel_x=state[6], vel_y=state[7],
-                                         wind_x=wind_xy_m_s[0], wind_y=wind_xy_m_s[1])
-    return ApparentWind(time_usec=time_usec,
-                        awa_cw_rad=wrap_pi(awa_cw_from_model(awa_model) + params.awa_sigma_rad * normals[0]),
-                        aws_m_s=max(0.0, aws + params.aws_sigma_m_s * normals[1]))
+def measure_wind(
+    state: np.ndarray, *, time_usec: int, wind_xy_m_s: tuple[float, float], params: SensorParams, normals: np.ndarray
+) -> ApparentWind:
+    _, _, awa_model, aws = apparent_wind(
+        FLOAT_OPS, yaw=state[5], vel_x=state[6], vel_y=state[7], wind_x=wind_xy_m_s[0], wind_y=wind_xy_m_s[1]
+    )
+    return ApparentWind(
+        time_usec=time_usec,
+        awa_cw_rad=wrap_pi(awa_cw_from_model(awa_model) + params.awa_sigma_rad * normals[0]),
+        aws_m_s=max(0.0, aws + params.aws_sigma_m_s * normals[1]),
+    )

@@ -15,8 +15,9 @@ import select
 import socket
 import sys
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, TextIO
+from typing import TextIO
 
 import numpy as np
 
@@ -108,15 +109,17 @@ class Counters:
     other: int = 0
 
     def summary(self) -> str:
-        return (f"frames {self.frames} (resent {self.resent_frames}) | commands {self.commands} ok, "
-                f"{self.clipped} clipped, {self.rejected} rejected, {self.stale} stale | packets: "
-                f"{self.foreign} foreign, {self.malformed} malformed, {self.other} other")
+        return (
+            f"frames {self.frames} (resent {self.resent_frames}) | commands {self.commands} ok, "
+            f"{self.clipped} clipped, {self.rejected} rejected, {self.stale} stale | packets: "
+            f"{self.foreign} foreign, {self.malformed} malformed, {self.other} other"
+        )
 
 
 class _TruthLog:
     """The true state at every frame, for evaluation: CSV, or Parquet by file suffix (needs pyarrow)."""
 
-    COLUMNS = ("t_s",) + TRUTH_FIELDS
+    COLUMNS = ("t_s", *TRUTH_FIELDS)
 
     def __init__(self, path: Path) -> None:
         self.path = path
@@ -127,8 +130,9 @@ class _TruthLog:
             try:
                 import pyarrow  # noqa: F401
             except ImportError:
-                raise ValueError(f"{path}: a .parquet truth log needs pyarrow (pip install pyarrow), "
-                                 "or use a .csv file") from None
+                raise ValueError(
+                    f"{path}: a .parquet truth log needs pyarrow (pip install pyarrow), or use a .csv file"
+                ) from None
         else:
             self._file = path.open("w", newline="", encoding="utf-8")
             self._writer = csv.writer(self._file)
@@ -145,8 +149,10 @@ class _TruthLog:
             import pyarrow
             import pyarrow.parquet
 
-            columns = list(zip(*self._rows)) if self._rows else [[] for _ in self.COLUMNS]
-            table = pyarrow.table({name: list(col) for name, col in zip(self.COLUMNS, columns)})
+            columns: list[Sequence[float]] = (
+                list(zip(*self._rows, strict=True)) if self._rows else [[] for _ in self.COLUMNS]
+            )
+            table = pyarrow.table({name: list(col) for name, col in zip(self.COLUMNS, columns, strict=True)})
             pyarrow.parquet.write_table(table, self.path)
         elif self._file is not None:
             self._file.close()
@@ -156,8 +162,15 @@ class _TruthLog:
 class Simulator:
     """One simulated boat and its MAVLink endpoints. `run()` until duration, Ctrl-C or stop()."""
 
-    def __init__(self, config: SimConfig, *, boat: BoatParams | None = None, model: BoatModel | None = None,
-                 status_stream: TextIO = sys.stderr, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        config: SimConfig,
+        *,
+        boat: BoatParams | None = None,
+        model: BoatModel | None = None,
+        status_stream: TextIO = sys.stderr,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.config = config
         self.model = model if model is not None else BoatModel(boat)
         self.boat = self.model.params
@@ -258,15 +271,27 @@ class Simulator:
 
     def _step_world(self) -> None:
         normals = self._frame_normals
-        self.world = advance(self.world, model=self.model, wind=self.config.wind, wave=self.config.wave,
-                             sensors=self.config.sensors, rudder_rad=self._rudder_rad, sail_rad=self._sail_rad,
-                             normals=normals)
+        self.world = advance(
+            self.world,
+            model=self.model,
+            wind=self.config.wind,
+            wave=self.config.wave,
+            sensors=self.config.sensors,
+            rudder_rad=self._rudder_rad,
+            sail_rad=self._sail_rad,
+            normals=normals,
+        )
 
     def _frame_bytes(self) -> bytes:
         """Sense and encode the frame at the world's time; truth goes out on its own socket."""
         self._frame_normals = self._rng.standard_normal(NORMALS_PER_FRAME)
-        readings = sense(self.world, wind=self.config.wind, sensors=self.config.sensors, frame=self.config.home,
-                         normals=self._frame_normals)
+        readings = sense(
+            self.world,
+            wind=self.config.wind,
+            sensors=self.config.sensors,
+            frame=self.config.home,
+            normals=self._frame_normals,
+        )
         link = self._link
         messages = []
         period_frames = max(1, int(round(self.config.sensors.frame_rate_hz)))
@@ -283,8 +308,14 @@ class Simulator:
 
     def _truth_values(self, readings: Readings) -> tuple[float, ...]:
         state = self.world.boat
-        return (*(float(v) for v in state), readings.wind_xy_m_s[0], readings.wind_xy_m_s[1], self._rudder_rad,
-                self._sail_rad, float(self.world.boom_side or 0))
+        return (
+            *(float(v) for v in state),
+            readings.wind_xy_m_s[0],
+            readings.wind_xy_m_s[1],
+            self._rudder_rad,
+            self._sail_rad,
+            float(self.world.boom_side or 0),
+        )
 
     def _send_truth(self, readings: Readings) -> None:
         if self._truth_log is None and not self._truth_subscribers:
@@ -299,7 +330,11 @@ class Simulator:
         lat, lon, alt = self.config.home.to_geodetic(state[0], state[1], state[2])
         link = self._link
         payload = encode_truth(link, time_usec=self.world.time_us, values=values).pack(link) + encode_truth_state(
-            link, time_usec=self.world.time_us, lat_deg=lat, lon_deg=lon, alt_m=alt,
+            link,
+            time_usec=self.world.time_us,
+            lat_deg=lat,
+            lon_deg=lon,
+            alt_m=alt,
             quaternion=quaternion_from_euler(roll, pitch, yaw_ned),
             rates_frd_rad_s=rates_frd_from_flu(state[9], state[10], state[11]),
             velocity_ned_m_s=velocity_ned_from_enu(*world_velocity_enu(state)),
@@ -382,8 +417,11 @@ class Simulator:
             return
         if message.get_srcSystem() != self.config.autopilot_system_id:
             self.counters.foreign += 1
-            self._problem("foreign", f"ignoring {kind} from system {message.get_srcSystem()} at {address[0]}:{address[1]} "
-                                     f"(the autopilot is system {self.config.autopilot_system_id})")
+            self._problem(
+                "foreign",
+                f"ignoring {kind} from system {message.get_srcSystem()} at {address[0]}:{address[1]} "
+                f"(the autopilot is system {self.config.autopilot_system_id})",
+            )
             return
         if self._peer != address:
             log.info("autopilot at %s:%d", *address)
@@ -393,21 +431,29 @@ class Simulator:
             return
         if self.config.lockstep and message.time_usec != self.world.time_us:
             self.counters.stale += 1
-            self._problem("stale", f"HIL_ACTUATOR_CONTROLS for t={message.time_usec} us while the frame is "
-                                   f"t={self.world.time_us} us: ignored")
+            self._problem(
+                "stale",
+                f"HIL_ACTUATOR_CONTROLS for t={message.time_usec} us while the frame is "
+                f"t={self.world.time_us} us: ignored",
+            )
             return
         try:
             command, clipped = decode_actuators(message)
         except SimLinkError as err:
             self.counters.rejected += 1
-            self._problem("rejected", f"{err}; keeping rudder {math.degrees(self._rudder_rad):.1f} deg, "
-                                      f"sail {math.degrees(self._sail_rad):.1f} deg")
+            self._problem(
+                "rejected",
+                f"{err}; keeping rudder {math.degrees(self._rudder_rad):.1f} deg, "
+                f"sail {math.degrees(self._sail_rad):.1f} deg",
+            )
             self._answered_time_us = self.world.time_us  # the frame was answered, badly: go on with the last command
             return
         if clipped:
             self.counters.clipped += 1
             self._problem("clipped", "command clipped to the actuator limits: " + "; ".join(clipped))
-        self._rudder_rad = rudder_angle_from_norm(command.rudder_norm, rudder_max_angle_rad=self.boat.rudder_max_angle_rad)
+        self._rudder_rad = rudder_angle_from_norm(
+            command.rudder_norm, rudder_max_angle_rad=self.boat.rudder_max_angle_rad
+        )
         self._sail_rad = sail_angle_from_norm(command.sail_norm, sail_max_angle_rad=self.boat.sail_max_angle_rad)
         self.counters.commands += 1
         self._answered_time_us = self.world.time_us
@@ -421,8 +467,12 @@ class Simulator:
             return
         if self._clock() - self._last_command_wall > self.config.command_timeout_s:
             self._holding_reported = True
-            log.warning("no actuator commands for %.1f s: holding rudder %.1f deg, sail %.1f deg",
-                        self.config.command_timeout_s, math.degrees(self._rudder_rad), math.degrees(self._sail_rad))
+            log.warning(
+                "no actuator commands for %.1f s: holding rudder %.1f deg, sail %.1f deg",
+                self.config.command_timeout_s,
+                math.degrees(self._rudder_rad),
+                math.degrees(self._sail_rad),
+            )
 
     def _problem(self, kind: str, message: str) -> None:
         """Log the first problem of each kind in full; the status line counts the rest."""
@@ -443,10 +493,12 @@ class Simulator:
         east, north, _ = world_velocity_enu(state)
         speed, from_ned = wind_from_compass(self._truth_wind())
         heading_deg = math.degrees(compass_rad(yaw_ned_from_enu(state[5])))
-        line = (f"sitl t={self.world.time_s:8.1f} s | x {state[0]:8.1f} y {state[1]:8.1f} m | hdg {heading_deg:5.1f} deg "
-                f"sog {math.hypot(east, north):4.2f} m/s | rudder {math.degrees(self._rudder_rad):5.1f} sail "
-                f"{math.degrees(self._sail_rad):5.1f} deg | wind {speed:4.1f} m/s from {math.degrees(from_ned):5.1f} | "
-                f"{self.counters.summary()}")
+        line = (
+            f"sitl t={self.world.time_s:8.1f} s | x {state[0]:8.1f} y {state[1]:8.1f} m | hdg {heading_deg:5.1f} deg "
+            f"sog {math.hypot(east, north):4.2f} m/s | rudder {math.degrees(self._rudder_rad):5.1f} sail "
+            f"{math.degrees(self._sail_rad):5.1f} deg | wind {speed:4.1f} m/s from {math.degrees(from_ned):5.1f} | "
+            f"{self.counters.summary()}"
+        )
         if self.config.lockstep and self._peer is None:
             line += " | waiting for the autopilot to speak first"
         if final:

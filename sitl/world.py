@@ -53,22 +53,48 @@ class Readings:
 
 
 def initial_world(*, boat_state: np.ndarray) -> WorldState:
-    return WorldState(time_us=0, boat=np.asarray(boat_state, dtype=float).copy(), boom_side=None, next_step_s=None,
-                      gusts=GustState(), gps_error=GpsError(), frame_index=0)
+    return WorldState(
+        time_us=0,
+        boat=np.asarray(boat_state, dtype=float).copy(),
+        boom_side=None,
+        next_step_s=None,
+        gusts=GustState(),
+        gps_error=GpsError(),
+        frame_index=0,
+    )
 
 
-def advance(world: WorldState, *, model: BoatModel, wind: WindParams, wave: Wave = CALM_WATER,
-            sensors: SensorParams, rudder_rad: float, sail_rad: float, normals: np.ndarray) -> WorldState:
+def advance(
+    world: WorldState,
+    *,
+    model: BoatModel,
+    wind: WindParams,
+    wave: Wave = CALM_WATER,
+    sensors: SensorParams,
+    rudder_rad: float,
+    sail_rad: float,
+    normals: np.ndarray,
+) -> WorldState:
     """One frame period on. normals: the frame's standard-normal draws (sitl.sensors.NORMALS_PER_FRAME)."""
     dt_us = sensors.frame_period_us
     dt_s = dt_us * 1e-6
     t_s = world.time_s
     wind_xy = true_wind_xy(wind, world.gusts, t_s)
-    result = model.advance(t_s, world.boat, dt_s, rudder_ref_rad=rudder_rad, sail_ref_rad=sail_rad,
-                           wind_xy_m_s=wind_xy, wave=wave, boom_side=world.boom_side,
-                           first_step_s=world.next_step_s)
+    result = model.advance(
+        t_s,
+        world.boat,
+        dt_s,
+        rudder_ref_rad=rudder_rad,
+        sail_ref_rad=sail_rad,
+        wind_xy_m_s=wind_xy,
+        wave=wave,
+        boom_side=world.boom_side,
+        first_step_s=world.next_step_s,
+    )
     return WorldState(
-        time_us=world.time_us + dt_us, boat=result.state, boom_side=result.boom_side,
+        time_us=world.time_us + dt_us,
+        boat=result.state,
+        boom_side=result.boom_side,
         next_step_s=result.next_step_s,
         gusts=step_gusts(world.gusts, wind, dt_s=dt_s, normal_speed=normals[0], normal_direction=normals[1]),
         gps_error=step_gps_error(world.gps_error, sensors, dt_s=dt_s, normals=normals[2:4]),
@@ -76,17 +102,25 @@ def advance(world: WorldState, *, model: BoatModel, wind: WindParams, wave: Wave
     )
 
 
-def sense(world: WorldState, *, wind: WindParams, sensors: SensorParams, frame: LocalFrame,
-          normals: np.ndarray) -> Readings:
+def sense(
+    world: WorldState, *, wind: WindParams, sensors: SensorParams, frame: LocalFrame, normals: np.ndarray
+) -> Readings:
     """The sensors due in this frame: the AHRS always, GPS and wind at their rates."""
     index = world.frame_index
     gps = wind_reading = None
     if index % sensors.every_frames(sensors.gps_rate_hz) == 0:
-        gps = measure_gps(world.boat, time_usec=world.time_us, error=world.gps_error, frame=frame, params=sensors,
-                          normals=normals[4:7])
+        gps = measure_gps(
+            world.boat,
+            time_usec=world.time_us,
+            error=world.gps_error,
+            frame=frame,
+            params=sensors,
+            normals=normals[4:7],
+        )
     wind_xy = true_wind_xy(wind, world.gusts, world.time_s)
     if index % sensors.every_frames(sensors.wind_rate_hz) == 0:
-        wind_reading = measure_wind(world.boat, time_usec=world.time_us, wind_xy_m_s=wind_xy, params=sensors,
-                                    normals=normals[13:15])
+        wind_reading = measure_wind(
+            world.boat, time_usec=world.time_us, wind_xy_m_s=wind_xy, params=sensors, normals=normals[13:15]
+        )
     attitude = measure_attitude(world.boat, time_usec=world.time_us, params=sensors, normals=normals[7:13])
     return Readings(attitude=attitude, gps=gps, wind=wind_reading, wind_xy_m_s=wind_xy)

@@ -38,8 +38,14 @@ HOME = LocalFrame(47.2667, 8.6667, 0.0)
 
 def waypoint(seq: int, east_m: float, north_m: float, **params) -> MissionItem:
     lat, lon, _ = HOME.to_geodetic(east_m, north_m, 0.0)
-    return MissionItem(seq=seq, frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, command=mavlink.MAV_CMD_NAV_WAYPOINT,
-                       x=int(round(lat * 1e7)), y=int(round(lon * 1e7)), **params)
+    return MissionItem(
+        seq=seq,
+        frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        command=mavlink.MAV_CMD_NAV_WAYPOINT,
+        x=int(round(lat * 1e7)),
+        y=int(round(lon * 1e7)),
+        **params,
+    )
 
 
 def polygon(corners_east_north_m, *, inclusion: bool) -> Polygon:
@@ -47,7 +53,7 @@ def polygon(corners_east_north_m, *, inclusion: bool) -> Polygon:
 
 
 def mission_through(points: list[tuple[float, float]]) -> tuple[MissionItem, ...]:
-    return (waypoint(0, 0.0, 0.0),) + tuple(waypoint(i + 1, e, n) for i, (e, n) in enumerate(points))
+    return (waypoint(0, 0.0, 0.0), *(waypoint(i + 1, e, n) for i, (e, n) in enumerate(points)))
 
 
 @dataclasses.dataclass
@@ -59,9 +65,20 @@ class Run:
     time_s: float
 
 
-def sail_mission(model: BoatModel, *, points, wind_speed_m_s=5.0, wind_toward_deg=-135.0, duration_s=900.0,
-                 seed=1, noise=1.0, heading_compass_deg=90.0, params: ParameterTable | None = None,
-                 wave: Wave = Wave(), fence: Fence | None = None) -> Run:
+def sail_mission(
+    model: BoatModel,
+    *,
+    points,
+    wind_speed_m_s=5.0,
+    wind_toward_deg=-135.0,
+    duration_s=900.0,
+    seed=1,
+    noise=1.0,
+    heading_compass_deg=90.0,
+    params: ParameterTable | None = None,
+    wave: Wave = Wave(),
+    fence: Fence | None = None,
+) -> Run:
     params = params or ParameterTable()
     gains = design_heading_gains(model.params, params.control)
     planner = _planner(int(params.vehicle.nav_planner))
@@ -100,9 +117,16 @@ def sail_mission(model: BoatModel, *, points, wind_speed_m_s=5.0, wind_toward_de
         track.append(world.boat[:2].copy())
         if any(seq == target_seq for _, seq in reached):
             break
-        world = advance(world, model=model, wind=wind, wave=wave, sensors=sensors,
-                        rudder_rad=max(-model.params.rudder_max_angle_rad, min(model.params.rudder_max_angle_rad, rudder)),
-                        sail_rad=max(0.0, min(model.params.sail_max_angle_rad, sail)), normals=normals)
+        world = advance(
+            world,
+            model=model,
+            wind=wind,
+            wave=wave,
+            sensors=sensors,
+            rudder_rad=max(-model.params.rudder_max_angle_rad, min(model.params.rudder_max_angle_rad, rudder)),
+            sail_rad=max(0.0, min(model.params.sail_max_angle_rad, sail)),
+            normals=normals,
+        )
     return Run(reached=reached, events=events, track=np.array(track), vehicle=vehicle, time_s=world.time_s)
 
 

@@ -13,8 +13,8 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Callable, Iterator
 
 from sailcommon.simlink import (
     ActuatorCommand,
@@ -57,36 +57,36 @@ class SitlProcess:
 def running(command: list[str], patterns: dict[str, str]) -> Iterator[tuple[subprocess.Popen, dict[str, int], Path]]:
     """Start a process, wait until its stdout has matched every pattern (one int group each),
     yield (process, {name: value}, stderr path); always stop it by PID at the end."""
-    stderr_file = tempfile.NamedTemporaryFile("w", prefix="process-stderr-", suffix=".log", delete=False)
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=stderr_file, text=True)
-    try:
-        found_values: dict[str, int] = {}
-        deadline = time.monotonic() + START_TIMEOUT_S
-        assert process.stdout is not None
-        # A thread reads stdout: select() on a buffered pipe misses lines already in the buffer.
-        lines: queue.Queue[str] = queue.Queue()
-        threading.Thread(target=_pump, args=(process.stdout, lines), daemon=True).start()
-        while len(found_values) < len(patterns):
-            try:
-                line = lines.get(timeout=max(0.0, deadline - time.monotonic()))
-            except queue.Empty:
-                raise TimeoutError(f"{command[2]} did not start within {START_TIMEOUT_S} s: "
-                                   f"{Path(stderr_file.name).read_text()}") from None
-            if not line:
-                raise RuntimeError(f"{command[2]} exited at start: {Path(stderr_file.name).read_text()}")
-            for name, pattern in patterns.items():
-                if found := re.search(pattern, line):
-                    found_values[name] = int(found[1])
-        yield process, found_values, Path(stderr_file.name)
-    finally:
-        if process.poll() is None:
-            process.send_signal(signal.SIGTERM)
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait(timeout=10)
-        stderr_file.close()
+    with tempfile.NamedTemporaryFile("w", prefix="process-stderr-", suffix=".log", delete=False) as stderr_file:
+        process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=stderr_file, text=True)
+        try:
+            found_values: dict[str, int] = {}
+            deadline = time.monotonic() + START_TIMEOUT_S
+            assert process.stdout is not None
+            # A thread reads stdout: select() on a buffered pipe misses lines already in the buffer.
+            lines: queue.Queue[str] = queue.Queue()
+            threading.Thread(target=_pump, args=(process.stdout, lines), daemon=True).start()
+            while len(found_values) < len(patterns):
+                try:
+                    line = lines.get(timeout=max(0.0, deadline - time.monotonic()))
+                except queue.Empty:
+                    raise TimeoutError(
+                        f"{command[2]} did not start within {START_TIMEOUT_S} s: {Path(stderr_file.name).read_text()}"
+                    ) from None
+                if not line:
+                    raise RuntimeError(f"{command[2]} exited at start: {Path(stderr_file.name).read_text()}")
+                for name, pattern in patterns.items():
+                    if found := re.search(pattern, line):
+                        found_values[name] = int(found[1])
+            yield process, found_values, Path(stderr_file.name)
+        finally:
+            if process.poll() is None:
+                process.send_signal(signal.SIGTERM)
+                try:
+                    process.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    process.kill()
+                    process.wait(timeout=10)
 
 
 @contextlib.contextmanager
@@ -101,13 +101,23 @@ def running_sitl(*args: str, truth: bool = True) -> Iterator[SitlProcess]:
 
 @contextlib.contextmanager
 def running_autopilot(*, sim_port: int, gcs_port: int, state_file: Path, extra: tuple[str, ...] = ()):
-    command = [sys.executable, "-m", "autopilot", "--udp", f"127.0.0.1:{sim_port}", "--gcs", f"127.0.0.1:{gcs_port}",
-               "--state-file", str(state_file), *extra]
+    command = [
+        sys.executable,
+        "-m",
+        "autopilot",
+        "--udp",
+        f"127.0.0.1:{sim_port}",
+        "--gcs",
+        f"127.0.0.1:{gcs_port}",
+        "--state-file",
+        str(state_file),
+        *extra,
+    ]
     with running(command, {"gcs": r"gcs link on udp:127\.0\.0\.1:(\d+)"}) as (process, ports, stderr_path):
         yield SitlProcess(process, ports["gcs"], None, stderr_path)
 
 
-def _pump(stream, lines: "queue.Queue[str]") -> None:
+def _pump(stream, lines: queue.Queue[str]) -> None:
     for line in stream:
         lines.put(line)
     lines.put("")
@@ -150,6 +160,9 @@ class RawClient:
             received.append((data, messages))
             time_usec = attitude[-1].time_boot_ms * 1000
             rudder, sail = command(time_usec, messages)
-            self.send(encode_actuators(self.link, ActuatorCommand(time_usec=time_usec, rudder_norm=rudder,
-                                                                  sail_norm=sail, lockstep=True)))
+            self.send(
+                encode_actuators(
+                    self.link, ActuatorCommand(time_usec=time_usec, rudder_norm=rudder, sail_norm=sail, lockstep=True)
+                )
+            )
         return received

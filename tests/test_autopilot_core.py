@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from inprocess import HOME, mission_through, polygon, sail_mission
 
 from autopilot.control.heading import design_heading_gains
 from autopilot.core import (
@@ -24,6 +23,7 @@ from autopilot.estimation import Estimate, update_gps, update_wind
 from autopilot.guidance import GuidanceState, guide
 from autopilot.mission import Circle, Fence, point_in_polygon
 from autopilot.params import ParameterTable, VehicleParams
+from inprocess import HOME, mission_through, polygon, sail_mission
 from sailcommon.boat import reference_boat_params
 from sailcommon.frames import awa_cw_from_model
 from sailcommon.simlink import ApparentWind, Attitude, GpsFix, mavlink
@@ -34,15 +34,24 @@ BOAT = reference_boat_params()
 GAINS = design_heading_gains(BOAT, PARAMS.control)
 
 
-def frame(t_s, *, east=0.0, north=0.0, yaw_ned=math.pi / 2, gps=True, wind=True, awa_cw=-math.pi / 2, aws=5.0,
-          vn=0.0, ve=0.0):
+def frame(
+    t_s, *, east=0.0, north=0.0, yaw_ned=math.pi / 2, gps=True, wind=True, awa_cw=-math.pi / 2, aws=5.0, vn=0.0, ve=0.0
+):
     t_us = int(round(t_s * 1e6))
     lat, lon, _ = HOME.to_geodetic(east, north, 0.0)
     return SensorFrame(
-        attitude=Attitude(time_usec=t_us, roll_rad=0.0, pitch_rad=0.0, yaw_ned_rad=yaw_ned, roll_rate_rad_s=0.0,
-                          pitch_rate_rad_s=0.0, yaw_rate_rad_s=0.0),
+        attitude=Attitude(
+            time_usec=t_us,
+            roll_rad=0.0,
+            pitch_rad=0.0,
+            yaw_ned_rad=yaw_ned,
+            roll_rate_rad_s=0.0,
+            pitch_rate_rad_s=0.0,
+            yaw_rate_rad_s=0.0,
+        ),
         gps=GpsFix(time_usec=t_us, lat_deg=lat, lon_deg=lon, alt_m=0.0, north_m_s=vn, east_m_s=ve, down_m_s=0.0)
-        if gps else None,
+        if gps
+        else None,
         wind=ApparentWind(time_usec=t_us, awa_cw_rad=awa_cw, aws_m_s=aws) if wind else None,
     )
 
@@ -57,13 +66,14 @@ def run_frames(state, frames, **kwargs):
 
 # -- estimation -----------------------------------------------------------------------------
 
+
 def test_true_wind_from_apparent_wind_and_boat_velocity():
     """Boat heading East at 1 m/s; true wind 5 m/s from the North: apparent from ahead-left."""
     estimate = update_gps(Estimate(), frame(0.0, ve=1.0).gps)
     estimate = dataclasses.replace(estimate, yaw_rad=0.0)
     true = np.array([0.0, -5.0])
-    apparent = true - np.array([1.0, 0.0])                # air relative to the boat, blowing toward
-    awa_model = math.atan2(-apparent[1], -apparent[0])    # yaw 0: body = world
+    apparent = true - np.array([1.0, 0.0])  # air relative to the boat, blowing toward
+    awa_model = math.atan2(-apparent[1], -apparent[0])  # yaw 0: body = world
     reading = ApparentWind(time_usec=0, awa_cw_rad=awa_cw_from_model(awa_model), aws_m_s=float(np.hypot(*apparent)))
     estimate = update_wind(estimate, reading, tau_s=10.0)
     assert estimate.true_wind_xy_m_s == pytest.approx((0.0, -5.0), abs=1e-9)
@@ -74,11 +84,12 @@ def test_wind_is_filtered_on_the_circle():
     estimate = dataclasses.replace(Estimate(), yaw_rad=0.0)
     for i in range(1000):  # 100 s = 10 time constants: the start value is forgotten
         from_deg = 350.0 if i % 2 else 10.0
-        awa_cw = math.radians(from_deg - 90.0)              # boat heading East (compass 90)
-        estimate = update_wind(estimate, ApparentWind(time_usec=i * 100_000, awa_cw_rad=awa_cw, aws_m_s=5.0),
-                               tau_s=10.0)
+        awa_cw = math.radians(from_deg - 90.0)  # boat heading East (compass 90)
+        estimate = update_wind(
+            estimate, ApparentWind(time_usec=i * 100_000, awa_cw_rad=awa_cw, aws_m_s=5.0), tau_s=10.0
+        )
     toward = math.degrees(estimate.true_wind_toward_rad)
-    assert toward == pytest.approx(-90.0, abs=1.0)          # blowing South: from the North
+    assert toward == pytest.approx(-90.0, abs=1.0)  # blowing South: from the North
 
 
 # -- guidance -------------------------------------------------------------------------------
@@ -87,41 +98,86 @@ NAV = VehicleParams()
 
 
 def test_downwind_with_no_obstacle_steers_straight_at_the_target():
-    out, _ = guide(GuidanceState(), position_xy_m=(0.0, 0.0), start_xy_m=(0.0, 0.0), target_xy_m=(100.0, 40.0),
-                   wind_toward_rad=math.atan2(40, 100), heading_rad=0.0, t_s=0.0, params=NAV)
+    out, _ = guide(
+        GuidanceState(),
+        position_xy_m=(0.0, 0.0),
+        start_xy_m=(0.0, 0.0),
+        target_xy_m=(100.0, 40.0),
+        wind_toward_rad=math.atan2(40, 100),
+        heading_rad=0.0,
+        t_s=0.0,
+        params=NAV,
+    )
     assert out.course_rad == pytest.approx(math.atan2(40, 100))
     assert not out.tacked
 
 
 @settings(max_examples=200, deadline=None)
-@given(tx=st.floats(-200, 200), ty=st.floats(-200, 200), px=st.floats(-50, 50), py=st.floats(-50, 50),
-       wind=st.floats(-math.pi, math.pi), heading=st.floats(-math.pi, math.pi))
+@given(
+    tx=st.floats(-200, 200),
+    ty=st.floats(-200, 200),
+    px=st.floats(-50, 50),
+    py=st.floats(-50, 50),
+    wind=st.floats(-math.pi, math.pi),
+    heading=st.floats(-math.pi, math.pi),
+)
 def test_guidance_never_points_into_the_no_go_zone(tx, ty, px, py, wind, heading):
-    out, _ = guide(GuidanceState(), position_xy_m=(px, py), start_xy_m=(0.0, 0.0), target_xy_m=(tx, ty),
-                   wind_toward_rad=wind, heading_rad=heading, t_s=0.0, params=NAV)
+    out, _ = guide(
+        GuidanceState(),
+        position_xy_m=(px, py),
+        start_xy_m=(0.0, 0.0),
+        target_xy_m=(tx, ty),
+        wind_toward_rad=wind,
+        heading_rad=heading,
+        t_s=0.0,
+        params=NAV,
+    )
     twa = math.remainder(out.course_rad - (wind + math.pi), 2 * math.pi)
     assert abs(twa) >= NAV.nav_no_go_rad - 1e-9
 
 
 def test_beating_tacks_at_the_corridor_and_not_too_often():
-    wind = -math.pi / 2                                      # blowing South: the target North is dead upwind
+    wind = -math.pi / 2  # blowing South: the target North is dead upwind
     state = GuidanceState()
-    out, state = guide(state, position_xy_m=(0.0, 0.0), start_xy_m=(0.0, 0.0), target_xy_m=(0.0, 200.0),
-                       wind_toward_rad=wind, heading_rad=math.radians(45), t_s=0.0, params=NAV)
-    assert state.beating and out.course_rad == pytest.approx(math.radians(45))   # the tack nearer the heading
+    out, state = guide(
+        state,
+        position_xy_m=(0.0, 0.0),
+        start_xy_m=(0.0, 0.0),
+        target_xy_m=(0.0, 200.0),
+        wind_toward_rad=wind,
+        heading_rad=math.radians(45),
+        t_s=0.0,
+        params=NAV,
+    )
+    assert state.beating and out.course_rad == pytest.approx(math.radians(45))  # the tack nearer the heading
     # Out of the corridor on the side this tack leads to (right of a northbound track): tack.
-    out, state = guide(state, position_xy_m=(NAV.nav_corridor_m + 1, 50.0), start_xy_m=(0.0, 0.0),
-                       target_xy_m=(0.0, 200.0), wind_toward_rad=wind, heading_rad=math.radians(45), t_s=20.0,
-                       params=NAV)
+    out, state = guide(
+        state,
+        position_xy_m=(NAV.nav_corridor_m + 1, 50.0),
+        start_xy_m=(0.0, 0.0),
+        target_xy_m=(0.0, 200.0),
+        wind_toward_rad=wind,
+        heading_rad=math.radians(45),
+        t_s=20.0,
+        params=NAV,
+    )
     assert out.tacked and out.course_rad == pytest.approx(math.radians(135))
     # Out on the other side a few seconds later: the minimum tack interval holds the tack.
-    out, state = guide(state, position_xy_m=(-NAV.nav_corridor_m - 1, 60.0), start_xy_m=(0.0, 0.0),
-                       target_xy_m=(0.0, 200.0), wind_toward_rad=wind, heading_rad=math.radians(135), t_s=25.0,
-                       params=NAV)
+    out, state = guide(
+        state,
+        position_xy_m=(-NAV.nav_corridor_m - 1, 60.0),
+        start_xy_m=(0.0, 0.0),
+        target_xy_m=(0.0, 200.0),
+        wind_toward_rad=wind,
+        heading_rad=math.radians(135),
+        t_s=25.0,
+        params=NAV,
+    )
     assert not out.tacked
 
 
 # -- modes, arming, failsafes ---------------------------------------------------------------
+
 
 def test_prearm_needs_gps_and_wind_and_auto_needs_a_mission():
     state, _ = run_frames(VehicleState(), [frame(0.1 * i, gps=False, wind=False) for i in range(5)])
@@ -180,11 +236,12 @@ def test_ground_station_loss_action(action, mode):
 
 # -- missions in one process with the simulated world -------------------------------------
 
+
 def test_a_dead_upwind_waypoint_is_reached_by_tacking(model):
     run = sail_mission(model, points=[(40.0, 40.0)], wind_toward_deg=-135.0, duration_s=600.0)
     assert [seq for _, seq in run.reached] == [1]
     assert sum(1 for _, text in run.events if text == "Tack") >= 1
-    assert np.hypot(*(run.track[-1] - (40.0, 40.0))) < 5.0 + 3.0   # acceptance radius + GPS error (1 m sigma per axis)
+    assert np.hypot(*(run.track[-1] - (40.0, 40.0))) < 5.0 + 3.0  # acceptance radius + GPS error (1 m sigma per axis)
 
 
 def test_in_process_runs_are_deterministic(model):
@@ -195,6 +252,7 @@ def test_in_process_runs_are_deterministic(model):
 
 def test_guided_goes_to_the_point_then_loiters():
     from autopilot.core import set_guided_target
+
     state = armed_in_auto()
     lat, lon, _ = HOME.to_geodetic(30.0, 0.0, 0.0)
     state, result, _ = set_guided_target(state, lat, lon)
@@ -211,27 +269,35 @@ def test_rtl_returns_to_the_launch_point():
     state = armed_in_auto()
     state, _, _ = request_mode(state, Mode.RTL, PARAMS)
     state, _ = run_frames(state, [frame(0.5, east=60.0, north=20.0)])
-    assert state.target_xy == pytest.approx((0.0, 0.0), abs=1e-6)   # armed at the origin
+    assert state.target_xy == pytest.approx((0.0, 0.0), abs=1e-6)  # armed at the origin
 
 
 # -- fences in guidance and planning --------------------------------------------------------
 
+
 def test_fence_zones_become_planner_walls_and_circles():
     from autopilot.core import INCLUSION_CIRCLE_SIDES, fence_obstacles
     from autopilot.planner.problem import CircleObstacle, WallObstacle, clearance_along
+
     state = armed_in_auto()
     lat, lon, _ = HOME.to_geodetic(0.0, 0.0, 0.0)
     square = [(20.0, -5.0), (30.0, -5.0), (30.0, 5.0), (20.0, 5.0)]
-    state = set_fence(state, Fence(circles=(Circle(lat, lon, 100.0, inclusion=True), Circle(lat, lon, 3.0, inclusion=False)),
-                                   polygons=(polygon(square, inclusion=False),)))
+    state = set_fence(
+        state,
+        Fence(
+            circles=(Circle(lat, lon, 100.0, inclusion=True), Circle(lat, lon, 3.0, inclusion=False)),
+            polygons=(polygon(square, inclusion=False),),
+        ),
+    )
     state, _ = run_frames(state, [frame(0.5)])
     obstacles = fence_obstacles(state)
     walls = [o for o in obstacles if isinstance(o, WallObstacle)]
-    assert [o for o in obstacles if isinstance(o, CircleObstacle)] == [CircleObstacle(pytest.approx(0.0, abs=1e-6),
-                                                                                      pytest.approx(0.0, abs=1e-6), 3.0)]
+    assert [o for o in obstacles if isinstance(o, CircleObstacle)] == [
+        CircleObstacle(pytest.approx(0.0, abs=1e-6), pytest.approx(0.0, abs=1e-6), 3.0)
+    ]
     assert len(walls) == INCLUSION_CIRCLE_SIDES + 4
     ring = np.array([[w.ax_m, w.ay_m] for w in walls[:INCLUSION_CIRCLE_SIDES]])
-    np.testing.assert_allclose(np.hypot(*ring.T), 100.0, atol=0.01)        # the inscribed polygon's corners
+    np.testing.assert_allclose(np.hypot(*ring.T), 100.0, atol=0.01)  # the inscribed polygon's corners
     square_walls = tuple(walls[INCLUSION_CIRCLE_SIDES:])
     assert clearance_along(np.array([[25.0, 0.0], [25.0, 0.0]]), square_walls) == pytest.approx(5.0, abs=0.01)
 
@@ -239,19 +305,22 @@ def test_fence_zones_become_planner_walls_and_circles():
 def test_the_fence_guard_turns_a_course_off_a_wall_and_stops_when_boxed_in():
     from autopilot.fence_guard import guarded_course
     from autopilot.planner.problem import WallObstacle
+
     wall = (WallObstacle(10.0, -50.0, 10.0, 50.0),)
     common = dict(position_xy_m=(0.0, 0.0), wind_toward_rad=math.pi / 2, no_go_rad=math.radians(45.0), margin_m=2.0)
     assert guarded_course(course_rad=math.pi, obstacles=wall, lookahead_m=15.0, **common) == (math.pi, False)
     course, guarded = guarded_course(course_rad=0.0, obstacles=wall, lookahead_m=15.0, **common)
-    assert guarded and 15.0 * math.cos(course) <= 8.0 + 1e-9               # the ray stops 2 m short of the wall
-    box = tuple(WallObstacle(*a, *b) for a, b in [((-3, -3), (3, -3)), ((3, -3), (3, 3)), ((3, 3), (-3, 3)),
-                                                   ((-3, 3), (-3, -3))])
+    assert guarded and 15.0 * math.cos(course) <= 8.0 + 1e-9  # the ray stops 2 m short of the wall
+    box = tuple(
+        WallObstacle(*a, *b)
+        for a, b in [((-3, -3), (3, -3)), ((3, -3), (3, 3)), ((3, 3), (-3, 3)), ((-3, 3), (-3, -3))]
+    )
     course, guarded = guarded_course(course_rad=0.0, obstacles=box, lookahead_m=15.0, **common)
-    assert guarded and course == pytest.approx(-math.pi / 2)               # head to wind: the wind comes from the south
+    assert guarded and course == pytest.approx(-math.pi / 2)  # head to wind: the wind comes from the south
 
 
 def test_the_planned_mission_keeps_out_of_an_exclusion_polygon_and_inside_the_inclusion(model):
-    block = [(15.0, 10.0), (30.0, 10.0), (30.0, 30.0), (15.0, 30.0)]      # across the straight line to (40, 40)
+    block = [(15.0, 10.0), (30.0, 10.0), (30.0, 30.0), (15.0, 30.0)]  # across the straight line to (40, 40)
     field = [(-20.0, -20.0), (70.0, -20.0), (70.0, 70.0), (-20.0, 70.0)]
     fence = Fence(polygons=(polygon(block, inclusion=False), polygon(field, inclusion=True)))
     run = sail_mission(model, points=[(40.0, 40.0)], wind_toward_deg=-135.0, duration_s=600.0, fence=fence)
@@ -262,24 +331,32 @@ def test_the_planned_mission_keeps_out_of_an_exclusion_polygon_and_inside_the_in
 
 
 def test_the_baseline_guidance_never_sails_into_an_exclusion_polygon(model):
-    block = [(25.0, 25.0), (55.0, 25.0), (55.0, 55.0), (25.0, 55.0)]      # the waypoint lies beyond it, downwind
+    block = [(25.0, 25.0), (55.0, 25.0), (55.0, 55.0), (25.0, 55.0)]  # the waypoint lies beyond it, downwind
     fence = Fence(polygons=(polygon(block, inclusion=False),))
-    run = sail_mission(model, points=[(70.0, 70.0)], wind_toward_deg=45.0, duration_s=300.0, fence=fence,
-                       params=PARAMS.with_value("NAV_PLANNER", 0))
+    run = sail_mission(
+        model,
+        points=[(70.0, 70.0)],
+        wind_toward_deg=45.0,
+        duration_s=300.0,
+        fence=fence,
+        params=PARAMS.with_value("NAV_PLANNER", 0),
+    )
     assert not any(point_in_polygon(tuple(p), block) for p in run.track)
     assert any("Fence guard: steering clear" in text for _, text in run.events)
 
 
 def test_plan_requests_carry_the_next_waypoint_until_the_last():
     from inprocess import waypoint
+
     state = armed_in_auto(points=((40.0, 0.0), (40.0, 30.0)))
     state, outs = run_frames(state, [frame(0.3)])
     request = outs[0].plan_request
     assert request.goal_xy_m == pytest.approx((40.0, 0.0), abs=0.01)
     assert request.next_goal_xy_m == pytest.approx((40.0, 30.0), abs=0.01)
-    state, outs = run_frames(state, [frame(6.0, east=40.0, north=1.0)])   # waypoint 1 reached: the last leg
+    state, outs = run_frames(state, [frame(6.0, east=40.0, north=1.0)])  # waypoint 1 reached: the last leg
     assert outs[0].reached_seq == (1,) and outs[0].plan_request.next_goal_xy_m is None
-    held = set_mission(state, mission_through([(40.0, 0.0)])[:1] + (waypoint(1, 40.0, 0.0, param1=10.0),
-                                                                      waypoint(2, 40.0, 30.0)))
+    held = set_mission(
+        state, (*mission_through([(40.0, 0.0)])[:1], waypoint(1, 40.0, 0.0, param1=10.0), waypoint(2, 40.0, 30.0))
+    )
     state, outs = run_frames(held, [frame(12.0)])
-    assert outs[0].plan_request.next_goal_xy_m is None                      # a hold at waypoint 1: it stops there
+    assert outs[0].plan_request.next_goal_xy_m is None  # a hold at waypoint 1: it stops there

@@ -4,19 +4,21 @@ import math
 import time
 
 import pytest
-from inprocess import HOME, waypoint
-from sitl_harness import running_autopilot, running_sitl
 
 from groundstation.client import GroundStation
+from inprocess import HOME, waypoint
 from sailcommon.gcslink import MissionItem
 from sailcommon.simlink import mavlink
+from sitl_harness import running_autopilot, running_sitl
 
 M = mavlink
 
 
 def item(seq, command, *, frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, east=10.0, north=10.0, **params):
     lat, lon, _ = HOME.to_geodetic(east, north, 0.0)
-    return MissionItem(seq=seq, frame=frame, command=command, x=int(round(lat * 1e7)), y=int(round(lon * 1e7)), **params)
+    return MissionItem(
+        seq=seq, frame=frame, command=command, x=int(round(lat * 1e7)), y=int(round(lon * 1e7)), **params
+    )
 
 
 def three_waypoints():
@@ -40,14 +42,15 @@ def vehicle_only(tmp_path, ground_station):
 
 
 def test_three_waypoint_mission_with_a_dead_upwind_leg(tmp_path, ground_station):
-    with running_sitl("--wind", "5@-135", "--lockstep", "--seed", "3", truth=False) as sitl, \
-            running_autopilot(sim_port=sitl.port, gcs_port=ground_station.address[1],
-                              state_file=tmp_path / "state.json"):
+    with (
+        running_sitl("--wind", "5@-135", "--lockstep", "--seed", "3", truth=False) as sitl,
+        running_autopilot(sim_port=sitl.port, gcs_port=ground_station.address[1], state_file=tmp_path / "state.json"),
+    ):
         ground_station.connect(timeout_s=30)
         assert ground_station.upload_mission(three_waypoints()) == M.MAV_MISSION_ACCEPTED
         assert ground_station.set_mode("AUTO") == M.MAV_RESULT_ACCEPTED
         deadline = time.monotonic() + 30
-        while ground_station.arm() != M.MAV_RESULT_ACCEPTED:   # pre-arm waits for GPS and wind
+        while ground_station.arm() != M.MAV_RESULT_ACCEPTED:  # pre-arm waits for GPS and wind
             assert time.monotonic() < deadline, ground_station.statustexts
             time.sleep(0.5)
         start = time.monotonic()
@@ -55,15 +58,21 @@ def test_three_waypoint_mission_with_a_dead_upwind_leg(tmp_path, ground_station)
         wall_s = time.monotonic() - start
         assert ground_station.reached[:3] == [1, 2, 3]
         texts = " | ".join(ground_station.statustexts)
-        assert "Tack" in texts                                  # the upwind leg was beaten, not sailed
+        assert "Tack" in texts  # the upwind leg was beaten, not sailed
         assert "Mission complete" in texts or ground_station.wait_for(
-            lambda m: m.get_type() == "STATUSTEXT" and b"Mission complete" in bytes(m.text, "ascii")
-            if isinstance(m.text, str) else b"Mission complete" in m.text, timeout_s=10, what="mission complete")
+            lambda m: (
+                m.get_type() == "STATUSTEXT" and b"Mission complete" in bytes(m.text, "ascii")
+                if isinstance(m.text, str)
+                else b"Mission complete" in m.text
+            ),
+            timeout_s=10,
+            what="mission complete",
+        )
         print(f"upwind mission: {wall_s:.1f} s wall")
 
 
 def test_uploads_survive_dropped_packets_and_download_equals_upload(vehicle_only, ground_station):
-    plan = three_waypoints() + [waypoint(4, 0.0, 30.0), waypoint(5, -20.0, 0.0)]
+    plan = [*three_waypoints(), waypoint(4, 0.0, 30.0), waypoint(5, -20.0, 0.0)]
     assert ground_station.upload_mission(plan, drop_every=3) == M.MAV_MISSION_ACCEPTED
     assert ground_station.download() == plan
 
@@ -73,21 +82,39 @@ def test_rally_points_are_refused(vehicle_only, ground_station):
 
 
 BAD_ITEMS = {
-    "bad_frame": (M.MAV_MISSION_TYPE_MISSION, item(1, M.MAV_CMD_NAV_WAYPOINT, frame=M.MAV_FRAME_BODY_FRD),
-                  M.MAV_MISSION_UNSUPPORTED_FRAME),
+    "bad_frame": (
+        M.MAV_MISSION_TYPE_MISSION,
+        item(1, M.MAV_CMD_NAV_WAYPOINT, frame=M.MAV_FRAME_BODY_FRD),
+        M.MAV_MISSION_UNSUPPORTED_FRAME,
+    ),
     "unsupported_command": (M.MAV_MISSION_TYPE_MISSION, item(1, M.MAV_CMD_NAV_TAKEOFF), M.MAV_MISSION_UNSUPPORTED),
-    "latitude_out_of_range": (M.MAV_MISSION_TYPE_MISSION,
-                              MissionItem(seq=1, frame=M.MAV_FRAME_GLOBAL_INT, command=M.MAV_CMD_NAV_WAYPOINT,
-                                          x=950_000_000, y=86_667_000), M.MAV_MISSION_INVALID_PARAM5_X),
-    "longitude_out_of_range": (M.MAV_MISSION_TYPE_MISSION,
-                               MissionItem(seq=1, frame=M.MAV_FRAME_GLOBAL_INT, command=M.MAV_CMD_NAV_WAYPOINT,
-                                           x=472_667_000, y=1_900_000_000), M.MAV_MISSION_INVALID_PARAM6_Y),
-    "negative_acceptance_radius": (M.MAV_MISSION_TYPE_MISSION, item(1, M.MAV_CMD_NAV_WAYPOINT, param2=-3.0),
-                              M.MAV_MISSION_INVALID_PARAM2),
-    "circle_radius_zero": (M.MAV_MISSION_TYPE_FENCE, item(0, M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, param1=0.0),
-                           M.MAV_MISSION_INVALID_PARAM1),
-    "polygon_of_two": (M.MAV_MISSION_TYPE_FENCE, item(0, M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION, param1=2.0),
-                       M.MAV_MISSION_INVALID_PARAM1),
+    "latitude_out_of_range": (
+        M.MAV_MISSION_TYPE_MISSION,
+        MissionItem(seq=1, frame=M.MAV_FRAME_GLOBAL_INT, command=M.MAV_CMD_NAV_WAYPOINT, x=950_000_000, y=86_667_000),
+        M.MAV_MISSION_INVALID_PARAM5_X,
+    ),
+    "longitude_out_of_range": (
+        M.MAV_MISSION_TYPE_MISSION,
+        MissionItem(
+            seq=1, frame=M.MAV_FRAME_GLOBAL_INT, command=M.MAV_CMD_NAV_WAYPOINT, x=472_667_000, y=1_900_000_000
+        ),
+        M.MAV_MISSION_INVALID_PARAM6_Y,
+    ),
+    "negative_acceptance_radius": (
+        M.MAV_MISSION_TYPE_MISSION,
+        item(1, M.MAV_CMD_NAV_WAYPOINT, param2=-3.0),
+        M.MAV_MISSION_INVALID_PARAM2,
+    ),
+    "circle_radius_zero": (
+        M.MAV_MISSION_TYPE_FENCE,
+        item(0, M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, param1=0.0),
+        M.MAV_MISSION_INVALID_PARAM1,
+    ),
+    "polygon_of_two": (
+        M.MAV_MISSION_TYPE_FENCE,
+        item(0, M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION, param1=2.0),
+        M.MAV_MISSION_INVALID_PARAM1,
+    ),
 }
 
 
@@ -96,10 +123,7 @@ def test_each_invalid_item_gets_its_code_and_the_old_plan_survives(vehicle_only,
     mission_type, bad, code = BAD_ITEMS[case]
     good = three_waypoints()
     assert ground_station.upload_mission(good) == M.MAV_MISSION_ACCEPTED
-    if mission_type == M.MAV_MISSION_TYPE_MISSION:
-        plan = [good[0], bad]
-    else:
-        plan = [bad]
+    plan = [good[0], bad] if mission_type == M.MAV_MISSION_TYPE_MISSION else [bad]
     assert ground_station.upload(plan, mission_type=mission_type) == code
     assert any("rejected" in text for text in ground_station.statustexts)
     assert ground_station.download() == good
@@ -139,7 +163,7 @@ def test_parameters_list_set_and_refuse(vehicle_only, ground_station):
     values = ground_station.parameters()
     assert values["NAV_NOGO_RAD"] == pytest.approx(math.radians(45.0))
     assert ground_station.set_parameter("NAV_CORRIDOR_M", 30.0) == 30.0
-    assert ground_station.set_parameter("NAV_CORRIDOR_M", -1.0) == 30.0        # refused, old value
+    assert ground_station.set_parameter("NAV_CORRIDOR_M", -1.0) == 30.0  # refused, old value
     assert any("NAV_CORRIDOR_M = -1.0" in text for text in ground_station.statustexts)
     assert ground_station.set_parameter("FS_GCS_ACTION", 1.5) == 0.0
 
@@ -147,7 +171,7 @@ def test_parameters_list_set_and_refuse(vehicle_only, ground_station):
 def test_prearm_checks_refuse_with_the_reason(vehicle_only, ground_station):
     assert ground_station.arm() == M.MAV_RESULT_DENIED
     assert any("PreArm: no GPS fix" in text for text in ground_station.statustexts)
-    assert ground_station.set_mode("AUTO") == M.MAV_RESULT_DENIED              # no mission yet
+    assert ground_station.set_mode("AUTO") == M.MAV_RESULT_DENIED  # no mission yet
     assert ground_station.set_mode("LOITER") == M.MAV_RESULT_ACCEPTED
 
 
@@ -168,12 +192,21 @@ def test_a_restarted_autopilot_keeps_mission_fence_and_parameters(tmp_path, grou
 
 
 def test_telemetry_fields_and_message_intervals(tmp_path, ground_station):
-    with running_sitl("--wind", "5@-135", "--lockstep", "--seed", "4", truth=False) as sitl, \
-            running_autopilot(sim_port=sitl.port, gcs_port=ground_station.address[1],
-                              state_file=tmp_path / "state.json"):
+    with (
+        running_sitl("--wind", "5@-135", "--lockstep", "--seed", "4", truth=False) as sitl,
+        running_autopilot(sim_port=sitl.port, gcs_port=ground_station.address[1], state_file=tmp_path / "state.json"),
+    ):
         ground_station.connect(timeout_s=30)
-        wanted = {"HEARTBEAT", "SYS_STATUS", "GLOBAL_POSITION_INT", "ATTITUDE", "VFR_HUD", "MISSION_CURRENT", "WIND",
-                  "NAMED_VALUE_FLOAT"}
+        wanted = {
+            "HEARTBEAT",
+            "SYS_STATUS",
+            "GLOBAL_POSITION_INT",
+            "ATTITUDE",
+            "VFR_HUD",
+            "MISSION_CURRENT",
+            "WIND",
+            "NAMED_VALUE_FLOAT",
+        }
         deadline = time.monotonic() + 15
         while not wanted <= set(ground_station.last) and time.monotonic() < deadline:
             ground_station.poll()
@@ -186,12 +219,16 @@ def test_telemetry_fields_and_message_intervals(tmp_path, ground_station):
         position = ground_station.last["GLOBAL_POSITION_INT"]
         assert HOME.to_local(position.lat * 1e-7, position.lon * 1e-7)[0] == pytest.approx(0.0, abs=30.0)
         # ATTITUDE at 2 Hz instead of 10 Hz, then off.
-        assert ground_station.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, 500_000) \
+        assert (
+            ground_station.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, 500_000)
             == M.MAV_RESULT_ACCEPTED
+        )
         count = _count(ground_station, "ATTITUDE", 3.0)
         assert 4 <= count <= 8, count
-        assert ground_station.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, -1) \
+        assert (
+            ground_station.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, -1)
             == M.MAV_RESULT_ACCEPTED
+        )
         assert _count(ground_station, "ATTITUDE", 1.5) == 0
         assert ground_station.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, 99999, 1000) == M.MAV_RESULT_UNSUPPORTED
         assert ground_station.command(M.MAV_CMD_DO_FLIGHTTERMINATION, 1) == M.MAV_RESULT_UNSUPPORTED
@@ -212,8 +249,12 @@ def _count(gcs, kind, seconds):
 def test_autopilot_cli_refuses_bad_options():
     import subprocess
     import sys
-    for args, message in ((["--bogus"], "unrecognized arguments"), (["--udp", "nowhere"], "is not HOST:PORT"),
-                          (["--sysid", "300"], "--sysid must be 1-255")):
+
+    for args, message in (
+        (["--bogus"], "unrecognized arguments"),
+        (["--udp", "nowhere"], "is not HOST:PORT"),
+        (["--sysid", "300"], "--sysid must be 1-255"),
+    ):
         result = subprocess.run([sys.executable, "-m", "autopilot", *args], capture_output=True, text=True, timeout=60)
         assert result.returncode == 2 and message in result.stderr and "Traceback" not in result.stderr
 
@@ -222,14 +263,45 @@ def test_a_float_mission_item_with_nan_coordinates_is_refused_precisely():
     from autopilot.mission import ItemError, validate_item
     from sailcommon.gcslink import item_from_message
     from sailcommon.simlink import new_link
+
     link = new_link(system_id=255, component_id=190)
-    message = link.mission_item_encode(1, 1, 1, M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_CMD_NAV_WAYPOINT, 0, 1,
-                                       0, 0, 0, 0, math.nan, 8.6667, 0.0, M.MAV_MISSION_TYPE_MISSION)
+    message = link.mission_item_encode(
+        1,
+        1,
+        1,
+        M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+        M.MAV_CMD_NAV_WAYPOINT,
+        0,
+        1,
+        0,
+        0,
+        0,
+        0,
+        math.nan,
+        8.6667,
+        0.0,
+        M.MAV_MISSION_TYPE_MISSION,
+    )
     with pytest.raises(ItemError) as excinfo:
         validate_item(item_from_message(message), mission_type=M.MAV_MISSION_TYPE_MISSION)
     assert excinfo.value.result == M.MAV_MISSION_INVALID_PARAM5_X
-    message = link.mission_item_encode(1, 1, 1, M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_CMD_NAV_WAYPOINT, 0, 1,
-                                       0, 0, 0, 0, 47.2, math.inf, 0.0, M.MAV_MISSION_TYPE_MISSION)
+    message = link.mission_item_encode(
+        1,
+        1,
+        1,
+        M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+        M.MAV_CMD_NAV_WAYPOINT,
+        0,
+        1,
+        0,
+        0,
+        0,
+        0,
+        47.2,
+        math.inf,
+        0.0,
+        M.MAV_MISSION_TYPE_MISSION,
+    )
     with pytest.raises(ItemError) as excinfo:
         validate_item(item_from_message(message), mission_type=M.MAV_MISSION_TYPE_MISSION)
     assert excinfo.value.result == M.MAV_MISSION_INVALID_PARAM6_Y
@@ -237,9 +309,12 @@ def test_a_float_mission_item_with_nan_coordinates_is_refused_precisely():
 
 def test_real_time_with_the_planner_beside_the_control_loop(tmp_path, ground_station):
     """sitl in real time (20x) and the autopilot planning in its worker thread: the upwind waypoint is reached."""
-    with running_sitl("--wind", "5@-135", "--speedup", "20", "--seed", "5", truth=False) as sitl, \
-            running_autopilot(sim_port=sitl.port, gcs_port=ground_station.address[1],
-                              state_file=tmp_path / "state.json") as autopilot:
+    with (
+        running_sitl("--wind", "5@-135", "--speedup", "20", "--seed", "5", truth=False) as sitl,
+        running_autopilot(
+            sim_port=sitl.port, gcs_port=ground_station.address[1], state_file=tmp_path / "state.json"
+        ) as autopilot,
+    ):
         ground_station.connect(timeout_s=30)
         assert ground_station.upload_mission([waypoint(0, 0, 0), waypoint(1, 40.0, 40.0)]) == M.MAV_MISSION_ACCEPTED
         assert ground_station.set_mode("AUTO") == M.MAV_RESULT_ACCEPTED

@@ -53,17 +53,32 @@ def test_a_users_own_file_loads(tmp_path):
         (lambda t: t.replace("mass_kg = 350.0\n", ""), "missing key 'mass_kg'"),
         (lambda t: t.replace("mass_kg = 350.0", 'mass_kg = "heavy"'), "'mass_kg' must be a number in kg, got str"),
         (lambda t: t.replace("mass_kg = 350.0", "mass_kg = true"), "'mass_kg' must be a number in kg, got bool"),
-        (lambda t: t.replace("mass_kg = 350.0", "mass_kg = -350.0"), "'mass_kg' = -350.0 [kg] breaks the rule: must be > 0"),
+        (
+            lambda t: t.replace("mass_kg = 350.0", "mass_kg = -350.0"),
+            "'mass_kg' = -350.0 [kg] breaks the rule: must be > 0",
+        ),
         (lambda t: t.replace("mass_kg = 350.0", "mass_kg = nan"), "'mass_kg' = nan [kg] breaks the rule"),
         (lambda t: t + "keel_colour_rgb = 3\n", "unknown key(s) 'keel_colour_rgb'"),
         (lambda t: t.replace("[boat]", "[boot]"), "missing table [boat]"),
         (lambda t: t + "[extra]\nx = 1\n", "unknown top-level key(s) 'extra'"),
         (lambda t: t.replace("mass_kg = 350.0", "mass_kg = "), "not valid TOML"),
-        (lambda t: t.replace("gybe_hysteresis_rad = 0.17453292519943295", "gybe_hysteresis_rad = 2.0"),
-         "'gybe_hysteresis_rad' = 2.0 [rad] breaks the rule: must be >= 0 and < 1.5708"),
+        (
+            lambda t: t.replace("gybe_hysteresis_rad = 0.17453292519943295", "gybe_hysteresis_rad = 2.0"),
+            "'gybe_hysteresis_rad' = 2.0 [rad] breaks the rule: must be >= 0 and < 1.5708",
+        ),
     ],
-    ids=["missing", "wrong_type", "bool", "negative_mass", "nan", "unknown_key", "no_table", "unknown_table",
-         "bad_toml", "out_of_range"],
+    ids=[
+        "missing",
+        "wrong_type",
+        "bool",
+        "negative_mass",
+        "nan",
+        "unknown_key",
+        "no_table",
+        "unknown_table",
+        "bad_toml",
+        "out_of_range",
+    ],
 )
 def test_bad_file_names_the_key_and_the_rule(tmp_path, edit, expected):
     path = write(tmp_path, edit(REFERENCE_TEXT))
@@ -79,7 +94,7 @@ def test_missing_file_is_a_params_error(tmp_path):
 
 
 def test_replace_validates():
-    with pytest.raises(ParamsError, match="'moi_z_kg_m2' = 0.0"):
+    with pytest.raises(ParamsError, match=r"'moi_z_kg_m2' = 0\.0"):
         reference_boat_params().replace(moi_z_kg_m2=0.0)
 
 
@@ -87,5 +102,6 @@ def test_docs_parameters_page_is_current():
     from pathlib import Path
 
     from autopilot.paramdoc import render
+
     page = Path(__file__).resolve().parents[1] / "docs" / "parameters.md"
     assert page.read_text() == render(), "regenerate: python -m autopilot.paramdoc > docs/parameters.md"

@@ -45,7 +45,7 @@ def test_from_rest_holds_a_beam_reach(model):
     trajectory = loop.run(loop.initial(start_state()), duration_s=120.0, heading_ref_rad=0.0)
     last_minute = trajectory.states[trajectory.t_s >= 60.0]
     assert np.all(course_error_deg(last_minute, 0.0) < 1.0)
-    assert 0.75 < speed(trajectory.states[-1]) < 0.9      # the polar's beam-reach speed, ~0.82 m/s
+    assert 0.75 < speed(trajectory.states[-1]) < 0.9  # the polar's beam-reach speed, ~0.82 m/s
     assert np.all(np.abs(trajectory.rudder_ref_rad) <= loop.control.rudder_limit_rad)
 
 
@@ -69,9 +69,9 @@ def test_tack_through_the_wind(model, twa_deg):
     new_course = math.radians(2 * twa_deg)
     trajectory = loop.run(settled, duration_s=90.0, heading_ref_rad=new_course)
     assert settle_time_s(trajectory, new_course) < 40.0
-    assert trajectory.final.boom_side == -side_before      # the boom came across
+    assert trajectory.final.boom_side == -side_before  # the boom came across
     assert len(trajectory.boom_flip_times_s) == 1
-    assert speed(trajectory.states[-1]) > 0.6               # and the boat sails on at full speed
+    assert speed(trajectory.states[-1]) > 0.6  # and the boat sails on at full speed
 
 
 @pytest.mark.parametrize("twa_deg", [150.0, 160.0])
@@ -83,7 +83,7 @@ def test_gybe_on_a_run(model, twa_deg):
     trajectory = loop.run(settled, duration_s=120.0, heading_ref_rad=new_course)
     assert settle_time_s(trajectory, new_course) < 60.0
     assert trajectory.final.boom_side == -side_before
-    assert len(trajectory.boom_flip_times_s) == 1           # one clean gybe, no chatter
+    assert len(trajectory.boom_flip_times_s) == 1  # one clean gybe, no chatter
     assert speed(trajectory.states[-1]) > 0.6
 
 

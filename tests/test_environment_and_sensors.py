@@ -40,36 +40,50 @@ HOME = LocalFrame(47.2667, 8.6667, 0.0)
 
 
 def test_mean_wind_follows_scheduled_shifts():
-    params = WindParams(speed_m_s=4.0, toward_rad=0.0, shifts=(
-        WindShift(at_s=100.0, speed_m_s=6.0, toward_rad=math.radians(-30.0), ramp_s=60.0),
-        WindShift(at_s=300.0, speed_m_s=2.0, toward_rad=math.radians(170.0), ramp_s=0.0),
-    ))
+    params = WindParams(
+        speed_m_s=4.0,
+        toward_rad=0.0,
+        shifts=(
+            WindShift(at_s=100.0, speed_m_s=6.0, toward_rad=math.radians(-30.0), ramp_s=60.0),
+            WindShift(at_s=300.0, speed_m_s=2.0, toward_rad=math.radians(170.0), ramp_s=0.0),
+        ),
+    )
     assert mean_wind(params, 50.0) == (4.0, 0.0)
-    speed, toward = mean_wind(params, 130.0)          # half way through the first ramp
+    speed, toward = mean_wind(params, 130.0)  # half way through the first ramp
     assert speed == pytest.approx(5.0) and math.degrees(toward) == pytest.approx(-15.0)
     assert mean_wind(params, 200.0) == pytest.approx((6.0, math.radians(-30.0)))
-    speed, toward = mean_wind(params, 300.0)          # a step
+    speed, toward = mean_wind(params, 300.0)  # a step
     assert speed == pytest.approx(2.0) and math.degrees(toward) == pytest.approx(170.0)
 
 
 def test_shift_turns_the_short_way_round():
-    params = WindParams(speed_m_s=5.0, toward_rad=math.radians(170.0),
-                        shifts=(WindShift(at_s=0.0, speed_m_s=5.0, toward_rad=math.radians(-170.0), ramp_s=20.0),))
+    params = WindParams(
+        speed_m_s=5.0,
+        toward_rad=math.radians(170.0),
+        shifts=(WindShift(at_s=0.0, speed_m_s=5.0, toward_rad=math.radians(-170.0), ramp_s=20.0),),
+    )
     _, toward = mean_wind(params, 10.0)
     assert abs(math.degrees(toward)) == pytest.approx(180.0)
 
 
-@pytest.mark.parametrize("kwargs", [dict(speed_m_s=-1.0, toward_rad=0.0), dict(speed_m_s=5.0, toward_rad=math.nan),
-                                    dict(speed_m_s=5.0, toward_rad=0.0, gust_tau_s=0.0),
-                                    dict(speed_m_s=5.0, toward_rad=0.0, gust_sigma_m_s=-1.0)])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(speed_m_s=-1.0, toward_rad=0.0),
+        dict(speed_m_s=5.0, toward_rad=math.nan),
+        dict(speed_m_s=5.0, toward_rad=0.0, gust_tau_s=0.0),
+        dict(speed_m_s=5.0, toward_rad=0.0, gust_sigma_m_s=-1.0),
+    ],
+)
 def test_bad_wind_is_refused(kwargs):
     with pytest.raises(ValueError):
         WindParams(**kwargs)
 
 
 def test_gusts_have_the_stated_intensity_and_time_constant():
-    params = WindParams(speed_m_s=5.0, toward_rad=0.0, gust_sigma_m_s=1.0,
-                        gust_direction_sigma_rad=math.radians(5.0), gust_tau_s=10.0)
+    params = WindParams(
+        speed_m_s=5.0, toward_rad=0.0, gust_sigma_m_s=1.0, gust_direction_sigma_rad=math.radians(5.0), gust_tau_s=10.0
+    )
     rng = np.random.default_rng(3)
     state, speeds, directions = GustState(), [], []
     for _ in range(200_000):
@@ -103,7 +117,7 @@ def moving_boat():
 
 def test_perfect_sensors_report_the_truth_in_mavlink_frames():
     world = initial_world(boat_state=moving_boat())
-    wind = WindParams(speed_m_s=5.0, toward_rad=math.radians(-90.0))   # from the north
+    wind = WindParams(speed_m_s=5.0, toward_rad=math.radians(-90.0))  # from the north
     readings = sense(world, wind=wind, sensors=perfect_sensors(), frame=HOME, normals=np.ones(NORMALS_PER_FRAME))
     att = readings.attitude
     assert att.roll_rad == pytest.approx(0.1) and att.pitch_rad == pytest.approx(-0.02)
@@ -134,8 +148,15 @@ def test_sensor_rates_follow_the_frame_grid():
             gps_frames.append(index)
         if readings.wind:
             wind_frames.append(index)
-        world = advance(world, model=_model(), wind=wind, sensors=sensors, rudder_rad=0.0, sail_rad=0.5,
-                        normals=np.zeros(NORMALS_PER_FRAME))
+        world = advance(
+            world,
+            model=_model(),
+            wind=wind,
+            sensors=sensors,
+            rudder_rad=0.0,
+            sail_rad=0.5,
+            normals=np.zeros(NORMALS_PER_FRAME),
+        )
     assert gps_frames == [0, 2, 4, 6, 8]
     assert wind_frames == [0, 5]
     assert world.time_us == 1_000_000
@@ -148,6 +169,7 @@ def _model():
     global _MODEL
     if _MODEL is None:
         from sitl.model import BoatModel
+
         _MODEL = BoatModel()
     return _MODEL
 
@@ -157,13 +179,18 @@ def test_noise_has_the_documented_size():
     world = initial_world(boat_state=moving_boat())
     wind = WindParams(speed_m_s=5.0, toward_rad=0.0)
     rng = np.random.default_rng(1)
-    headings = [sense(world, wind=wind, sensors=sensors, frame=HOME,
-                      normals=rng.standard_normal(NORMALS_PER_FRAME)).attitude.yaw_ned_rad for _ in range(4000)]
+    headings = [
+        sense(
+            world, wind=wind, sensors=sensors, frame=HOME, normals=rng.standard_normal(NORMALS_PER_FRAME)
+        ).attitude.yaw_ned_rad
+        for _ in range(4000)
+    ]
     assert np.std(headings) == pytest.approx(math.radians(1.0), rel=0.1)
 
 
-@pytest.mark.parametrize("kwargs", [dict(frame_rate_hz=3.0), dict(frame_rate_hz=0.0), dict(gps_rate_hz=20.0),
-                                    dict(awa_sigma_rad=-1.0)])
+@pytest.mark.parametrize(
+    "kwargs", [dict(frame_rate_hz=3.0), dict(frame_rate_hz=0.0), dict(gps_rate_hz=20.0), dict(awa_sigma_rad=-1.0)]
+)
 def test_bad_sensor_settings_are_refused(kwargs):
     with pytest.raises(ValueError):
         SensorParams(**kwargs)
@@ -171,29 +198,52 @@ def test_bad_sensor_settings_are_refused(kwargs):
 
 def test_sensor_messages_round_trip():
     link = new_link(system_id=1, component_id=158)
-    fix = GpsFix(time_usec=1_200_000, lat_deg=47.2667123, lon_deg=8.6667456, alt_m=0.25, north_m_s=0.5,
-                 east_m_s=-0.25, down_m_s=0.01)
+    fix = GpsFix(
+        time_usec=1_200_000,
+        lat_deg=47.2667123,
+        lon_deg=8.6667456,
+        alt_m=0.25,
+        north_m_s=0.5,
+        east_m_s=-0.25,
+        down_m_s=0.01,
+    )
     message = link.decode(bytearray(encode_gps(link, fix).pack(link)))
     back = decode_gps(message)
     assert back.lat_deg == pytest.approx(fix.lat_deg, abs=1e-7) and back.north_m_s == pytest.approx(0.5)
     assert message.cog == pytest.approx((math.degrees(math.atan2(-0.25, 0.5)) % 360) * 100, abs=1)
-    attitude = Attitude(time_usec=1_200_000, roll_rad=0.1, pitch_rad=-0.02, yaw_ned_rad=1.0, roll_rate_rad_s=0.01,
-                        pitch_rate_rad_s=0.0, yaw_rate_rad_s=-0.03)
+    attitude = Attitude(
+        time_usec=1_200_000,
+        roll_rad=0.1,
+        pitch_rad=-0.02,
+        yaw_ned_rad=1.0,
+        roll_rate_rad_s=0.01,
+        pitch_rate_rad_s=0.0,
+        yaw_rate_rad_s=-0.03,
+    )
     back = decode_attitude(link.decode(bytearray(encode_attitude(link, attitude).pack(link))))
     assert back.time_usec == 1_200_000 and back.yaw_ned_rad == pytest.approx(1.0)
-    names = [decode_named_value(link.decode(bytearray(m.pack(link))))
-             for m in encode_apparent_wind(link, ApparentWind(time_usec=1_200_000, awa_cw_rad=-0.5, aws_m_s=5.5))]
+    names = [
+        decode_named_value(link.decode(bytearray(m.pack(link))))
+        for m in encode_apparent_wind(link, ApparentWind(time_usec=1_200_000, awa_cw_rad=-0.5, aws_m_s=5.5))
+    ]
     assert names == [("AWA_RAD", 1_200_000, pytest.approx(-0.5)), ("AWS_M_S", 1_200_000, pytest.approx(5.5))]
 
 
 def test_actuator_commands_are_checked_and_clipped():
     link = new_link(system_id=1, component_id=1)
-    message = link.decode(bytearray(encode_actuators(
-        link, ActuatorCommand(time_usec=100_000, rudder_norm=1.5, sail_norm=-0.2, lockstep=True)).pack(link)))
+    message = link.decode(
+        bytearray(
+            encode_actuators(
+                link, ActuatorCommand(time_usec=100_000, rudder_norm=1.5, sail_norm=-0.2, lockstep=True)
+            ).pack(link)
+        )
+    )
     command, clipped = decode_actuators(message)
     assert (command.rudder_norm, command.sail_norm, command.lockstep) == (1.0, 0.0, True)
     assert len(clipped) == 2
-    bad = link.decode(bytearray(encode_actuators(link, ActuatorCommand(time_usec=1, rudder_norm=math.nan, sail_norm=0.5)).pack(link)))
+    bad = link.decode(
+        bytearray(encode_actuators(link, ActuatorCommand(time_usec=1, rudder_norm=math.nan, sail_norm=0.5)).pack(link))
+    )
     with pytest.raises(SimLinkError, match="non-finite"):
         decode_actuators(bad)
 

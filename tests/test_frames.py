@@ -89,13 +89,20 @@ def test_awa_round_trip_and_sign(awa):
 def test_velocity_and_course():
     assert velocity_ned_from_enu(1.0, 2.0, 3.0) == (2.0, 1.0, -3.0)
     assert velocity_enu_from_ned(*velocity_ned_from_enu(1.0, 2.0, 3.0)) == (1.0, 2.0, 3.0)
-    assert math.degrees(course_over_ground_ned_rad(0.0, 1.0)) == pytest.approx(90.0)   # moving east
+    assert math.degrees(course_over_ground_ned_rad(0.0, 1.0)) == pytest.approx(90.0)  # moving east
     assert math.degrees(course_over_ground_ned_rad(-1.0, 0.0)) == pytest.approx(180.0)
 
 
 def rotation(roll, pitch, yaw):
     """ZYX Euler rotation matrix, body to world."""
-    cr, sr, cp, sp, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(roll),
+        math.sin(roll),
+        math.cos(pitch),
+        math.sin(pitch),
+        math.cos(yaw),
+        math.sin(yaw),
+    )
     rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
     ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
     rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
@@ -124,11 +131,13 @@ def test_rates_are_the_same_vector(p, q, r):
 @given(st.floats(-1.2, 1.2), st.floats(-1.2, 1.2), angle)
 def test_quaternion_matches_the_rotation(roll, pitch, yaw):
     w, x, y, z = quaternion_from_euler(roll, pitch, yaw)
-    matrix = np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+    matrix = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
     np.testing.assert_allclose(matrix, rotation(roll, pitch, yaw), atol=1e-12)
 
 

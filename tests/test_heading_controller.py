@@ -53,17 +53,20 @@ def test_heading_error_wraps_across_pi():
     """From 179 deg to -179 deg is 2 degrees to port (counter-clockwise), not 358 to starboard."""
     command = update(heading_ref_rad=math.radians(-179.0), heading_rad=math.radians(179.0))
     assert math.isclose(command.heading_error_rad, math.radians(2.0), rel_tol=1e-9)
-    assert command.rudder_ref_rad < 0        # negative rudder turns counter-clockwise
+    assert command.rudder_ref_rad < 0  # negative rudder turns counter-clockwise
     assert not command.saturated
     mirror = update(heading_ref_rad=math.radians(179.0), heading_rad=math.radians(-179.0))
     assert math.isclose(mirror.rudder_ref_rad, -command.rudder_ref_rad, rel_tol=1e-9)
 
 
 def test_control_law_by_hand():
-    command = update(heading_ref_rad=0.1, heading_rad=0.0, yaw_rate_rad_s=0.02, speed_m_s=1.5, roll_rad=0.1,
-                     drift_rad=0.01, dt_s=0.3)
+    command = update(
+        heading_ref_rad=0.1, heading_rad=0.0, yaw_rate_rad_s=0.02, speed_m_s=1.5, roll_rad=0.1, drift_rad=0.01, dt_s=0.3
+    )
     integral = 0.3 * (0.1 - 0.01)
-    expected = -(GAINS.k_p * 0.1 + GAINS.k_i * integral - GAINS.k_d * 0.02) / (GAINS.plant_gain * 1.5**2 * math.cos(0.1))
+    expected = -(GAINS.k_p * 0.1 + GAINS.k_i * integral - GAINS.k_d * 0.02) / (
+        GAINS.plant_gain * 1.5**2 * math.cos(0.1)
+    )
     assert math.isclose(command.rudder_ref_rad, expected, rel_tol=1e-12)
     assert math.isclose(command.state.integral_rad_s, integral, rel_tol=1e-12)
 
@@ -91,8 +94,9 @@ def test_anti_windup_resets_the_integral_to_the_limit():
     assert abs(command.rudder_ref_rad) == PARAMS.rudder_limit_rad
 
 
-@pytest.mark.parametrize("field", ["heading_ref_rad", "heading_rad", "yaw_rate_rad_s", "speed_m_s", "roll_rad",
-                                   "drift_rad", "dt_s"])
+@pytest.mark.parametrize(
+    "field", ["heading_ref_rad", "heading_rad", "yaw_rate_rad_s", "speed_m_s", "roll_rad", "drift_rad", "dt_s"]
+)
 @pytest.mark.parametrize("bad", [math.nan, math.inf])
 def test_non_finite_input_holds_the_last_command(field, bad):
     state = HeadingControllerState(integral_rad_s=0.2, rudder_ref_rad=0.07)
@@ -108,11 +112,25 @@ def test_negative_interval_is_invalid():
     assert not command.valid and command.rudder_ref_rad == 0.0
 
 
-@given(ref=st.floats(-10, 10), heading=st.floats(-10, 10), rate=st.floats(-2, 2), speed=st.floats(0, 5),
-       roll=st.floats(-1.5, 1.5), drift=st.floats(-1, 1), integral=st.floats(-100, 100))
+@given(
+    ref=st.floats(-10, 10),
+    heading=st.floats(-10, 10),
+    rate=st.floats(-2, 2),
+    speed=st.floats(0, 5),
+    roll=st.floats(-1.5, 1.5),
+    drift=st.floats(-1, 1),
+    integral=st.floats(-100, 100),
+)
 def test_rudder_is_always_within_the_limit(ref, heading, rate, speed, roll, drift, integral):
-    command = update(HeadingControllerState(integral_rad_s=integral), heading_ref_rad=ref, heading_rad=heading,
-                     yaw_rate_rad_s=rate, speed_m_s=speed, roll_rad=roll, drift_rad=drift)
+    command = update(
+        HeadingControllerState(integral_rad_s=integral),
+        heading_ref_rad=ref,
+        heading_rad=heading,
+        yaw_rate_rad_s=rate,
+        speed_m_s=speed,
+        roll_rad=roll,
+        drift_rad=drift,
+    )
     assert command.valid
     assert abs(command.rudder_ref_rad) <= PARAMS.rudder_limit_rad
     assert math.isfinite(command.state.integral_rad_s)
@@ -124,7 +142,9 @@ def test_control_params_file_states_only_what_it_changes(tmp_path):
     params = load_control_params(path)
     assert params.lqr_r == 10.0 and params.rudder_limit_rad == PARAMS.rudder_limit_rad
     path.write_text("[control]\nrudder_limit_rad = 3.0\n")
-    with pytest.raises(ParamsError, match="'rudder_limit_rad' = 3.0 \\[rad\\] breaks the rule: must be > 0 and <= 1.5708"):
+    with pytest.raises(
+        ParamsError, match=r"'rudder_limit_rad' = 3\.0 \[rad\] breaks the rule: must be > 0 and <= 1\.5708"
+    ):
         load_control_params(path)
     path.write_text("[control]\nrudder_limt_rad = 0.2\n")
     with pytest.raises(ParamsError, match="unknown key"):
@@ -188,7 +208,7 @@ def test_a_brief_saturation_on_course_holds_the_integral():
 
 def test_helm_relief_comes_in_under_heavy_helm_and_out_slowly():
     heavy = HeadingControllerState(helm_rad=-PARAMS.rudder_limit_rad)
-    command = update(heavy, heading_ref_rad=0.5, heading_rad=0.0, dt_s=1.0)   # saturated: full helm
+    command = update(heavy, heading_ref_rad=0.5, heading_rad=0.0, dt_s=1.0)  # saturated: full helm
     assert command.state.sail_relief_rad == pytest.approx(PARAMS.sail_helm_relief_rate_rad_s * 1.0, rel=0.05)
     light = HeadingControllerState(helm_rad=0.0, sail_relief_rad=0.3)
     command = update(light, heading_ref_rad=0.0, heading_rad=0.0, dt_s=1.0)

@@ -10,11 +10,11 @@ import time
 from pathlib import Path
 
 import pytest
-from inprocess import HOME, waypoint
-from sitl_harness import running_autopilot, running_sitl
 
+from inprocess import HOME, waypoint
 from sailcommon.gcslink import MissionItem, format_wpl
 from sailcommon.simlink import mavlink
+from sitl_harness import running_autopilot, running_sitl
 
 M = mavlink
 MAVPROXY = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mavproxy.py")
@@ -23,9 +23,21 @@ MAVPROXY = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mav
 class MavProxy:
     def __init__(self, port: int, workdir: Path) -> None:
         self.process = subprocess.Popen(
-            [sys.executable, MAVPROXY, f"--master=udpin:127.0.0.1:{port}", "--aircraft=test",
-             f"--state-basedir={workdir}", "--moddebug=0"],
-            cwd=workdir, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
+            [
+                sys.executable,
+                MAVPROXY,
+                f"--master=udpin:127.0.0.1:{port}",
+                "--aircraft=test",
+                f"--state-basedir={workdir}",
+                "--moddebug=0",
+            ],
+            cwd=workdir,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            bufsize=1,
+        )
         self.lines: queue.Queue[str] = queue.Queue()
         self.output: list[str] = []
         threading.Thread(target=self._pump, daemon=True).start()
@@ -65,20 +77,34 @@ class MavProxy:
 @pytest.mark.skipif(not Path(MAVPROXY).exists(), reason="MAVProxy is a test dependency: pip install '.[test]'")
 def test_mavproxy_loads_waypoints_and_fence_sets_auto_and_arms(tmp_path):
     waypoints = tmp_path / "mission.txt"
-    waypoints.write_text(format_wpl([waypoint(0, 0, 0), waypoint(1, 40, 40), waypoint(2, 80, 10),
-                                     waypoint(3, 20, -10)]))
+    waypoints.write_text(
+        format_wpl([waypoint(0, 0, 0), waypoint(1, 40, 40), waypoint(2, 80, 10), waypoint(3, 20, -10)])
+    )
     lat, lon, _ = HOME.to_geodetic(-60.0, -60.0, 0.0)
     fence = tmp_path / "fence.txt"
-    fence.write_text(format_wpl([MissionItem(seq=0, frame=M.MAV_FRAME_GLOBAL_INT,
-                                             command=M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, param1=15.0,
-                                             x=int(round(lat * 1e7)), y=int(round(lon * 1e7)))]))
+    fence.write_text(
+        format_wpl(
+            [
+                MissionItem(
+                    seq=0,
+                    frame=M.MAV_FRAME_GLOBAL_INT,
+                    command=M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
+                    param1=15.0,
+                    x=int(round(lat * 1e7)),
+                    y=int(round(lon * 1e7)),
+                )
+            ]
+        )
+    )
     gcs_port = _free_udp_port()
-    with running_sitl("--wind", "5@-135", "--lockstep", "--seed", "2", truth=False) as sitl, \
-            running_autopilot(sim_port=sitl.port, gcs_port=gcs_port, state_file=tmp_path / "state.json"):
+    with (
+        running_sitl("--wind", "5@-135", "--lockstep", "--seed", "2", truth=False) as sitl,
+        running_autopilot(sim_port=sitl.port, gcs_port=gcs_port, state_file=tmp_path / "state.json"),
+    ):
         proxy = MavProxy(gcs_port, tmp_path)
         try:
             proxy.expect("Detected vehicle 1:1")
-            proxy.expect("HOLD>")                                   # the mode display knows our modes
+            proxy.expect("HOLD>")  # the mode display knows our modes
             proxy.send(f"wp load {waypoints}")
             proxy.expect("Got MISSION_ACK: TYPE_MISSION: ACCEPTED")
             proxy.send(f"fence load {fence}")
@@ -86,7 +112,7 @@ def test_mavproxy_loads_waypoints_and_fence_sets_auto_and_arms(tmp_path):
             proxy.send("mode AUTO")
             proxy.expect("Got COMMAND_ACK: DO_SET_MODE: ACCEPTED")
             deadline = time.monotonic() + 30
-            while True:                                              # the pre-arm checks wait for GPS and wind
+            while True:  # the pre-arm checks wait for GPS and wind
                 proxy.send("arm throttle")
                 try:
                     proxy.expect("Got COMMAND_ACK: COMPONENT_ARM_DISARM: ACCEPTED", timeout_s=2)
@@ -101,6 +127,7 @@ def test_mavproxy_loads_waypoints_and_fence_sets_auto_and_arms(tmp_path):
 
 def _free_udp_port() -> int:
     import socket
+
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", 0))
     port = sock.getsockname()[1]

@@ -41,11 +41,18 @@ def test_repeated_runs_are_bit_identical(model):
     def run():
         state, result = beam_reach_state(), None
         for i in range(200):
-            result = model.advance(0.1 * i, state, 0.1, **BEAM, wave=Wave(length_m=20, direction_rad=0.3, amplitude_m=0.4),
-                                   boom_side=None if result is None else result.boom_side,
-                                   first_step_s=None if result is None else result.next_step_s)
+            result = model.advance(
+                0.1 * i,
+                state,
+                0.1,
+                **BEAM,
+                wave=Wave(length_m=20, direction_rad=0.3, amplitude_m=0.4),
+                boom_side=None if result is None else result.boom_side,
+                first_step_s=None if result is None else result.next_step_s,
+            )
             state = result.state
         return state
+
     assert run().tobytes() == run().tobytes()
 
 
@@ -57,12 +64,14 @@ def test_a_fresh_model_gives_the_same_numbers(model):
 
 def test_backends_agree(model, vm_model):
     state = beam_reach_state()
-    np.testing.assert_allclose(model.step(0.0, state, 5.0, **BEAM), vm_model.step(0.0, state, 5.0, **BEAM),
-                               rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(
+        model.step(0.0, state, 5.0, **BEAM), vm_model.step(0.0, state, 5.0, **BEAM), rtol=1e-10, atol=1e-12
+    )
 
 
 def test_default_backend_compiles_when_a_compiler_exists(model):
     import shutil
+
     if shutil.which("gcc") or shutil.which("cc"):
         assert model.backend == "jit"
 
@@ -119,7 +128,9 @@ def test_wind_must_be_a_pair(model):
         model.step(0.0, beam_reach_state(), 0.1, rudder_ref_rad=0.0, sail_ref_rad=0.8, wind_xy_m_s=(1.0, 2.0, 3.0))
 
 
-@pytest.mark.parametrize("kwargs", [dict(length_m=0.0), dict(length_m=-5.0), dict(amplitude_m=-0.1), dict(direction_rad=math.nan)])
+@pytest.mark.parametrize(
+    "kwargs", [dict(length_m=0.0), dict(length_m=-5.0), dict(amplitude_m=-0.1), dict(direction_rad=math.nan)]
+)
 def test_bad_wave_is_refused(kwargs):
     with pytest.raises(ValueError, match="Wave"):
         Wave(**kwargs)
@@ -146,6 +157,7 @@ def test_positive_rudder_turns_to_starboard(model):
 
 def test_auto_backend_falls_back_to_the_interpreter_without_a_compiler(monkeypatch):
     import sitl.model as model_module
+
     monkeypatch.setattr(model_module, "_find_c_compiler", lambda: None)
     assert BoatModel().backend == "vm"
     with pytest.raises(RuntimeError, match="needs a C compiler"):
@@ -154,6 +166,7 @@ def test_auto_backend_falls_back_to_the_interpreter_without_a_compiler(monkeypat
 
 def test_jit_leaves_no_files_behind(tmp_path, monkeypatch):
     import tempfile
+
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     monkeypatch.chdir(tmp_path)
     BoatModel()

@@ -2,15 +2,15 @@
 infeasible starts; the paper's planner against the paper's own solving method."""
 
 import dataclasses
+import itertools
 import math
 
 import numpy as np
 import pytest
-from planner_loop import EXPERIMENTS, run_experiment, wind_toward
 
+from autopilot.mission import point_in_polygon
 from autopilot.planner.paper import PaperPlanner, solve_as_the_paper_did
 from autopilot.planner.polar_planner import DEAD_RUN_FIT_DEG, PolarPlanner, _polar_function
-from autopilot.mission import point_in_polygon
 from autopilot.planner.problem import (
     CircleObstacle,
     PlanRequest,
@@ -20,6 +20,7 @@ from autopilot.planner.problem import (
     clearances,
 )
 from autopilot.polar import reference_polar
+from planner_loop import EXPERIMENTS, run_experiment, wind_toward
 
 POLAR = reference_polar()
 
@@ -35,8 +36,16 @@ def paper_planner():
 
 
 def request(*, start=(0.0, 0.0), yaw_deg=0.0, speed=0.7, wind_deg=45.0, goal=(100.0, 40.0), obstacles=()):
-    return PlanRequest(x_m=start[0], y_m=start[1], yaw_rad=math.radians(yaw_deg), surge_m_s=speed, sway_m_s=0.0,
-                       wind_xy_m_s=wind_toward(wind_deg), goal_xy_m=goal, obstacles=tuple(obstacles))
+    return PlanRequest(
+        x_m=start[0],
+        y_m=start[1],
+        yaw_rad=math.radians(yaw_deg),
+        surge_m_s=speed,
+        sway_m_s=0.0,
+        wind_xy_m_s=wind_toward(wind_deg),
+        goal_xy_m=goal,
+        obstacles=tuple(obstacles),
+    )
 
 
 def test_the_spline_polar_matches_the_table_at_its_points():
@@ -44,7 +53,7 @@ def test_the_spline_polar_matches_the_table_at_its_points():
     for i in range(0, len(POLAR.twa_rad), 3):
         for j in range(len(POLAR.tws_m_s)):
             value = float(speed(np.array([math.cos(POLAR.twa_rad[i]), POLAR.tws_m_s[j]])))
-            exact = math.degrees(POLAR.twa_rad[i]) < DEAD_RUN_FIT_DEG      # the dead-run end is an even fit
+            exact = math.degrees(POLAR.twa_rad[i]) < DEAD_RUN_FIT_DEG  # the dead-run end is an even fit
             assert value == pytest.approx(POLAR.speed_m_s[i, j], abs=1e-6 if exact else 0.01)
 
 
@@ -52,18 +61,22 @@ def test_the_dead_run_end_is_smooth_in_the_course():
     """Even about 180 deg and without wiggles: the speed's curvature in the course stays moderate there."""
     speed = _polar_function(POLAR)
     course = np.radians(np.linspace(160.0, 200.0, 161))
-    for tws in (2.0, 5.0, 8.0, 10.0):   # the raw table: 1.0, 2.2, 6.2, 2.1 m/s per rad^2
+    for tws in (2.0, 5.0, 8.0, 10.0):  # the raw table: 1.0, 2.2, 6.2, 2.1 m/s per rad^2
         values = np.array([float(speed(np.array([math.cos(c), tws]))) for c in course])
         np.testing.assert_allclose(values, values[::-1], atol=1e-9)
         curvature = np.diff(values, 2) / (course[1] - course[0]) ** 2
         assert np.max(np.abs(curvature)) < 0.9, f"{tws} m/s: {np.max(np.abs(curvature)):.1f} m/s per rad^2"
 
 
-@pytest.mark.parametrize("obstacles", [
-    (CircleObstacle(30.0, 12.0, 5.0),),
-    (CircleObstacle(25.0, 8.0, 4.0), CircleObstacle(35.0, 18.0, 3.0)),
-    (CircleObstacle(20.0, 5.0, 3.0), CircleObstacle(30.0, 15.0, 4.0), CircleObstacle(40.0, 10.0, 2.0)),
-], ids=["one", "two", "three"])
+@pytest.mark.parametrize(
+    "obstacles",
+    [
+        (CircleObstacle(30.0, 12.0, 5.0),),
+        (CircleObstacle(25.0, 8.0, 4.0), CircleObstacle(35.0, 18.0, 3.0)),
+        (CircleObstacle(20.0, 5.0, 3.0), CircleObstacle(30.0, 15.0, 4.0), CircleObstacle(40.0, 10.0, 2.0)),
+    ],
+    ids=["one", "two", "three"],
+)
 def test_clearance_holds_the_margin_on_the_continuous_path(polar_planner, obstacles):
     plan = polar_planner.plan(request(wind_deg=-90.0, goal=(60.0, 20.0), obstacles=obstacles))
     assert plan.success, plan.status
@@ -74,12 +87,15 @@ def test_random_obstacle_fields_keep_the_margin(polar_planner):
     rng = np.random.default_rng(11)
     checked = 0
     for _ in range(8):
-        obstacles = tuple(CircleObstacle(float(rng.uniform(10, 50)), float(rng.uniform(-15, 25)),
-                                         float(rng.uniform(1.5, 5))) for _ in range(int(rng.integers(1, 5))))
+        obstacles = tuple(
+            CircleObstacle(float(rng.uniform(10, 50)), float(rng.uniform(-15, 25)), float(rng.uniform(1.5, 5)))
+            for _ in range(int(rng.integers(1, 5)))
+        )
         if min(math.hypot(o.x_m, o.y_m) - o.radius_m for o in obstacles) < 4:
             continue  # the start must be clear of every margin
-        plan = polar_planner.plan(request(wind_deg=float(rng.uniform(-180, 180)), goal=(60.0, 10.0),
-                                          obstacles=obstacles))
+        plan = polar_planner.plan(
+            request(wind_deg=float(rng.uniform(-180, 180)), goal=(60.0, 10.0), obstacles=obstacles)
+        )
         if plan.success:
             checked += 1
             assert clearance_along(plan.xy_m, obstacles, samples_per_segment=50) >= polar_planner.params.margin_m - 0.02
@@ -95,7 +111,7 @@ def test_the_channel_is_threaded(polar_planner):
     assert crossing.size == 1
     k = crossing[0]
     y_at_60 = xy[k, 1] + (60.0 - xy[k, 0]) * (xy[k + 1, 1] - xy[k, 1]) / (xy[k + 1, 0] - xy[k, 0])
-    assert 14.0 + 2.0 <= y_at_60 <= 20.0 - 2.0      # between the two circles, margin kept
+    assert 14.0 + 2.0 <= y_at_60 <= 20.0 - 2.0  # between the two circles, margin kept
 
 
 def test_an_upwind_goal_gives_tacks_that_never_point_into_the_no_go_zone(polar_planner):
@@ -104,7 +120,7 @@ def test_an_upwind_goal_gives_tacks_that_never_point_into_the_no_go_zone(polar_p
     wind_from = math.radians(-135.0) + math.pi
     relative = np.remainder(plan.course_rad - wind_from + math.pi, 2 * math.pi) - math.pi
     assert np.all(np.abs(relative) >= polar_planner.params.no_go_rad - 1e-6)
-    assert np.count_nonzero(np.diff(np.sign(relative))) >= 1            # at least one tack
+    assert np.count_nonzero(np.diff(np.sign(relative))) >= 1  # at least one tack
     assert np.hypot(*(plan.xy_m[-1] - (20.0, 20.0))) < 5.0
 
 
@@ -134,15 +150,23 @@ def test_the_paper_planner_built_once_agrees_with_the_papers_own_method(paper_pl
 
 @pytest.mark.parametrize("name", list(EXPERIMENTS))
 def test_closed_loop_paper_experiments_with_the_polar_planner(model, polar_planner, name):
-    outcome = run_experiment(model, polar_planner, name)   # 400 s; E (0.5 m waves) 600 s
+    outcome = run_experiment(model, polar_planner, name)  # 400 s; E (0.5 m waves) 600 s
     assert outcome.reached, f"closest {outcome.closest_m:.1f} m"
-    assert outcome.clearance_m > 0.0                                      # never touched an obstacle
+    assert outcome.clearance_m > 0.0  # never touched an obstacle
 
 
 def test_a_time_budget_stops_further_guesses(polar_planner):
     """When the first guess does not give a usable plan, further guesses are tried, unless the budget is spent."""
-    case = PlanRequest(x_m=0.0, y_m=0.0, yaw_rad=1.0673, surge_m_s=0.386, sway_m_s=0.0, wind_xy_m_s=(4.3517, 0.7436),
-                       goal_xy_m=(-53.866, -52.617), obstacles=(CircleObstacle(-38.914, -37.351, 3.102),))
+    case = PlanRequest(
+        x_m=0.0,
+        y_m=0.0,
+        yaw_rad=1.0673,
+        surge_m_s=0.386,
+        sway_m_s=0.0,
+        wind_xy_m_s=(4.3517, 0.7436),
+        goal_xy_m=(-53.866, -52.617),
+        obstacles=(CircleObstacle(-38.914, -37.351, 3.102),),
+    )
     full = polar_planner.plan(case)
     hurried = polar_planner.plan(case, budget_s=0.0)
     assert full.success and full.solves > 1
@@ -164,7 +188,7 @@ def test_an_exclusion_polygon_is_sailed_around_not_through(polar_planner):
     square = ((25.0, 0.0), (40.0, 0.0), (40.0, 25.0), (25.0, 25.0))
     plan = polar_planner.plan(request(wind_deg=-90.0, goal=(70.0, 15.0), obstacles=walls(*square)))
     assert plan.success, plan.status
-    dense = np.concatenate([np.linspace(a, b, 50, endpoint=False) for a, b in zip(plan.xy_m[:-1], plan.xy_m[1:])])
+    dense = np.concatenate([np.linspace(a, b, 50, endpoint=False) for a, b in itertools.pairwise(plan.xy_m)])
     assert not any(point_in_polygon(tuple(p), square) for p in dense)
     assert clearance_along(plan.xy_m, walls(*square), samples_per_segment=50) >= polar_planner.params.margin_m - 0.25
 
@@ -174,17 +198,19 @@ def test_an_inclusion_corridor_keeps_the_plan_inside(polar_planner):
     # Beating up a 12 m wide corridor: the tacks must turn before the walls.
     plan = polar_planner.plan(request(yaw_deg=45.0, wind_deg=180.0, goal=(60.0, 0.0), obstacles=walls(*corridor)))
     assert plan.success, plan.status
-    dense = np.concatenate([np.linspace(a, b, 50, endpoint=False) for a, b in zip(plan.xy_m[:-1], plan.xy_m[1:])])
+    dense = np.concatenate([np.linspace(a, b, 50, endpoint=False) for a, b in itertools.pairwise(plan.xy_m)])
     assert all(point_in_polygon(tuple(p), corridor) for p in dense)
     assert clearance_along(plan.xy_m, walls(*corridor), samples_per_segment=50) >= polar_planner.params.margin_m - 0.25
-    assert np.ptp(plan.xy_m[:, 1]) > 3.0   # it did tack (the straight course lies in the no-go zone)
+    assert np.ptp(plan.xy_m[:, 1]) > 3.0  # it did tack (the straight course lies in the no-go zone)
 
 
 def test_many_obstacles_beyond_the_slots_are_all_kept_clear(polar_planner):
     rng = np.random.default_rng(11)
     obstacles = []
     while len(obstacles) < 14:
-        candidate = CircleObstacle(float(rng.uniform(10, 70)), float(rng.uniform(-20, 30)), float(rng.uniform(1.5, 3.5)))
+        candidate = CircleObstacle(
+            float(rng.uniform(10, 70)), float(rng.uniform(-20, 30)), float(rng.uniform(1.5, 3.5))
+        )
         if math.hypot(candidate.x_m, candidate.y_m) > 8 and math.hypot(candidate.x_m - 80, candidate.y_m - 10) > 8:
             obstacles.append(candidate)
     plan = polar_planner.plan(request(wind_deg=-90.0, goal=(80.0, 10.0), obstacles=obstacles))
@@ -194,13 +220,15 @@ def test_many_obstacles_beyond_the_slots_are_all_kept_clear(polar_planner):
 
 def test_the_next_waypoint_shapes_the_approach(polar_planner):
     """With the goal within the horizon, the plan arrives pointing more toward the next leg."""
+
     def arrival(next_goal):
         case = dataclasses.replace(request(wind_deg=0.0, goal=(30.0, 0.0)), next_goal_xy_m=next_goal)
         plan = polar_planner.plan(case)
         assert plan.success
         return math.remainder(plan.course_rad[-1], 2 * math.pi)
+
     alone, north, south = arrival(None), arrival((30.0, 30.0)), arrival((30.0, -30.0))
-    assert abs(alone) < math.radians(5.0)                     # downwind, alone: straight at it (oracle above)
+    assert abs(alone) < math.radians(5.0)  # downwind, alone: straight at it (oracle above)
     assert north > alone + math.radians(10.0) and south < alone - math.radians(10.0)
 
 
@@ -218,7 +246,7 @@ def test_wind_beyond_the_table_plans_with_its_strongest_column(polar_planner, tw
     plan = polar_planner.plan(case)
     assert plan.success
     travelled = float(np.sum(np.hypot(*np.diff(plan.xy_m, axis=0).T)))
-    assert travelled / plan.t_s[-1] > 0.8 * float(np.max(POLAR.speed_m_s[:, -1]))   # a beam reach at table speed
+    assert travelled / plan.t_s[-1] > 0.8 * float(np.max(POLAR.speed_m_s[:, -1]))  # a beam reach at table speed
 
 
 def test_a_replan_from_the_previous_multipliers_finds_the_same_plan(polar_planner):
@@ -227,8 +255,9 @@ def test_a_replan_from_the_previous_multipliers_finds_the_same_plan(polar_planne
     first = polar_planner.plan(case)
     assert first.success and first.duals is not None
     index = int(np.searchsorted(first.t_s, 5.0))
-    later = dataclasses.replace(case, x_m=float(first.xy_m[index, 0]) + 0.4, y_m=float(first.xy_m[index, 1]) - 0.3,
-                                yaw_rad=first.course_at(5.0))
+    later = dataclasses.replace(
+        case, x_m=float(first.xy_m[index, 0]) + 0.4, y_m=float(first.xy_m[index, 1]) - 0.3, yaw_rad=first.course_at(5.0)
+    )
     warm = polar_planner.plan(later, t_s=5.0, previous=(0.0, first))
     primal_only = polar_planner.plan(later, t_s=5.0, previous=(0.0, dataclasses.replace(first, duals=None)))
     assert warm.success and primal_only.success
@@ -238,6 +267,7 @@ def test_a_replan_from_the_previous_multipliers_finds_the_same_plan(polar_planne
 
 def test_shifted_multipliers_follow_their_stages():
     from autopilot.planner.polar_planner import _shifted_duals
+
     steps, rows = 4, 3
     duals = np.concatenate([[7.0, 8.0], np.arange(steps * rows, dtype=float) + 1.0])
     shifted = _shifted_duals(duals, 1, steps)

@@ -90,31 +90,63 @@ def test_the_shipped_reference_polar():
     np.testing.assert_allclose(polar.tws_m_s, np.arange(2.0, 11.0), rtol=1e-4)
     np.testing.assert_allclose(np.degrees(polar.twa_rad), np.arange(0.0, 181.0, 5.0))
     at_5 = polar.speed_m_s[:, 3]
-    assert polar.boat_speed_m_s(twa_rad=0.0, tws_m_s=5.0) == 0.0     # in irons
+    assert polar.boat_speed_m_s(twa_rad=0.0, tws_m_s=5.0) == 0.0  # in irons
     assert 0.78 < polar.boat_speed_m_s(twa_rad=math.pi / 2, tws_m_s=5.0) < 0.86
     vmg = at_5 * np.cos(polar.twa_rad)
     assert 40.0 <= math.degrees(polar.twa_rad[np.argmax(vmg)]) <= 45.0
-    assert np.all(np.diff(polar.speed_m_s[18, :]) >= -1e-3)            # beam reach: faster in more wind
+    assert np.all(np.diff(polar.speed_m_s[18, :]) >= -1e-3)  # beam reach: faster in more wind
 
 
 def test_measurement_reproduces_the_shipped_polar(model):
     point = measure_point(model, twa_deg=60.0, tws_m_s=5.0, control=ControlParams(), settings=PolarSettings())
     assert point.status == "ok"
-    assert point.speed_m_s == pytest.approx(reference_polar().boat_speed_m_s(twa_rad=math.radians(60), tws_m_s=5.0), abs=2e-3)
+    assert point.speed_m_s == pytest.approx(
+        reference_polar().boat_speed_m_s(twa_rad=math.radians(60), tws_m_s=5.0), abs=2e-3
+    )
     assert point.heel_deg > 0 and point.leeway_deg > 0  # to leeward, wind from port
 
 
 def test_head_to_wind_is_stalled(model):
-    point = measure_point(model, twa_deg=0.0, tws_m_s=5.0, control=ControlParams(), settings=PolarSettings(settle_s=60.0))
+    point = measure_point(
+        model, twa_deg=0.0, tws_m_s=5.0, control=ControlParams(), settings=PolarSettings(settle_s=60.0)
+    )
     assert point.status == "stalled"
-    assert to_polar([point, measure_point(model, twa_deg=90.0, tws_m_s=5.0, control=ControlParams(),
-                                          settings=PolarSettings(settle_s=60.0))]).speed_m_s[0, 0] == 0.0
+    assert (
+        to_polar(
+            [
+                point,
+                measure_point(
+                    model, twa_deg=90.0, tws_m_s=5.0, control=ControlParams(), settings=PolarSettings(settle_s=60.0)
+                ),
+            ]
+        ).speed_m_s[0, 0]
+        == 0.0
+    )
 
 
 def test_cli_writes_table_csv_png_and_pol(tmp_path, capsys):
     csv_path, png_path, pol_path = tmp_path / "p.csv", tmp_path / "p.png", tmp_path / "p.pol"
-    code = main(["polar", "--tws", "5", "--tws", "8", "--step-deg", "45", "--settle-s", "60", "--average-s", "20",
-                 "--csv", str(csv_path), "--png", str(png_path), "--pol", str(pol_path)])
+    code = main(
+        [
+            "polar",
+            "--tws",
+            "5",
+            "--tws",
+            "8",
+            "--step-deg",
+            "45",
+            "--settle-s",
+            "60",
+            "--average-s",
+            "20",
+            "--csv",
+            str(csv_path),
+            "--png",
+            str(png_path),
+            "--pol",
+            str(pol_path),
+        ]
+    )
     assert code == 0
     out = capsys.readouterr().out
     assert "TWS 5 m/s" in out and "TWS 8 m/s" in out and "best upwind VMG" in out
@@ -162,7 +194,9 @@ def test_sitl_console_script_is_installed():
     assert script.exists(), f"{script}: the 'sitl' console script is not installed"
     result = subprocess.run(
         [str(script), "polar", "--tws", "5", "--step-deg", "90", "--settle-s", "30", "--average-s", "10"],
-        capture_output=True, text=True, timeout=120,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert result.returncode == 0, result.stderr
     assert "TWS 5 m/s" in result.stdout

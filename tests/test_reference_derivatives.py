@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from conftest import case_inputs, load_reference
 
+from conftest import case_inputs, load_reference
 from sailcommon.boat import reference_boat_params
 from sitl.dynamics import FLOAT_OPS, STATE_NAMES, DerivedConstants, boat_derivatives
 
@@ -16,10 +16,8 @@ def assert_matches_reference(actual: np.ndarray, expected: np.ndarray, name: str
     # to rounding (some components are exactly 0 by symmetry).
     tolerance = 1e-9 * np.abs(expected) + 1e-13
     bad = np.abs(actual - expected) > tolerance
-    assert not bad.any(), (
-        f"{name}: " + ", ".join(
-            f"{STATE_NAMES[i]} got {actual[i]!r} want {expected[i]!r}" for i in np.flatnonzero(bad)
-        )
+    assert not bad.any(), f"{name}: " + ", ".join(
+        f"{STATE_NAMES[i]} got {actual[i]!r} want {expected[i]!r}" for i in np.flatnonzero(bad)
     )
 
 
@@ -40,14 +38,23 @@ def test_compiled_model_matches_reference(case, model, vm_model):
 @pytest.mark.parametrize("case", CASES, ids=[c["name"] for c in CASES])
 def test_scalar_python_oracle_matches_reference(case):
     params = reference_boat_params()
-    actual = np.array(boat_derivatives(
-        FLOAT_OPS, params, DerivedConstants.of(params),
-        t=case["time"], state=case["state"],
-        rudder_ref=case["rudder_ref"], sail_ref=case["sail_ref"],
-        wind_x=case["wind"]["x"], wind_y=case["wind"]["y"],
-        wave_length=case["wave"]["length"], wave_direction=case["wave"]["direction"],
-        wave_amplitude=case["wave"]["amplitude"], boom_side=0,
-    ))
+    actual = np.array(
+        boat_derivatives(
+            FLOAT_OPS,
+            params,
+            DerivedConstants.of(params),
+            t=case["time"],
+            state=case["state"],
+            rudder_ref=case["rudder_ref"],
+            sail_ref=case["sail_ref"],
+            wind_x=case["wind"]["x"],
+            wind_y=case["wind"]["y"],
+            wave_length=case["wave"]["length"],
+            wave_direction=case["wave"]["direction"],
+            wave_amplitude=case["wave"]["amplitude"],
+            boom_side=0,
+        )
+    )
     assert_matches_reference(actual, np.array(case["derivative"]), case["name"])
 
 

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from conftest import case_inputs, load_reference
 
 CASES = load_reference("trajectories.json")["cases"]

@@ -14,8 +14,9 @@ S_S = 0.961
 
 
 def law(awa_deg, aws=5.0, params=PARAMS):
-    return sail_reference_rad(apparent_wind_angle_rad=math.radians(awa_deg), apparent_wind_speed_m_s=aws,
-                              sail_stretching=S_S, params=params)
+    return sail_reference_rad(
+        apparent_wind_angle_rad=math.radians(awa_deg), apparent_wind_speed_m_s=aws, sail_stretching=S_S, params=params
+    )
 
 
 def test_head_to_wind_sheets_in():
@@ -54,15 +55,18 @@ def test_depowers_above_6_m_s():
 @given(awa=st.floats(-math.pi, math.pi), aws=st.floats(0.0, 40.0))
 def test_symmetric_and_bounded(awa, aws):
     a = sail_reference_rad(apparent_wind_angle_rad=awa, apparent_wind_speed_m_s=aws, sail_stretching=S_S, params=PARAMS)
-    b = sail_reference_rad(apparent_wind_angle_rad=-awa, apparent_wind_speed_m_s=aws, sail_stretching=S_S, params=PARAMS)
+    b = sail_reference_rad(
+        apparent_wind_angle_rad=-awa, apparent_wind_speed_m_s=aws, sail_stretching=S_S, params=PARAMS
+    )
     assert 0.0 <= a <= math.pi / 2
     assert a == pytest.approx(b, abs=1e-12)
 
 
 @pytest.mark.parametrize("awa, aws", [(math.nan, 5.0), (0.3, math.inf), (0.3, math.nan)])
 def test_non_finite_input_gives_nan_not_a_made_up_trim(awa, aws):
-    assert math.isnan(sail_reference_rad(apparent_wind_angle_rad=awa, apparent_wind_speed_m_s=aws,
-                                         sail_stretching=S_S, params=PARAMS))
+    assert math.isnan(
+        sail_reference_rad(apparent_wind_angle_rad=awa, apparent_wind_speed_m_s=aws, sail_stretching=S_S, params=PARAMS)
+    )
 
 
 def test_sail_limit_parameter():
@@ -72,15 +76,35 @@ def test_sail_limit_parameter():
 
 def test_helm_relief_holds_an_eased_sail_in_but_not_below_its_floor():
     aws = 4.0
-    eased = sail_reference_rad(apparent_wind_angle_rad=math.radians(-160.0), apparent_wind_speed_m_s=aws,
-                               sail_stretching=S_S, params=PARAMS)
-    relieved = sail_reference_rad(apparent_wind_angle_rad=math.radians(-160.0), apparent_wind_speed_m_s=aws,
-                                  sail_stretching=S_S, params=PARAMS, relief_rad=0.2)
+    eased = sail_reference_rad(
+        apparent_wind_angle_rad=math.radians(-160.0), apparent_wind_speed_m_s=aws, sail_stretching=S_S, params=PARAMS
+    )
+    relieved = sail_reference_rad(
+        apparent_wind_angle_rad=math.radians(-160.0),
+        apparent_wind_speed_m_s=aws,
+        sail_stretching=S_S,
+        params=PARAMS,
+        relief_rad=0.2,
+    )
     assert relieved == pytest.approx(eased - 0.2)
-    floor = sail_reference_rad(apparent_wind_angle_rad=math.radians(-160.0), apparent_wind_speed_m_s=aws,
-                               sail_stretching=S_S, params=PARAMS, relief_rad=1.5)
+    floor = sail_reference_rad(
+        apparent_wind_angle_rad=math.radians(-160.0),
+        apparent_wind_speed_m_s=aws,
+        sail_stretching=S_S,
+        params=PARAMS,
+        relief_rad=1.5,
+    )
     assert floor == pytest.approx(PARAMS.sail_helm_relief_min_rad)
-    close = sail_reference_rad(apparent_wind_angle_rad=math.radians(40.0), apparent_wind_speed_m_s=aws,
-                               sail_stretching=S_S, params=PARAMS)
-    assert sail_reference_rad(apparent_wind_angle_rad=math.radians(40.0), apparent_wind_speed_m_s=aws,
-                              sail_stretching=S_S, params=PARAMS, relief_rad=0.2) == close   # already in: untouched
+    close = sail_reference_rad(
+        apparent_wind_angle_rad=math.radians(40.0), apparent_wind_speed_m_s=aws, sail_stretching=S_S, params=PARAMS
+    )
+    assert (
+        sail_reference_rad(
+            apparent_wind_angle_rad=math.radians(40.0),
+            apparent_wind_speed_m_s=aws,
+            sail_stretching=S_S,
+            params=PARAMS,
+            relief_rad=0.2,
+        )
+        == close
+    )  # already in: untouched

@@ -13,11 +13,10 @@ import pytest
 
 os.environ["MAVLINK20"] = "1"  # before mavutil is imported: MAVLink 2 framing
 
-from pymavlink import mavutil  # noqa: E402
-from sitl_harness import RawClient, running_sitl  # noqa: E402
+from pymavlink import mavutil
 
-from sailcommon.frames import LocalFrame  # noqa: E402
-from sailcommon.simlink import (  # noqa: E402
+from sailcommon.frames import LocalFrame
+from sailcommon.simlink import (
     TRUTH_FIELDS,
     ActuatorCommand,
     decode_named_value,
@@ -25,15 +24,17 @@ from sailcommon.simlink import (  # noqa: E402
     mavlink,
     new_link,
 )
+from sitl_harness import RawClient, running_sitl
 
 HOME = LocalFrame(47.2667, 8.6667, 0.0)
-BEAM = ("--wind", "5@-90", "--heading", "90")   # wind from the north, boat heading east: a beam reach
+BEAM = ("--wind", "5@-90", "--heading", "90")  # wind from the north, boat heading east: a beam reach
 
 
 def test_sensors_arrive_with_documented_fields_and_units():
     with running_sitl(*BEAM, "--noise", "0", "--speedup", "5", "--duration", "30") as sitl:
-        connection = mavutil.mavlink_connection(f"udpout:127.0.0.1:{sitl.port}", source_system=1,
-                                                dialect="ardupilotmega")
+        connection = mavutil.mavlink_connection(
+            f"udpout:127.0.0.1:{sitl.port}", source_system=1, dialect="ardupilotmega"
+        )
         try:
             connection.mav.heartbeat_send(mavlink.MAV_TYPE_SURFACE_BOAT, mavlink.MAV_AUTOPILOT_GENERIC, 0, 0, 0)
             seen = {}
@@ -53,7 +54,7 @@ def test_sensors_arrive_with_documented_fields_and_units():
     assert gps.fix_type == 3 and gps.satellites_visible >= 6
     assert HOME.to_local(gps.lat * 1e-7, gps.lon * 1e-7)[:2] == pytest.approx((0.0, 0.0), abs=0.5)
     attitude = seen["ATTITUDE"]
-    assert attitude.yaw == pytest.approx(math.pi / 2, abs=0.05)            # heading east, NED radians
+    assert attitude.yaw == pytest.approx(math.pi / 2, abs=0.05)  # heading east, NED radians
     assert seen["HIL_GPS"].get_srcSystem() == 1 and seen["HIL_GPS"].get_srcComponent() == mavlink.MAV_COMP_ID_PERIPHERAL
     # Wind from the north on a boat heading east comes from the port beam: -90 deg, clockwise positive.
     assert decode_named_value(seen["AWA_RAD"])[2] == pytest.approx(-math.pi / 2, abs=0.2)
@@ -84,8 +85,19 @@ def test_commanded_rudder_turns_the_boat_the_right_way():
 
 
 def lockstep_stream(seed: str, frames: int = 300) -> list[bytes]:
-    args = ("--wind", "5@45", "--waves", "0.5@45:20", "--gusts", "1.0", "--shift", "10@6@30:5", "--lockstep",
-            "--seed", seed)
+    args = (
+        "--wind",
+        "5@45",
+        "--waves",
+        "0.5@45:20",
+        "--gusts",
+        "1.0",
+        "--shift",
+        "10@6@30:5",
+        "--lockstep",
+        "--seed",
+        seed,
+    )
     with running_sitl(*args) as sitl:
         client = RawClient(sitl.address)
         try:
@@ -132,10 +144,12 @@ def test_bad_packets_are_survived_and_the_last_good_command_stays():
         stranger = RawClient(sitl.address, system_id=42)
         try:
             client.hello()
-            client.lockstep(5, lambda t, m: (0.5, 0.5))               # a good command: rudder +0.5
+            client.lockstep(5, lambda t, m: (0.5, 0.5))  # a good command: rudder +0.5
             client.send_raw(b"\x00\x01garbage that is not MAVLink")
-            client.send_raw(b"\xfd\x09\x00\x00")                      # a truncated MAVLink 2 header
-            stranger.send(encode_actuators(stranger.link, ActuatorCommand(time_usec=0, rudder_norm=-1.0, sail_norm=0.0)))
+            client.send_raw(b"\xfd\x09\x00\x00")  # a truncated MAVLink 2 header
+            stranger.send(
+                encode_actuators(stranger.link, ActuatorCommand(time_usec=0, rudder_norm=-1.0, sail_norm=0.0))
+            )
             # NaN and out-of-range answers: the frame is answered, the command refused or clipped.
             client.lockstep(3, lambda t, m: (math.nan, 0.5))
             client.lockstep(2, lambda t, m: (0.5, 7.0))
@@ -150,15 +164,15 @@ def test_bad_packets_are_survived_and_the_last_good_command_stays():
                 for message in new_link(system_id=255, component_id=0).parse_buffer(data) or []:
                     if message.get_type() == "DEBUG_FLOAT_ARRAY":
                         rudder_cmds.append(message.data[TRUTH_FIELDS.index("rudder_cmd")])
-            assert sitl.process.poll() is None                             # still running
-            client.lockstep(2, lambda t, m: (0.5, 0.5))                     # and still answering
+            assert sitl.process.poll() is None  # still running
+            client.lockstep(2, lambda t, m: (0.5, 0.5))  # and still answering
         finally:
             client.close()
             stranger.close()
             truth.close()
         assert sitl.stop() == 0
         stderr = sitl.stderr()
-    assert rudder_cmds[-1] == pytest.approx(0.5 * 0.6108652381980153, rel=1e-5)   # the last good rudder
+    assert rudder_cmds[-1] == pytest.approx(0.5 * 0.6108652381980153, rel=1e-5)  # the last good rudder
     final = [line for line in stderr.splitlines() if line.startswith("sitl stopped")][-1]
     assert re.search(r"[1-9]\d* rejected", final), final
     assert re.search(r"[1-9]\d* clipped", final), final
@@ -186,7 +200,7 @@ def test_truth_stream_and_truth_log(tmp_path):
         finally:
             client.close()
             truth.close()
-        sitl.process.wait(timeout=20)                   # --duration ends the run by itself
+        sitl.process.wait(timeout=20)  # --duration ends the run by itself
         assert sitl.process.returncode == 0
     assert {"DEBUG_FLOAT_ARRAY", "HIL_STATE_QUATERNION"} <= kinds
     lines = log_path.read_text().splitlines()
@@ -216,8 +230,12 @@ def test_sigterm_stops_cleanly_and_says_so():
     ],
 )
 def test_bad_options_are_refused_with_a_message(args, message):
-    result = subprocess.run([sys.executable, "-m", "sitl", "--port", "0", "--duration", "0.1", *args],
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        [sys.executable, "-m", "sitl", "--port", "0", "--duration", "0.1", *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     if message is None:  # parquet works where pyarrow is installed, else says how to get it
         assert result.returncode == 0 or "needs pyarrow" in result.stderr
         return
@@ -231,8 +249,9 @@ def test_port_in_use_is_a_message():
     blocker.bind(("127.0.0.1", 0))
     try:
         port = blocker.getsockname()[1]
-        result = subprocess.run([sys.executable, "-m", "sitl", "--port", str(port)], capture_output=True, text=True,
-                                timeout=60)
+        result = subprocess.run(
+            [sys.executable, "-m", "sitl", "--port", str(port)], capture_output=True, text=True, timeout=60
+        )
     finally:
         blocker.close()
     assert result.returncode == 1
@@ -244,11 +263,12 @@ def test_when_commands_stop_the_last_ones_are_held_and_it_says_so_once():
         client = RawClient(sitl.address)
         try:
             client.hello()
-            for _ in range(5):                                   # a few commands, then silence
+            for _ in range(5):  # a few commands, then silence
                 _, messages = client.receive()
                 if any(m.get_type() == "ATTITUDE" for m in messages):
-                    client.send(encode_actuators(client.link, ActuatorCommand(time_usec=0, rudder_norm=0.2,
-                                                                              sail_norm=0.5)))
+                    client.send(
+                        encode_actuators(client.link, ActuatorCommand(time_usec=0, rudder_norm=0.2, sail_norm=0.5))
+                    )
             time.sleep(3.0)
         finally:
             client.close()

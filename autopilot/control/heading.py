@@ -21,8 +21,14 @@ from autopilot.control.params import ControlParams
 from sailcommon.angles import wrap_pi
 from sailcommon.boat import BoatParams
 
-__all__ = ["HeadingGains", "HeadingControllerState", "HeadingCommand", "design_heading_gains", "update_heading",
-           "low_pass"]
+__all__ = [
+    "HeadingGains",
+    "HeadingControllerState",
+    "HeadingCommand",
+    "design_heading_gains",
+    "update_heading",
+    "low_pass",
+]
 
 # Below this cos(roll) the 1/cos schedule would demand absurd rudder; a boat
 # heeled past ~84 deg is being knocked down, and full rudder is all there is.
@@ -131,10 +137,18 @@ def update_heading(
     helm = low_pass(state.helm_rad, rudder, dt_s=dt_s, tau_s=params.helm_filter_s)
     relief = _relieve_helm(state.sail_relief_rad, helm, dt_s=dt_s, params=params)
     return HeadingCommand(
-        rudder, HeadingControllerState(integral_rad_s=integral, rudder_ref_rad=rudder, speed_m_s=filtered_speed,
-                                       drift_rad=drift, helm_rad=helm,
-                                       sail_relief_rad=relief),
-        valid=True, saturated=saturated, heading_error_rad=error,
+        rudder,
+        HeadingControllerState(
+            integral_rad_s=integral,
+            rudder_ref_rad=rudder,
+            speed_m_s=filtered_speed,
+            drift_rad=drift,
+            helm_rad=helm,
+            sail_relief_rad=relief,
+        ),
+        valid=True,
+        saturated=saturated,
+        heading_error_rad=error,
     )
 
 

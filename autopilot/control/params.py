@@ -22,10 +22,13 @@ class ControlParams:
         math.radians(15.0), unit="rad", doc="largest rudder reference the controller commands", gt=0, le=math.pi / 2
     )
     integral_hold_error_rad: float = param(
-        math.radians(10.0), unit="rad", doc="anti-windup: while the heading error is within this and the integral "
+        math.radians(10.0),
+        unit="rad",
+        doc="anti-windup: while the heading error is within this and the integral "
         "alone does not saturate, a saturated rudder holds the integral (waves saturate it for a moment; the "
         "integral is the mean helm) instead of the spec's reset to the limit (0 = always the reset)",
-        ge=0, le=math.pi,
+        ge=0,
+        le=math.pi,
     )
     min_control_speed_m_s: float = param(
         0.3, unit="m/s", doc="speed floor in the gain schedule 1/V^2, so a boat at rest gets finite rudder", gt=0
@@ -37,35 +40,54 @@ class ControlParams:
         3.0, unit="s", doc="time constant of the low-pass on the speed in the gain schedule (0 = raw speed)", ge=0
     )
     drift_limit_rad: float = param(
-        math.radians(20.0), unit="rad",
+        math.radians(20.0),
+        unit="rad",
         doc="largest leeway the integral corrects for (the drift angle is ill-defined when a wave stops the boat)",
-        ge=0, le=math.pi,
+        ge=0,
+        le=math.pi,
     )
     drift_filter_s: float = param(
         3.0, unit="s", doc="time constant of the low-pass on the (limited) leeway in the integral (0 = raw)", ge=0
     )
     helm_filter_s: float = param(
-        3.0, unit="s", doc="time constant of the helm estimate (the low-passed rudder command) the helm relief reads",
+        3.0,
+        unit="s",
+        doc="time constant of the helm estimate (the low-passed rudder command) the helm relief reads",
         gt=0,
     )
     sail_helm_relief_start: float = param(
-        0.6, unit="1", doc="helm relief: helm, as a fraction of the rudder limit, above which the sail is sheeted in "
-        "to take the sail's yaw moment off the rudder (1 = never)", gt=0, le=1.0,
+        0.6,
+        unit="1",
+        doc="helm relief: helm, as a fraction of the rudder limit, above which the sail is sheeted in "
+        "to take the sail's yaw moment off the rudder (1 = never)",
+        gt=0,
+        le=1.0,
     )
     sail_helm_relief_release: float = param(
-        0.4, unit="1", doc="helm relief: helm, as a fraction of the rudder limit, below which the sail may be let "
-        "out again", ge=0, le=1.0,
+        0.4,
+        unit="1",
+        doc="helm relief: helm, as a fraction of the rudder limit, below which the sail may be let out again",
+        ge=0,
+        le=1.0,
     )
     sail_helm_relief_rate_rad_s: float = param(
-        math.radians(1.0), unit="rad/s", doc="helm relief: how fast the largest allowed sail angle comes in at full "
-        "helm (proportionally slower nearer the start)", ge=0,
+        math.radians(1.0),
+        unit="rad/s",
+        doc="helm relief: how fast the largest allowed sail angle comes in at full "
+        "helm (proportionally slower nearer the start)",
+        ge=0,
     )
     sail_helm_release_rate_rad_s: float = param(
-        math.radians(0.2), unit="rad/s", doc="helm relief: how fast it goes out again at no helm (proportionally "
-        "slower nearer the release)", ge=0,
+        math.radians(0.2),
+        unit="rad/s",
+        doc="helm relief: how fast it goes out again at no helm (proportionally slower nearer the release)",
+        ge=0,
     )
     sail_helm_relief_min_rad: float = param(
-        math.radians(45.0), unit="rad", doc="helm relief: the smallest largest-allowed sail angle", ge=0,
+        math.radians(45.0),
+        unit="rad",
+        doc="helm relief: the smallest largest-allowed sail angle",
+        ge=0,
         le=math.pi / 2,
     )
     heading_period_s: float = param(0.1, unit="s", doc="heading controller update interval", gt=0, le=5.0)

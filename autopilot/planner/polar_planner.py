@@ -24,7 +24,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from typing import Callable
+from collections.abc import Callable
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -88,11 +89,11 @@ class PolarPlannerParams:
 def _polar_function(polar: Polar) -> ca.Function:
     """speed(cos_twa, tws) as a cubic B-spline over the table, each wind speed's column first smoothed in
     angle (see _even_smoothed)."""
-    cos_grid = np.cos(polar.twa_rad)[::-1]                    # ascending: 180 deg .. 0 deg
-    speeds = _even_smoothed(polar)[::-1, :]                     # rows follow cos_grid
-    tws_grid = np.concatenate([[0.0], polar.tws_m_s])          # calm: no speed
+    cos_grid = np.cos(polar.twa_rad)[::-1]  # ascending: 180 deg .. 0 deg
+    speeds = _even_smoothed(polar)[::-1, :]  # rows follow cos_grid
+    tws_grid = np.concatenate([[0.0], polar.tws_m_s])  # calm: no speed
     table = np.concatenate([np.zeros((speeds.shape[0], 1)), speeds], axis=1)
-    values = table.ravel(order="F")                             # first grid dimension fastest
+    values = table.ravel(order="F")  # first grid dimension fastest
     return ca.interpolant("polar", "bspline", [cos_grid.tolist(), tws_grid.tolist()], values.tolist())
 
 
@@ -110,7 +111,7 @@ def _even_smoothed(polar: Polar) -> np.ndarray:
     degrees = np.degrees(polar.twa_rad)
     end = degrees >= DEAD_RUN_FIT_DEG
     u = (degrees[end] - 180.0) ** 2
-    basis = np.column_stack([np.ones_like(u), u, u ** 2])
+    basis = np.column_stack([np.ones_like(u), u, u**2])
     table = polar.speed_m_s.copy()
     coefficients, *_ = np.linalg.lstsq(basis, table[end], rcond=None)
     table[end] = basis @ coefficients
@@ -122,7 +123,7 @@ class PolarPlanner:
         self.params = params or PolarPlannerParams()
         self.polar = polar
         self._speed_of = _polar_function(polar)
-        self._tws_max = float(polar.tws_m_s[-1]) * (1.0 - 1e-9)   # the spline's support ends at the last column
+        self._tws_max = float(polar.tws_m_s[-1]) * (1.0 - 1e-9)  # the spline's support ends at the last column
         # One call evaluates the spline along a fine TWA grid at this plan's wind speed; guesses and
         # roll-outs then interpolate that curve (a CasADi call per point costs ~20 us, hundreds per plan).
         self._speed_along = self._speed_of.map(_CURVE_COS.size)
@@ -145,15 +146,15 @@ class PolarPlanner:
         p = self.params
         speed_of = self._speed_of
         n = p.steps
-        dt = ca.SX.sym("dt")                 # the interval: the horizon shrinks as the goal comes within reach
+        dt = ca.SX.sym("dt")  # the interval: the horizon shrinks as the goal comes within reach
         course = ca.SX.sym("course", n)
         xy = ca.SX.sym("xy", 2, n + 1)
-        start = ca.SX.sym("start", 3)        # x, y, heading
-        wind = ca.SX.sym("wind", 2)          # wind_from (rad), tws
+        start = ca.SX.sym("start", 3)  # x, y, heading
+        wind = ca.SX.sym("wind", 2)  # wind_from (rad), tws
         goal = ca.SX.sym("goal", 2)
         next_leg = ca.SX.sym("next_leg", 2)  # the course onto the next leg at the goal, and 1 if it counts (else 0)
-        vmg = ca.SX.sym("vmg")               # best speed made good toward the goal, for the terminal cost
-        tack_lock = ca.SX.sym("tack_lock")   # +1/-1: stay on this side of the wind for the first intervals; 0: free
+        vmg = ca.SX.sym("vmg")  # best speed made good toward the goal, for the terminal cost
+        tack_lock = ca.SX.sym("tack_lock")  # +1/-1: stay on this side of the wind for the first intervals; 0: free
         lock_steps = ca.SX.sym("lock_steps")
         # Per stage k, `capacity` capsules (ax, ay, bx, by, radius) that its midpoint and end node keep clear of.
         slots = ca.SX.sym("slots", 5, capacity * n)
@@ -168,7 +169,7 @@ class PolarPlanner:
             constraints.append(xy[:, k + 1] - xy[:, k] - step)
             lower += [0.0, 0.0]
             upper += [0.0, 0.0]
-            constraints.append(cos_twa)     # outside the no-go zone
+            constraints.append(cos_twa)  # outside the no-go zone
             lower.append(-ca.inf)
             upper.append(cos_no_go)
             locked = ca.if_else(k < lock_steps, tack_lock, 0.0)
@@ -194,29 +195,48 @@ class PolarPlanner:
         # The next waypoint in view: the turn at the goal is charged like a course change within the plan
         # (2 (1 - cos d) ~ d^2 for small turns, bounded for a tack), so the approach sets up the next leg.
         cost += next_leg[1] * p.w_next_leg * p.w_turn * 2.0 * (1.0 - ca.cos(course[n - 1] - next_leg[0]))
-        nlp = {"x": ca.vertcat(course, ca.vec(xy)),
-               "p": ca.vertcat(start, wind, goal, next_leg, vmg, dt, tack_lock, lock_steps, ca.vec(slots)),
-               "f": cost, "g": ca.vertcat(*constraints)}
-        options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-                   "ipopt.max_iter": p.max_iterations, "ipopt.tol": 1e-4, "ipopt.acceptable_tol": 1e-2,
-                   "ipopt.acceptable_iter": 5}
+        nlp = {
+            "x": ca.vertcat(course, ca.vec(xy)),
+            "p": ca.vertcat(start, wind, goal, next_leg, vmg, dt, tack_lock, lock_steps, ca.vec(slots)),
+            "f": cost,
+            "g": ca.vertcat(*constraints),
+        }
+        options: dict[str, Any] = {
+            "ipopt.print_level": 0,
+            "print_time": False,
+            "ipopt.sb": "yes",
+            "ipopt.max_iter": p.max_iterations,
+            "ipopt.tol": 1e-4,
+            "ipopt.acceptable_tol": 1e-2,
+            "ipopt.acceptable_iter": 5,
+        }
         # A re-plan starts from the shifted previous solution and its multipliers: told to trust them (a small
         # barrier parameter, no push away from active bounds) IPOPT needs ~4 iterations instead of ~11.
-        warm_options = {**options, "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": p.warm_mu_init,
-                        "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_slack_bound_push": 1e-6,
-                        "ipopt.warm_start_mult_bound_push": 1e-6}
+        warm_options = {
+            **options,
+            "ipopt.warm_start_init_point": "yes",
+            "ipopt.mu_init": p.warm_mu_init,
+            "ipopt.warm_start_bound_push": 1e-6,
+            "ipopt.warm_start_slack_bound_push": 1e-6,
+            "ipopt.warm_start_mult_bound_push": 1e-6,
+        }
         explore_options = {**options, "ipopt.max_iter": p.explore_iterations}
-        return _Solvers(cold=ca.nlpsol(f"polar_planner_{capacity}", "ipopt", nlp, options),
-                        explore=ca.nlpsol(f"polar_planner_explore_{capacity}", "ipopt", nlp, explore_options),
-                        warm=ca.nlpsol(f"polar_planner_warm_{capacity}", "ipopt", nlp, warm_options),
-                        objective=ca.Function(f"polar_cost_{capacity}", [nlp["x"], nlp["p"]], [cost]),
-                        lbg=np.array(lower, dtype=float), ubg=np.array(upper, dtype=float))
+        return _Solvers(
+            cold=ca.nlpsol(f"polar_planner_{capacity}", "ipopt", nlp, options),
+            explore=ca.nlpsol(f"polar_planner_explore_{capacity}", "ipopt", nlp, explore_options),
+            warm=ca.nlpsol(f"polar_planner_warm_{capacity}", "ipopt", nlp, warm_options),
+            objective=ca.Function(f"polar_cost_{capacity}", [nlp["x"], nlp["p"]], [cost]),
+            lbg=np.array(lower, dtype=float),
+            ubg=np.array(upper, dtype=float),
+        )
 
     # -- guesses ---------------------------------------------------------------------------------
 
     def _speed_curve(self, wind_from: float, tws: float) -> Callable[[np.ndarray | float], np.ndarray]:
         """Boat speed as a function of course (scalar or array) for this wind, from one spline evaluation."""
-        curve = np.maximum(np.array(self._speed_along(np.vstack([_CURVE_COS, np.full(_CURVE_COS.size, tws)]))).ravel(), 0.0)
+        curve = np.maximum(
+            np.array(self._speed_along(np.vstack([_CURVE_COS, np.full(_CURVE_COS.size, tws)]))).ravel(), 0.0
+        )
         return lambda course: np.interp(np.cos(np.asarray(course) - wind_from), _CURVE_COS, curve)
 
     @staticmethod
@@ -225,7 +245,9 @@ class PolarPlanner:
         steps = dt * speed(courses)[:, None] * np.stack([np.cos(courses), np.sin(courses)], axis=1)
         return np.vstack([start, start + np.cumsum(steps, axis=0)])
 
-    def _guesses(self, request: PlanRequest, wind_from: float, speed: Callable, dt: float, table: np.ndarray) -> tuple[list[np.ndarray], bool]:
+    def _guesses(
+        self, request: PlanRequest, wind_from: float, speed: Callable, dt: float, table: np.ndarray
+    ) -> tuple[list[np.ndarray], bool]:
         """Initial courses, and whether the goal is upwind (beating). Upwind: for each tack, sail it to
         the layline, then tack onto the other (the classic two-leg beat); the solver moves the tack."""
         p = self.params
@@ -238,9 +260,9 @@ class PolarPlanner:
         if abs(twa) >= close:
             guesses = [np.full(n, unwrap(bearing))]
             for side in (1, -1) if len(table) else ():  # the straight line may cross one: around either side
-                courses = np.array([unwrap(c) for c in self._steered(request, table, wind_from, speed, dt, side)])
-                if not any(np.allclose(courses, g) for g in guesses):
-                    guesses.append(courses)
+                steered = np.array([unwrap(c) for c in self._steered(request, table, wind_from, speed, dt, side)])
+                if not any(np.allclose(steered, g) for g in guesses):
+                    guesses.append(steered)
             return guesses, False
         guesses = []
         step_of = lambda course: dt * float(speed(course)) * np.array([math.cos(course), math.sin(course)])  # noqa: E731
@@ -253,7 +275,8 @@ class PolarPlanner:
                 if goal_twa * side < 0 and abs(goal_twa) >= close:
                     side = -side  # on the layline: the other tack fetches the goal
                 elif near(position + step_of(unwrap(wind_from + side * close))) and not near(
-                        position + step_of(unwrap(wind_from - side * close))):
+                    position + step_of(unwrap(wind_from - side * close))
+                ):
                     side = -side  # a fence or an obstacle ahead: tack before it (short tacks up a channel)
                 course = unwrap(wind_from + side * close)
                 courses.append(course)
@@ -261,8 +284,9 @@ class PolarPlanner:
             guesses.append(np.array(courses))
         return guesses, True
 
-    def _steered(self, request: PlanRequest, table: np.ndarray, wind_from: float, speed: Callable, dt: float,
-                 side: int) -> list[float]:
+    def _steered(
+        self, request: PlanRequest, table: np.ndarray, wind_from: float, speed: Callable, dt: float, side: int
+    ) -> list[float]:
         """Courses of a roll-out that steers for the goal and, when an obstacle lies ahead, takes the nearest
         clear course turning to `side` first (held while it stays clear): a path around the obstacles."""
         p = self.params
@@ -271,9 +295,17 @@ class PolarPlanner:
         for _ in range(p.steps):
             bearing = math.atan2(goal[1] - position[1], goal[0] - position[0])
             step_m = dt * float(speed(bearing))
-            course = clear_course(table, position_xy_m=position, course_rad=bearing, wind_from_rad=wind_from,
-                                  no_go_rad=p.no_go_rad, margin_m=p.margin_m + 1.0, lookahead_m=max(10.0, 4.0 * step_m),
-                                  held_course_rad=held, side=side)
+            course = clear_course(
+                table,
+                position_xy_m=position,
+                course_rad=bearing,
+                wind_from_rad=wind_from,
+                no_go_rad=p.no_go_rad,
+                margin_m=p.margin_m + 1.0,
+                lookahead_m=max(10.0, 4.0 * step_m),
+                held_course_rad=held,
+                side=side,
+            )
             course = bearing if course is None else course
             held = None if course == bearing else course
             courses.append(course)
@@ -282,8 +314,14 @@ class PolarPlanner:
 
     # -- solving -------------------------------------------------------------------------------------
 
-    def plan(self, request: PlanRequest, *, t_s: float = 0.0, previous: tuple[float, Plan] | None = None,
-             budget_s: float | None = None) -> Plan:
+    def plan(
+        self,
+        request: PlanRequest,
+        *,
+        t_s: float = 0.0,
+        previous: tuple[float, Plan] | None = None,
+        budget_s: float | None = None,
+    ) -> Plan:
         """The best plan from here; `previous` = (its start time, the plan) warm-starts it, shifted to t_s.
         A function of its arguments: the solvers it keeps are built once and hold no run state.
 
@@ -311,11 +349,18 @@ class PolarPlanner:
         heading_side = 1.0 if math.sin(request.yaw_rad - wind_from) >= 0 else -1.0
         slow = request.speed_m_s < p.tack_speed_fraction * float(speed(request.yaw_rad))
         lock = heading_side if slow else 0.0
-        parameters = np.concatenate([[request.x_m, request.y_m, request.yaw_rad], [wind_from, tws], request.goal_xy_m,
-                                     self._next_leg(request, wind_from, reaches_goal=horizon < p.horizon_s),
-                                     [vmg, dt, lock, math.ceil(p.tack_lock_s / dt)]])
+        parameters = np.concatenate(
+            [
+                [request.x_m, request.y_m, request.yaw_rad],
+                [wind_from, tws],
+                request.goal_xy_m,
+                self._next_leg(request, wind_from, reaches_goal=horizon < p.horizon_s),
+                [vmg, dt, lock, math.ceil(p.tack_lock_s / dt)],
+            ]
+        )
         candidates, beating = self._guesses(request, wind_from, speed, dt, table)
-        warm, warm_duals = None, None
+        warm: np.ndarray | None = None
+        warm_duals = None
         if previous is not None and previous[1].success:
             then, old = previous
             shift = int(round((t_s - then) / (old.t_s[1] - old.t_s[0])))
@@ -323,8 +368,9 @@ class PolarPlanner:
                 if old.duals is not None and old.duals[0] == capacity:
                     warm_duals = _shifted_duals(old.duals[1], shift, p.steps)
                 shifted = np.concatenate([old.course_rad[shift:], np.full(shift, old.course_rad[-1])])
-                shifted = shifted + (request.yaw_rad + math.remainder(shifted[0] - request.yaw_rad, 2 * math.pi)
-                                     - shifted[0])
+                shifted = shifted + (
+                    request.yaw_rad + math.remainder(shifted[0] - request.yaw_rad, 2 * math.pi) - shifted[0]
+                )
                 warm = shifted
         best, best_is_warm, solves = None, False, 0
         guesses = ([warm] if warm is not None else []) + candidates
@@ -333,8 +379,10 @@ class PolarPlanner:
             # Every tack pattern is a basin of its own (no local solver moves a course across the no-go
             # zone). Solve the warm plan, or else the most promising pattern, then only those whose guess
             # already costs less than the best solution so far.
-            guess_costs = [float(solvers.objective(x0, np.concatenate([parameters, _slots(_xy_of(x0, p.steps), table,
-                                                                                   capacity)]))) for x0 in x0s]
+            guess_costs = [
+                float(solvers.objective(x0, np.concatenate([parameters, _slots(_xy_of(x0, p.steps), table, capacity)])))
+                for x0 in x0s
+            ]
             order = list(range(len(guesses))) if warm is not None else list(np.argsort(guess_costs))
         else:
             order = list(range(len(guesses)))
@@ -342,13 +390,22 @@ class PolarPlanner:
             courses = guesses[index]
             if rank > 0 and budget_s is not None and time.perf_counter() - start > budget_s:
                 break  # at least one guess is always solved
-            if beating and best is not None and guess_costs[index] >= best[0] * (
-                    1.0 - (p.switch_gain if best_is_warm else 0.0)):
-                continue   # re-planning, another tack pattern must promise a clear gain (no dithering)
+            if (
+                beating
+                and best is not None
+                and guess_costs[index] >= best[0] * (1.0 - (p.switch_gain if best_is_warm else 0.0))
+            ):
+                continue  # re-planning, another tack pattern must promise a clear gain (no dithering)
             solves += 1
-            ok, value, solution, status, duals = self._solve(solvers, x0s[index], parameters, table, capacity,
-                                                             duals=warm_duals if courses is warm else None,
-                                                             explore=best is not None)
+            ok, value, solution, status, duals = self._solve(
+                solvers,
+                x0s[index],
+                parameters,
+                table,
+                capacity,
+                duals=warm_duals if courses is warm else None,
+                explore=best is not None,
+            )
             if ok and (best is None or value < best[0]):
                 best = (value, solution, status, duals)
                 best_is_warm = courses is warm
@@ -359,12 +416,26 @@ class PolarPlanner:
                 # lies on the other side of the wind, a basin the solver cannot reach from it)
         elapsed = time.perf_counter() - start
         if best is None:
-            return Plan(t_s=np.arange(p.steps + 1) * dt, xy_m=np.zeros((p.steps + 1, 2)),
-                        course_rad=np.full(p.steps, request.yaw_rad), success=False, status="infeasible",
-                        solve_s=elapsed, solves=solves)
+            return Plan(
+                t_s=np.arange(p.steps + 1) * dt,
+                xy_m=np.zeros((p.steps + 1, 2)),
+                course_rad=np.full(p.steps, request.yaw_rad),
+                success=False,
+                status="infeasible",
+                solve_s=elapsed,
+                solves=solves,
+            )
         solution = best[1]
-        return Plan(t_s=np.arange(p.steps + 1) * dt, xy_m=_xy_of(solution, p.steps), course_rad=solution[:p.steps].copy(),
-                    success=True, status=best[2], solve_s=elapsed, solves=solves, duals=(capacity, best[3]))
+        return Plan(
+            t_s=np.arange(p.steps + 1) * dt,
+            xy_m=_xy_of(solution, p.steps),
+            course_rad=solution[: p.steps].copy(),
+            success=True,
+            status=best[2],
+            solve_s=elapsed,
+            solves=solves,
+            duals=(capacity, best[3]),
+        )
 
     def _next_leg(self, request: PlanRequest, wind_from: float, *, reaches_goal: bool) -> tuple[float, float]:
         """(course onto the next leg, weight 1 or 0). A next leg inside the no-go zone starts close-hauled on
@@ -376,13 +447,22 @@ class PolarPlanner:
         twa = math.remainder(bearing - wind_from, 2 * math.pi)
         if abs(twa) < self.params.no_go_rad:
             bearing = wind_from + math.copysign(self.params.no_go_rad, twa)
-        return bearing, 1.0   # no unwrapping needed: the cost is periodic in it
+        return bearing, 1.0  # no unwrapping needed: the cost is periodic in it
 
     def _initial(self, request: PlanRequest, courses: np.ndarray, speed: Callable, dt: float) -> np.ndarray:
         return np.concatenate([courses, self._rollout(request, courses, speed, dt).T.ravel(order="F")])
 
-    def _solve(self, solvers: _Solvers, x0: np.ndarray, parameters: np.ndarray, table: np.ndarray, capacity: int, *,
-               duals: np.ndarray | None, explore: bool) -> tuple[bool, float, np.ndarray, str, np.ndarray]:
+    def _solve(
+        self,
+        solvers: _Solvers,
+        x0: np.ndarray,
+        parameters: np.ndarray,
+        table: np.ndarray,
+        capacity: int,
+        *,
+        duals: np.ndarray | None,
+        explore: bool,
+    ) -> tuple[bool, float, np.ndarray, str, np.ndarray]:
         """One guess: (usable, cost, solution, status, constraint multipliers). With `duals` (a re-plan) the
         warm-start solver goes first; should it fail, the guess is solved the ordinary way. explore: a usable
         plan is already in hand, so this guess gets the tighter iteration bound."""
@@ -390,12 +470,20 @@ class PolarPlanner:
             answer = self._solve_rounds(solvers, x0, parameters, table, capacity, duals, solvers.cold)
             if answer[0]:
                 return answer
-        return self._solve_rounds(solvers, x0, parameters, table, capacity, None,
-                                  solvers.explore if explore else solvers.cold)
+        return self._solve_rounds(
+            solvers, x0, parameters, table, capacity, None, solvers.explore if explore else solvers.cold
+        )
 
-    def _solve_rounds(self, solvers: _Solvers, x0: np.ndarray, parameters: np.ndarray, table: np.ndarray,
-                      capacity: int, duals: np.ndarray | None,
-                      ordinary: ca.Function) -> tuple[bool, float, np.ndarray, str, np.ndarray]:
+    def _solve_rounds(
+        self,
+        solvers: _Solvers,
+        x0: np.ndarray,
+        parameters: np.ndarray,
+        table: np.ndarray,
+        capacity: int,
+        duals: np.ndarray | None,
+        ordinary: ca.Function,
+    ) -> tuple[bool, float, np.ndarray, str, np.ndarray]:
         """Each stage's obstacle slots come from where the guess, then the last solution, goes; a solution is
         usable only when its continuous path clears every obstacle, not only the ones in its slots."""
         p = self.params
@@ -404,17 +492,23 @@ class PolarPlanner:
             slots = _slots(_xy_of(x0, p.steps), table, capacity)
             arguments = dict(x0=x0, p=np.concatenate([parameters, slots]), lbg=lbg, ubg=ubg)
             solver = ordinary
-            if round_ == 0 and duals is not None:   # re-slotted rows no longer match the old multipliers
+            if round_ == 0 and duals is not None:  # re-slotted rows no longer match the old multipliers
                 solver = solvers.warm
                 arguments.update(lam_g0=duals, lam_x0=np.zeros(x0.size))
             result = solver(**arguments)
             stats = solver.stats()
-            ok = stats["success"] or stats["return_status"] == "Solved_To_Acceptable_Level" or (
-                stats["return_status"] == "Maximum_Iterations_Exceeded"
-                and constraint_violation(np.array(result["g"]).ravel(), lbg, ubg) < p.feasibility_tolerance)
+            ok = (
+                stats["success"]
+                or stats["return_status"] == "Solved_To_Acceptable_Level"
+                or (
+                    stats["return_status"] == "Maximum_Iterations_Exceeded"
+                    and constraint_violation(np.array(result["g"]).ravel(), lbg, ubg) < p.feasibility_tolerance
+                )
+            )
             x0 = np.array(result["x"]).ravel()
             clear = len(table) <= capacity or (
-                _continuous_clearance(_xy_of(x0, p.steps), table) >= p.margin_m - p.clearance_slack_m)
+                _continuous_clearance(_xy_of(x0, p.steps), table) >= p.margin_m - p.clearance_slack_m
+            )
             if not ok or clear:
                 break
         return ok and clear, float(result["f"]), x0, stats["return_status"], np.array(result["lam_g"]).ravel()
@@ -461,9 +555,9 @@ def _slots(xy: np.ndarray, table: np.ndarray, capacity: int) -> np.ndarray:
     chosen = np.tile(_FAR_SLOT, (steps, capacity, 1))
     if capacity and len(table):
         points = np.concatenate([0.5 * (xy[:-1] + xy[1:]), xy[1:]])
-        nearest = np.minimum(*np.split(clearances(points, table), 2))           # (steps, M)
+        nearest = np.minimum(*np.split(clearances(points, table), 2))  # (steps, M)
         order = np.argsort(nearest, axis=1)[:, :capacity]
-        chosen[:, :order.shape[1]] = table[order]
+        chosen[:, : order.shape[1]] = table[order]
     return chosen.reshape((steps * capacity, 5)).T.ravel(order="F")
 
 
@@ -476,6 +570,3 @@ def _continuous_clearance(xy: np.ndarray, table: np.ndarray, samples_per_segment
 def _same_side(a: np.ndarray, b: np.ndarray, wind_from: float) -> bool:
     """Both first courses on the same side of the wind: the solver can move one into the other."""
     return math.sin(a[0] - wind_from) * math.sin(b[0] - wind_from) > 0
-
-
-

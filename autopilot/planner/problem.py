@@ -6,9 +6,20 @@ import dataclasses
 import math
 
 import numpy as np
+import numpy.typing as npt
 
-__all__ = ["CircleObstacle", "WallObstacle", "Obstacle", "PlanRequest", "Plan", "capsule_table", "clearances",
-           "clearance_along", "padded_obstacles", "constraint_violation"]
+__all__ = [
+    "CircleObstacle",
+    "WallObstacle",
+    "Obstacle",
+    "PlanRequest",
+    "Plan",
+    "capsule_table",
+    "clearances",
+    "clearance_along",
+    "padded_obstacles",
+    "constraint_violation",
+]
 
 _FAR_M = 1e5  # unused obstacle slots live here, with radius 0
 
@@ -37,17 +48,21 @@ Obstacle = CircleObstacle | WallObstacle
 def capsule_table(obstacles: tuple[Obstacle, ...]) -> np.ndarray:
     """(M, 5) rows (ax, ay, bx, by, radius): every obstacle as the set of points within radius of a
     segment (a circle is a segment of zero length, a wall one of zero radius)."""
-    rows = [(o.x_m, o.y_m, o.x_m, o.y_m, o.radius_m) if isinstance(o, CircleObstacle)
-            else (o.ax_m, o.ay_m, o.bx_m, o.by_m, 0.0) for o in obstacles]
+    rows = [
+        (o.x_m, o.y_m, o.x_m, o.y_m, o.radius_m)
+        if isinstance(o, CircleObstacle)
+        else (o.ax_m, o.ay_m, o.bx_m, o.by_m, 0.0)
+        for o in obstacles
+    ]
     return np.array(rows, dtype=float).reshape((-1, 5))
 
 
-def clearances(points_xy_m: np.ndarray, table: np.ndarray) -> np.ndarray:
+def clearances(points_xy_m: npt.ArrayLike, table: np.ndarray) -> np.ndarray:
     """(P, M) distance from each point to each capsule's edge (negative inside)."""
     points = np.asarray(points_xy_m, dtype=float).reshape((-1, 1, 2))
     a, b, radius = table[None, :, 0:2], table[None, :, 2:4], table[None, :, 4]
     along = b - a
-    length2 = np.sum(along ** 2, axis=-1)
+    length2 = np.sum(along**2, axis=-1)
     t = np.clip(np.sum((points - a) * along, axis=-1) / np.maximum(length2, 1e-12), 0.0, 1.0)
     nearest = a + t[..., None] * along
     return np.hypot(*(points - nearest).transpose(2, 0, 1)) - radius
@@ -98,7 +113,7 @@ def clearance_along(xy_m: np.ndarray, obstacles: tuple[Obstacle, ...], *, sample
     if not obstacles:
         return math.inf
     fractions = np.linspace(0.0, 1.0, samples_per_segment, endpoint=False)
-    points = (xy_m[:-1, None, :] * (1 - fractions[None, :, None]) + xy_m[1:, None, :] * fractions[None, :, None])
+    points = xy_m[:-1, None, :] * (1 - fractions[None, :, None]) + xy_m[1:, None, :] * fractions[None, :, None]
     points = np.concatenate([points.reshape(-1, 2), xy_m[-1:]])
     return float(np.min(clearances(points, capsule_table(obstacles))))
 
@@ -106,11 +121,11 @@ def clearance_along(xy_m: np.ndarray, obstacles: tuple[Obstacle, ...], *, sample
 def padded_obstacles(obstacles: tuple[Obstacle, ...], capacity: int) -> np.ndarray:
     """(capacity, 3) rows of (x, y, radius) of the circles, for a solver built for `capacity` circles (the
     paper's formulation knows circles only); spare rows harmless."""
-    obstacles = tuple(o for o in obstacles if isinstance(o, CircleObstacle))
-    if len(obstacles) > capacity:
-        raise ValueError(f"at most {capacity} obstacles, got {len(obstacles)}")
+    circles = tuple(o for o in obstacles if isinstance(o, CircleObstacle))
+    if len(circles) > capacity:
+        raise ValueError(f"at most {capacity} obstacles, got {len(circles)}")
     table = np.tile([_FAR_M, _FAR_M, 0.0], (capacity, 1))
-    for i, o in enumerate(obstacles):
+    for i, o in enumerate(circles):
         table[i] = (o.x_m, o.y_m, o.radius_m)
     return table
 

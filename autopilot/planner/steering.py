@@ -19,9 +19,18 @@ _STEPS_RAD = np.radians(np.arange(5.0, 181.0, 5.0))
 _SAMPLES = np.linspace(0.0, 1.0, 16)[1:]
 
 
-def clear_course(table: np.ndarray, *, position_xy_m: np.ndarray, course_rad: float, wind_from_rad: float,
-                 no_go_rad: float, margin_m: float, lookahead_m: float, held_course_rad: float | None = None,
-                 side: int = 0) -> float | None:
+def clear_course(
+    table: np.ndarray,
+    *,
+    position_xy_m: np.ndarray,
+    course_rad: float,
+    wind_from_rad: float,
+    no_go_rad: float,
+    margin_m: float,
+    lookahead_m: float,
+    held_course_rad: float | None = None,
+    side: int = 0,
+) -> float | None:
     """The course nearest `course_rad` whose next `lookahead_m` stays `margin_m` clear of the capsules in
     `table` (course_rad itself first, then held_course_rad, then 5 deg steps outward); None if there is
     none. side: +1 tries counter-clockwise turns first, -1 clockwise, 0 alternates. A course inside the
