@@ -17,7 +17,6 @@ to the point sent by the ground station, then loiter).
 from __future__ import annotations
 
 import dataclasses
-import enum
 import functools
 import itertools
 import math
@@ -25,6 +24,7 @@ import math
 import numpy as np
 
 from autopilot.control.heading import (
+    HeadingCommand,
     HeadingControllerState,
     HeadingGains,
     update_heading,
@@ -34,7 +34,7 @@ from autopilot.estimation import Estimate, update_attitude, update_gps, update_w
 from autopilot.fence_guard import guarded_course
 from autopilot.guidance import GuidanceState, guide
 from autopilot.mission import POSITIONLESS_COMMANDS, Fence, LocalFence, MissionItem
-from autopilot.params import FenceAction, GcsLossAction, ParameterTable, Planner
+from autopilot.params import ArmingCheck, FenceAction, GcsLossAction, ParameterTable, Planner
 from autopilot.planner.problem import (
     CircleObstacle,
     Obstacle,
@@ -43,7 +43,9 @@ from autopilot.planner.problem import (
     WallObstacle,
 )
 from sailcommon.boat import BoatParams
-from sailcommon.simlink import ApparentWind, Attitude, GpsFix, mavlink
+from sailcommon.gcslink import Mode
+from sailcommon.mavlink_setup import mavlink
+from sailcommon.simlink import ApparentWind, Attitude, GpsFix
 
 __all__ = [
     "Mode",
@@ -64,14 +66,6 @@ __all__ = [
 ]
 
 M = mavlink
-
-
-class Mode(enum.IntEnum):
-    HOLD = 4
-    LOITER = 5
-    AUTO = 10
-    RTL = 11
-    GUIDED = 15
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -99,6 +93,8 @@ class VehicleState:
     controller: HeadingControllerState = HeadingControllerState()
     sail_ref_rad: float = math.pi / 2
     next_sail_update_s: float = 0.0
+    heading_updated_s: float | None = None
+    """sensor time of the last heading-controller update (None: the next frame updates it)"""
     last_frame_s: float | None = None
     mission: tuple[MissionItem, ...] = ()
     fence: Fence = Fence()
@@ -143,15 +139,27 @@ class StepOutput:
 
 
 def prearm_failures(state: VehicleState, params: ParameterTable, *, mode: Mode | None = None) -> list[str]:
+    """The failed pre-arm checks that ARMING_CHECK enables (1: all; else its ArduPilot bits)."""
     estimate, now = state.estimate, state.last_frame_s
+    enabled = int(params.vehicle.arming_check)
+
+    def checked(bit: int) -> bool:
+        return bool(enabled & (ArmingCheck.ALL | bit))
+
     problems = []
-    if now is None or estimate.gps_time_s is None or now - estimate.gps_time_s > params.vehicle.fs_gps_timeout_s:
+    gps_stale = (
+        now is None or estimate.gps_time_s is None or now - estimate.gps_time_s > params.vehicle.fs_gps_timeout_s
+    )
+    if checked(ArmingCheck.GPS) and gps_stale:
         problems.append("no GPS fix")
-    if now is None or estimate.wind_time_s is None or now - estimate.wind_time_s > params.vehicle.fs_wind_timeout_s:
+    wind_stale = (
+        now is None or estimate.wind_time_s is None or now - estimate.wind_time_s > params.vehicle.fs_wind_timeout_s
+    )
+    if checked(ArmingCheck.WIND) and wind_stale:
         problems.append("wind sensor not alive")
-    if (mode or state.mode) == Mode.AUTO and not _nav_items(state.mission):
+    if checked(ArmingCheck.MISSION) and (mode or state.mode) == Mode.AUTO and not _nav_items(state.mission):
         problems.append("AUTO needs a mission with at least one waypoint")
-    if state.fence_breach:
+    if checked(ArmingCheck.FENCE) and state.fence_breach:
         problems.append(f"fence breached ({state.fence_breach})")
     return problems
 
@@ -169,7 +177,12 @@ def request_arm(
         return state, M.MAV_RESULT_DENIED, "PreArm: " + "; ".join(problems)
     home = state.estimate.position_xy_m if state.estimate.gps_time_s is not None else (0.0, 0.0)
     armed = dataclasses.replace(
-        state, armed=True, home_xy=home, controller=HeadingControllerState(), mission_complete=False
+        state,
+        armed=True,
+        home_xy=home,
+        controller=HeadingControllerState(),
+        heading_updated_s=None,
+        mission_complete=False,
     )
     armed = _enter_mode(armed, armed.mode)
     return armed, M.MAV_RESULT_ACCEPTED, "Armed"
@@ -352,6 +365,7 @@ def step(
                 sway_m_s=sway,
                 wind_xy_m_s=estimate.true_wind_xy_m_s,
                 goal_xy_m=target,
+                no_go_rad=vehicle.nav_no_go_rad,
                 next_goal_xy_m=_next_point(state),
                 obstacles=fence_obstacles(state),
             )
@@ -389,17 +403,26 @@ def step(
     if guidance_out.tacked:
         events.append(Event(M.MAV_SEVERITY_INFO, "Tack"))
 
-    command = update_heading(
-        state.controller,
-        heading_ref_rad=course,
-        heading_rad=estimate.yaw_rad,
-        yaw_rate_rad_s=estimate.yaw_rate_rad_s,
-        speed_m_s=estimate.speed_m_s,
-        roll_rad=estimate.roll_rad,
-        drift_rad=estimate.drift_rad,
-        dt_s=dt,
-        gains=gains,
-        params=control,
+    # The heading loop runs every CTL_PERIOD_S of sensor time; between its updates the rudder holds.
+    heading_due = state.heading_updated_s is None or t >= state.heading_updated_s + control.heading_period_s - 1e-9
+    heading_dt = dt if state.heading_updated_s is None else max(0.0, t - state.heading_updated_s)
+    command = (
+        update_heading(
+            state.controller,
+            heading_ref_rad=course,
+            heading_rad=estimate.yaw_rad,
+            yaw_rate_rad_s=estimate.yaw_rate_rad_s,
+            speed_m_s=estimate.speed_m_s,
+            roll_rad=estimate.roll_rad,
+            drift_rad=estimate.drift_rad,
+            dt_s=heading_dt,
+            gains=gains,
+            params=control,
+        )
+        if heading_due
+        else HeadingCommand(
+            state.controller.rudder_ref_rad, state.controller, valid=True, saturated=False, heading_error_rad=math.nan
+        )
     )
     sail, next_sail = state.sail_ref_rad, state.next_sail_update_s
     if t >= next_sail - 1e-9 and estimate.wind_time_s is not None:
@@ -416,6 +439,7 @@ def step(
     state = dataclasses.replace(
         state,
         controller=command.state,
+        heading_updated_s=t if heading_due else state.heading_updated_s,
         guidance=guidance_state,
         sail_ref_rad=sail,
         next_sail_update_s=next_sail,

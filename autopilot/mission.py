@@ -22,7 +22,7 @@ from pathlib import Path
 
 from sailcommon.frames import LocalFrame
 from sailcommon.gcslink import MissionItem
-from sailcommon.simlink import mavlink
+from sailcommon.mavlink_setup import mavlink
 
 __all__ = [
     "MissionItem",

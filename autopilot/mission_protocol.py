@@ -23,7 +23,7 @@ from collections.abc import Callable
 
 from autopilot.mission import MAX_ITEMS, ItemError, validate_item
 from sailcommon.gcslink import MissionItem, item_from_message, item_to_message
-from sailcommon.simlink import mavlink
+from sailcommon.mavlink_setup import mavlink
 
 __all__ = ["MissionProtocol", "Outgoing"]
 

@@ -6,13 +6,22 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import struct
 from pathlib import Path
 from typing import Any
 
 from autopilot.control.params import ControlParams
 from sailcommon.params import ParamsError, ParamSpec, load_toml, param, specs, validate
 
-__all__ = ["VehicleParams", "ParameterTable", "FenceAction", "GcsLossAction", "Planner", "load_vehicle_params"]
+__all__ = [
+    "VehicleParams",
+    "ParameterTable",
+    "ArmingCheck",
+    "FenceAction",
+    "GcsLossAction",
+    "Planner",
+    "load_vehicle_params",
+]
 
 
 class FenceAction:
@@ -25,6 +34,21 @@ class Planner:
     BASELINE = 0
     PAPER = 1
     POLAR = 2
+
+
+class ArmingCheck:
+    """ARMING_CHECK bits, ArduPilot's numbering (AP_Arming): 1 enables every check."""
+
+    ALL = 1
+    GPS = 8
+    """GPS lock"""
+    WIND = 512
+    """the wind sensor (ArduPilot's airspeed-sensor bit: the boat's air-data sensor)"""
+    FENCE = 8192
+    """ArduPilot's "system" bit: a fence breach"""
+    MISSION = 16384
+    """AUTO needs a mission"""
+    MAX = 2**20 - 1
 
 
 class GcsLossAction:
@@ -84,6 +108,15 @@ class VehicleParams:
         integer=True,
     )
     nav_replan_s: float = param(5.0, unit="s", doc="planner: time between re-plans (sensor time)", gt=0, le=120)
+    arming_check: float = param(
+        ArmingCheck.ALL,
+        unit="bitmask",
+        doc="pre-arm checks, as ArduPilot's ARMING_CHECK: 1 all; 0 none (arming always succeeds); otherwise the sum of "
+        "8 GPS fix, 512 wind sensor, 8192 fence not breached, 16384 a mission for AUTO",
+        ge=0,
+        le=ArmingCheck.MAX,
+        integer=True,
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -122,6 +155,7 @@ _NAMES: dict[str, tuple[str, str]] = {
     "FENCE_LOOK_S": ("vehicle", "fence_lookahead_s"),
     "NAV_PLANNER": ("vehicle", "nav_planner"),
     "NAV_REPLAN_S": ("vehicle", "nav_replan_s"),
+    "ARMING_CHECK": ("vehicle", "arming_check"),
 }
 
 
@@ -151,6 +185,8 @@ class ParameterTable:
             raise ParamsError(f"unknown parameter {name!r}")
         group, field = _NAMES[name]
         spec = self.spec(name)
+        if _float32(value) == _float32(self.get(name)):
+            return self  # the value as read over MAVLink (float32): writing it back changes nothing
         if not spec.admits(float(value)):
             raise ParamsError(f"{name} = {value!r} [{spec.unit}] breaks the rule: must be {spec.rule()}")
         changed = dataclasses.replace(getattr(self, group), **{field: float(value)})
@@ -169,6 +205,12 @@ class ParameterTable:
                 raise ParamsError(f"{source}: parameter {name} must be a number, got {value!r}")
             table = table.with_value(name, float(value))
         return table
+
+
+def _float32(value: float) -> float:
+    if not math.isfinite(value) or abs(value) >= 3.4e38:
+        return float(value)
+    return float(struct.unpack("<f", struct.pack("<f", value))[0])
 
 
 assert all(len(name) <= 16 for name in _NAMES)

@@ -16,6 +16,7 @@ import logging
 import math
 import select
 import socket
+import struct
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -30,7 +31,8 @@ from autopilot.planner.paper import PaperPlanner
 from autopilot.planner.polar_planner import PolarPlanner
 from autopilot.polar import Polar
 from sailcommon.boat import BoatParams
-from sailcommon.gcslink import MissionItem, item_from_message, param_id_text
+from sailcommon.gcslink import FORCE_ARM_MAGIC, MissionItem, item_from_message, param_id_text
+from sailcommon.mavlink_setup import mavlink, new_link
 from sailcommon.params import ParamsError
 from sailcommon.simlink import (
     AUTOPILOT_COMPONENT_ID,
@@ -42,8 +44,6 @@ from sailcommon.simlink import (
     decode_gps,
     decode_named_value,
     encode_actuators,
-    mavlink,
-    new_link,
     rudder_norm_from_angle,
     sail_norm_from_angle,
 )
@@ -52,8 +52,11 @@ __all__ = ["AutopilotConfig", "Autopilot"]
 
 M = mavlink
 log = logging.getLogger("autopilot")
-_FORCE_ARM_MAGIC = 21196
 _SIM_LINK_TIMEOUT_S = 2.0
+# MAVLink FTP (we answer every request with a NAK): opcodes and ArduPilot's error codes.
+_FTP_ACK, _FTP_NAK = 128, 129
+_FTP_OPEN_OPCODES = (4, 6, 11)  # OpenFileRO, CreateFile, OpenFileWO
+_FTP_FAIL, _FTP_FILE_NOT_FOUND = 1, 10
 _REAL_TIME_PLAN_BUDGET_S = 0.2  # guesses after this are skipped; the previous plan flies meanwhile
 _MAX_GCS_PEERS = 8
 
@@ -96,6 +99,7 @@ class Autopilot:
         self.protocol = MissionProtocol(self.link, commit=self._commit_plan, stored=self._stored_items)
         self.last_output: StepOutput | None = None
         self._stop = False
+        self._statustext_id = 0
         self._frame: dict = {}
         self._last_frame_wall: float | None = None
         self._sim_link_lost_reported = False
@@ -360,6 +364,8 @@ class Autopilot:
                 self._statustext(M.MAV_SEVERITY_WARNING, f"Unknown parameter {name!r}")
         elif kind == "PARAM_SET":
             self._param_set(param_id_text(message.param_id), float(message.param_value))
+        elif kind == "FILE_TRANSFER_PROTOCOL":
+            self._ftp_nak(message)
         elif kind == "SET_POSITION_TARGET_GLOBAL_INT":
             self._guided(message.lat_int * 1e-7, message.lon_int * 1e-7, None)
 
@@ -398,7 +404,7 @@ class Autopilot:
                 self._ack(message, M.MAV_RESULT_DENIED, f"Arm: param1 must be 0 or 1, got {p[0]!r}")
                 return
             self.state, result, text = core.request_arm(
-                self.state, arm=p[0] == 1.0, force=int(p[1]) == _FORCE_ARM_MAGIC, params=self.params
+                self.state, arm=p[0] == 1.0, force=int(p[1]) == FORCE_ARM_MAGIC, params=self.params
             )
             self._ack(message, result, text)
         elif command == M.MAV_CMD_DO_SET_MODE:
@@ -415,15 +421,45 @@ class Autopilot:
         elif command == M.MAV_CMD_REQUEST_MESSAGE:
             names = [n for n, i in telemetry.MESSAGE_IDS.items() if i == int(p[0])] if math.isfinite(p[0]) else []
             if names:
-                self._ack(message, M.MAV_RESULT_ACCEPTED)
-                for built in telemetry.build(names[0], self.link, self.state, self.last_output):
-                    self._send_gcs(built)
+                self._send_requested(message, names[0])
             else:
                 self._ack(message, M.MAV_RESULT_UNSUPPORTED)
+        elif command == M.MAV_CMD_GET_HOME_POSITION:  # deprecated, but MAVProxy and older GCSs send it
+            self._send_requested(message, "HOME_POSITION")
         elif command == M.MAV_CMD_DO_REPOSITION and message.get_type() == "COMMAND_INT":
             self._guided(message.x * 1e-7, message.y * 1e-7, message)
         else:
             self._ack(message, M.MAV_RESULT_UNSUPPORTED)
+
+    def _send_requested(self, message, name: str) -> None:
+        """ACCEPTED and the message; FAILED when there is nothing to say yet (no position, no home)."""
+        built = telemetry.build(name, self.link, self.state, self.last_output)
+        self._ack(
+            message,
+            M.MAV_RESULT_ACCEPTED if built else M.MAV_RESULT_FAILED,
+            None if built else f"{name}: not available yet (no GPS fix)",
+        )
+        for reply in built:
+            self._send_gcs(reply)
+
+    def _ftp_nak(self, message) -> None:
+        """MAVLink FTP is not offered: NAK every request (FileNotFound for an open, as ArduPilot answers a
+        missing file), so MAVProxy and QGroundControl fall back to the parameter protocol at once instead
+        of waiting for their FTP timeouts."""
+        payload = bytes(message.payload)
+        if len(payload) < 12:
+            return
+        seq, session, opcode = struct.unpack_from("<HBB", payload, 0)
+        if opcode in (_FTP_NAK, _FTP_ACK):
+            return
+        error = _FTP_FILE_NOT_FOUND if opcode in _FTP_OPEN_OPCODES else _FTP_FAIL
+        header = struct.pack("<HBBBBBBI", (seq + 1) & 0xFFFF, session, _FTP_NAK, 1, opcode, 0, 0, 0)
+        reply = header + bytes([error])
+        self._send_gcs(
+            self.link.file_transfer_protocol_encode(
+                0, message.get_srcSystem(), message.get_srcComponent(), list(reply + bytes(251 - len(reply)))
+            )
+        )
 
     def _set_mode(self, custom_mode: int, base_mode: int, ack_to, message) -> None:
         if not base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
@@ -497,8 +533,15 @@ class Autopilot:
 
     def _statustext(self, severity: int, text: str) -> None:
         log.info("%s", text)
-        for start in range(0, max(len(text), 1), 50):
-            self._send_gcs(self.link.statustext_encode(severity, text[start : start + 50].encode()))
+        data = text.encode("utf-8", errors="replace")
+        if len(data) <= 50:
+            self._send_gcs(self.link.statustext_encode(severity, data))
+            return
+        # Longer texts go in 50-byte chunks under one id (MAVLink 2), which ground stations join again.
+        self._statustext_id = self._statustext_id % 65535 + 1
+        starts = list(range(0, len(data), 50)) + ([len(data)] if len(data) % 50 == 0 else [])  # an empty chunk ends it
+        for chunk, start in enumerate(starts):
+            self._send_gcs(self.link.statustext_encode(severity, data[start : start + 50], self._statustext_id, chunk))
 
     # -- timers ---------------------------------------------------------------------------------
 

@@ -16,7 +16,8 @@ from sailcommon.frames import (
     yaw_ned_from_enu,
 )
 from sailcommon.gcslink import AUTOPILOT_TYPE, VEHICLE_TYPE
-from sailcommon.simlink import AWA_NAME, AWS_NAME, mavlink
+from sailcommon.mavlink_setup import mavlink
+from sailcommon.simlink import AWA_NAME, AWS_NAME
 
 __all__ = ["DEFAULT_INTERVALS_S", "build", "heartbeat"]
 
@@ -31,6 +32,7 @@ DEFAULT_INTERVALS_S = {
     "MISSION_CURRENT": 1.0,
     "WIND": 1.0,
     "APPARENT_WIND": 1.0,
+    "HOME_POSITION": 5.0,
 }
 MESSAGE_IDS = {
     "HEARTBEAT": M.MAVLINK_MSG_ID_HEARTBEAT,
@@ -42,6 +44,7 @@ MESSAGE_IDS = {
     "MISSION_CURRENT": M.MAVLINK_MSG_ID_MISSION_CURRENT,
     "WIND": M.MAVLINK_MSG_ID_WIND,
     "APPARENT_WIND": M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,
+    "HOME_POSITION": M.MAVLINK_MSG_ID_HOME_POSITION,
 }
 _SENSORS = (
     M.MAV_SYS_STATUS_SENSOR_GPS
@@ -143,4 +146,28 @@ def build(name: str, link: mavlink.MAVLink, state: VehicleState, out: StepOutput
             link.named_value_float_encode(ms, AWA_NAME.encode(), awa_cw_from_model(e.apparent_wind_angle_rad)),
             link.named_value_float_encode(ms, AWS_NAME.encode(), e.apparent_wind_speed_m_s),
         ]
+    if name == "HOME_POSITION":
+        return [home_position(link, state)] if e.origin is not None else []
     raise KeyError(name)
+
+
+def home_position(link: mavlink.MAVLink, state: VehicleState) -> mavlink.MAVLink_message:
+    """HOME_POSITION: where the boat was armed (RTL's point), before arming the first GPS fix (the local
+    origin). x, y, z: home in the local NED frame of that origin, m."""
+    origin = state.estimate.origin
+    assert origin is not None
+    east, north = state.home_xy or (0.0, 0.0)
+    lat, lon, alt = origin.to_geodetic(east, north, 0.0)
+    return link.home_position_encode(
+        int(round(lat * 1e7)),
+        int(round(lon * 1e7)),
+        int(round(alt * 1000)),
+        north,
+        east,
+        0.0,
+        [1.0, 0.0, 0.0, 0.0],
+        0.0,
+        0.0,
+        0.0,
+        int(round((state.last_frame_s or 0.0) * 1e6)),
+    )

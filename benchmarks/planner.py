@@ -19,11 +19,14 @@ import sys
 
 import numpy as np
 
+from autopilot.params import VehicleParams
 from autopilot.planner.paper import PaperPlanner, solve_as_the_paper_did
 from autopilot.planner.polar_planner import PolarPlanner
 from autopilot.planner.problem import CircleObstacle, PlanRequest
 from autopilot.polar import reference_polar
 from sailcommon.frames import wind_vector_toward_enu
+
+NO_GO_RAD = VehicleParams().nav_no_go_rad  # the vehicle's NAV_NOGO_RAD
 
 
 def wind_toward(deg: float, speed: float = 5.0) -> tuple[float, float]:
@@ -43,6 +46,7 @@ def problems(count: int, seed: int) -> list[PlanRequest]:
     rng = np.random.default_rng(seed)
     result = [
         PlanRequest(
+            no_go_rad=NO_GO_RAD,
             x_m=0.0,
             y_m=0.0,
             yaw_rad=0.0,
@@ -66,6 +70,7 @@ def problems(count: int, seed: int) -> list[PlanRequest]:
                 obstacles.append(CircleObstacle(center[0], center[1], radius))
         result.append(
             PlanRequest(
+                no_go_rad=NO_GO_RAD,
                 x_m=0.0,
                 y_m=0.0,
                 yaw_rad=float(rng.uniform(-math.pi, math.pi)),
@@ -110,6 +115,7 @@ def main() -> None:
             index = int(np.searchsorted(first.t_s, 5.0))
             x, y = first.xy_m[min(index, len(first.xy_m) - 1)]
             later = PlanRequest(
+                no_go_rad=NO_GO_RAD,
                 x_m=float(x),
                 y_m=float(y),
                 yaw_rad=first.course_at(5.0),

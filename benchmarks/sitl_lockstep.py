@@ -19,13 +19,8 @@ import subprocess
 import sys
 import time
 
-from sailcommon.simlink import (
-    ActuatorCommand,
-    encode_actuators,
-    encode_heartbeat,
-    mavlink,
-    new_link,
-)
+from sailcommon.mavlink_setup import mavlink, new_link
+from sailcommon.simlink import ActuatorCommand, encode_actuators, encode_heartbeat
 
 
 def start_sitl(*extra: str) -> tuple[subprocess.Popen, int]:

@@ -23,13 +23,18 @@ from sailcommon.simlink import mavlink
 
 M = mavlink
 HOME = LocalFrame(47.2667, 8.6667, 0.0)
-WAYPOINTS_M = ((40.0, 40.0), (80.0, 10.0), (20.0, -10.0))   # east, north from home
+WAYPOINTS_M = ((40.0, 40.0), (80.0, 10.0), (20.0, -10.0))  # east, north from home
 
 
 def _waypoint(seq: int, east: float, north: float) -> MissionItem:
     lat, lon, _ = HOME.to_geodetic(east, north, 0.0)
-    return MissionItem(seq=seq, frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, command=M.MAV_CMD_NAV_WAYPOINT,
-                       x=int(round(lat * 1e7)), y=int(round(lon * 1e7)))
+    return MissionItem(
+        seq=seq,
+        frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        command=M.MAV_CMD_NAV_WAYPOINT,
+        x=int(round(lat * 1e7)),
+        y=int(round(lon * 1e7)),
+    )
 
 
 def _start(command: list[str], pattern: str) -> tuple[subprocess.Popen, int]:
@@ -62,24 +67,54 @@ def main(argv: list[str] | None = None) -> int:
 
     gcs = GroundStation.listen()
     state = Path(tempfile.mkdtemp(prefix="sailsitl-demo-")) / "state.json"
-    sitl, sim_port = _start([sys.executable, "-m", "sitl", "--port", "0", "--lockstep", "--wind", args.wind,
-                             "--seed", args.seed, "--home", f"{HOME.home_lat_deg},{HOME.home_lon_deg}",
-                             "--status-interval", "3600"], r"udp:127\.0\.0\.1:(\d+)")
+    sitl, sim_port = _start(
+        [
+            sys.executable,
+            "-m",
+            "sitl",
+            "--port",
+            "0",
+            "--lockstep",
+            "--wind",
+            args.wind,
+            "--seed",
+            args.seed,
+            "--home",
+            f"{HOME.home_lat_deg},{HOME.home_lon_deg}",
+            "--status-interval",
+            "3600",
+        ],
+        r"udp:127\.0\.0\.1:(\d+)",
+    )
     autopilot = None
     try:
-        autopilot, _ = _start([sys.executable, "-m", "autopilot", "--udp", f"127.0.0.1:{sim_port}", "--lockstep",
-                               "--gcs", f"127.0.0.1:{gcs.address[1]}", "--state-file", str(state)],
-                              r"gcs link on udp:127\.0\.0\.1:(\d+)")
+        autopilot, _ = _start(
+            [
+                sys.executable,
+                "-m",
+                "autopilot",
+                "--udp",
+                f"127.0.0.1:{sim_port}",
+                "--lockstep",
+                "--gcs",
+                f"127.0.0.1:{gcs.address[1]}",
+                "--state-file",
+                str(state),
+            ],
+            r"gcs link on udp:127\.0\.0\.1:(\d+)",
+        )
         gcs.connect(timeout_s=30)
         mission = [_waypoint(0, 0.0, 0.0)] + [_waypoint(i + 1, e, n) for i, (e, n) in enumerate(WAYPOINTS_M)]
-        print(f"demo: wind {args.wind} (m/s @ deg toward, CCW from East); waypoints (east, north) m: "
-              f"{', '.join(f'({e:g}, {n:g})' for e, n in WAYPOINTS_M)}; the first is dead upwind")
+        print(
+            f"demo: wind {args.wind} (m/s @ deg toward, CCW from East); waypoints (east, north) m: "
+            f"{', '.join(f'({e:g}, {n:g})' for e, n in WAYPOINTS_M)}; the first is dead upwind"
+        )
         result = gcs.upload_mission(mission)
         print(f"demo: mission upload: {'accepted' if result == M.MAV_MISSION_ACCEPTED else result}")
         if gcs.set_mode("AUTO") != M.MAV_RESULT_ACCEPTED:
             raise SystemExit("demo: AUTO refused: " + " | ".join(gcs.statustexts[-3:]))
         deadline = time.monotonic() + 30
-        while gcs.arm() != M.MAV_RESULT_ACCEPTED:   # pre-arm waits for GPS and the wind sensor
+        while gcs.arm() != M.MAV_RESULT_ACCEPTED:  # pre-arm waits for GPS and the wind sensor
             if time.monotonic() > deadline:
                 raise SystemExit("demo: could not arm: " + " | ".join(gcs.statustexts[-3:]))
             time.sleep(0.5)
@@ -89,7 +124,9 @@ def main(argv: list[str] | None = None) -> int:
             gcs.wait_until_reached(seq, timeout_s=max(1.0, args.timeout - (time.monotonic() - start)))
             position = gcs.last.get("GLOBAL_POSITION_INT")
             sim_s = getattr(position, "time_boot_ms", 0) * 1e-3 - sim_start
-            print(f"demo: reached waypoint {seq} after {sim_s:6.1f} s simulated, {time.monotonic() - start:5.1f} s wall")
+            print(
+                f"demo: reached waypoint {seq} after {sim_s:6.1f} s simulated, {time.monotonic() - start:5.1f} s wall"
+            )
         tacks = sum(1 for text in gcs.statustexts if text == "Tack")
         print(f"demo: mission complete in {time.monotonic() - start:.1f} s wall, {tacks} tacks")
         return 0

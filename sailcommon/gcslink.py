@@ -1,27 +1,26 @@
 """The ground-station link contract shared by the autopilot (vehicle side) and
-the ground station: identities, modes, mission items on the wire, and the
-QGC WPL 110 waypoint-file format (what MAVProxy's `wp load` reads)."""
+the ground station: identities, the modes, the force-arm code, mission items on
+the wire. (File formats that only the ground station reads live in `groundstation`.)"""
 
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
-from pathlib import Path
 
-from sailcommon.simlink import mavlink
+from sailcommon.mavlink_setup import mavlink
 
 __all__ = [
     "VEHICLE_TYPE",
     "AUTOPILOT_TYPE",
     "GCS_PORT",
+    "Mode",
     "MODES",
     "MODE_NUMBERS",
+    "FORCE_ARM_MAGIC",
     "MissionItem",
     "item_from_message",
     "item_to_message",
-    "format_wpl",
-    "parse_wpl",
-    "WplError",
     "param_id_text",
 ]
 
@@ -31,8 +30,22 @@ M = mavlink
 VEHICLE_TYPE = M.MAV_TYPE_SURFACE_BOAT
 AUTOPILOT_TYPE = M.MAV_AUTOPILOT_ARDUPILOTMEGA
 GCS_PORT = 14550
-MODES = {"HOLD": 4, "LOITER": 5, "AUTO": 10, "RTL": 11, "GUIDED": 15}
-MODE_NUMBERS = {number: name for name, number in MODES.items()}
+
+
+class Mode(enum.IntEnum):
+    """The vehicle's modes, by ArduPilot Rover's custom_mode numbers (HEARTBEAT.custom_mode)."""
+
+    HOLD = 4
+    LOITER = 5
+    AUTO = 10
+    RTL = 11
+    GUIDED = 15
+
+
+MODES = {mode.name: int(mode) for mode in Mode}
+MODE_NUMBERS = {int(mode): mode.name for mode in Mode}
+FORCE_ARM_MAGIC = 21196
+"""MAV_CMD_COMPONENT_ARM_DISARM param2 that skips the pre-arm (and disarm) checks, as in ArduPilot and PX4"""
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -115,71 +128,6 @@ def item_to_message(
         item.z,
         mission_type,
     )
-
-
-class WplError(ValueError):
-    """A waypoint file is malformed; the text names the line."""
-
-
-def format_wpl(items: list[MissionItem]) -> str:
-    lines = ["QGC WPL 110"]
-    for item in items:
-        lines.append(
-            "\t".join(
-                [
-                    str(item.seq),
-                    "1" if item.seq == 0 else "0",
-                    str(item.frame),
-                    str(item.command),
-                    *(f"{p:.8f}" for p in (item.param1, item.param2, item.param3, item.param4)),
-                    f"{item.lat_deg:.8f}",
-                    f"{item.lon_deg:.8f}",
-                    f"{item.z:.6f}",
-                    str(item.autocontinue),
-                ]
-            )
-        )
-    return "\n".join(lines) + "\n"
-
-
-def parse_wpl(text: str, *, source: str = "<waypoints>") -> list[MissionItem]:
-    rows = text.splitlines()
-    if not rows or not rows[0].startswith("QGC WPL 110"):
-        raise WplError(f"{source}:1: not a QGC WPL 110 file (the first line must be 'QGC WPL 110')")
-    items = []
-    for number, row in enumerate(rows[1:], start=2):
-        if not row.strip():
-            continue
-        cells = row.split()
-        if len(cells) != 12:
-            raise WplError(f"{source}:{number}: expected 12 columns, got {len(cells)}")
-        try:
-            seq, _current, frame, command = (int(c) for c in cells[:4])
-            p1, p2, p3, p4, lat, lon, alt = (float(c) for c in cells[4:11])
-            autocontinue = int(cells[11])
-        except ValueError as err:
-            raise WplError(f"{source}:{number}: {err}") from None
-        items.append(
-            MissionItem(
-                seq=seq,
-                frame=frame,
-                command=command,
-                param1=p1,
-                param2=p2,
-                param3=p3,
-                param4=p4,
-                x=_degrees_to_e7(lat),
-                y=_degrees_to_e7(lon),
-                z=alt,
-                autocontinue=autocontinue,
-            )
-        )
-    return items
-
-
-def load_wpl(path: str | Path) -> list[MissionItem]:
-    path = Path(path)
-    return parse_wpl(path.read_text(encoding="utf-8"), source=str(path))
 
 
 def param_id_text(param_id) -> str:

@@ -18,10 +18,9 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
+from sailcommon.mavlink_setup import mavlink
 
 __all__ = [
-    "mavlink",
     "SIM_SYSTEM_ID",
     "SIM_COMPONENT_ID",
     "AUTOPILOT_COMPONENT_ID",
@@ -34,7 +33,6 @@ __all__ = [
     "ApparentWind",
     "ActuatorCommand",
     "SimLinkError",
-    "new_link",
     "encode_gps",
     "decode_gps",
     "encode_attitude",
@@ -85,13 +83,6 @@ _UINT16_MAX = 65535
 
 class SimLinkError(ValueError):
     """A message on the simulator link breaks the contract; the text says how."""
-
-
-def new_link(*, system_id: int, component_id: int) -> mavlink.MAVLink:
-    """A MAVLink 2 encoder/decoder for one endpoint (robust: bad bytes become BAD_DATA, not exceptions)."""
-    link = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
-    link.robust_parsing = True
-    return link
 
 
 # -- sensor messages, simulator -> autopilot ------------------------------------

@@ -33,6 +33,7 @@ from sailcommon.frames import (
     yaw_enu_from_ned,
     yaw_ned_from_enu,
 )
+from sailcommon.mavlink_setup import mavlink, new_link
 from sailcommon.simlink import (
     SIM_COMPONENT_ID,
     SIM_SYSTEM_ID,
@@ -45,8 +46,6 @@ from sailcommon.simlink import (
     encode_heartbeat,
     encode_truth,
     encode_truth_state,
-    mavlink,
-    new_link,
     rudder_angle_from_norm,
     sail_angle_from_norm,
 )

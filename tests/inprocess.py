@@ -27,7 +27,7 @@ from autopilot.planner.paper import PaperPlanner
 from autopilot.planner.polar_planner import PolarPlanner
 from autopilot.polar import reference_polar
 from sailcommon.frames import LocalFrame, yaw_enu_from_ned
-from sailcommon.simlink import mavlink
+from sailcommon.mavlink_setup import mavlink
 from sitl.environment import WindParams
 from sitl.model import BoatModel, Wave
 from sitl.sensors import NORMALS_PER_FRAME, SensorParams

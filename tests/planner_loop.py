@@ -9,10 +9,13 @@ import time
 
 import numpy as np
 
+from autopilot.params import VehicleParams
 from autopilot.planner.problem import CircleObstacle, PlanRequest, clearance_along
 from sailcommon.frames import wind_vector_toward_enu
 from sitl.closed_loop import ClosedLoop, start_state
 from sitl.model import BoatModel, Wave
+
+NO_GO_RAD = VehicleParams().nav_no_go_rad  # the vehicle's NAV_NOGO_RAD
 
 
 def wind_toward(deg: float, speed: float = 5.0) -> tuple[float, float]:
@@ -70,6 +73,7 @@ def run_experiment(
             last_attempt = state.t_s
             x = state.boat
             request = PlanRequest(
+                no_go_rad=NO_GO_RAD,
                 x_m=x[0],
                 y_m=x[1],
                 yaw_rad=x[5],

@@ -16,13 +16,8 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from sailcommon.simlink import (
-    ActuatorCommand,
-    encode_actuators,
-    encode_heartbeat,
-    mavlink,
-    new_link,
-)
+from sailcommon.mavlink_setup import mavlink, new_link
+from sailcommon.simlink import ActuatorCommand, encode_actuators, encode_heartbeat
 
 START_TIMEOUT_S = 60.0
 

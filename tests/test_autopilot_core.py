@@ -26,7 +26,8 @@ from autopilot.params import ParameterTable, VehicleParams
 from inprocess import HOME, mission_through, polygon, sail_mission
 from sailcommon.boat import reference_boat_params
 from sailcommon.frames import awa_cw_from_model
-from sailcommon.simlink import ApparentWind, Attitude, GpsFix, mavlink
+from sailcommon.mavlink_setup import mavlink
+from sailcommon.simlink import ApparentWind, Attitude, GpsFix
 
 M = mavlink
 PARAMS = ParameterTable()

@@ -8,7 +8,7 @@ import pytest
 from groundstation.client import GroundStation
 from inprocess import HOME, waypoint
 from sailcommon.gcslink import MissionItem
-from sailcommon.simlink import mavlink
+from sailcommon.mavlink_setup import mavlink
 from sitl_harness import running_autopilot, running_sitl
 
 M = mavlink
@@ -262,7 +262,7 @@ def test_autopilot_cli_refuses_bad_options():
 def test_a_float_mission_item_with_nan_coordinates_is_refused_precisely():
     from autopilot.mission import ItemError, validate_item
     from sailcommon.gcslink import item_from_message
-    from sailcommon.simlink import new_link
+    from sailcommon.mavlink_setup import new_link
 
     link = new_link(system_id=255, component_id=190)
     message = link.mission_item_encode(

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from sailcommon.frames import LocalFrame, awa_cw_from_model, wind_vector_toward_enu
+from sailcommon.mavlink_setup import new_link
 from sailcommon.simlink import (
     ActuatorCommand,
     ApparentWind,
@@ -20,7 +21,6 @@ from sailcommon.simlink import (
     encode_apparent_wind,
     encode_attitude,
     encode_gps,
-    new_link,
     rudder_angle_from_norm,
     rudder_norm_from_angle,
     sail_angle_from_norm,

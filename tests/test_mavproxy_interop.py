@@ -11,9 +11,10 @@ from pathlib import Path
 
 import pytest
 
+from groundstation.formats.wpl import format_wpl
 from inprocess import HOME, waypoint
-from sailcommon.gcslink import MissionItem, format_wpl
-from sailcommon.simlink import mavlink
+from sailcommon.gcslink import MissionItem
+from sailcommon.mavlink_setup import mavlink
 from sitl_harness import running_autopilot, running_sitl
 
 M = mavlink

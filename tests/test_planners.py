@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from autopilot.mission import point_in_polygon
+from autopilot.params import VehicleParams
 from autopilot.planner.paper import PaperPlanner, solve_as_the_paper_did
 from autopilot.planner.polar_planner import DEAD_RUN_FIT_DEG, PolarPlanner, _polar_function
 from autopilot.planner.problem import (
@@ -21,6 +22,8 @@ from autopilot.planner.problem import (
 )
 from autopilot.polar import reference_polar
 from planner_loop import EXPERIMENTS, run_experiment, wind_toward
+
+NO_GO_RAD = VehicleParams().nav_no_go_rad  # the vehicle's NAV_NOGO_RAD
 
 POLAR = reference_polar()
 
@@ -37,6 +40,7 @@ def paper_planner():
 
 def request(*, start=(0.0, 0.0), yaw_deg=0.0, speed=0.7, wind_deg=45.0, goal=(100.0, 40.0), obstacles=()):
     return PlanRequest(
+        no_go_rad=NO_GO_RAD,
         x_m=start[0],
         y_m=start[1],
         yaw_rad=math.radians(yaw_deg),
@@ -119,7 +123,7 @@ def test_an_upwind_goal_gives_tacks_that_never_point_into_the_no_go_zone(polar_p
     assert plan.success
     wind_from = math.radians(-135.0) + math.pi
     relative = np.remainder(plan.course_rad - wind_from + math.pi, 2 * math.pi) - math.pi
-    assert np.all(np.abs(relative) >= polar_planner.params.no_go_rad - 1e-6)
+    assert np.all(np.abs(relative) >= NO_GO_RAD - 1e-6)
     assert np.count_nonzero(np.diff(np.sign(relative))) >= 1  # at least one tack
     assert np.hypot(*(plan.xy_m[-1] - (20.0, 20.0))) < 5.0
 
@@ -158,6 +162,7 @@ def test_closed_loop_paper_experiments_with_the_polar_planner(model, polar_plann
 def test_a_time_budget_stops_further_guesses(polar_planner):
     """When the first guess does not give a usable plan, further guesses are tried, unless the budget is spent."""
     case = PlanRequest(
+        no_go_rad=NO_GO_RAD,
         x_m=0.0,
         y_m=0.0,
         yaw_rad=1.0673,
@@ -201,7 +206,9 @@ def test_an_inclusion_corridor_keeps_the_plan_inside(polar_planner):
     dense = np.concatenate([np.linspace(a, b, 50, endpoint=False) for a, b in itertools.pairwise(plan.xy_m)])
     assert all(point_in_polygon(tuple(p), corridor) for p in dense)
     assert clearance_along(plan.xy_m, walls(*corridor), samples_per_segment=50) >= polar_planner.params.margin_m - 0.25
-    assert np.ptp(plan.xy_m[:, 1]) > 3.0  # it did tack (the straight course lies in the no-go zone)
+    # It did tack (the straight course lies in the no-go zone): courses on both sides of the wind (from 0 rad).
+    relative = np.remainder(plan.course_rad + math.pi, 2 * math.pi) - math.pi
+    assert np.any(relative > 0) and np.any(relative < 0)
 
 
 def test_many_obstacles_beyond_the_slots_are_all_kept_clear(polar_planner):

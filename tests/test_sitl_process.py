@@ -16,14 +16,8 @@ os.environ["MAVLINK20"] = "1"  # before mavutil is imported: MAVLink 2 framing
 from pymavlink import mavutil
 
 from sailcommon.frames import LocalFrame
-from sailcommon.simlink import (
-    TRUTH_FIELDS,
-    ActuatorCommand,
-    decode_named_value,
-    encode_actuators,
-    mavlink,
-    new_link,
-)
+from sailcommon.mavlink_setup import mavlink, new_link
+from sailcommon.simlink import TRUTH_FIELDS, ActuatorCommand, decode_named_value, encode_actuators
 from sitl_harness import RawClient, running_sitl
 
 HOME = LocalFrame(47.2667, 8.6667, 0.0)

@@ -55,7 +55,6 @@ class PolarPlannerParams:
     """the longest horizon; it shrinks to about 1.3 x the time the goal needs at the best VMG"""
     min_horizon_s: float = 10.0
     steps: int = 30
-    no_go_rad: float = math.radians(40.0)
     margin_m: float = 2.0
     soft_margin_m: float = 6.0
     w_distance: float = 1.0
@@ -160,7 +159,7 @@ class PolarPlanner:
         slots = ca.SX.sym("slots", 5, capacity * n)
         constraints, lower, upper = [xy[:, 0] - start[:2]], [0.0, 0.0], [0.0, 0.0]
         cost = p.w_first_turn * (course[0] - start[2]) ** 2
-        cos_no_go = math.cos(p.no_go_rad)
+        no_go_rows = []  # their bound is the request's no-go zone, set per plan (the NLP is the same)
         for k in range(n):
             cos_twa = ca.cos(course[k] - wind[0])
             # >= 0: the spline rings next to the table's stalled (zero) courses
@@ -170,8 +169,9 @@ class PolarPlanner:
             lower += [0.0, 0.0]
             upper += [0.0, 0.0]
             constraints.append(cos_twa)  # outside the no-go zone
+            no_go_rows.append(len(lower))
             lower.append(-ca.inf)
-            upper.append(cos_no_go)
+            upper.append(0.0)
             locked = ca.if_else(k < lock_steps, tack_lock, 0.0)
             constraints.append(locked * ca.sin(course[k] - wind[0]))
             lower.append(0.0)
@@ -228,6 +228,7 @@ class PolarPlanner:
             objective=ca.Function(f"polar_cost_{capacity}", [nlp["x"], nlp["p"]], [cost]),
             lbg=np.array(lower, dtype=float),
             ubg=np.array(upper, dtype=float),
+            no_go_rows=np.array(no_go_rows, dtype=int),
         )
 
     # -- guesses ---------------------------------------------------------------------------------
@@ -256,7 +257,7 @@ class PolarPlanner:
         bearing = math.atan2(goal[1] - request.y_m, goal[0] - request.x_m)
         twa = math.remainder(bearing - wind_from, 2 * math.pi)
         unwrap = lambda angle: request.yaw_rad + math.remainder(angle - request.yaw_rad, 2 * math.pi)  # noqa: E731
-        close = p.no_go_rad + math.radians(3.0)
+        close = request.no_go_rad + math.radians(3.0)
         if abs(twa) >= close:
             guesses = [np.full(n, unwrap(bearing))]
             for side in (1, -1) if len(table) else ():  # the straight line may cross one: around either side
@@ -300,7 +301,7 @@ class PolarPlanner:
                 position_xy_m=position,
                 course_rad=bearing,
                 wind_from_rad=wind_from,
-                no_go_rad=p.no_go_rad,
+                no_go_rad=request.no_go_rad,
                 margin_m=p.margin_m + 1.0,
                 lookahead_m=max(10.0, 4.0 * step_m),
                 held_course_rad=held,
@@ -335,7 +336,9 @@ class PolarPlanner:
         speed = self._speed_curve(wind_from, tws)
         bearing = math.atan2(request.goal_xy_m[1] - request.y_m, request.goal_xy_m[0] - request.x_m)
         offsets = np.radians(np.arange(-90, 91, 5))
-        sailable = np.abs(np.remainder(bearing + offsets - wind_from + math.pi, 2 * math.pi) - math.pi) >= p.no_go_rad
+        sailable = (
+            np.abs(np.remainder(bearing + offsets - wind_from + math.pi, 2 * math.pi) - math.pi) >= request.no_go_rad
+        )
         vmg = float(np.max((speed(bearing + offsets) * np.cos(offsets))[sailable]))
         distance = math.hypot(request.goal_xy_m[0] - request.x_m, request.goal_xy_m[1] - request.y_m)
         horizon = min(p.horizon_s, max(p.min_horizon_s, 1.3 * distance / max(vmg, 0.05)))
@@ -345,6 +348,7 @@ class PolarPlanner:
         table = capsule_table(request.obstacles)
         table = table[clearances([[request.x_m, request.y_m]], table)[0] < reach]
         capacity, solvers = self._solver_for(len(table))
+        solvers = solvers.for_no_go(request.no_go_rad)
         # Without way on, a tack ends in irons: then hold the present side of the wind for a while.
         heading_side = 1.0 if math.sin(request.yaw_rad - wind_from) >= 0 else -1.0
         slow = request.speed_m_s < p.tack_speed_fraction * float(speed(request.yaw_rad))
@@ -445,8 +449,8 @@ class PolarPlanner:
         (gx, gy), (nx, ny) = request.goal_xy_m, request.next_goal_xy_m
         bearing = math.atan2(ny - gy, nx - gx)
         twa = math.remainder(bearing - wind_from, 2 * math.pi)
-        if abs(twa) < self.params.no_go_rad:
-            bearing = wind_from + math.copysign(self.params.no_go_rad, twa)
+        if abs(twa) < request.no_go_rad:
+            bearing = wind_from + math.copysign(request.no_go_rad, twa)
         return bearing, 1.0  # no unwrapping needed: the cost is periodic in it
 
     def _initial(self, request: PlanRequest, courses: np.ndarray, speed: Callable, dt: float) -> np.ndarray:
@@ -526,6 +530,13 @@ class _Solvers:
     objective: ca.Function
     lbg: np.ndarray
     ubg: np.ndarray
+    no_go_rows: np.ndarray
+    """rows of `ubg` that bound cos(TWA): the no-go zone"""
+
+    def for_no_go(self, no_go_rad: float) -> _Solvers:
+        ubg = self.ubg.copy()
+        ubg[self.no_go_rows] = math.cos(no_go_rad)
+        return dataclasses.replace(self, ubg=ubg)
 
 
 def _shifted_duals(duals: np.ndarray, shift: int, steps: int) -> np.ndarray:

@@ -81,6 +81,8 @@ class PlanRequest:
     goal_xy_m: tuple[float, float]
     next_goal_xy_m: tuple[float, float] | None = None
     obstacles: tuple[Obstacle, ...] = ()
+    no_go_rad: float = dataclasses.field(kw_only=True)
+    """half-angle of the no-go zone: no course closer to the wind (the vehicle's NAV_NOGO_RAD)"""
 
     @property
     def speed_m_s(self) -> float:

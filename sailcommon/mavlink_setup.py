@@ -1,0 +1,16 @@
+"""The MAVLink dialect and codec every program uses, defined once: MAVLink 2 with
+ArduPilot's dialect (a superset of common.xml: WIND, the Rover modes), and
+`new_link` for one endpoint's encoder/decoder."""
+
+from __future__ import annotations
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+__all__ = ["mavlink", "new_link"]
+
+
+def new_link(*, system_id: int, component_id: int) -> mavlink.MAVLink:
+    """A MAVLink 2 encoder/decoder for one endpoint (robust: bad bytes become BAD_DATA, not exceptions)."""
+    link = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+    link.robust_parsing = True
+    return link

@@ -1,0 +1,238 @@
+"""The `groundstation` command against the real `sitl` and `autopilot` processes over loopback:
+plan round trips in every format, refusals with their decoded reasons, commands, parameters,
+status, and the errors a user meets first (no vehicle, a malformed file)."""
+
+import json
+import re
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+
+from groundstation.cli import main
+from groundstation.formats import load_plan
+from sitl_harness import running_autopilot, running_sitl
+
+UPWIND = """
+[home]
+lat_deg = 47.2667
+lon_deg = 8.6667
+[[waypoints]]
+x_m = 40.0
+y_m = 40.0
+acceptance_radius_m = 5.0
+[[waypoints]]
+x_m = 80.0
+y_m = 10.0
+"""
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def vehicle(tmp_path_factory):
+    """sitl + autopilot sending to a port the CLI listens on; -> the --connect argument. The simulator
+    runs in real time: these tests exercise the protocols (a lockstep run would race ahead and take a
+    core from the test), and nothing they assert depends on how far the boat has sailed. The boat starts
+    on a beam reach (heading 135, the wind from 45), so it has way on when it is armed."""
+    port = _free_udp_port()
+    state = tmp_path_factory.mktemp("vehicle") / "state.json"
+    with (
+        running_sitl("--wind", "5@-135", "--seed", "11", "--heading", "135", truth=False) as sitl,
+        running_autopilot(sim_port=sitl.port, gcs_port=port, state_file=state),
+    ):
+        yield f"udpin:127.0.0.1:{port}"
+
+
+def gs(capsys, connect, *args):
+    """Run the command in this process; -> (exit code, stdout, stderr)."""
+    code = main(["--connect", connect, "--timeout", "20", *args])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_no_vehicle_is_one_clear_line_and_exit_2():
+    port = _free_udp_port()
+    start = time.monotonic()
+    result = subprocess.run(
+        [sys.executable, "-m", "groundstation", "--connect", f"udpin:127.0.0.1:{port}", "--timeout", "1", "status"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 2
+    assert result.stderr.strip().count("\n") == 0 and "Traceback" not in result.stderr
+    assert f"no vehicle heard on udpin:127.0.0.1:{port} within 1 s" in result.stderr
+    assert "autopilot --gcs" in result.stderr
+    assert time.monotonic() - start < 30
+
+
+def test_bad_command_lines_and_malformed_files_are_one_line_without_traceback(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[home]\nlat_deg = 47.2\nlon_deg = 8.6\n[[obstacles]]\nx_m = 1\ny_m = 2\nradius_m = -5\n")
+    broken = tmp_path / "broken.waypoints"
+    broken.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t47.2\t8.6\t0\t1\n1\t0\t3\t16\t0\t0\n")
+    port = _free_udp_port()
+    for args, code, message in (
+        (["fence", "upload", str(bad)], 2, "bad.toml: obstacles[0].radius_m: must be positive, got -5"),
+        (["mission", "upload", str(broken)], 2, "broken.waypoints:3: expected 12 columns"),
+        (["mission", "upload", str(tmp_path / "none.plan")], 2, "none.plan: cannot read"),
+        (["--bogus", "status"], 2, "unrecognized arguments: --bogus"),
+        (["--connect", "serial:/dev/x", "status"], 2, "is not a connection: use udpin:HOST:PORT"),
+        (["goto", "10"], 2, "give X Y"),
+    ):
+        result = subprocess.run(
+            [sys.executable, "-m", "groundstation", "--timeout", "1", "--connect", f"udpin:127.0.0.1:{port}", *args],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert result.returncode == code, (args, result.stderr)
+        assert message in result.stderr, (args, result.stderr)
+        assert "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize("suffix", [".toml", ".plan", ".waypoints"])
+def test_mission_round_trip_in_each_format(vehicle, capsys, tmp_path, suffix):
+    source = tmp_path / "upwind.toml"
+    source.write_text(UPWIND)
+    if suffix != ".toml":  # the same plan written in the other format first
+        code, _, err = gs(capsys, vehicle, "mission", "upload", str(source))
+        assert code == 0, err
+        source = tmp_path / f"first{suffix}"
+        assert gs(capsys, vehicle, "mission", "download", str(source))[0] == 0
+    code, out, err = gs(capsys, vehicle, "mission", "upload", str(source))
+    assert code == 0, err
+    assert "accepted" in out
+    downloaded = tmp_path / f"down{suffix}"
+    code, out, _ = gs(capsys, vehicle, "mission", "download", str(downloaded))
+    assert code == 0 and "written to" in out
+    assert load_plan(downloaded).mission == load_plan(source).mission
+    again = tmp_path / f"again{suffix}"
+    assert gs(capsys, vehicle, "mission", "upload", str(downloaded))[0] == 0
+    assert gs(capsys, vehicle, "mission", "download", str(again))[0] == 0
+    assert again.read_text() == downloaded.read_text()  # byte for byte: nothing lost on the way
+
+
+def test_fence_round_trip_and_a_refused_upload_keeps_the_old_plan(vehicle, capsys, tmp_path):
+    mission = tmp_path / "mission.toml"
+    mission.write_text(UPWIND)
+    assert gs(capsys, vehicle, "mission", "upload", str(mission))[0] == 0
+    fence = tmp_path / "fence.toml"
+    fence.write_text(
+        "[home]\nlat_deg = 47.2667\nlon_deg = 8.6667\n[[obstacles]]\nx_m = 60.0\ny_m = 30.0\n"
+        "radius_m = 5.0\n[[fence.polygons]]\ninclusion = true\n"
+        "vertices_m = [[-50.0, -50.0], [150.0, -50.0], [150.0, 100.0], [-50.0, 100.0]]\n"
+    )
+    code, out, err = gs(capsys, vehicle, "fence", "upload", str(fence))
+    assert code == 0, err
+    for suffix in (".toml", ".plan", ".waypoints"):
+        down = tmp_path / f"fence{suffix}"
+        assert gs(capsys, vehicle, "fence", "download", str(down))[0] == 0
+        assert load_plan(down).fence == load_plan(fence).fence
+    # An exclusion circle over the first waypoint: the vehicle refuses, says why, keeps both plans.
+    covering = tmp_path / "covering.toml"
+    covering.write_text(
+        "[home]\nlat_deg = 47.2667\nlon_deg = 8.6667\n[[obstacles]]\nx_m = 40.0\ny_m = 40.0\nradius_m = 10.0\n"
+    )
+    code, _, err = gs(capsys, vehicle, "fence", "upload", str(covering))
+    assert code == 1
+    assert "fence refused: MAV_MISSION_DENIED" in err
+    assert "the vehicle says: Plan rejected: item 1 lies inside exclusion circle 1" in err
+    kept = tmp_path / "kept.toml"
+    assert gs(capsys, vehicle, "fence", "download", str(kept))[0] == 0
+    assert load_plan(kept).fence == load_plan(fence).fence
+    inside = tmp_path / "inside.toml"
+    inside.write_text("[home]\nlat_deg = 47.2667\nlon_deg = 8.6667\n[[waypoints]]\nx_m = 60.0\ny_m = 31.0\n")
+    code, _, err = gs(capsys, vehicle, "mission", "upload", str(inside))
+    assert code == 1 and "MAV_MISSION_DENIED" in err and "inside exclusion circle" in err
+    kept = tmp_path / "kept-mission.toml"
+    assert gs(capsys, vehicle, "mission", "download", str(kept))[0] == 0
+    assert load_plan(kept).mission == load_plan(mission).mission
+    assert gs(capsys, vehicle, "fence", "clear")[0] == 0
+    code, out, _ = gs(capsys, vehicle, "fence", "show", "--json")
+    assert code == 0 and out == ""
+
+
+def test_parameters_get_set_refuse_save_and_load(vehicle, capsys, tmp_path):
+    code, out, _ = gs(capsys, vehicle, "param", "get", "NAV_CORRIDOR_M")
+    assert code == 0 and out.split() == ["NAV_CORRIDOR_M", "20.0"]
+    assert gs(capsys, vehicle, "param", "set", "NAV_CORRIDOR_M", "25")[0] == 0
+    code, _, err = gs(capsys, vehicle, "param", "set", "NAV_CORRIDOR_M", "-1")
+    assert code == 1 and "NAV_CORRIDOR_M = -1.0 refused, it stays 25.0" in err and "breaks the rule" in err
+    code, _, err = gs(capsys, vehicle, "param", "get", "NO_SUCH_PARAM")
+    assert code == 1 and "has no parameter 'NO_SUCH_PARAM'" in err
+    saved = tmp_path / "vehicle.parm"
+    code, out, _ = gs(capsys, vehicle, "param", "save", str(saved))
+    assert (
+        code == 0
+        and "SAIL_MAX_RAD" in saved.read_text()
+        and re.search(r"^ARMING_CHECK +1(\.0)?$", saved.read_text(), re.M)
+    )
+    code, out, _ = gs(capsys, vehicle, "param", "load", str(saved))  # float32 values read back unchanged
+    assert code == 0 and "0 set" in out and "0 refused" in out
+    saved.write_text(saved.read_text().replace("NAV_CORRIDOR_M 25", "NAV_CORRIDOR_M 30"))
+    code, out, _ = gs(capsys, vehicle, "param", "load", str(saved))
+    assert code == 0 and "1 set" in out
+    code, out, _ = gs(capsys, vehicle, "param", "list", "--json")
+    assert code == 0 and json.loads(out)["NAV_CORRIDOR_M"] == 30.0
+
+
+def test_commands_are_acknowledged_and_status_shows_the_boat_sailing(vehicle, capsys, tmp_path):
+    mission = tmp_path / "mission.toml"
+    mission.write_text(UPWIND)
+    assert gs(capsys, vehicle, "mission", "upload", str(mission))[0] == 0
+    code, _, err = gs(capsys, vehicle, "mode", "warp")
+    assert code == 2 and "unknown mode 'warp'" in err and "GUIDED" in err
+    code, out, _ = gs(capsys, vehicle, "mode", "loiter")
+    assert code == 0 and "LOITER" in out
+    deadline = time.monotonic() + 30
+    while (result := gs(capsys, vehicle, "arm"))[0] != 0:  # pre-arm waits for GPS and the wind sensor
+        assert "PreArm" in result[2]
+        assert time.monotonic() < deadline, result
+        time.sleep(0.5)
+    assert gs(capsys, vehicle, "mode", "AUTO")[0] == 0
+    code, out, _ = gs(capsys, vehicle, "status", "--json")
+    first = json.loads(out)
+    assert code == 0 and first["mode"] == "AUTO" and first["armed"] is True
+    deadline = time.monotonic() + 30  # real time: the boat gathers way from rest
+    while True:
+        second = json.loads(gs(capsys, vehicle, "status", "--json")[1])
+        assert second["x_m"] is not None and second["true_wind_speed_m_s"] == pytest.approx(5.0, abs=1.5)
+        moved = ((second["x_m"] - first["x_m"]) ** 2 + (second["y_m"] - first["y_m"]) ** 2) ** 0.5
+        if moved > 2.0 and second["speed_m_s"] > 0.1:
+            break
+        assert time.monotonic() < deadline, (first, second)
+        time.sleep(0.5)
+    code, out, _ = gs(capsys, vehicle, "status")
+    assert code == 0 and "AUTO, ARMED" in out and "m East" in out and "tack" in out
+    code, out, err = gs(capsys, vehicle, "goto", "10", "-20")
+    assert code == 0, err
+    assert json.loads(gs(capsys, vehicle, "status", "--json")[1])["mode"] == "GUIDED"
+    code, _, err = gs(capsys, vehicle, "goto", "--lat", "47.3", "--lon", "200")
+    assert code == 2 and "is not a position" in err
+    assert gs(capsys, vehicle, "rtl")[0] == 0
+    # The boat may already be home, loitering there.
+    assert json.loads(gs(capsys, vehicle, "status", "--json")[1])["mode"] in ("RTL", "LOITER")
+    code, out, _ = gs(capsys, vehicle, "watch", "--json", "--duration", "2")
+    lines = [json.loads(line) for line in out.splitlines()]
+    assert code == 0 and any(line["type"] == "status" for line in lines)
+    assert gs(capsys, vehicle, "disarm")[0] == 0
+    assert json.loads(gs(capsys, vehicle, "status", "--json")[1])["armed"] is False
+
+
+def test_the_console_script_runs_a_command(vehicle):
+    result = subprocess.run(
+        [sys.executable, "-m", "groundstation", "--connect", vehicle, "mission", "show"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 0, result.stderr
+    assert "WAYPOINT" in result.stdout
