@@ -32,7 +32,7 @@ from autopilot.planner.polar_planner import PolarPlanner
 from autopilot.polar import Polar
 from sailcommon.boat import BoatParams
 from sailcommon.gcslink import FORCE_ARM_MAGIC, MissionItem, item_from_message, param_id_text
-from sailcommon.mavlink_setup import mavlink, new_link
+from sailcommon.mavlink_setup import mavlink, new_link, pack
 from sailcommon.params import ParamsError
 from sailcommon.simlink import (
     AUTOPILOT_COMPONENT_ID,
@@ -316,7 +316,7 @@ class Autopilot:
 
     def _send_sim(self, message) -> None:
         with contextlib.suppress(OSError):  # the simulator is not there (yet): the hello repeats
-            self.sim_sock.sendto(message.pack(self.link), self.config.sim_address)
+            self.sim_sock.sendto(pack(self.link, message), self.config.sim_address)
 
     # -- ground-station link ------------------------------------------------------------------
 
@@ -521,7 +521,7 @@ class Autopilot:
             self._send_gcs(item.message)
 
     def _send_gcs(self, message) -> None:
-        data = message.pack(self.link)
+        data = pack(self.link, message)
         targets = set(self.config.gcs_targets) | set(self._gcs_peers)
         for target in targets:
             with contextlib.suppress(OSError):

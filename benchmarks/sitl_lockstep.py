@@ -19,7 +19,7 @@ import subprocess
 import sys
 import time
 
-from sailcommon.mavlink_setup import mavlink, new_link
+from sailcommon.mavlink_setup import mavlink, new_link, pack
 from sailcommon.simlink import ActuatorCommand, encode_actuators, encode_heartbeat
 
 
@@ -63,7 +63,7 @@ def main() -> None:
         sock.settimeout(10.0)
         link = new_link(system_id=1, component_id=mavlink.MAV_COMP_ID_AUTOPILOT1)
         sim = ("127.0.0.1", port)
-        sock.sendto(encode_heartbeat(link).pack(link), sim)  # speak first
+        sock.sendto(pack(link, encode_heartbeat(link)), sim)  # speak first
         frames = 0
         start = time.perf_counter()
         last_answer = start
@@ -75,7 +75,7 @@ def main() -> None:
                 if message.get_type() == "ATTITUDE":
                     last_time_us = message.time_boot_ms * 1000
                     command = ActuatorCommand(time_usec=last_time_us, rudder_norm=0.05, sail_norm=0.5, lockstep=True)
-                    sock.sendto(encode_actuators(link, command).pack(link), sim)
+                    sock.sendto(pack(link, encode_actuators(link, command)), sim)
                     frames += 1
                     last_answer = time.perf_counter()
         elapsed = last_answer - start

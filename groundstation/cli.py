@@ -13,11 +13,12 @@ unknown option, a malformed file) or no vehicle heard.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +33,7 @@ from groundstation.client import (
 from groundstation.formats import PlanFileError, file_kind, load_plan, save_plan
 from groundstation.formats.wpl import format_wpl, number_text
 from groundstation.param_file import ParamFileError, format_params, parse_params
-from groundstation.plan import WAYPOINT_FRAME, Plan, check_items
+from groundstation.plan import WAYPOINT_FRAME, Plan, check_items, home_item
 from groundstation.status import format_status, snapshot, status_json
 from groundstation.transport import DEFAULT_CONNECTION, TransportError, parse_connection
 from sailcommon.cliutil import Parser, number
@@ -209,6 +210,16 @@ def _connect(args: argparse.Namespace) -> GroundStation:
     return gcs
 
 
+@contextlib.contextmanager
+def _session(args: argparse.Namespace) -> Iterator[GroundStation]:
+    """A connected ground station for one command, closed after it."""
+    gcs = _connect(args)
+    try:
+        yield gcs
+    finally:
+        gcs.close()
+
+
 def _reasons(gcs: GroundStation, since: int) -> str:
     texts = gcs.texts_since(since)
     return f"; the vehicle says: {' | '.join(texts)}" if texts else ""
@@ -348,8 +359,7 @@ def _plan_upload(args: argparse.Namespace, kind: str) -> int:
         )
     if kind == "fence" and not items:
         raise Failure(f"groundstation: {args.file}: holds no fence items (obstacles, polygons or circles)", 2)
-    gcs = _connect(args)
-    try:
+    with _session(args) as gcs:
         if needs_home:
             home = _vehicle_home(gcs)
             plan = _load(args.file, mission_type, home=lambda: home)
@@ -358,7 +368,10 @@ def _plan_upload(args: argparse.Namespace, kind: str) -> int:
         result = gcs.upload(items, mission_type=mission_type)
         if result != M.MAV_MISSION_ACCEPTED:
             raise Failure(f"groundstation: {kind} refused: {describe_mission_result(result)}{_reasons(gcs, since)}")
-        print(f"{kind} of {len(items)} items from {args.file} accepted by system {gcs.target_system}")
+        print(
+            f"{kind} of {len(items)} items from {args.file} accepted by system {gcs.target_system}: "
+            f"{describe_mission_result(result)}"
+        )
         other = plan.fence if kind == "mission" else ()
         if other:
             print(
@@ -366,14 +379,11 @@ def _plan_upload(args: argparse.Namespace, kind: str) -> int:
                 f"groundstation fence upload {args.file}"
             )
         return 0
-    finally:
-        gcs.close()
 
 
 def _plan_download(args: argparse.Namespace, kind: str) -> int:
     mission_type = _TYPES[kind]
-    gcs = _connect(args)
-    try:
+    with _session(args) as gcs:
         items = tuple(gcs.download(mission_type=mission_type))
         if args.file is None:
             sys.stdout.write(format_wpl(items))
@@ -385,51 +395,26 @@ def _plan_download(args: argparse.Namespace, kind: str) -> int:
             home: tuple[MissionItem, ...] = ()
             if target_kind != "wpl":  # .plan and .toml place the fence around a home point
                 lat, lon, alt = _vehicle_home(gcs)
-                home = (
-                    MissionItem(
-                        seq=0,
-                        frame=M.MAV_FRAME_GLOBAL,
-                        command=M.MAV_CMD_NAV_WAYPOINT,
-                        x=int(round(lat * 1e7)),
-                        y=int(round(lon * 1e7)),
-                        z=float32(alt),
-                    ),
-                )
+                home = (home_item(lat, lon, alt),)
             plan = Plan(mission=home, fence=items)
         if target_kind == "toml" and not plan.mission:
             lat, lon, alt = _vehicle_home(gcs)
-            plan = Plan(
-                mission=(
-                    MissionItem(
-                        seq=0,
-                        frame=M.MAV_FRAME_GLOBAL,
-                        command=M.MAV_CMD_NAV_WAYPOINT,
-                        x=int(round(lat * 1e7)),
-                        y=int(round(lon * 1e7)),
-                        z=float32(alt),
-                    ),
-                )
-            )
+            plan = Plan(mission=(home_item(lat, lon, alt),))
         written = save_plan(args.file, plan, mission_type=mission_type)
         print(
             f"{kind} of {len(items)} items from system {gcs.target_system} written to {args.file} ({_KINDS[written]})"
         )
         return 0
-    finally:
-        gcs.close()
 
 
 def _plan_clear(args: argparse.Namespace, kind: str) -> int:
-    gcs = _connect(args)
-    try:
+    with _session(args) as gcs:
         since = len(gcs.statustexts)
         result = gcs.clear(mission_type=_TYPES[kind])
         if result != M.MAV_MISSION_ACCEPTED:
             raise Failure(f"groundstation: clear refused: {describe_mission_result(result)}{_reasons(gcs, since)}")
-        print(f"{kind} cleared on system {gcs.target_system}")
+        print(f"{kind} cleared on system {gcs.target_system}: {describe_mission_result(result)}")
         return 0
-    finally:
-        gcs.close()
 
 
 def _plan_show(args: argparse.Namespace, kind: str) -> int:
@@ -449,8 +434,7 @@ def _plan_show(args: argparse.Namespace, kind: str) -> int:
             title=f"{kind} in {args.file} ({len(plan.items(mission_type))} items, checked)",
         )
         return 0
-    gcs = _connect(args)
-    try:
+    with _session(args) as gcs:
         items = gcs.download(mission_type=mission_type)
         try:
             home = _vehicle_home(gcs)
@@ -463,8 +447,6 @@ def _plan_show(args: argparse.Namespace, kind: str) -> int:
             title=f"{kind} of system {gcs.target_system} ({len(items)} items; x, y metres from home)",
         )
         return 0
-    finally:
-        gcs.close()
 
 
 # -- commands -----------------------------------------------------------------------------------
@@ -473,24 +455,20 @@ def _plan_show(args: argparse.Namespace, kind: str) -> int:
 def _acknowledged(gcs: GroundStation, what: str, result: int, since: int, *, done: str) -> int:
     if result != M.MAV_RESULT_ACCEPTED:
         raise Failure(f"groundstation: {what} refused: {describe_command_result(result)}{_reasons(gcs, since)}")
-    print(done)
+    print(f"{done} ({describe_command_result(result).split(' (')[0]})")
     return 0
 
 
 def _arm(args: argparse.Namespace, *, arm: bool) -> int:
-    gcs = _connect(args)
-    try:
+    with _session(args) as gcs:
         since = len(gcs.statustexts)
         result = gcs.arm(force=args.force) if arm else gcs.disarm(force=args.force)
         word = "arm" if arm else "disarm"
         return _acknowledged(gcs, word, result, since, done=f"{word}ed system {gcs.target_system}")
-    finally:
-        gcs.close()
 
 
 def _mode(args: argparse.Namespace) -> int:
-    gcs = _connect(args)
-    try:
+    with _session(args) as gcs:
         since = len(gcs.statustexts)
         try:
             result = gcs.set_mode(args.name)
@@ -501,8 +479,6 @@ def _mode(args: argparse.Namespace) -> int:
         return _acknowledged(
             gcs, f"mode {args.name.upper()}", result, since, done=f"system {gcs.target_system} in {args.name.upper()}"
         )
-    finally:
-        gcs.close()
 
 
 def _goto(args: argparse.Namespace) -> int:
@@ -518,8 +494,7 @@ def _goto(args: argparse.Namespace) -> int:
         raise Failure(
             f"groundstation goto: {args.lat:g}, {args.lon:g} is not a position (lat -90..90, lon -180..180)", 2
         )
-    gcs = _connect(args)
-    try:
+    with _session(args) as gcs:
         if local:
             lat, lon, _ = LocalFrame(*_vehicle_home(gcs)).to_geodetic(args.x_m, args.y_m, 0.0)
         else:
@@ -560,20 +535,15 @@ def _goto(args: argparse.Namespace) -> int:
         return _acknowledged(
             gcs, "goto", result, since, done=f"system {gcs.target_system} sailing to {lat:.7f}, {lon:.7f} (GUIDED)"
         )
-    finally:
-        gcs.close()
 
 
 def _rtl(args: argparse.Namespace) -> int:
-    gcs = _connect(args)
-    try:
+    with _session(args) as gcs:
         since = len(gcs.statustexts)
         result = gcs.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH)
         if result == M.MAV_RESULT_UNSUPPORTED:
             result = gcs.set_mode("RTL")
         return _acknowledged(gcs, "RTL", result, since, done=f"system {gcs.target_system} returning to launch")
-    finally:
-        gcs.close()
 
 
 # -- parameters -----------------------------------------------------------------------------------
@@ -597,8 +567,7 @@ def _param(args: argparse.Namespace) -> int:
             ) from None
         except ParamFileError as err:
             raise Failure(f"groundstation: {err}", 2) from None
-    gcs = _connect(args)
-    try:
+    with _session(args) as gcs:
         if args.action == "list":
             values = gcs.parameters()
             if args.json:
@@ -635,8 +604,6 @@ def _param(args: argparse.Namespace) -> int:
         for failure in failures:
             print(f"  {failure}", file=sys.stderr)
         return 1 if failures else 0
-    finally:
-        gcs.close()
 
 
 def _set_one(gcs: GroundStation, name: str, value: float, *, verbose: bool, failures: list[str] | None = None) -> bool:
@@ -704,8 +671,7 @@ def _request_home(gcs: GroundStation) -> None:
 
 
 def _status(args: argparse.Namespace) -> int:
-    gcs = _connect(args)
-    try:
+    with _session(args) as gcs:
         _request_home(gcs)
         deadline = time.monotonic() + 3.0
         while time.monotonic() < deadline and not all(kind in gcs.last for kind in _STATUS_MESSAGES):
@@ -721,8 +687,6 @@ def _status(args: argparse.Namespace) -> int:
             for label, value in format_status(state):
                 print(f"  {label:<14} {value}")
         return 0
-    finally:
-        gcs.close()
 
 
 def _events(gcs: GroundStation, emit: Callable[[str, dict[str, Any]], None]) -> None:
@@ -754,11 +718,12 @@ def _events(gcs: GroundStation, emit: Callable[[str, dict[str, Any]], None]) -> 
 
 
 def _watch(args: argparse.Namespace) -> int:
-    gcs = _connect(args)
-    deadline = math.inf if args.duration is None else time.monotonic() + args.duration
-    try:
-        _request_home(gcs)
-        if args.json:
+    with _session(args) as gcs:
+        deadline = math.inf if args.duration is None else time.monotonic() + args.duration
+        try:
+            _request_home(gcs)
+            if not args.json:
+                return _watch_live(gcs, deadline)
 
             def emit(kind: str, data: dict[str, Any]) -> None:
                 print(json.dumps({"type": "event", "event": kind, **data}, default=str), flush=True)
@@ -771,11 +736,8 @@ def _watch(args: argparse.Namespace) -> int:
                     next_status += 1.0
                     print(status_json(_snapshot(gcs), type="status", system=gcs.target_system), flush=True)
             return 0
-        return _watch_live(gcs, deadline)
-    except KeyboardInterrupt:
-        return 0
-    finally:
-        gcs.close()
+        except KeyboardInterrupt:
+            return 0
 
 
 def _watch_live(gcs: GroundStation, deadline: float) -> int:

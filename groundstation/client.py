@@ -25,7 +25,7 @@ from typing import Any
 from groundstation import modes
 from groundstation.transport import DEFAULT_CONNECTION, Connection, Transport, TransportError, open_transport
 from sailcommon.gcslink import FORCE_ARM_MAGIC, MissionItem, item_from_message, item_to_message, param_id_text
-from sailcommon.mavlink_setup import mavlink, new_link
+from sailcommon.mavlink_setup import mavlink, new_link, pack
 
 __all__ = ["GroundStation", "GroundStationError", "LinkStats"]
 
@@ -132,16 +132,13 @@ class GroundStation:
     def send(self, message: Any) -> None:
         if not self.identified and self.transport.peer is None:
             raise GroundStationError("no vehicle yet: call connect() first")
-        self.transport.send(message.pack(self.link))
+        self.transport.send(pack(self.link, message))
 
     def _heartbeat(self, now: float) -> None:
         if now >= self._next_heartbeat and self.transport.peer is not None:
             self._next_heartbeat = now + 1.0
-            self.transport.send(
-                self.link.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE).pack(
-                    self.link
-                )
-            )
+            beat = self.link.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE)
+            self.transport.send(pack(self.link, beat))
 
     def poll(self, timeout_s: float = 0.05) -> list[Any]:
         """Receive what comes within timeout_s; remember the vehicle, the latest of each message, texts."""
@@ -500,14 +497,7 @@ class GroundStation:
         def send() -> None:
             self.send(self.link.param_request_read_encode(self.target_system, self.target_component, name.encode(), -1))
 
-        send()
-        reply = self.wait_for(
-            lambda m: m.get_type() == "PARAM_VALUE" and param_id_text(m.param_id) == name,
-            timeout_s=timeout_s,
-            what=f"PARAM_VALUE {name}",
-            resend=send,
-        )
-        return self._decode_value(reply)
+        return self._param_reply(name, send, timeout_s)
 
     def set_parameter(self, name: str, value: float, *, timeout_s: float = 5.0) -> float:
         """-> the value the vehicle reports back (the old one when it refused)."""
@@ -521,6 +511,10 @@ class GroundStation:
                 )
             )
 
+        return self._param_reply(name, send, timeout_s)
+
+    def _param_reply(self, name: str, send: Callable[[], None], timeout_s: float) -> float:
+        """Send, and re-send, until the PARAM_VALUE of `name` comes; -> its value."""
         send()
         reply = self.wait_for(
             lambda m: m.get_type() == "PARAM_VALUE" and param_id_text(m.param_id) == name,

@@ -13,10 +13,18 @@ import dataclasses
 import math
 import struct
 
-from sailcommon.gcslink import MissionItem
+from sailcommon.gcslink import (
+    FENCE_CIRCLE_COMMANDS,
+    FENCE_COMMANDS,
+    FENCE_POLYGON_COMMANDS,
+    GLOBAL_FRAMES,
+    MissionItem,
+)
 from sailcommon.mavlink_setup import mavlink as M
 
 __all__ = [
+    "home_item",
+    "rally_item",
     "Plan",
     "PlanFileError",
     "check_items",
@@ -35,9 +43,6 @@ HOME_FRAME = M.MAV_FRAME_GLOBAL
 WAYPOINT_FRAME = M.MAV_FRAME_GLOBAL_RELATIVE_ALT
 FENCE_FRAME = M.MAV_FRAME_GLOBAL
 
-FENCE_POLYGON_COMMANDS = {M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION}
-FENCE_CIRCLE_COMMANDS = {M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION}
-FENCE_COMMANDS = FENCE_POLYGON_COMMANDS | FENCE_CIRCLE_COMMANDS | {M.MAV_CMD_NAV_FENCE_RETURN_POINT}
 RALLY_COMMANDS = {M.MAV_CMD_NAV_RALLY_POINT}
 # Commands whose x, y are a latitude and longitude (the others use them as plain parameters).
 POSITIONAL_COMMANDS = (
@@ -54,14 +59,6 @@ POSITIONAL_COMMANDS = (
     | FENCE_COMMANDS
     | RALLY_COMMANDS
 )
-GLOBAL_FRAMES = {
-    M.MAV_FRAME_GLOBAL,
-    M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    M.MAV_FRAME_GLOBAL_INT,
-    M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-    M.MAV_FRAME_GLOBAL_TERRAIN_ALT,
-    M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
-}
 
 
 class PlanFileError(ValueError):
@@ -75,6 +72,22 @@ def float32(value: float) -> float:
     if abs(value) >= 3.4028235e38:
         return math.copysign(math.inf, value)
     return float(struct.unpack("<f", struct.pack("<f", value))[0])
+
+
+def home_item(lat_deg: float, lon_deg: float, alt_m: float) -> MissionItem:
+    """Mission item 0, home, the way QGroundControl and MAVProxy send it."""
+    return MissionItem(
+        seq=0,
+        frame=HOME_FRAME,
+        command=M.MAV_CMD_NAV_WAYPOINT,
+        x=int(round(lat_deg * 1e7)),
+        y=int(round(lon_deg * 1e7)),
+        z=float32(alt_m),
+    )
+
+
+def rally_item(seq: int, x: int, y: int, alt_m: float) -> MissionItem:
+    return MissionItem(seq=seq, frame=WAYPOINT_FRAME, command=M.MAV_CMD_NAV_RALLY_POINT, x=x, y=y, z=float32(alt_m))
 
 
 @dataclasses.dataclass(frozen=True, slots=True)

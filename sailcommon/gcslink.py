@@ -18,6 +18,10 @@ __all__ = [
     "MODES",
     "MODE_NUMBERS",
     "FORCE_ARM_MAGIC",
+    "GLOBAL_FRAMES",
+    "FENCE_POLYGON_COMMANDS",
+    "FENCE_CIRCLE_COMMANDS",
+    "FENCE_COMMANDS",
     "MissionItem",
     "item_from_message",
     "item_to_message",
@@ -44,6 +48,22 @@ class Mode(enum.IntEnum):
 
 MODES = {mode.name: int(mode) for mode in Mode}
 MODE_NUMBERS = {int(mode): mode.name for mode in Mode}
+GLOBAL_FRAMES = frozenset(
+    {
+        M.MAV_FRAME_GLOBAL,
+        M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+        M.MAV_FRAME_GLOBAL_INT,
+        M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        M.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+        M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+    }
+)
+"""frames whose x, y are a latitude and longitude"""
+FENCE_POLYGON_COMMANDS = frozenset(
+    {M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION}
+)
+FENCE_CIRCLE_COMMANDS = frozenset({M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION})
+FENCE_COMMANDS = FENCE_POLYGON_COMMANDS | FENCE_CIRCLE_COMMANDS | {M.MAV_CMD_NAV_FENCE_RETURN_POINT}
 FORCE_ARM_MAGIC = 21196
 """MAV_CMD_COMPONENT_ARM_DISARM param2 that skips the pre-arm (and disarm) checks, as in ArduPilot and PX4"""
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-__all__ = ["mavlink", "new_link"]
+__all__ = ["mavlink", "new_link", "pack"]
 
 
 def new_link(*, system_id: int, component_id: int) -> mavlink.MAVLink:
@@ -14,3 +14,12 @@ def new_link(*, system_id: int, component_id: int) -> mavlink.MAVLink:
     link = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
     link.robust_parsing = True
     return link
+
+
+def pack(link: mavlink.MAVLink, message: mavlink.MAVLink_message) -> bytes:
+    """The message's bytes from this endpoint, with the next sequence number. (pymavlink counts the
+    sequence only in MAVLink.send, which writes to a file; we send on sockets ourselves, and a receiver
+    measures packet loss by the gaps.)"""
+    data = message.pack(link)
+    link.seq = (link.seq + 1) % 256
+    return bytes(data)

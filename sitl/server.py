@@ -33,7 +33,7 @@ from sailcommon.frames import (
     yaw_enu_from_ned,
     yaw_ned_from_enu,
 )
-from sailcommon.mavlink_setup import mavlink, new_link
+from sailcommon.mavlink_setup import mavlink, new_link, pack
 from sailcommon.simlink import (
     SIM_COMPONENT_ID,
     SIM_SYSTEM_ID,
@@ -303,7 +303,7 @@ class Simulator:
         messages.append(encode_attitude(link, readings.attitude))
         self._send_truth(readings)
         self.counters.frames += 1
-        return b"".join(message.pack(link) for message in messages)
+        return b"".join(pack(link, message) for message in messages)
 
     def _truth_values(self, readings: Readings) -> tuple[float, ...]:
         state = self.world.boat
@@ -328,16 +328,19 @@ class Simulator:
         roll, pitch, yaw_ned = attitude_frd_from_flu(state[3], state[4], state[5])
         lat, lon, alt = self.config.home.to_geodetic(state[0], state[1], state[2])
         link = self._link
-        payload = encode_truth(link, time_usec=self.world.time_us, values=values).pack(link) + encode_truth_state(
+        payload = pack(link, encode_truth(link, time_usec=self.world.time_us, values=values)) + pack(
             link,
-            time_usec=self.world.time_us,
-            lat_deg=lat,
-            lon_deg=lon,
-            alt_m=alt,
-            quaternion=quaternion_from_euler(roll, pitch, yaw_ned),
-            rates_frd_rad_s=rates_frd_from_flu(state[9], state[10], state[11]),
-            velocity_ned_m_s=velocity_ned_from_enu(*world_velocity_enu(state)),
-        ).pack(link)
+            encode_truth_state(
+                link,
+                time_usec=self.world.time_us,
+                lat_deg=lat,
+                lon_deg=lon,
+                alt_m=alt,
+                quaternion=quaternion_from_euler(roll, pitch, yaw_ned),
+                rates_frd_rad_s=rates_frd_from_flu(state[9], state[10], state[11]),
+                velocity_ned_m_s=velocity_ned_from_enu(*world_velocity_enu(state)),
+            ),
+        )
         for subscriber in self._truth_subscribers:
             try:
                 self.truth_sock.sendto(payload, subscriber)

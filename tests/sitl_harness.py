@@ -16,7 +16,7 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from sailcommon.mavlink_setup import mavlink, new_link
+from sailcommon.mavlink_setup import mavlink, new_link, pack
 from sailcommon.simlink import ActuatorCommand, encode_actuators, encode_heartbeat
 
 START_TIMEOUT_S = 60.0
@@ -132,7 +132,7 @@ class RawClient:
         self.sock.close()
 
     def send(self, message: mavlink.MAVLink_message) -> None:
-        self.sock.sendto(message.pack(self.link), self.sim)
+        self.sock.sendto(pack(self.link, message), self.sim)
 
     def send_raw(self, data: bytes) -> None:
         self.sock.sendto(data, self.sim)

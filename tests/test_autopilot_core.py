@@ -1,6 +1,7 @@
 """The vehicle core in one process: estimation, guidance, modes, failsafes, missions (sensor time only)."""
 
 import dataclasses
+import itertools
 import math
 
 import numpy as np
@@ -361,3 +362,50 @@ def test_plan_requests_carry_the_next_waypoint_until_the_last():
     )
     state, outs = run_frames(held, [frame(12.0)])
     assert outs[0].plan_request.next_goal_xy_m is None  # a hold at waypoint 1: it stops there
+
+
+# -- ARMING_CHECK, CTL_PERIOD_S, parameter write-back -------------------------------------------
+
+
+def test_arming_check_enables_the_checks_by_their_ardupilot_bits():
+    blind, _ = run_frames(VehicleState(), [frame(0.1 * i, gps=False, wind=False) for i in range(5)])
+    for value, refused in (
+        (1, ["no GPS fix", "wind sensor not alive"]),
+        (0, []),
+        (8, ["no GPS fix"]),
+        (512, ["wind sensor not alive"]),
+        (8 + 512, ["no GPS fix", "wind sensor not alive"]),
+    ):
+        params = PARAMS.with_value("ARMING_CHECK", value)
+        _, result, text = request_arm(blind, arm=True, force=False, params=params)
+        assert (result == M.MAV_RESULT_ACCEPTED) == (not refused), (value, text)
+        for reason in refused:
+            assert reason in text
+    ready, _ = run_frames(VehicleState(), [frame(0.1 * i) for i in range(3)])
+    in_auto = dataclasses.replace(ready, mode=Mode.AUTO)  # as if the mission were cleared in AUTO
+    assert request_arm(in_auto, arm=True, force=False, params=PARAMS)[1] == M.MAV_RESULT_DENIED
+    without_mission_check = PARAMS.with_value("ARMING_CHECK", 8 + 512)
+    assert request_arm(in_auto, arm=True, force=False, params=without_mission_check)[1] == M.MAV_RESULT_ACCEPTED
+
+
+def test_the_heading_loop_runs_every_ctl_period_and_holds_the_rudder_between():
+    state = armed_in_auto()
+    params = PARAMS.with_value("CTL_PERIOD_S", 0.3)
+    headings = [math.pi / 2 + 0.3 * math.sin(i) for i in range(12)]  # a heading that keeps changing
+    rudders = []
+    for i, yaw in enumerate(headings):
+        state, out = step(state, frame(0.3 + 0.1 * (i + 1), yaw_ned=yaw, ve=0.5), params=params, gains=GAINS, boat=BOAT)
+        rudders.append(out.rudder_rad)
+    changes = [i for i in range(1, len(rudders)) if rudders[i] != rudders[i - 1]]
+    assert changes and all((b - a) % 3 == 0 for a, b in itertools.pairwise(changes))  # every third frame only
+    _, outs = run_frames(armed_in_auto(), [frame(0.4 + 0.1 * i, yaw_ned=y, ve=0.5) for i, y in enumerate(headings)])
+    every = [o.rudder_rad for o in outs]
+    assert sum(1 for a, b in itertools.pairwise(every) if a != b) > len(changes)  # the default: every frame
+
+
+def test_a_parameter_read_as_float32_can_be_written_back():
+    read_back = float(np.float32(PARAMS.get("SAIL_MAX_RAD")))  # 1.5707963705 > pi/2, the rule's bound
+    assert read_back > math.pi / 2
+    assert PARAMS.with_value("SAIL_MAX_RAD", read_back) == PARAMS
+    with pytest.raises(Exception, match="breaks the rule"):
+        PARAMS.with_value("SAIL_MAX_RAD", 1.6)

@@ -50,6 +50,17 @@ def vehicle(tmp_path_factory):
         yield f"udpin:127.0.0.1:{port}"
 
 
+@pytest.fixture
+def sailing_vehicle(tmp_path):
+    """sitl and autopilot in lockstep, so the boat sails (and gets out of irons, issue 14) within seconds."""
+    port = _free_udp_port()
+    with (
+        running_sitl("--wind", "5@-135", "--seed", "12", "--lockstep", truth=False) as sitl,
+        running_autopilot(sim_port=sitl.port, gcs_port=port, state_file=tmp_path / "state.json", extra=("--lockstep",)),
+    ):
+        yield f"udpin:127.0.0.1:{port}"
+
+
 def gs(capsys, connect, *args):
     """Run the command in this process; -> (exit code, stdout, stderr)."""
     code = main(["--connect", connect, "--timeout", "20", *args])
@@ -184,7 +195,8 @@ def test_parameters_get_set_refuse_save_and_load(vehicle, capsys, tmp_path):
     assert code == 0 and json.loads(out)["NAV_CORRIDOR_M"] == 30.0
 
 
-def test_commands_are_acknowledged_and_status_shows_the_boat_sailing(vehicle, capsys, tmp_path):
+def test_commands_are_acknowledged_and_status_shows_the_boat_sailing(sailing_vehicle, capsys, tmp_path):
+    vehicle = sailing_vehicle
     mission = tmp_path / "mission.toml"
     mission.write_text(UPWIND)
     assert gs(capsys, vehicle, "mission", "upload", str(mission))[0] == 0
@@ -201,18 +213,18 @@ def test_commands_are_acknowledged_and_status_shows_the_boat_sailing(vehicle, ca
     code, out, _ = gs(capsys, vehicle, "status", "--json")
     first = json.loads(out)
     assert code == 0 and first["mode"] == "AUTO" and first["armed"] is True
-    deadline = time.monotonic() + 30  # real time: the boat gathers way from rest
+    deadline = time.monotonic() + 30
     while True:
         second = json.loads(gs(capsys, vehicle, "status", "--json")[1])
         assert second["x_m"] is not None and second["true_wind_speed_m_s"] == pytest.approx(5.0, abs=1.5)
         moved = ((second["x_m"] - first["x_m"]) ** 2 + (second["y_m"] - first["y_m"]) ** 2) ** 0.5
         if moved > 2.0 and second["speed_m_s"] > 0.1:
             break
-        assert time.monotonic() < deadline, (first, second)
+        assert time.monotonic() < deadline, json.dumps([first, second], indent=0)
         time.sleep(0.5)
     code, out, _ = gs(capsys, vehicle, "status")
     assert code == 0 and "AUTO, ARMED" in out and "m East" in out and "tack" in out
-    code, out, err = gs(capsys, vehicle, "goto", "10", "-20")
+    code, out, err = gs(capsys, vehicle, "goto", "400", "-400")  # far: still under way when status looks
     assert code == 0, err
     assert json.loads(gs(capsys, vehicle, "status", "--json")[1])["mode"] == "GUIDED"
     code, _, err = gs(capsys, vehicle, "goto", "--lat", "47.3", "--lon", "200")

@@ -105,6 +105,10 @@ def test_mavproxy_loads_waypoints_and_fence_sets_auto_and_arms(tmp_path):
         proxy = MavProxy(gcs_port, tmp_path)
         try:
             proxy.expect("Detected vehicle 1:1")
+            detected = time.monotonic()
+            # Our NAK to its MAVLink FTP request sends it straight to the parameter protocol (else ~11 s).
+            proxy.expect("Received 28 parameters", timeout_s=30)
+            assert time.monotonic() - detected < 8.0, "MAVProxy waited for its FTP timeout"
             proxy.expect("HOLD>")  # the mode display knows our modes
             proxy.send(f"wp load {waypoints}")
             proxy.expect("Got MISSION_ACK: TYPE_MISSION: ACCEPTED")
@@ -121,6 +125,7 @@ def test_mavproxy_loads_waypoints_and_fence_sets_auto_and_arms(tmp_path):
                 except AssertionError:
                     assert time.monotonic() < deadline, "MAVProxy could not arm the vehicle"
             proxy.expect("Reached waypoint #3", timeout_s=120)
+            assert not any("Arming checks disabled" in line for line in proxy.output)  # ARMING_CHECK = 1
             assert not any("fence breach" in line for line in proxy.output)
         finally:
             proxy.stop()

@@ -46,7 +46,7 @@ import tomllib
 from collections.abc import Callable
 from typing import Any
 
-from groundstation.plan import FENCE_FRAME, HOME_FRAME, WAYPOINT_FRAME, Plan, PlanFileError, float32
+from groundstation.plan import FENCE_FRAME, WAYPOINT_FRAME, Plan, PlanFileError, float32, home_item, rally_item
 from sailcommon.frames import LocalFrame
 from sailcommon.gcslink import MissionItem
 from sailcommon.mavlink_setup import mavlink as M
@@ -156,16 +156,7 @@ def parse_local_toml(text: str, *, source: str, home: HomeProvider | None = None
         lat_deg, lon_deg, _ = frame.to_geodetic(x, y, 0.0)
         return int(round(lat_deg * 1e7)), int(round(lon_deg * 1e7))
 
-    mission = [
-        MissionItem(
-            seq=0,
-            frame=HOME_FRAME,
-            command=M.MAV_CMD_NAV_WAYPOINT,
-            x=int(round(lat * 1e7)),
-            y=int(round(lon * 1e7)),
-            z=float32(alt),
-        )
-    ]
+    mission = [home_item(lat, lon, alt)]
     for index, entry in enumerate(read.tables(data.get("waypoints", []), "waypoints")):
         key = f"waypoints[{index}]"
         kind = entry.get("kind", "waypoint")
@@ -259,16 +250,7 @@ def parse_local_toml(text: str, *, source: str, home: HomeProvider | None = None
         read.keys(entry, key, ("x_m", "y_m", "z_m"), ("x_m", "y_m"))
         x, y = point(entry, key)
         where[(M.MAV_MISSION_TYPE_RALLY, index)] = f"{source}: {key}"
-        rally.append(
-            MissionItem(
-                seq=index,
-                frame=WAYPOINT_FRAME,
-                command=M.MAV_CMD_NAV_RALLY_POINT,
-                x=x,
-                y=y,
-                z=float32(read.number(entry, "z_m", key, default=0.0, limit=1e5)),
-            )
-        )
+        rally.append(rally_item(index, x, y, read.number(entry, "z_m", key, default=0.0, limit=1e5)))
     return Plan(mission=tuple(mission), fence=tuple(fence), rally=tuple(rally), where=where)
 
 

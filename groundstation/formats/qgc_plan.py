@@ -14,7 +14,7 @@ import json
 import math
 from typing import Any
 
-from groundstation.plan import FENCE_FRAME, HOME_FRAME, WAYPOINT_FRAME, Plan, PlanFileError, float32
+from groundstation.plan import FENCE_FRAME, Plan, PlanFileError, float32, home_item, rally_item
 from sailcommon.gcslink import MissionItem
 from sailcommon.mavlink_setup import mavlink as M
 
@@ -90,11 +90,7 @@ def parse_qgc_plan(text: str, *, source: str) -> Plan:
         section = read.table(root["mission"], "mission")
         if "plannedHomePosition" in section:
             lat, lon, alt = read.position(section["plannedHomePosition"], "mission.plannedHomePosition", altitude=True)
-            mission.append(
-                MissionItem(
-                    seq=0, frame=HOME_FRAME, command=M.MAV_CMD_NAV_WAYPOINT, x=_e7(lat), y=_e7(lon), z=float32(alt)
-                )
-            )
+            mission.append(home_item(lat, lon, alt))
             where[(M.MAV_MISSION_TYPE_MISSION, 0)] = f"{source}: mission.plannedHomePosition"
         for index, raw in enumerate(read.array(section.get("items", []), "mission.items")):
             key = f"mission.items[{index}]"
@@ -189,16 +185,7 @@ def parse_qgc_plan(text: str, *, source: str) -> Plan:
         for index, raw in enumerate(read.array(section.get("points", []), "rallyPoints.points")):
             lat, lon, alt = read.position(raw, f"rallyPoints.points[{index}]", altitude=True)
             where[(M.MAV_MISSION_TYPE_RALLY, index)] = f"{source}: rallyPoints.points[{index}]"
-            rally.append(
-                MissionItem(
-                    seq=index,
-                    frame=WAYPOINT_FRAME,
-                    command=M.MAV_CMD_NAV_RALLY_POINT,
-                    x=_e7(lat),
-                    y=_e7(lon),
-                    z=float32(alt),
-                )
-            )
+            rally.append(rally_item(index, _e7(lat), _e7(lon), alt))
     return Plan(mission=tuple(mission), fence=tuple(fence), rally=tuple(rally), where=where)
 
 
