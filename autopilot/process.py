@@ -86,6 +86,9 @@ class Autopilot:
         self.boat = boat
         self.clock = clock
         self.link = new_link(system_id=config.system_id, component_id=AUTOPILOT_COMPONENT_ID)
+        # The simulator link is a channel of its own: MAVLink counts sequence numbers per channel, and a
+        # ground station reads every gap in its channel as a lost packet.
+        self.sim_link = new_link(system_id=config.system_id, component_id=AUTOPILOT_COMPONENT_ID)
         stored = StoredPlans.load(config.state_file)
         table = params or ParameterTable()
         if stored.parameters:
@@ -316,7 +319,7 @@ class Autopilot:
 
     def _send_sim(self, message) -> None:
         with contextlib.suppress(OSError):  # the simulator is not there (yet): the hello repeats
-            self.sim_sock.sendto(pack(self.link, message), self.config.sim_address)
+            self.sim_sock.sendto(pack(self.sim_link, message), self.config.sim_address)
 
     # -- ground-station link ------------------------------------------------------------------
 

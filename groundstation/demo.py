@@ -19,7 +19,7 @@ from pathlib import Path
 from groundstation.client import GroundStation, GroundStationError
 from sailcommon.frames import LocalFrame
 from sailcommon.gcslink import MissionItem
-from sailcommon.simlink import mavlink
+from sailcommon.mavlink_setup import mavlink
 
 M = mavlink
 HOME = LocalFrame(47.2667, 8.6667, 0.0)

@@ -178,6 +178,7 @@ class Simulator:
         self._clock = clock
         self._rng = np.random.default_rng(config.seed)
         self._link = new_link(system_id=SIM_SYSTEM_ID, component_id=SIM_COMPONENT_ID)
+        self._truth_link = new_link(system_id=SIM_SYSTEM_ID, component_id=SIM_COMPONENT_ID)  # its own channel
         self._stop = False
         self._peer: tuple[str, int] | None = None
         self._truth_subscribers: list[tuple[str, int]] = []
@@ -327,7 +328,7 @@ class Simulator:
         state = self.world.boat
         roll, pitch, yaw_ned = attitude_frd_from_flu(state[3], state[4], state[5])
         lat, lon, alt = self.config.home.to_geodetic(state[0], state[1], state[2])
-        link = self._link
+        link = self._truth_link
         payload = pack(link, encode_truth(link, time_usec=self.world.time_us, values=values)) + pack(
             link,
             encode_truth_state(
