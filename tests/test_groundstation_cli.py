@@ -220,7 +220,7 @@ def test_commands_are_acknowledged_and_status_shows_the_boat_sailing(sailing_veh
         moved = ((second["x_m"] - first["x_m"]) ** 2 + (second["y_m"] - first["y_m"]) ** 2) ** 0.5
         if moved > 2.0 and second["speed_m_s"] > 0.1:
             break
-        assert second["packet_loss_percent"] < 5.0, second   # loopback: the sequence numbers have no gaps
+        assert second["packet_loss_percent"] < 5.0, second  # loopback: the sequence numbers have no gaps
         assert time.monotonic() < deadline, json.dumps([first, second], indent=0)
         time.sleep(0.5)
     code, out, _ = gs(capsys, vehicle, "status")
