@@ -117,13 +117,13 @@ def build_parser() -> argparse.ArgumentParser:
             kind, help=f"upload, download, clear or show the {kind}", description=f"The vehicle's {kind}. {formats}"
         ).add_subparsers(dest="action", metavar="ACTION", required=True, parser_class=Parser)
         upload = sub(group, "upload", f"check FILE's {kind} and send it; prints the vehicle's answer")
-        upload.add_argument("file", type=Path, metavar="FILE")
+        upload.add_argument("file", type=Path, metavar="FILE", help=formats)
         download = sub(
             group,
             "download",
             f"fetch the vehicle's {kind} into FILE (format by its name; without FILE: QGC WPL to standard output)",
         )
-        download.add_argument("file", type=Path, nargs="?", metavar="FILE")
+        download.add_argument("file", type=Path, nargs="?", metavar="FILE", help=formats)
         sub(group, "clear", f"delete the vehicle's {kind}")
         show = sub(group, "show", f"list the vehicle's {kind} (or FILE's, checked, without a vehicle)")
         show.add_argument("file", type=Path, nargs="?", metavar="FILE")
