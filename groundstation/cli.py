@@ -68,8 +68,8 @@ def _connection_options(parser: argparse.ArgumentParser, *, top: bool) -> None:
         "--connect",
         default=default(DEFAULT_CONNECTION),
         metavar="LINK",
-        help=f"udpin:HOST:PORT, udpout:HOST:PORT or tcp:HOST:PORT (default {DEFAULT_CONNECTION}, "
-        "where the autopilot sends telemetry)",
+        help=f"udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE[:BAUD] (a radio; also "
+        f"/dev/ttyUSB0,57600) (default {DEFAULT_CONNECTION}, where the autopilot sends telemetry)",
     )
     parser.add_argument(
         "--timeout",

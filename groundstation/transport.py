@@ -4,6 +4,9 @@
                        (default udpin:127.0.0.1:14550, where the autopilot sends telemetry)
     udpout:HOST:PORT   send to HOST:PORT from a free local port; the vehicle answers there
     tcp:HOST:PORT      connect to a TCP server (ArduPilot SITL's tcp:127.0.0.1:5760)
+    serial:DEVICE[:BAUD], or DEVICE[,BAUD] as MAVProxy writes it (/dev/ttyUSB0,57600; COM3):
+                       a telemetry radio or a USB autopilot (default 57600 baud; needs pyserial:
+                       pip install 'sailsitl[serial]')
 
 A transport moves bytes only; MAVLink parsing is the client's. Datagram
 transports hand over whole datagrams (a fresh parser each, so a truncated
@@ -16,11 +19,13 @@ import dataclasses
 import re
 import select
 import socket
+from typing import Any
 
 __all__ = ["Transport", "TransportError", "open_transport", "parse_connection", "DEFAULT_CONNECTION"]
 
 DEFAULT_CONNECTION = "udpin:127.0.0.1:14550"
-_FORMS = "udpin:HOST:PORT, udpout:HOST:PORT or tcp:HOST:PORT"
+_FORMS = "udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE[:BAUD]"
+DEFAULT_BAUD = 57600  # SiK telemetry radios
 
 
 class TransportError(ValueError):
@@ -38,6 +43,13 @@ class Connection:
 
 
 def parse_connection(text: str) -> Connection:
+    serial = re.fullmatch(r"serial:([^:,]+)(?::(\d{1,7}))?|(/dev/[^,\s]+|COM\d{1,3})(?:,(\d{1,7}))?", text.strip())
+    if serial:
+        device = serial[1] or serial[3]
+        baud = int(serial[2] or serial[4] or DEFAULT_BAUD)
+        if not 50 <= baud <= 4_000_000:
+            raise TransportError(f"{text!r}: baud rate {baud} is outside 50..4000000")
+        return Connection("serial", device, baud)
     found = re.fullmatch(r"(udpin|udpout|udp|tcp):([\w.\-]+):(\d{1,5})", text.strip())
     if not found or int(found[3]) > 65535:
         raise TransportError(f"{text!r} is not a connection: use {_FORMS}")
@@ -108,9 +120,57 @@ class Transport:
         self.sock.close()
 
 
+class SerialTransport(Transport):
+    """A serial port (pyserial): a byte stream like TCP."""
+
+    def __init__(self, connection: Connection, port: Any) -> None:
+        self.connection = connection
+        self.port = port
+        self.stream = True
+        self.peer = (connection.host, connection.port)
+
+    @property
+    def local_address(self) -> tuple[str, int]:
+        return self.connection.host, self.connection.port
+
+    def send(self, data: bytes) -> bool:
+        try:
+            self.port.write(data)
+        except (OSError, ValueError):
+            return False
+        return True
+
+    def receive(self, timeout_s: float) -> list[tuple[bytes, tuple[str, int] | None]]:
+        try:
+            readable, _, _ = select.select([self.port.fileno()], [], [], max(0.0, timeout_s))
+            if not readable:
+                return []
+            data = self.port.read(self.port.in_waiting or 1)
+        except (OSError, ValueError) as err:
+            raise TransportError(f"{self.connection}: the serial link failed: {err}") from None
+        return [(bytes(data), None)] if data else []
+
+    def close(self) -> None:
+        self.port.close()
+
+
+def _open_serial(connection: Connection) -> Transport:
+    try:
+        import serial  # pyserial: optional, only for radios and USB autopilots
+    except ImportError:
+        raise TransportError(f"{connection}: serial links need pyserial: pip install 'sailsitl[serial]'") from None
+    try:
+        port = serial.Serial(connection.host, baudrate=connection.port, timeout=0, write_timeout=1.0)
+    except (OSError, ValueError, serial.SerialException) as err:
+        raise TransportError(f"cannot open {connection}: {err}") from None
+    return SerialTransport(connection, port)
+
+
 def open_transport(connection: Connection | str, *, timeout_s: float = 5.0) -> Transport:
     if isinstance(connection, str):
         connection = parse_connection(connection)
+    if connection.kind == "serial":
+        return _open_serial(connection)
     address = (connection.host, connection.port)
     try:
         if connection.kind == "tcp":

@@ -95,7 +95,8 @@ def test_bad_command_lines_and_malformed_files_are_one_line_without_traceback(tm
         (["mission", "upload", str(broken)], 2, "broken.waypoints:3: expected 12 columns"),
         (["mission", "upload", str(tmp_path / "none.plan")], 2, "none.plan: cannot read"),
         (["--bogus", "status"], 2, "unrecognized arguments: --bogus"),
-        (["--connect", "serial:/dev/x", "status"], 2, "is not a connection: use udpin:HOST:PORT"),
+        (["--connect", "radio:/dev/x", "status"], 2, "is not a connection: use udpin:HOST:PORT"),
+        (["--connect", "serial:/dev/no-radio", "status"], 2, "cannot open serial:/dev/no-radio:57600"),
         (["goto", "10"], 2, "give X Y"),
     ):
         result = subprocess.run(

@@ -128,7 +128,7 @@ def test_results_are_described_in_words():
 
 def test_connection_strings():
     assert str(parse_connection("udp:127.0.0.1:14550")) == "udpin:127.0.0.1:14550"
-    for bad in ("serial:/dev/ttyUSB0", "udpin:127.0.0.1", "tcp:host:99999", ""):
+    for bad in ("ftp:/dev/ttyUSB0", "udpin:127.0.0.1", "tcp:host:99999", ""):
         with pytest.raises(TransportError, match="is not a connection"):
             parse_connection(bad)
     with socket.socket() as server:
@@ -136,3 +136,36 @@ def test_connection_strings():
         port = server.getsockname()[1]
     with pytest.raises(TransportError, match=f"cannot open tcp:127.0.0.1:{port}"):
         open_transport(f"tcp:127.0.0.1:{port}", timeout_s=2)
+
+
+def test_a_serial_link_carries_mavlink_both_ways():
+    """A telemetry radio, played by a pseudo-terminal."""
+    import os
+    import select
+
+    pytest.importorskip("serial")
+    master, slave = os.openpty()
+    try:
+        assert str(parse_connection(f"{os.ttyname(slave)},115200")) == f"serial:{os.ttyname(slave)}:115200"
+        gcs = GroundStation.open(f"serial:{os.ttyname(slave)}:57600")
+        try:
+            link = new_link(system_id=1, component_id=1)
+            beat = link.heartbeat_encode(M.MAV_TYPE_SURFACE_BOAT, M.MAV_AUTOPILOT_ARDUPILOTMEGA, 1, 10, 4)
+            data = pack(link, beat)
+            os.write(master, data[:7])  # a stream: a packet may come in pieces
+            gcs.poll(0.05)
+            os.write(master, data[7:])
+            gcs.connect(timeout_s=5)
+            assert gcs.mode() == "AUTO"
+            gcs.poll(0.05)
+            readable, _, _ = select.select([master], [], [], 2.0)
+            assert readable
+            replies = new_link(system_id=0, component_id=0).parse_buffer(os.read(master, 4096)) or []
+            assert any(m.get_type() == "HEARTBEAT" and m.type == M.MAV_TYPE_GCS for m in replies)
+        finally:
+            gcs.close()
+    finally:
+        os.close(master)
+        os.close(slave)
+    with pytest.raises(TransportError, match="cannot open serial:/dev/no-such-radio:57600"):
+        open_transport("serial:/dev/no-such-radio")
