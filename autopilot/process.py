@@ -12,6 +12,7 @@ from __future__ import annotations
 import concurrent.futures
 import contextlib
 import dataclasses
+import importlib.metadata
 import logging
 import math
 import select
@@ -53,6 +54,10 @@ __all__ = ["AutopilotConfig", "Autopilot"]
 M = mavlink
 log = logging.getLogger("autopilot")
 _SIM_LINK_TIMEOUT_S = 2.0
+try:
+    _VERSION = importlib.metadata.version("sailsitl")
+except importlib.metadata.PackageNotFoundError:  # run from a checkout that was never installed
+    _VERSION = "0.0.0"
 # MAVLink FTP (we answer every request with a NAK): opcodes and ArduPilot's error codes.
 _FTP_ACK, _FTP_NAK = 128, 129
 _FTP_OPEN_OPCODES = (4, 6, 11)  # OpenFileRO, CreateFile, OpenFileWO
@@ -421,6 +426,11 @@ class Autopilot:
             self._ack(message, M.MAV_RESULT_ACCEPTED if ok else M.MAV_RESULT_DENIED)
         elif command == M.MAV_CMD_SET_MESSAGE_INTERVAL:
             self._set_interval(message, p[0], p[1])
+        elif (command == M.MAV_CMD_REQUEST_MESSAGE and p[0] == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION) or (
+            command == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES and p[0] == 1
+        ):
+            self._ack(message, M.MAV_RESULT_ACCEPTED)
+            self._send_gcs(telemetry.autopilot_version(self.link, version=_VERSION))
         elif command == M.MAV_CMD_REQUEST_MESSAGE:
             names = [n for n, i in telemetry.MESSAGE_IDS.items() if i == int(p[0])] if math.isfinite(p[0]) else []
             if names:

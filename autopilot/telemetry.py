@@ -19,7 +19,7 @@ from sailcommon.gcslink import AUTOPILOT_TYPE, VEHICLE_TYPE
 from sailcommon.mavlink_setup import mavlink
 from sailcommon.simlink import AWA_NAME, AWS_NAME
 
-__all__ = ["DEFAULT_INTERVALS_S", "build", "heartbeat"]
+__all__ = ["DEFAULT_INTERVALS_S", "build", "heartbeat", "autopilot_version", "home_position"]
 
 M = mavlink
 DEFAULT_INTERVALS_S = {
@@ -149,6 +149,27 @@ def build(name: str, link: mavlink.MAVLink, state: VehicleState, out: StepOutput
     if name == "HOME_POSITION":
         return [home_position(link, state)] if e.origin is not None else []
     raise KeyError(name)
+
+
+CAPABILITIES = (
+    M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+    | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+    | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+)
+"""what the vehicle offers (no FTP, no rally points; parameters are REAL32)"""
+
+
+def autopilot_version(link: mavlink.MAVLink, *, version: str) -> mavlink.MAVLink_message:
+    """AUTOPILOT_VERSION: the capabilities (QGroundControl picks the mission and fence protocols by them) and
+    the package version as (major, minor, patch, FIRMWARE_VERSION_TYPE) bytes."""
+    parts = [int(p) if p.isdigit() else 0 for p in [*version.split("."), "0", "0", "0"][:3]]
+    encoded = (min(parts[0], 255) << 24) | (min(parts[1], 255) << 16) | (min(parts[2], 255) << 8)
+    encoded |= M.FIRMWARE_VERSION_TYPE_DEV if parts[0] == 0 else M.FIRMWARE_VERSION_TYPE_OFFICIAL
+    return link.autopilot_version_encode(CAPABILITIES, encoded, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0)
 
 
 def home_position(link: mavlink.MAVLink, state: VehicleState) -> mavlink.MAVLink_message:

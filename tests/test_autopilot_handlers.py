@@ -94,3 +94,21 @@ def test_hostile_ftp_payloads_and_requests_never_raise(vehicle, payload, command
     link = new_link(system_id=255, component_id=190)
     _deliver(autopilot, link.file_transfer_protocol_encode(0, 1, 1, list(payload.ljust(251, b"\0"))))
     _deliver(autopilot, link.command_long_encode(1, 1, command, 0, *params))
+
+
+def test_autopilot_version_says_what_the_vehicle_offers(vehicle):
+    autopilot, listener = vehicle
+    _replies(listener)
+    _deliver(
+        autopilot,
+        new_link(system_id=255, component_id=190).command_long_encode(
+            1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION, 0, 0, 0, 0, 0, 0
+        ),
+    )
+    replies = _replies(listener)
+    assert [m.result for m in replies if m.get_type() == "COMMAND_ACK"] == [M.MAV_RESULT_ACCEPTED]
+    version = next(m for m in replies if m.get_type() == "AUTOPILOT_VERSION")
+    assert version.capabilities & M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    assert version.capabilities & M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    assert not version.capabilities & M.MAV_PROTOCOL_CAPABILITY_FTP  # we NAK FTP
+    assert not version.capabilities & M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
