@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import struct
 from pathlib import Path
 from typing import Any
 
 from autopilot.control.params import ControlParams
+from sailcommon.mavlink_setup import float32
 from sailcommon.params import ParamsError, ParamSpec, load_toml, param, specs, validate
 
 __all__ = [
@@ -185,7 +185,7 @@ class ParameterTable:
             raise ParamsError(f"unknown parameter {name!r}")
         group, field = _NAMES[name]
         spec = self.spec(name)
-        if _float32(value) == _float32(self.get(name)):
+        if float32(value) == float32(self.get(name)):
             return self  # the value as read over MAVLink (float32): writing it back changes nothing
         if not spec.admits(float(value)):
             raise ParamsError(f"{name} = {value!r} [{spec.unit}] breaks the rule: must be {spec.rule()}")
@@ -205,12 +205,6 @@ class ParameterTable:
                 raise ParamsError(f"{source}: parameter {name} must be a number, got {value!r}")
             table = table.with_value(name, float(value))
         return table
-
-
-def _float32(value: float) -> float:
-    if not math.isfinite(value) or abs(value) >= 3.4e38:
-        return float(value)
-    return float(struct.unpack("<f", struct.pack("<f", value))[0])
 
 
 assert all(len(name) <= 16 for name in _NAMES)

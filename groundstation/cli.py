@@ -16,8 +16,10 @@ import argparse
 import contextlib
 import json
 import math
+import os
 import sys
 import time
+import tomllib
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -30,7 +32,7 @@ from groundstation.client import (
     describe_mission_result,
     float32,
 )
-from groundstation.formats import PlanFileError, file_kind, load_plan, save_plan
+from groundstation.formats import PlanFileError, file_kind, load_plan, read_text_file, save_plan
 from groundstation.formats.wpl import format_wpl, number_text
 from groundstation.param_file import ParamFileError, format_params, parse_params
 from groundstation.plan import WAYPOINT_FRAME, Plan, check_items, home_item
@@ -43,8 +45,10 @@ from sailcommon.mavlink_setup import mavlink as M
 
 __all__ = ["main", "build_parser"]
 
+_MAX_LOCAL_M = 1e6  # as the local-metres files: beyond it the flat-earth frame means little
+_FLOAT32_MAX = 3.4028234663852886e38
 _KINDS = {"wpl": "QGC WPL 110", "qgc": "QGroundControl plan", "toml": "local-metres TOML"}
-_TYPES = {"mission": M.MAV_MISSION_TYPE_MISSION, "fence": M.MAV_MISSION_TYPE_FENCE}
+_TYPES = {"mission": M.MAV_MISSION_TYPE_MISSION, "fence": M.MAV_MISSION_TYPE_FENCE, "rally": M.MAV_MISSION_TYPE_RALLY}
 _CONVENTIONS = (
     "Conventions: local positions are metres East (x) and North (y) of the vehicle's home; "
     "angles at this boundary are degrees, compass (clockwise from North); wind is where it comes from."
@@ -60,6 +64,18 @@ class Failure(Exception):
 
 
 # -- the parser -------------------------------------------------------------------------------
+
+
+def _system_id(name: str) -> Callable[[str], float]:
+    whole = number(name, minimum=1, integer=True)
+
+    def convert(text: str) -> float:
+        value = whole(text)
+        if value > 255:
+            raise argparse.ArgumentTypeError(f"{name} must be a MAVLink system id 1..255, got {text!r}")
+        return value
+
+    return convert
 
 
 def _connection_options(parser: argparse.ArgumentParser, *, top: bool) -> None:
@@ -80,14 +96,14 @@ def _connection_options(parser: argparse.ArgumentParser, *, top: bool) -> None:
     )
     parser.add_argument(
         "--target-system",
-        type=number("--target-system", minimum=1, integer=True),
+        type=_system_id("--target-system"),
         default=default(None),
         metavar="ID",
         help="the vehicle's MAVLink system id (default: the first vehicle heard)",
     )
     parser.add_argument(
         "--sysid",
-        type=number("--sysid", minimum=1, integer=True),
+        type=_system_id("--sysid"),
         default=default(255),
         metavar="ID",
         help="this ground station's system id (default 255)",
@@ -112,7 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
         "FILE: .waypoints or .txt (QGC WPL 110, MAVProxy and Mission Planner), .plan (QGroundControl) or "
         ".toml (local metres, docs/groundstation.md); the content decides where it is unmistakable."
     )
-    for kind in ("mission", "fence"):
+    for kind in _TYPES:
         group = commands.add_parser(
             kind, help=f"upload, download, clear or show the {kind}", description=f"The vehicle's {kind}. {formats}"
         ).add_subparsers(dest="action", metavar="ACTION", required=True, parser_class=Parser)
@@ -205,7 +221,7 @@ def _connect(args: argparse.Namespace) -> GroundStation:
             if connection.kind == "udpin"
             else "is the vehicle listening there?"
         )
-        who = f"vehicle {args.target_system}" if args.target_system else "no vehicle"
+        who = f"vehicle {args.target_system} not" if args.target_system else "no vehicle"
         raise Failure(f"groundstation: {who} heard on {where} within {args.timeout:g} s: {check}", 2) from None
     return gcs
 
@@ -221,12 +237,13 @@ def _session(args: argparse.Namespace) -> Iterator[GroundStation]:
 
 
 def _reasons(gcs: GroundStation, since: int) -> str:
-    texts = gcs.texts_since(since)
+    texts = list(dict.fromkeys(gcs.texts_since(since)))  # a re-sent request is refused again: say it once
     return f"; the vehicle says: {' | '.join(texts)}" if texts else ""
 
 
-def _vehicle_home(gcs: GroundStation) -> tuple[float, float, float]:
-    """(lat_deg, lon_deg, alt_m) from HOME_POSITION, asked for if it has not come."""
+def _vehicle_home(gcs: GroundStation, *, instead: str) -> tuple[float, float, float]:
+    """(lat_deg, lon_deg, alt_m) from HOME_POSITION, asked for if it has not come; `instead` says what the
+    user can give when the vehicle has none."""
     if "HOME_POSITION" not in gcs.last:
 
         def ask() -> None:
@@ -255,12 +272,12 @@ def _vehicle_home(gcs: GroundStation) -> tuple[float, float, float]:
         try:
             gcs.wait_for(lambda m: m.get_type() == "HOME_POSITION", timeout_s=5.0, what="HOME_POSITION", resend=ask)
         except GroundStationError:
-            raise Failure(
-                "groundstation: the vehicle reports no home position (no GPS fix yet?); give the file a "
-                "[home] table with lat_deg and lon_deg"
-            ) from None
+            raise Failure(f"groundstation: the vehicle reports no home position (no GPS fix yet?); {instead}") from None
     home = gcs.last["HOME_POSITION"]
-    return home.latitude * 1e-7, home.longitude * 1e-7, home.altitude * 1e-3
+    lat, lon, alt = home.latitude * 1e-7, home.longitude * 1e-7, home.altitude * 1e-3
+    if not (-90 < lat < 90 and -180 <= lon <= 180):
+        raise Failure(f"groundstation: the vehicle's home {lat:g}, {lon:g} is not a position; {instead}")
+    return lat, lon, alt
 
 
 def _placeholder_home() -> tuple[float, float, float]:
@@ -274,18 +291,14 @@ def _load(path: Path, mission_type: int, *, home: Callable[[], tuple[float, floa
 
 
 def _needs_vehicle_home(path: Path) -> bool:
+    """A local-metres file without [home]: its positions are around the vehicle's home."""
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError):
-        return False
-    if file_kind(path, text) != "toml":
-        return False
-    import tomllib
-
-    try:
+        text = read_text_file(path)
+        if file_kind(path, text) != "toml":
+            return False
         return "home" not in tomllib.loads(text)
-    except tomllib.TOMLDecodeError:
-        return False
+    except (PlanFileError, tomllib.TOMLDecodeError):
+        return False  # loading it reports what is wrong
 
 
 def _short_command(command: int) -> str:
@@ -311,8 +324,28 @@ def _item_rows(items: Sequence[MissionItem], frame: LocalFrame | None) -> list[d
     return rows
 
 
+def _json_safe(value: Any) -> Any:
+    """JSON has no NaN or infinity: they become null."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {key: _json_safe(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(item) for item in value]
+    return value
+
+
+def _degrees(value: float | None) -> str:
+    return f"{value:12.7f}" if value is not None else f"{'n/a':>12}"
+
+
 def _print_items(
-    items: Sequence[MissionItem], *, as_json: bool, home: tuple[float, float, float] | None, title: str
+    items: Sequence[MissionItem],
+    *,
+    as_json: bool,
+    home: tuple[float, float, float] | None,
+    title: str,
+    geodetic: bool = True,
 ) -> None:
     frame = None
     if home is not None:
@@ -321,11 +354,12 @@ def _print_items(
         except ValueError:
             frame = None
     rows = _item_rows(items, frame)
+    if not geodetic:  # placed around a stand-in home: only the metres mean something
+        for row in rows:
+            row["lat_deg"] = row["lon_deg"] = None
     if as_json:
         for row in rows:
-            print(
-                json.dumps({k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()})
-            )
+            print(json.dumps(_json_safe(row), allow_nan=False))
         return
     print(title)
     if not rows:
@@ -334,7 +368,7 @@ def _print_items(
         local = f"x {row['x_m']:9.2f} y {row['y_m']:9.2f} m" if "x_m" in row else " " * 23
         params = " ".join(number_text(p) for p in row["params"])
         print(
-            f"  {row['seq']:>3} {row['command']:<26} {row['lat_deg']:12.7f} {row['lon_deg']:12.7f}  {local}  "
+            f"  {row['seq']:>3} {row['command']:<26} {_degrees(row['lat_deg'])} {_degrees(row['lon_deg'])}  {local}  "
             f"alt {number_text(row['alt_m'])}  params {params}"
         )
 
@@ -357,11 +391,12 @@ def _plan_upload(args: argparse.Namespace, kind: str) -> int:
             ),
             2,
         )
-    if kind == "fence" and not items:
-        raise Failure(f"groundstation: {args.file}: holds no fence items (obstacles, polygons or circles)", 2)
+    if kind != "mission" and not items:
+        what = "fence items (obstacles, polygons or circles)" if kind == "fence" else "rally points"
+        raise Failure(f"groundstation: {args.file}: holds no {what}", 2)
     with _session(args) as gcs:
         if needs_home:
-            home = _vehicle_home(gcs)
+            home = _vehicle_home(gcs, instead="give the file a [home] table with lat_deg and lon_deg")
             plan = _load(args.file, mission_type, home=lambda: home)
             items = plan.items(mission_type)
         since = len(gcs.statustexts)
@@ -372,33 +407,34 @@ def _plan_upload(args: argparse.Namespace, kind: str) -> int:
             f"{kind} of {len(items)} items from {args.file} accepted by system {gcs.target_system}: "
             f"{describe_mission_result(result)}"
         )
-        other = plan.fence if kind == "mission" else ()
-        if other:
-            print(
-                f"note: {args.file} also holds a fence of {len(other)} items; send it with: "
-                f"groundstation fence upload {args.file}"
-            )
+        for other in _TYPES:
+            count = len(plan.items(_TYPES[other])) - (1 if other == "mission" else 0)  # item 0 is home
+            if other != kind and count > 0:
+                print(
+                    f"note: {args.file} also holds {count} {other} items; send them with: "
+                    f"groundstation {other} upload {args.file}"
+                )
         return 0
 
 
 def _plan_download(args: argparse.Namespace, kind: str) -> int:
     mission_type = _TYPES[kind]
+    target_kind = file_kind(args.file) if args.file is not None else "wpl"  # a bad name fails before the link
     with _session(args) as gcs:
         items = tuple(gcs.download(mission_type=mission_type))
         if args.file is None:
             sys.stdout.write(format_wpl(items))
             return 0
-        target_kind = file_kind(args.file)
         if kind == "mission":
             plan = Plan(mission=items)
         else:
             home: tuple[MissionItem, ...] = ()
-            if target_kind != "wpl":  # .plan and .toml place the fence around a home point
-                lat, lon, alt = _vehicle_home(gcs)
+            if target_kind != "wpl":  # .plan and .toml place the fence and rally points around a home point
+                lat, lon, alt = _vehicle_home(gcs, instead="download it as .waypoints, which needs no home")
                 home = (home_item(lat, lon, alt),)
-            plan = Plan(mission=home, fence=items)
+            plan = Plan(mission=home, fence=items) if kind == "fence" else Plan(mission=home, rally=items)
         if target_kind == "toml" and not plan.mission:
-            lat, lon, alt = _vehicle_home(gcs)
+            lat, lon, alt = _vehicle_home(gcs, instead="download it as .waypoints or .plan")
             plan = Plan(mission=(home_item(lat, lon, alt),))
         written = save_plan(args.file, plan, mission_type=mission_type)
         print(
@@ -420,24 +456,23 @@ def _plan_clear(args: argparse.Namespace, kind: str) -> int:
 def _plan_show(args: argparse.Namespace, kind: str) -> int:
     mission_type = _TYPES[kind]
     if args.file is not None:
-        plan = _load(args.file, mission_type, home=_placeholder_home if _needs_vehicle_home(args.file) else None)
-        home_item = plan.home
-        home = (
-            (home_item.lat_deg, home_item.lon_deg, home_item.z)
-            if home_item and not _needs_vehicle_home(args.file)
-            else None
-        )
+        homeless = _needs_vehicle_home(args.file)
+        plan = _load(args.file, mission_type, home=_placeholder_home if homeless else None)
+        first = plan.home
+        home = (first.lat_deg, first.lon_deg, first.z) if first else None
+        note = "; no [home]: x, y from the vehicle's home, lat/lon known once uploaded" if homeless else ""
         _print_items(
             plan.items(mission_type),
             as_json=args.json,
             home=home,
-            title=f"{kind} in {args.file} ({len(plan.items(mission_type))} items, checked)",
+            geodetic=not homeless,
+            title=f"{kind} in {args.file} ({len(plan.items(mission_type))} items, checked{note})",
         )
         return 0
     with _session(args) as gcs:
         items = gcs.download(mission_type=mission_type)
         try:
-            home = _vehicle_home(gcs)
+            home = _vehicle_home(gcs, instead="")
         except Failure:
             home = None
         _print_items(
@@ -471,13 +506,17 @@ def _mode(args: argparse.Namespace) -> int:
     with _session(args) as gcs:
         since = len(gcs.statustexts)
         try:
-            result = gcs.set_mode(args.name)
+            result = gcs.set_mode(args.name.strip())
         except GroundStationError as err:
             if "unknown mode" in str(err):
                 raise Failure(f"groundstation: {err}", 2) from None
             raise
         return _acknowledged(
-            gcs, f"mode {args.name.upper()}", result, since, done=f"system {gcs.target_system} in {args.name.upper()}"
+            gcs,
+            f"mode {args.name.strip().upper()}",
+            result,
+            since,
+            done=f"system {gcs.target_system} in {args.name.strip().upper()}",
         )
 
 
@@ -490,13 +529,20 @@ def _goto(args: argparse.Namespace) -> int:
         or (geodetic and (args.lat is None or args.lon is None))
     ):
         raise Failure("groundstation goto: give X Y (metres East, North of home) or --lat LAT --lon LON", 2)
+    if local and max(abs(args.x_m), abs(args.y_m)) > _MAX_LOCAL_M:
+        raise Failure(
+            f"groundstation goto: {args.x_m:g}, {args.y_m:g} m is farther than {_MAX_LOCAL_M:g} m from "
+            "home: give far points as --lat --lon",
+            2,
+        )
     if geodetic and not (-90 <= args.lat <= 90 and -180 <= args.lon <= 180):
         raise Failure(
             f"groundstation goto: {args.lat:g}, {args.lon:g} is not a position (lat -90..90, lon -180..180)", 2
         )
     with _session(args) as gcs:
         if local:
-            lat, lon, _ = LocalFrame(*_vehicle_home(gcs)).to_geodetic(args.x_m, args.y_m, 0.0)
+            home = _vehicle_home(gcs, instead="give the point as --lat LAT --lon LON")
+            lat, lon, _ = LocalFrame(*home).to_geodetic(args.x_m, args.y_m, 0.0)
         else:
             lat, lon = args.lat, args.lon
         since = len(gcs.statustexts)
@@ -558,20 +604,20 @@ def _known_parameter(gcs: GroundStation, name: str) -> float:
 
 
 def _param(args: argparse.Namespace) -> int:
+    if args.action == "set" and not abs(args.value) <= _FLOAT32_MAX:
+        raise Failure(
+            f"groundstation: {args.value:g} does not fit a MAVLink parameter (float32, +-{_FLOAT32_MAX:.7g})", 2
+        )
     if args.action == "load":
         try:
-            wanted = parse_params(Path(args.file).read_text(encoding="utf-8"), source=str(args.file))
-        except (OSError, UnicodeDecodeError) as err:
-            raise Failure(
-                f"groundstation: {args.file}: cannot read: {getattr(err, 'strerror', None) or err}", 2
-            ) from None
-        except ParamFileError as err:
+            wanted = parse_params(read_text_file(Path(args.file), what="a parameter file"), source=str(args.file))
+        except (ParamFileError, PlanFileError) as err:
             raise Failure(f"groundstation: {err}", 2) from None
     with _session(args) as gcs:
         if args.action == "list":
             values = gcs.parameters()
             if args.json:
-                print(json.dumps(values, allow_nan=False, sort_keys=True))
+                print(json.dumps(_json_safe(values), allow_nan=False, sort_keys=True))
             else:
                 sys.stdout.write(format_params(values))
             return 0
@@ -801,6 +847,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return _run(args)
+    except BrokenPipeError:
+        # The reader went away (`watch --json | head -1`): stop quietly, as Unix tools do.
+        with contextlib.suppress(OSError):
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - replaces the closed pipe until exit
+        return 0
     except Failure as failure:
         print(str(failure), file=sys.stderr)
         return failure.code

@@ -16,7 +16,6 @@ can be explained (`texts_since`).
 
 from __future__ import annotations
 
-import math
 import struct
 import time
 from collections.abc import Callable, Iterable
@@ -25,7 +24,7 @@ from typing import Any
 from groundstation import modes
 from groundstation.transport import DEFAULT_CONNECTION, Connection, Transport, TransportError, open_transport
 from sailcommon.gcslink import FORCE_ARM_MAGIC, MissionItem, item_from_message, item_to_message, param_id_text
-from sailcommon.mavlink_setup import mavlink, new_link, pack
+from sailcommon.mavlink_setup import float32, mavlink, new_link, pack
 
 __all__ = ["GroundStation", "GroundStationError", "LinkStats"]
 
@@ -208,7 +207,13 @@ class GroundStation:
             if address is not None and self.transport.connection.kind == "udpin":
                 self.transport.peer = address
             self._next_heartbeat = 0.0
-        return source == self.target_system
+        if source != self.target_system or message.get_srcComponent() != self.target_component:
+            return False  # another system, or another component of it (a camera, a companion computer)
+        # An answer addressed to another ground station is not ours (0: broadcast).
+        own_system, own_component = self.link.srcSystem, self.link.srcComponent
+        if getattr(message, "target_system", 0) not in (0, own_system):
+            return False
+        return getattr(message, "target_component", 0) in (0, own_component)
 
     def wait_for(
         self, predicate: Callable[[Any], bool], *, timeout_s: float, what: str, resend: Callable[[], None] | None = None
@@ -223,7 +228,7 @@ class GroundStation:
             if resend is not None and time.monotonic() >= next_resend:
                 next_resend = time.monotonic() + _RETRY_S
                 resend()
-        raise GroundStationError(f"timed out after {timeout_s:g} s waiting for {what}")
+        raise GroundStationError(f"timed out after {timeout_s:.1f} s waiting for {what}")
 
     def connect(self, *, timeout_s: float = 10.0) -> None:
         if self.identified:
@@ -595,17 +600,6 @@ def describe_command_result(result: int) -> str:
 def _sentence(text: str) -> str:
     text = " ".join(text.split()).rstrip(".")
     return text[:1].lower() + text[1:] if text else text
-
-
-def float32(value: float) -> float:
-    """What a MAVLink float field carries for value."""
-    if not math.isfinite(value):
-        return value
-    return (
-        float(struct.unpack("<f", struct.pack("<f", value))[0])
-        if abs(value) < 3.4e38
-        else math.copysign(math.inf, value)
-    )
 
 
 __all__ += [

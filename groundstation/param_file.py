@@ -13,6 +13,8 @@ from groundstation.formats.wpl import number_text
 __all__ = ["ParamFileError", "parse_params", "format_params"]
 
 _NAME = re.compile(r"[A-Za-z0-9_]{1,16}")
+_VALUE = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")  # a plain decimal (not 1_0, not nan)
+_FLOAT32_MAX = 3.4028234663852886e38
 
 
 class ParamFileError(ValueError):
@@ -33,12 +35,13 @@ def parse_params(text: str, *, source: str) -> dict[str, float]:
             raise ParamFileError(
                 f"{source}:{number}: {name!r} is not a parameter name (letters, digits, _; 16 at most)"
             )
-        try:
-            value = float(text_value)
-        except ValueError:
-            raise ParamFileError(f"{source}:{number}: {name}: {text_value!r} is not a number") from None
-        if not math.isfinite(value):
-            raise ParamFileError(f"{source}:{number}: {name}: {text_value} is not a finite number")
+        if not _VALUE.fullmatch(text_value):
+            if text_value.lower().lstrip("+-") in ("nan", "inf", "infinity"):
+                raise ParamFileError(f"{source}:{number}: {name}: {text_value} is not a finite number")
+            raise ParamFileError(f"{source}:{number}: {name}: {text_value!r} is not a number")
+        value = float(text_value)
+        if not abs(value) <= _FLOAT32_MAX:
+            raise ParamFileError(f"{source}:{number}: {name}: {text_value} does not fit a MAVLink parameter (float32)")
         if name in values:
             raise ParamFileError(f"{source}:{number}: {name} is given twice")
         values[name] = value
@@ -47,4 +50,10 @@ def parse_params(text: str, *, source: str) -> dict[str, float]:
 
 def format_params(values: dict[str, float]) -> str:
     width = max((len(name) for name in values), default=0)
-    return "".join(f"{name:<{width}} {number_text(value)}\n" for name, value in sorted(values.items()))
+    lines = []
+    for name, value in sorted(values.items()):
+        if math.isfinite(value):
+            lines.append(f"{name:<{width}} {number_text(value)}\n")
+        else:  # a vehicle may report one; no vehicle takes it back
+            lines.append(f"# {name:<{width}} {number_text(value)} (not finite: not restored)\n")
+    return "".join(lines)

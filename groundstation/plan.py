@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import struct
 
 from sailcommon.gcslink import (
     FENCE_CIRCLE_COMMANDS,
@@ -20,6 +19,7 @@ from sailcommon.gcslink import (
     GLOBAL_FRAMES,
     MissionItem,
 )
+from sailcommon.mavlink_setup import float32
 from sailcommon.mavlink_setup import mavlink as M
 
 __all__ = [
@@ -63,15 +63,6 @@ POSITIONAL_COMMANDS = (
 
 class PlanFileError(ValueError):
     """A plan file that cannot be used; the text names the file and the line or key."""
-
-
-def float32(value: float) -> float:
-    """The value a MAVLink float field carries (items read from files compare equal to downloaded ones)."""
-    if not math.isfinite(value):
-        return value
-    if abs(value) >= 3.4028235e38:
-        return math.copysign(math.inf, value)
-    return float(struct.unpack("<f", struct.pack("<f", value))[0])
 
 
 def home_item(lat_deg: float, lon_deg: float, alt_m: float) -> MissionItem:

@@ -184,7 +184,9 @@ def format_status(status: Status) -> list[tuple[str, str]]:
     local = "n/a (home unknown)" if s.x_m is None else f"x {s.x_m:.1f} m East, y {s.y_m:.1f} m North of home"
     where = "n/a" if s.lat_deg is None else f"{s.lat_deg:.7f}, {s.lon_deg:.7f}"
     waypoint = "n/a"
-    if s.waypoint_seq is not None:
+    if s.waypoint_total == 0:
+        waypoint = "none (no mission)"
+    elif s.waypoint_seq is not None:
         waypoint = f"#{s.waypoint_seq}" + (f" of {s.waypoint_total}" if s.waypoint_total is not None else "")
         if s.mission_state:
             waypoint += f" ({s.mission_state.lower().replace('_', ' ')})"

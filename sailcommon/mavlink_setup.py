@@ -4,9 +4,12 @@ ArduPilot's dialect (a superset of common.xml: WIND, the Rover modes), and
 
 from __future__ import annotations
 
+import math
+import struct
+
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-__all__ = ["mavlink", "new_link", "pack"]
+__all__ = ["mavlink", "new_link", "pack", "float32"]
 
 
 def new_link(*, system_id: int, component_id: int) -> mavlink.MAVLink:
@@ -23,3 +26,14 @@ def pack(link: mavlink.MAVLink, message: mavlink.MAVLink_message) -> bytes:
     data = message.pack(link)
     link.seq = (link.seq + 1) % 256
     return bytes(data)
+
+
+def float32(value: float) -> float:
+    """The value a MAVLink float field carries for `value` (round to nearest; beyond float32's range: inf),
+    so a value read from a file compares equal to the same value read back over the wire."""
+    if not math.isfinite(value):
+        return float(value)
+    try:
+        return float(struct.unpack("<f", struct.pack("<f", value))[0])
+    except OverflowError:
+        return math.copysign(math.inf, value)

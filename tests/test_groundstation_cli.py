@@ -98,6 +98,10 @@ def test_bad_command_lines_and_malformed_files_are_one_line_without_traceback(tm
         (["--connect", "radio:/dev/x", "status"], 2, "is not a connection: use udpin:HOST:PORT"),
         (["--connect", "serial:/dev/no-radio", "status"], 2, "cannot open serial:/dev/no-radio:57600"),
         (["goto", "10"], 2, "give X Y"),
+        (["goto", "1e9", "1e9"], 2, "farther than 1e+06 m from home"),
+        (["--sysid", "300", "status"], 2, "--sysid must be a MAVLink system id 1..255"),
+        (["param", "set", "NAV_ACCEPT_M", "1e39"], 2, "1e+39 does not fit a MAVLink parameter"),
+        (["mission", "show", "/dev/zero"], 2, "/dev/zero: not a regular file"),
     ):
         result = subprocess.run(
             [sys.executable, "-m", "groundstation", "--timeout", "1", "--connect", f"udpin:127.0.0.1:{port}", *args],
@@ -250,3 +254,28 @@ def test_the_console_script_runs_a_command(vehicle):
     )
     assert result.returncode == 0, result.stderr
     assert "WAYPOINT" in result.stdout
+
+
+def test_rally_points_are_sent_and_the_refusal_explained(vehicle, capsys, tmp_path):
+    rally = tmp_path / "rally.toml"
+    rally.write_text("[home]\nlat_deg = 47.2667\nlon_deg = 8.6667\n[[rally]]\nx_m = 0.0\ny_m = -20.0\n")
+    code, _, err = gs(capsys, vehicle, "rally", "upload", str(rally))
+    assert code == 1 and "MAV_MISSION_UNSUPPORTED" in err and "Rally points are not supported" in err
+
+
+def test_a_reader_that_goes_away_ends_watch_quietly(vehicle):
+    process = subprocess.Popen(
+        [sys.executable, "-m", "groundstation", "--connect", vehicle, "watch", "--json", "--duration", "20"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert json.loads(process.stdout.readline())
+        process.stdout.close()  # as `| head -1` does
+        _, err = process.communicate(timeout=30)
+        assert process.returncode == 0 and "Traceback" not in err, err
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait(timeout=10)

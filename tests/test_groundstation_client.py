@@ -169,3 +169,14 @@ def test_a_serial_link_carries_mavlink_both_ways():
         os.close(slave)
     with pytest.raises(TransportError, match="cannot open serial:/dev/no-such-radio:57600"):
         open_transport("serial:/dev/no-such-radio")
+
+
+def test_only_the_vehicles_own_answers_to_us_count(pair):
+    gcs, sock, link, send = pair
+    camera = new_link(system_id=1, component_id=99)
+    sock.sendto(pack(camera, camera.command_ack_encode(400, M.MAV_RESULT_ACCEPTED, 0, 0, 255, 190)), gcs.address)
+    send(link.command_ack_encode(400, M.MAV_RESULT_ACCEPTED, 0, 0, 77, 190))  # to another ground station
+    with pytest.raises(GroundStationError, match="COMMAND_ACK"):
+        gcs.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, timeout_s=1.5)
+    send(link.command_ack_encode(400, M.MAV_RESULT_DENIED, 0, 0, 255, 190))
+    assert gcs.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, timeout_s=3) == M.MAV_RESULT_DENIED

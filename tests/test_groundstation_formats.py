@@ -191,7 +191,14 @@ def test_malformed_wpl_names_the_line():
     for text, message in (
         ("QGC WPL 100\n", r"w.waypoints:1: not a QGC WPL 110 file"),
         (WPL_GOOD + "2\t0\t3\t16\t0\t0\t0\n", r"w.waypoints:4: expected 12 columns"),
-        (WPL_GOOD + "2\t0\t3\t16\t0\t0\t0\t0\tabc\t8.6\t0\t1\n", r"w.waypoints:4: could not convert"),
+        (
+            WPL_GOOD + "2\t0\t3\t16\t0\t0\t0\t0\tabc\t8.6\t0\t1\n",
+            r"w.waypoints:4: column 9 \(latitude\) must be a number",
+        ),
+        (
+            WPL_GOOD + "2\t0\t3\t16\t0\t0\t0\t0\t47\t8.6\t0\t1.5\n",
+            r"w.waypoints:4: column 12 \(autocontinue\) must be a whole",
+        ),
         (WPL_GOOD + "2\t0\t3\t16\t0\t0\t0\t0\t95\t8.6\t0\t1\n", r"w.waypoints:4: latitude 95 deg is outside"),
         (WPL_GOOD + "2\t0\t3\t16\t0\t0\t0\t0\tnan\t8.6\t0\t1\n", r"w.waypoints:4: latitude nan"),
         (WPL_GOOD + "2\t0\t0\t5004\t0\t0\t0\t0\t47.2\t8.6\t0\t1\n", r"w.waypoints:4: command 5004 is a fence"),
@@ -353,3 +360,83 @@ def test_item_numbers_must_count_up():
     )
     with pytest.raises(PlanFileError, match="item numbers must count up"):
         check_items(plan, M.MAV_MISSION_TYPE_MISSION, source="m")
+
+
+def test_hostile_plan_files_are_refused_by_name(tmp_path):
+    for text, message in (
+        (
+            _qgc(geoFence__polygons=[{"inclusion": "false", "polygon": [[47.2, 8.6], [47.3, 8.6], [47.3, 8.7]]}]),
+            r"geoFence.polygons\[0\].inclusion: must be true or false, got \"false\"",
+        ),
+        (
+            _qgc(geoFence__circles=[{"inclusion": 0, "circle": {"center": [47.2, 8.6], "radius": 5}}]),
+            r"geoFence.circles\[0\].inclusion: must be true or false, got 0",
+        ),
+        ('{"fileType": "Plan", "fileType": "Plan"}', r"key 'fileType' is given twice"),
+        ("[" * 100000 + "]" * 100000, r"nested too deeply|must be an object"),
+        (
+            _qgc(
+                mission__items=[
+                    {"type": "SimpleItem", "command": 16, "frame": 3, "params": [0, 0, 0, 0, 1e308, 8.6, 0]}
+                ]
+            ),
+            r"mission.items\[0\].params\[4\]: 1e\+308 does not fit MISSION_ITEM_INT",
+        ),
+    ):
+        with pytest.raises(PlanFileError, match=message):
+            parse_qgc_plan(text, source="p.plan")
+    for text, message in (
+        (
+            "[home]\nlat_deg = 47.2\nlon_deg = 8.6\n[[waypoints]]\nkind = [1]\nx_m = 1\ny_m = 2\n",
+            r"waypoints\[0\].kind: must be one of",
+        ),
+        ("[home]\nlat_deg = 90\nlon_deg = 8.6\n", r"home.lat_deg: 90.0 is not a finite number within"),
+    ):
+        with pytest.raises(PlanFileError, match=message):
+            parse_local_toml(text, source="t.toml")
+    bom = tmp_path / "bom.waypoints"
+    bom.write_bytes(b"\xef\xbb\xbf" + WPL_GOOD.encode())
+    assert len(load_plan(bom).mission) == 2
+    toml_bom = tmp_path / "bom.toml"
+    toml_bom.write_bytes(b"\xef\xbb\xbf[home]\nlat_deg = 47.2\nlon_deg = 8.6\n")
+    assert len(load_plan(toml_bom).mission) == 1
+    for special in ("/dev/zero", "/dev/null"):
+        with pytest.raises(PlanFileError, match="not a regular file"):
+            load_plan(special)
+    fifo = tmp_path / "pipe.plan"
+    import os
+
+    os.mkfifo(fifo)
+    with pytest.raises(PlanFileError, match="not a regular file"):
+        load_plan(fifo)
+    (tmp_path / "plan.xyz").write_text("[home]\nlat_deg = 47.2\nlon_deg = 8.6\n")
+    with pytest.raises(PlanFileError, match="unknown plan format"):
+        load_plan(tmp_path / "plan.xyz")
+
+
+def test_a_failed_download_write_leaves_nothing_behind_and_files_are_readable(tmp_path):
+    import os
+    import stat
+
+    plan = parse_local_toml(PLAN_TOML, source="x.toml")
+    (tmp_path / "taken.plan").mkdir()
+    with pytest.raises(PlanFileError, match="cannot write"):
+        save_plan(tmp_path / "taken.plan", plan)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["taken.plan"]
+    save_plan(tmp_path / "ok.plan", plan)
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE((tmp_path / "ok.plan").stat().st_mode) == 0o666 & ~umask
+
+
+def test_parameter_files_refuse_what_no_vehicle_takes():
+    for text, message in (
+        ("A 1_0\n", r"A: '1_0' is not a number"),
+        ("A 1e39\n", r"A: 1e39 does not fit"),
+        ("A inf\n", r"A: inf is not a finite number"),
+    ):
+        with pytest.raises(ParamFileError, match=message):
+            parse_params(text, source="p.parm")
+    written = format_params({"A": 1.0, "B": math.nan})
+    assert parse_params(written, source="again") == {"A": 1.0}  # the NaN is a comment, not restored
+    assert "# B" in written

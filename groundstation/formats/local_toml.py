@@ -138,7 +138,7 @@ def parse_local_toml(text: str, *, source: str, home: HomeProvider | None = None
     if "home" in data:
         table = read.table(data["home"], "home")
         read.keys(table, "home", ("lat_deg", "lon_deg", "alt_m"), ("lat_deg", "lon_deg"))
-        lat = read.number(table, "lat_deg", "home", limit=90)
+        lat = read.number(table, "lat_deg", "home", limit=89.999999)  # the local frame needs a pole-free home
         lon = read.number(table, "lon_deg", "home", limit=180)
         alt = read.number(table, "alt_m", "home", default=0.0, limit=1e5)
     elif home is not None:
@@ -147,7 +147,10 @@ def parse_local_toml(text: str, *, source: str, home: HomeProvider | None = None
         raise read.fail(
             "home", "is missing, and there is no vehicle to ask for its home (give [home] lat_deg, lon_deg)"
         )
-    frame = LocalFrame(lat, lon, alt)
+    try:
+        frame = LocalFrame(lat, lon, alt)
+    except ValueError as err:
+        raise read.fail("home", str(err)) from None
     where: dict[tuple[int, int], str] = {(M.MAV_MISSION_TYPE_MISSION, 0): f"{source}: home"}
 
     def point(table: dict[str, Any], key: str) -> tuple[int, int]:
@@ -160,7 +163,7 @@ def parse_local_toml(text: str, *, source: str, home: HomeProvider | None = None
     for index, entry in enumerate(read.tables(data.get("waypoints", []), "waypoints")):
         key = f"waypoints[{index}]"
         kind = entry.get("kind", "waypoint")
-        if kind not in _KINDS:
+        if not isinstance(kind, str) or kind not in _KINDS:
             raise read.fail(f"{key}.kind", f"must be one of {', '.join(_KINDS)}, got {kind!r}")
         seq = len(mission)
         where[(M.MAV_MISSION_TYPE_MISSION, seq)] = f"{source}: {key}"

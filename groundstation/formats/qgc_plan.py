@@ -58,6 +58,18 @@ class _Reader:
             raise self.fail(key, f"must be a whole number 0..{limit}, got {json.dumps(value)}")
         return int(number)
 
+    def flag(self, table: dict[str, Any], name: str, key: str, default: bool) -> bool:
+        value = table.get(name, default)
+        if not isinstance(value, bool):  # "false" or 0 must not silently flip a fence's meaning
+            raise self.fail(f"{key}.{name}", f"must be true or false, got {json.dumps(value)}")
+        return value
+
+    def degrees_e7(self, value: float, key: str) -> int:
+        """A MISSION_ITEM_INT x or y: degrees x 1e7 in an int32."""
+        if not (math.isfinite(value) and abs(value) <= 214.0):
+            raise self.fail(key, f"{value:g} does not fit MISSION_ITEM_INT (degrees x 1e7, within +-214)")
+        return _e7(value)
+
     def position(self, value: Any, key: str, *, altitude: bool) -> tuple[float, float, float]:
         values = self.array(value, key)
         wanted = (3,) if altitude else (2, 3)
@@ -75,9 +87,23 @@ class _Reader:
         return lat, lon, alt
 
 
+def _unique_keys(source: str) -> Any:
+    def build(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+        table: dict[str, Any] = {}
+        for key, value in pairs:
+            if key in table:
+                raise PlanFileError(f"{source}: key {key!r} is given twice in one object")
+            table[key] = value
+        return table
+
+    return build
+
+
 def parse_qgc_plan(text: str, *, source: str) -> Plan:
     try:
-        data = json.loads(text)
+        data = json.loads(text, object_pairs_hook=_unique_keys(source))
+    except RecursionError:
+        raise PlanFileError(f"{source}: not a plan: nested too deeply") from None
     except json.JSONDecodeError as err:
         raise PlanFileError(f"{source}:{err.lineno}: not JSON: {err.msg} (column {err.colno})") from None
     read = _Reader(source)
@@ -117,10 +143,10 @@ def parse_qgc_plan(text: str, *, source: str) -> Plan:
                     param2=float32(p[1]),
                     param3=float32(p[2]),
                     param4=float32(p[3]),
-                    x=_e7(p[4]) if math.isfinite(p[4]) and abs(p[4]) <= 1000 else 2_000_000_000,
-                    y=_e7(p[5]) if math.isfinite(p[5]) and abs(p[5]) <= 1000 else 2_000_000_000,
+                    x=read.degrees_e7(p[4], f"{key}.params[4]"),
+                    y=read.degrees_e7(p[5], f"{key}.params[5]"),
                     z=float32(p[6]),
-                    autocontinue=1 if entry.get("autoContinue", True) else 0,
+                    autocontinue=1 if read.flag(entry, "autoContinue", key, True) else 0,
                 )
             )
             where[(M.MAV_MISSION_TYPE_MISSION, seq)] = f"{source}: {key}"
@@ -133,7 +159,7 @@ def parse_qgc_plan(text: str, *, source: str) -> Plan:
             vertices = read.array(entry.get("polygon"), f"{key}.polygon")
             if len(vertices) < 3:
                 raise read.fail(f"{key}.polygon", f"a polygon needs at least 3 vertices, got {len(vertices)}")
-            inclusion = bool(entry.get("inclusion", True))
+            inclusion = read.flag(entry, "inclusion", key, True)
             for number, vertex in enumerate(vertices):
                 lat, lon, _ = read.position(vertex, f"{key}.polygon[{number}]", altitude=False)
                 where[(M.MAV_MISSION_TYPE_FENCE, len(fence))] = f"{source}: {key}.polygon[{number}]"
@@ -160,7 +186,7 @@ def parse_qgc_plan(text: str, *, source: str) -> Plan:
                 MissionItem(
                     seq=len(fence),
                     frame=FENCE_FRAME,
-                    command=_CIRCLE[bool(entry.get("inclusion", True))],
+                    command=_CIRCLE[read.flag(entry, "inclusion", key, True)],
                     param1=float32(radius),
                     x=_e7(lat),
                     y=_e7(lon),

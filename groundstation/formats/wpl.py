@@ -20,6 +20,21 @@ from sailcommon.mavlink_setup import mavlink as M
 __all__ = ["parse_wpl", "format_wpl", "HEADER"]
 
 HEADER = "QGC WPL 110"
+_COLUMNS = (
+    "seq",
+    "current",
+    "frame",
+    "command",
+    "param1",
+    "param2",
+    "param3",
+    "param4",
+    "latitude",
+    "longitude",
+    "altitude",
+    "autocontinue",
+)
+_WHOLE_COLUMNS = {0, 1, 2, 3, 11}
 
 
 def number_text(value: float) -> str:
@@ -32,7 +47,7 @@ def number_text(value: float) -> str:
 
 
 def parse_wpl(text: str, *, source: str) -> Plan:
-    rows = text.splitlines()
+    rows = text.removeprefix("\ufeff").splitlines()
     if not rows or not rows[0].strip().startswith(HEADER):
         raise PlanFileError(f"{source}:1: not a QGC WPL 110 file (the first line must be '{HEADER}')")
     items: list[MissionItem] = []
@@ -46,12 +61,18 @@ def parse_wpl(text: str, *, source: str) -> Plan:
                 f"{source}:{number}: expected 12 columns (seq current frame command p1-p4 lat lon alt "
                 f"autocontinue), got {len(cells)}"
             )
-        try:
-            seq, _current, frame, command = (int(c) for c in cells[:4])
-            p1, p2, p3, p4, lat, lon, alt = (float(c) for c in cells[4:11])
-            autocontinue = int(cells[11])
-        except ValueError as err:
-            raise PlanFileError(f"{source}:{number}: {err}") from None
+        values: list[float] = []
+        for column, (name, cell) in enumerate(zip(_COLUMNS, cells, strict=True)):
+            try:
+                values.append(int(cell) if column in _WHOLE_COLUMNS else float(cell))
+            except ValueError:
+                kind = "a whole number" if column in _WHOLE_COLUMNS else "a number"
+                raise PlanFileError(
+                    f"{source}:{number}: column {column + 1} ({name}) must be {kind}, got {cell!r}"
+                ) from None
+        seq, _current, frame, command = (int(v) for v in values[:4])
+        p1, p2, p3, p4, lat, lon, alt = values[4:11]
+        autocontinue = int(values[11])
         if not (math.isfinite(lat) and -90 <= lat <= 90):
             raise PlanFileError(f"{source}:{number}: latitude {cells[8]} deg is outside -90..90")
         if not (math.isfinite(lon) and -180 <= lon <= 180):
