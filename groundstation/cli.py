@@ -210,7 +210,13 @@ def _connect(args: argparse.Namespace) -> GroundStation:
             connection, system_id=int(args.sysid), target_system=int(args.target_system) if args.target_system else None
         )
     except TransportError as err:
-        raise Failure(f"groundstation: {err}", 2) from None
+        hint = ""
+        if "in use" in str(err) and args.connect.startswith(("udpin", "udp:")):
+            hint = (
+                "; another ground station listens there: give the autopilot a second --gcs HOST:PORT to "
+                "listen on, or talk to it with --connect udpout:127.0.0.1:PORT (its 'gcs link' port)"
+            )
+        raise Failure(f"groundstation: {err}{hint}", 2) from None
     try:
         gcs.connect(timeout_s=args.timeout)
     except GroundStationError:
@@ -600,7 +606,13 @@ def _known_parameter(gcs: GroundStation, name: str) -> float:
     try:
         return gcs.get_parameter(name, timeout_s=3.0)
     except GroundStationError:
-        raise Failure(f"groundstation: the vehicle has no parameter {name!r}{_reasons(gcs, since)}") from None
+        reasons = _reasons(gcs, since)
+        if reasons:  # ours says "Unknown parameter"; ArduPilot and PX4 stay silent
+            raise Failure(f"groundstation: the vehicle has no parameter {name!r}{reasons}") from None
+        raise Failure(
+            f"groundstation: no PARAM_VALUE for {name!r} within 3 s: the vehicle has no such parameter, "
+            "or did not answer"
+        ) from None
 
 
 def _param(args: argparse.Namespace) -> int:

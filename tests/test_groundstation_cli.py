@@ -279,3 +279,17 @@ def test_a_reader_that_goes_away_ends_watch_quietly(vehicle):
         if process.poll() is None:
             process.kill()
             process.wait(timeout=10)
+
+
+def test_a_port_another_ground_station_holds_is_explained():
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as holder:
+        holder.bind(("127.0.0.1", 0))
+        port = holder.getsockname()[1]
+        result = subprocess.run(
+            [sys.executable, "-m", "groundstation", "--connect", f"udpin:127.0.0.1:{port}", "--timeout", "1", "status"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "in use" in result.stderr and "--connect udpout:127.0.0.1:PORT" in result.stderr
