@@ -224,6 +224,7 @@ class Autopilot:
     def _take_plan(self, plan, t_s: float, goal) -> None:
         self.counters["plans"] += 1
         self.state, events = core.set_plan(self.state, plan, t_s=t_s, target_xy=goal)
+        self._send_gcs_all("TRAJECTORY_REPRESENTATION_WAYPOINTS")  # a new plan at once, not at the next second
         for event in events:
             self._statustext(event.severity, event.text)
 

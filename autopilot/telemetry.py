@@ -6,7 +6,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from autopilot.core import Mode, StepOutput, VehicleState
+from autopilot.planner.problem import Plan
 from sailcommon.frames import (
     attitude_frd_from_flu,
     awa_cw_from_model,
@@ -19,7 +22,15 @@ from sailcommon.gcslink import AUTOPILOT_TYPE, VEHICLE_TYPE
 from sailcommon.mavlink_setup import mavlink
 from sailcommon.simlink import AWA_NAME, AWS_NAME
 
-__all__ = ["DEFAULT_INTERVALS_S", "build", "heartbeat", "autopilot_version", "home_position"]
+__all__ = [
+    "DEFAULT_INTERVALS_S",
+    "build",
+    "heartbeat",
+    "autopilot_version",
+    "home_position",
+    "plan_corners",
+    "plan_waypoints",
+]
 
 M = mavlink
 DEFAULT_INTERVALS_S = {
@@ -33,6 +44,7 @@ DEFAULT_INTERVALS_S = {
     "WIND": 1.0,
     "APPARENT_WIND": 1.0,
     "HOME_POSITION": 5.0,
+    "TRAJECTORY_REPRESENTATION_WAYPOINTS": 1.0,
 }
 MESSAGE_IDS = {
     "HEARTBEAT": M.MAVLINK_MSG_ID_HEARTBEAT,
@@ -45,6 +57,7 @@ MESSAGE_IDS = {
     "WIND": M.MAVLINK_MSG_ID_WIND,
     "APPARENT_WIND": M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,
     "HOME_POSITION": M.MAVLINK_MSG_ID_HOME_POSITION,
+    "TRAJECTORY_REPRESENTATION_WAYPOINTS": M.MAVLINK_MSG_ID_TRAJECTORY_REPRESENTATION_WAYPOINTS,
 }
 _SENSORS = (
     M.MAV_SYS_STATUS_SENSOR_GPS
@@ -148,6 +161,8 @@ def build(name: str, link: mavlink.MAVLink, state: VehicleState, out: StepOutput
         ]
     if name == "HOME_POSITION":
         return [home_position(link, state)] if e.origin is not None else []
+    if name == "TRAJECTORY_REPRESENTATION_WAYPOINTS":
+        return [trajectory] if (trajectory := plan_waypoints(link, state)) is not None else []
     raise KeyError(name)
 
 
@@ -170,6 +185,61 @@ def autopilot_version(link: mavlink.MAVLink, *, version: str) -> mavlink.MAVLink
     encoded = (min(parts[0], 255) << 24) | (min(parts[1], 255) << 16) | (min(parts[2], 255) << 8)
     encoded |= M.FIRMWARE_VERSION_TYPE_DEV if parts[0] == 0 else M.FIRMWARE_VERSION_TYPE_OFFICIAL
     return link.autopilot_version_encode(CAPABILITIES, encoded, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0)
+
+
+PLAN_POINTS = 5
+"""TRAJECTORY_REPRESENTATION_WAYPOINTS holds five points"""
+_CORNER_RAD = math.radians(2.0)
+
+
+def plan_corners(plan: Plan, elapsed_s: float, *, points: int = PLAN_POINTS) -> list[int]:
+    """Indices into plan.xy_m of what one message can carry: where the boat is on the plan now, then each
+    corner (a course change: a tack, a turn round an obstacle) ahead, then the plan's end. A plan sails
+    straight between its corners, so up to three corners it is carried exactly; with more, the nearest
+    ones are kept and the rest (and then the end) is lost until the next message."""
+    steps = len(plan.course_rad)
+    now = int(np.clip(np.searchsorted(plan.t_s, elapsed_s, side="right") - 1, 0, steps - 1))
+    turns = np.abs(np.remainder(np.diff(plan.course_rad) + math.pi, 2 * math.pi) - math.pi)
+    corners = [int(k) + 1 for k in np.flatnonzero(turns > _CORNER_RAD) if k + 1 > now]
+    return [now, *corners, steps][:points]
+
+
+def plan_waypoints(link: mavlink.MAVLink, state: VehicleState) -> mavlink.MAVLink_message | None:
+    """The plan being flown as TRAJECTORY_REPRESENTATION_WAYPOINTS (as PX4 sends its avoidance path):
+    positions and velocities in the local NED frame of the origin (see HOME_POSITION x, y for home in
+    it), pos_yaw the course leaving each point (compass rad), command NAV_WAYPOINT, time_usec the plan's
+    start in sensor time; unused slots NaN with command UINT16_MAX. None when no plan flies."""
+    plan, now_s = state.plan, state.last_frame_s
+    if plan is None or now_s is None or not 0 <= now_s - state.plan_t_s <= plan.t_s[-1]:
+        return None
+    chosen = plan_corners(plan, now_s - state.plan_t_s)
+    nan = [math.nan] * PLAN_POINTS
+    north, east, vel_north, vel_east, yaw = list(nan), list(nan), list(nan), list(nan), list(nan)
+    for slot, index in enumerate(chosen):
+        leg = min(index, len(plan.course_rad) - 1)
+        dt = float(plan.t_s[leg + 1] - plan.t_s[leg])
+        step_east, step_north = plan.xy_m[leg + 1] - plan.xy_m[leg]
+        east[slot], north[slot] = float(plan.xy_m[index][0]), float(plan.xy_m[index][1])
+        vel_east[slot], vel_north[slot] = (float(step_east / dt), float(step_north / dt)) if dt > 0 else (0.0, 0.0)
+        yaw[slot] = compass_rad(yaw_ned_from_enu(float(plan.course_rad[leg])))
+    zeros = [0.0 if slot < len(chosen) else math.nan for slot in range(PLAN_POINTS)]
+    commands = [M.MAV_CMD_NAV_WAYPOINT if slot < len(chosen) else 65535 for slot in range(PLAN_POINTS)]
+    return link.trajectory_representation_waypoints_encode(
+        int(round(state.plan_t_s * 1e6)),
+        len(chosen),
+        north,
+        east,
+        zeros,
+        vel_north,
+        vel_east,
+        zeros,
+        nan,
+        nan,
+        nan,
+        yaw,
+        nan,
+        commands,
+    )
 
 
 def home_position(link: mavlink.MAVLink, state: VehicleState) -> mavlink.MAVLink_message:

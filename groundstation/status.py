@@ -24,6 +24,8 @@ from sailcommon.simlink import AWA_NAME, AWS_NAME
 
 __all__ = ["Status", "snapshot", "format_status", "status_json"]
 
+_PLAN_STALE_S = 3.0  # the vehicle repeats its plan every second while one flies
+
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class Status:
@@ -54,6 +56,9 @@ class Status:
     waypoint_distance_m: float | None = None
     cross_track_m: float | None = None
     fence: str | None = None
+    plan_xy_m: tuple[tuple[float, float], ...] | None = None
+    """the plan being flown (TRAJECTORY_REPRESENTATION_WAYPOINTS): where the boat is on it, its corners, its end;
+    metres East, North of home"""
     last_statustext: str | None = None
     heartbeat_age_s: float | None = None
     message_rate_hz: float | None = None
@@ -161,6 +166,16 @@ def snapshot(
     if nav is not None:
         values["waypoint_distance_m"] = float(nav.wp_dist)
         values["cross_track_m"] = float(nav.xtrack_error)
+    trajectory = last.get("TRAJECTORY_REPRESENTATION_WAYPOINTS")
+    fresh = now_s - heard_s.get("TRAJECTORY_REPRESENTATION_WAYPOINTS", -math.inf) < _PLAN_STALE_S
+    if trajectory is not None and home is not None and fresh:
+        # Local NED of the vehicle's origin; HOME_POSITION x, y is home in that frame.
+        count = min(int(trajectory.valid_points), len(trajectory.pos_x))
+        values["plan_xy_m"] = tuple(
+            (float(trajectory.pos_y[i]) - home.y, float(trajectory.pos_x[i]) - home.x)
+            for i in range(count)
+            if math.isfinite(trajectory.pos_x[i]) and math.isfinite(trajectory.pos_y[i])
+        )
     sys_status = last.get("SYS_STATUS")
     if sys_status is not None:
         fence_bit = M.MAV_SYS_STATUS_GEOFENCE
@@ -175,6 +190,13 @@ def snapshot(
 
 def _fmt(value: float | None, spec: str, unit: str = "") -> str:
     return "n/a" if value is None else f"{value:{spec}}{unit}"
+
+
+def _plan_text(points: tuple[tuple[float, float], ...] | None) -> str:
+    if not points:
+        return "none (baseline guidance, or not sailing)"
+    route = " -> ".join(f"({x:.0f}, {y:.0f})" for x, y in points)
+    return f"{len(points) - 1} legs: {route} m"
 
 
 def format_status(status: Status) -> list[tuple[str, str]]:
@@ -223,6 +245,7 @@ def format_status(status: Status) -> list[tuple[str, str]]:
         ("apparent wind", apparent),
         ("tack", s.tack or "n/a"),
         ("waypoint", waypoint),
+        ("plan", _plan_text(s.plan_xy_m)),
         ("fence", s.fence or "n/a"),
         ("last text", s.last_statustext or "(none heard)"),
         ("link", link),

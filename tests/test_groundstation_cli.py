@@ -223,13 +223,14 @@ def test_commands_are_acknowledged_and_status_shows_the_boat_sailing(sailing_veh
         second = json.loads(gs(capsys, vehicle, "status", "--json")[1])
         assert second["x_m"] is not None and second["true_wind_speed_m_s"] == pytest.approx(5.0, abs=1.5)
         moved = ((second["x_m"] - first["x_m"]) ** 2 + (second["y_m"] - first["y_m"]) ** 2) ** 0.5
-        if moved > 2.0 and second["speed_m_s"] > 0.1:
+        if moved > 2.0 and second["speed_m_s"] > 0.1 and second["plan_xy_m"]:
             break
         assert second["packet_loss_percent"] < 5.0, second  # loopback: the sequence numbers have no gaps
         assert time.monotonic() < deadline, json.dumps([first, second], indent=0)
         time.sleep(0.5)
+    assert len(second["plan_xy_m"]) >= 2  # the polar planner's plan, as the vehicle sends it
     code, out, _ = gs(capsys, vehicle, "status")
-    assert code == 0 and "AUTO, ARMED" in out and "m East" in out and "tack" in out
+    assert code == 0 and "AUTO, ARMED" in out and "m East" in out and "tack" in out and "legs:" in out
     code, out, err = gs(capsys, vehicle, "goto", "400", "-400")  # far: still under way when status looks
     assert code == 0, err
     assert json.loads(gs(capsys, vehicle, "status", "--json")[1])["mode"] == "GUIDED"
