@@ -78,6 +78,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="the boat's polar, a .pol table in knots (OpenCPN/qtVlm layout; default: the reference boat's)",
     )
     parser.add_argument(
+        "--rerun",
+        metavar="SINK",
+        help="record the run for the Rerun viewer: save:FILE.rrd, spawn (start a viewer on this machine) or "
+        "connect:URL (a running viewer); map, plots and log laid out (docs/recording.md)",
+    )
+    parser.add_argument(
         "--lockstep",
         action="store_true",
         help="the simulator runs in lockstep: plan inside the frame, so runs are deterministic "
@@ -99,6 +105,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         system_id=args.sysid,
         state_file=args.state_file or _default_state_file(args.sysid),
         synchronous_planning=args.lockstep,
+        rerun=args.rerun,
     )
     try:
         boat = load_boat_params(args.boat) if args.boat else reference_boat_params()

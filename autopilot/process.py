@@ -31,6 +31,7 @@ from autopilot.params import ParameterTable, Planner
 from autopilot.planner.paper import PaperPlanner
 from autopilot.planner.polar_planner import PolarPlanner
 from autopilot.polar import Polar
+from autopilot.recording import VehicleRecording
 from sailcommon.boat import BoatParams
 from sailcommon.gcslink import FORCE_ARM_MAGIC, MissionItem, item_from_message, param_id_text
 from sailcommon.mavlink_setup import mavlink, new_link, pack
@@ -74,6 +75,8 @@ class AutopilotConfig:
     system_id: int = 1
     state_file: Path = Path("autopilot-state.json")
     synchronous_planning: bool = False
+    rerun: str | None = None
+    """a Rerun sink (save:FILE, spawn, connect:URL) for the vehicle's recording, or None"""
     """plan inside the frame (deterministic; for a lockstep simulator, which waits) instead of beside it"""
 
 
@@ -129,6 +132,19 @@ class Autopilot:
         self.gcs_sock.bind(config.gcs_bind)
         self.gcs_sock.setblocking(False)
         self.gcs_address = self.gcs_sock.getsockname()
+        self.recording: VehicleRecording | None = None
+        if config.rerun:
+            from sailcommon.recording import Recorder  # rerun starts a thread or two: only when asked
+
+            planner = {Planner.BASELINE: "baseline", Planner.PAPER: "paper", Planner.POLAR: "polar"}
+            properties = {
+                "system_id": config.system_id,
+                "lockstep": config.synchronous_planning,
+                "planner": planner.get(int(table.vehicle.nav_planner), "?"),
+            }
+            self.recording = VehicleRecording(
+                Recorder(config.rerun, application_id="sailsitl-autopilot", properties=properties)
+            )
 
     # -- plans and persistence ----------------------------------------------------------------
 
@@ -179,6 +195,8 @@ class Autopilot:
         self._stop = True
 
     def close(self) -> None:
+        if self.recording is not None:
+            self.recording.close()
         self._planning.shutdown(wait=False, cancel_futures=True)
         self.sim_sock.close()
         self.gcs_sock.close()
@@ -224,6 +242,8 @@ class Autopilot:
     def _take_plan(self, plan, t_s: float, goal) -> None:
         self.counters["plans"] += 1
         self.state, events = core.set_plan(self.state, plan, t_s=t_s, target_xy=goal)
+        if self.recording is not None:
+            self.recording.plan(t_s, plan)
         self._send_gcs_all("TRAJECTORY_REPRESENTATION_WAYPOINTS")  # a new plan at once, not at the next second
         for event in events:
             self._statustext(event.severity, event.text)
@@ -300,6 +320,8 @@ class Autopilot:
             self.state, frame, params=self.params, gains=self.gains, boat=self.boat, gcs_lost=gcs_lost
         )
         self.last_output = output
+        if self.recording is not None:
+            self.recording.frame(self.state, output, self.params)
         if output.plan_request is not None:
             self._plan(output.plan_request, frame.time_s)
         self._answer(attitude.time_usec, output)
@@ -547,6 +569,8 @@ class Autopilot:
 
     def _statustext(self, severity: int, text: str) -> None:
         log.info("%s", text)
+        if self.recording is not None:
+            self.recording.text(self.state.last_frame_s, text, warning=severity <= M.MAV_SEVERITY_WARNING)
         data = text.encode("utf-8", errors="replace")
         if len(data) <= 50:
             self._send_gcs(self.link.statustext_encode(severity, data))

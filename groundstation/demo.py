@@ -63,6 +63,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--wind", default="5@-135", help="sitl --wind SPEED@DIR (default 5@-135: from the north-east)")
     parser.add_argument("--seed", default="1", help="sitl --seed (default 1)")
     parser.add_argument("--timeout", type=float, default=300.0, help="wall seconds to wait (default 300)")
+    parser.add_argument(
+        "--rerun", metavar="SINK", help="the vehicle records the run: save:FILE.rrd, spawn or connect:URL"
+    )
     args = parser.parse_args(argv)
 
     gcs = GroundStation.listen()
@@ -98,6 +101,7 @@ def main(argv: list[str] | None = None) -> int:
                 "--lockstep",
                 "--gcs",
                 f"127.0.0.1:{gcs.address[1]}",
+                *(["--rerun", args.rerun] if args.rerun else []),
                 "--state-file",
                 str(state),
             ],

@@ -1,0 +1,65 @@
+"""The vehicle's Rerun recording: a short lockstep run of the real processes saved to .rrd and read
+back with Rerun's own reader (entity paths, the blueprint, the properties, counts and times)."""
+
+import time
+from collections import Counter
+
+import pytest
+
+from groundstation.client import GroundStation
+from inprocess import waypoint
+from sailcommon.mavlink_setup import mavlink as M
+from sailcommon.recording import RecordingError, parse_sink
+from sitl_harness import running_autopilot, running_sitl
+
+rc = pytest.importorskip("rerun.chunk")
+
+
+def test_sinks_are_named_as_documented():
+    assert parse_sink("save:/tmp/x.rrd") == ("save", "/tmp/x.rrd")
+    assert parse_sink("spawn") == ("spawn", None)
+    assert parse_sink("connect:rerun+http://127.0.0.1:9876/proxy") == ("connect", "rerun+http://127.0.0.1:9876/proxy")
+    for bad in ("save:", "file.rrd", "spawn:now", ""):
+        with pytest.raises(RecordingError, match="is not a Rerun sink"):
+            parse_sink(bad)
+
+
+def test_a_lockstep_run_is_recorded_with_map_plots_log_and_layout(tmp_path):
+    recording = tmp_path / "run.rrd"
+    gcs = GroundStation.listen()
+    try:
+        with (
+            running_sitl("--wind", "5@-135", "--lockstep", "--seed", "21", "--duration", "120", truth=False) as sitl,
+            running_autopilot(
+                sim_port=sitl.port,
+                gcs_port=gcs.address[1],
+                state_file=tmp_path / "state.json",
+                extra=("--lockstep", "--rerun", f"save:{recording}"),
+            ) as autopilot,
+        ):
+            gcs.connect(timeout_s=30)
+            assert gcs.upload_mission([waypoint(0, 0, 0), waypoint(1, 40.0, 40.0)]) == M.MAV_MISSION_ACCEPTED
+            assert gcs.set_mode("AUTO") == M.MAV_RESULT_ACCEPTED
+            deadline = time.monotonic() + 30
+            while gcs.arm() != M.MAV_RESULT_ACCEPTED:
+                assert time.monotonic() < deadline, gcs.statustexts
+                time.sleep(0.2)
+            sitl.process.wait(timeout=120)  # --duration: the simulator ends the run
+            autopilot.stop()  # SIGTERM: the recording is flushed and closed
+    finally:
+        gcs.close()
+    reader = rc.RrdReader(recording)
+    assert len(reader.recordings()) == 1 and len(reader.blueprints()) == 1
+    rows: Counter[str] = Counter()
+    for chunk in reader.stream():
+        rows[str(chunk.entity_path)] += chunk.num_rows
+    frames = rows["/world/map/boat/hull"]
+    assert 900 <= frames <= 1201, frames  # 10 Hz frames over at most 120 s, from the first GPS fix
+    assert rows["/world/map/wind/true"] == frames and rows["/world/map/wind/apparent"] == frames
+    assert rows["/plots/heading/heading_deg"] >= frames and rows["/plots/actuators/rudder_deg"] >= frames
+    assert rows["/world/map/plan/current"] >= 10  # re-planned every NAV_REPLAN_S (5 s) while armed
+    assert rows["/plots/planner/planner_solve_ms"] >= 10
+    assert rows["/world/map/mission/waypoints"] >= 1 and rows["/world/map/mission/acceptance"] >= 1
+    assert rows["/log"] >= 3  # the mission stored, the mode, arming, tacks
+    assert rows["/world/map"] == 1  # the y flip, once
+    assert rows["/__properties/run"] == 1
