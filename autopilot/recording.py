@@ -82,6 +82,5 @@ class VehicleRecording:
             waypoints.append((x, y, radius))
         self.recorder.mission(waypoints)
         fence = state.fence_local
-        if fence is not None:
-            self.recorder.fence(circles=fence.circles, polygons=fence.polygons)
+        self.recorder.fence(circles=fence.circles if fence else (), polygons=fence.polygons if fence else ())
         self._logged_plans = (state.mission, state.fence_local)

@@ -197,6 +197,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help="stop after S seconds (default: run until Ctrl-C)",
     )
+    watch.add_argument(
+        "--rerun",
+        metavar="SINK",
+        help="also record the map and plots for the Rerun viewer: save:FILE.rrd, spawn or connect:URL "
+        "(docs/recording.md)",
+    )
     return parser
 
 
@@ -775,16 +781,53 @@ def _events(gcs: GroundStation, emit: Callable[[str, dict[str, Any]], None]) -> 
     gcs.listeners.append(listener)
 
 
+def _start_recording(gcs: GroundStation, sink: str) -> Any:
+    from groundstation.recording import GroundStationRecording
+    from sailcommon.recording import Recorder, RecordingError
+
+    try:
+        recording = GroundStationRecording(
+            Recorder(
+                sink,
+                application_id="sailsitl-groundstation",
+                properties={"system_id": gcs.target_system, "link": gcs.transport.describe()},
+            )
+        )
+    except RecordingError as err:
+        raise Failure(f"groundstation: {err}", 2) from None
+    try:
+        home = _vehicle_home(gcs, instead="")
+        try:  # our vehicle's default acceptance radius; other vehicles' circles get 5 m
+            default = gcs.get_parameter("NAV_ACCEPT_M", timeout_s=2.0)
+        except GroundStationError:
+            default = 5.0
+        recording.plans(
+            mission=gcs.download(),
+            fence=gcs.download(mission_type=M.MAV_MISSION_TYPE_FENCE),
+            home=LocalFrame(*home),
+            default_radius_m=default,
+        )
+    except (Failure, GroundStationError):
+        pass  # no home or no plans to draw: the boat, its winds and plots still are
+    gcs.listeners.append(
+        lambda message: recording.update(gcs, _snapshot(gcs)) if message.get_type() == "GLOBAL_POSITION_INT" else None
+    )
+    return recording
+
+
 def _watch(args: argparse.Namespace) -> int:
     with _session(args) as gcs:
         deadline = math.inf if args.duration is None else time.monotonic() + args.duration
+        recording = _start_recording(gcs, args.rerun) if args.rerun else None
         try:
             _request_home(gcs)
             if not args.json:
-                return _watch_live(gcs, deadline)
+                return _watch_live(gcs, deadline, recording)
 
             def emit(kind: str, data: dict[str, Any]) -> None:
                 print(json.dumps({"type": "event", "event": kind, **data}, default=str), flush=True)
+                if recording is not None:
+                    recording.text(gcs, str(data.get("text", kind)), warning=data.get("severity") in _WARNINGS)
 
             _events(gcs, emit)
             next_status = time.monotonic() + 1.0
@@ -796,9 +839,15 @@ def _watch(args: argparse.Namespace) -> int:
             return 0
         except KeyboardInterrupt:
             return 0
+        finally:
+            if recording is not None:
+                recording.close()
 
 
-def _watch_live(gcs: GroundStation, deadline: float) -> int:
+_WARNINGS = ("EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING")
+
+
+def _watch_live(gcs: GroundStation, deadline: float, recording: Any = None) -> int:
     from rich.console import Console
     from rich.live import Live
     from rich.table import Table
@@ -812,6 +861,8 @@ def _watch_live(gcs: GroundStation, deadline: float) -> int:
             f"[dim]{stamp}[/dim] [{style}]{data['text']}[/{style}]" if style else f"[dim]{stamp}[/dim] {data['text']}",
             highlight=False,
         )
+        if recording is not None:
+            recording.text(gcs, str(data["text"]), warning=data.get("severity") in _WARNINGS)
 
     _events(gcs, emit)
 

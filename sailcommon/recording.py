@@ -119,8 +119,9 @@ class Recorder:
         self._poses: list[tuple[float, float, float, float, float, float, float]] = []
         """x, y, yaw, true wind x, y, apparent wind x, y: plain floats per frame, turned into arrays per batch"""
         self._series: dict[str, tuple[list[float], list[float]]] = {}
-        self._track: list[tuple[float, float]] = []
+        self._track: list[np.ndarray] = []
         self.counts = {"samples": 0, "plans": 0, "texts": 0}
+        self._fence_logged = False
 
     # -- static things -------------------------------------------------------------------------
 
@@ -155,7 +156,9 @@ class Recorder:
         for vertices, is_inclusion in polygons:
             strips.append([*vertices, vertices[0]])
             colors.append(inclusion if is_inclusion else exclusion)
-        self.stream.log("world/map/fence", rr.LineStrips2D(strips, colors=colors, radii=0.15), static=True)
+        if strips or self._fence_logged:  # an emptied fence clears what was drawn
+            self.stream.log("world/map/fence", rr.LineStrips2D(strips, colors=colors, radii=0.15), static=True)
+            self._fence_logged = True
 
     # -- what happens ----------------------------------------------------------------------------
 
@@ -177,7 +180,6 @@ class Recorder:
         apparent_x, apparent_y = apparent_wind_xy_m_s if apparent_wind_xy_m_s is not None else (math.nan, math.nan)
         self._times.append(t_s)
         self._poses.append((x_m, y_m, yaw_rad, true_x, true_y, apparent_x, apparent_y))
-        self._track.append((x_m, y_m))
         for name, value in series.items():
             if value is not None and math.isfinite(value):
                 times, values = self._series.setdefault(name, ([], []))
@@ -227,7 +229,7 @@ class Recorder:
         self.stream.send_columns(
             "world/map/boat/hull",
             indexes=[times],
-            columns=rr.LineStrips2D.columns(strips=list(hulls)).partition([1] * len(hulls)),
+            columns=rr.LineStrips2D.columns(strips=hulls).partition([1] * len(hulls)),  # a 3-D array: 40x a list
         )
         for path, columns in (("world/map/wind/true", slice(3, 5)), ("world/map/wind/apparent", slice(5, 7))):
             self.stream.send_columns(
@@ -235,7 +237,10 @@ class Recorder:
             )
         # The track as it stands at the end of this batch: one polyline, so the map shows the whole way.
         self.stream.set_time(TIMELINE, duration=self._times[-1])
-        self.stream.log("world/map/boat/track", rr.LineStrips2D([self._track], colors=[200, 200, 200], radii=0.08))
+        self._track.append(poses[:, :2])
+        track = np.concatenate(self._track)
+        self._track = [track]
+        self.stream.log("world/map/boat/track", rr.LineStrips2D([track], colors=[200, 200, 200], radii=0.08))
         self._times, self._poses = [], []
 
     def _flush_series(self) -> None:

@@ -6,6 +6,7 @@ from collections import Counter
 
 import pytest
 
+from groundstation.cli import main
 from groundstation.client import GroundStation
 from inprocess import waypoint
 from sailcommon.mavlink_setup import mavlink as M
@@ -25,11 +26,11 @@ def test_sinks_are_named_as_documented():
 
 
 def test_a_lockstep_run_is_recorded_with_map_plots_log_and_layout(tmp_path):
-    recording = tmp_path / "run.rrd"
+    recording, station = tmp_path / "run.rrd", tmp_path / "station.rrd"
     gcs = GroundStation.listen()
     try:
         with (
-            running_sitl("--wind", "5@-135", "--lockstep", "--seed", "21", "--duration", "120", truth=False) as sitl,
+            running_sitl("--wind", "5@-135", "--lockstep", "--seed", "21", "--duration", "300", truth=False) as sitl,
             running_autopilot(
                 sim_port=sitl.port,
                 gcs_port=gcs.address[1],
@@ -44,6 +45,21 @@ def test_a_lockstep_run_is_recorded_with_map_plots_log_and_layout(tmp_path):
             while gcs.arm() != M.MAV_RESULT_ACCEPTED:
                 assert time.monotonic() < deadline, gcs.statustexts
                 time.sleep(0.2)
+            # The ground station records the same run from what the vehicle reports (udpout: the
+            # vehicle answers whoever talks to it; the test's own ground station holds the udpin port).
+            code = main(
+                [
+                    "--connect",
+                    f"udpout:127.0.0.1:{autopilot.port}",
+                    "watch",
+                    "--json",
+                    "--duration",
+                    "1.5",
+                    "--rerun",
+                    f"save:{station}",
+                ]
+            )
+            assert code == 0
             sitl.process.wait(timeout=120)  # --duration: the simulator ends the run
             autopilot.stop()  # SIGTERM: the recording is flushed and closed
     finally:
@@ -54,7 +70,7 @@ def test_a_lockstep_run_is_recorded_with_map_plots_log_and_layout(tmp_path):
     for chunk in reader.stream():
         rows[str(chunk.entity_path)] += chunk.num_rows
     frames = rows["/world/map/boat/hull"]
-    assert 900 <= frames <= 1201, frames  # 10 Hz frames over at most 120 s, from the first GPS fix
+    assert 2900 <= frames <= 3001, frames  # 10 Hz frames over at most 300 s, from the first GPS fix
     assert rows["/world/map/wind/true"] == frames and rows["/world/map/wind/apparent"] == frames
     assert rows["/plots/heading/heading_deg"] >= frames and rows["/plots/actuators/rudder_deg"] >= frames
     assert rows["/world/map/plan/current"] >= 10  # re-planned every NAV_REPLAN_S (5 s) while armed
@@ -63,3 +79,19 @@ def test_a_lockstep_run_is_recorded_with_map_plots_log_and_layout(tmp_path):
     assert rows["/log"] >= 3  # the mission stored, the mode, arming, tacks
     assert rows["/world/map"] == 1  # the y flip, once
     assert rows["/__properties/run"] == 1
+
+    station_rows = _rows(station)
+    assert station_rows["/world/map/boat/hull"] >= 3  # position reports at 5 Hz for 1.5 s of wall time
+    vehicle_map = {path for path in rows if path.startswith("/world/map/")}
+    station_map = {path for path in station_rows if path.startswith("/world/map/")}
+    assert (
+        station_map <= vehicle_map
+        and {"/world/map/boat/hull", "/world/map/mission/waypoints", "/world/map/plan/current"} <= station_map
+    ), vehicle_map ^ station_map
+
+
+def _rows(path) -> Counter[str]:
+    rows: Counter[str] = Counter()
+    for chunk in rc.RrdReader(path).stream():
+        rows[str(chunk.entity_path)] += chunk.num_rows
+    return rows
