@@ -84,6 +84,12 @@ def build_parser() -> argparse.ArgumentParser:
         "connect:URL (a running viewer); map, plots and log laid out (docs/recording.md)",
     )
     parser.add_argument(
+        "--rerun-id",
+        metavar="ID",
+        help="the recording id: recordings of the same run with the same id (the simulator's truth, saved by "
+        "the demo) merge in the viewer (default: a new one)",
+    )
+    parser.add_argument(
         "--lockstep",
         action="store_true",
         help="the simulator runs in lockstep: plan inside the frame, so runs are deterministic "
@@ -106,6 +112,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         state_file=args.state_file or _default_state_file(args.sysid),
         synchronous_planning=args.lockstep,
         rerun=args.rerun,
+        rerun_id=args.rerun_id,
     )
     try:
         boat = load_boat_params(args.boat) if args.boat else reference_boat_params()

@@ -31,7 +31,7 @@ from autopilot.params import ParameterTable, Planner
 from autopilot.planner.paper import PaperPlanner
 from autopilot.planner.polar_planner import PolarPlanner
 from autopilot.polar import Polar
-from autopilot.recording import VehicleRecording
+from autopilot.recording import RECORDING_APPLICATION_ID, VehicleRecording
 from sailcommon.boat import BoatParams
 from sailcommon.gcslink import FORCE_ARM_MAGIC, MissionItem, item_from_message, param_id_text
 from sailcommon.mavlink_setup import mavlink, new_link, pack
@@ -77,6 +77,8 @@ class AutopilotConfig:
     synchronous_planning: bool = False
     rerun: str | None = None
     """a Rerun sink (save:FILE, spawn, connect:URL) for the vehicle's recording, or None"""
+    rerun_id: str | None = None
+    """the recording id (another process's recording of the same run, the simulator's truth, merges with it)"""
     """plan inside the frame (deterministic; for a lockstep simulator, which waits) instead of beside it"""
 
 
@@ -143,7 +145,12 @@ class Autopilot:
                 "planner": planner.get(int(table.vehicle.nav_planner), "?"),
             }
             self.recording = VehicleRecording(
-                Recorder(config.rerun, application_id="sailsitl-autopilot", properties=properties)
+                Recorder(
+                    config.rerun,
+                    application_id=RECORDING_APPLICATION_ID,
+                    recording_id=config.rerun_id,
+                    properties=properties,
+                )
             )
 
     # -- plans and persistence ----------------------------------------------------------------

@@ -14,7 +14,10 @@ from autopilot.planner.problem import Plan
 from sailcommon.frames import compass_rad, wind_from_compass, yaw_ned_from_enu
 from sailcommon.recording import Recorder
 
-__all__ = ["VehicleRecording"]
+__all__ = ["VehicleRecording", "RECORDING_APPLICATION_ID"]
+
+RECORDING_APPLICATION_ID = "sailsitl"
+"""one application for every recording of a run: the vehicle's, the simulator truth's, the ground station's"""
 
 
 def _compass_deg(angle_enu_rad: float | None) -> float | None:

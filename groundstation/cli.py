@@ -789,7 +789,7 @@ def _start_recording(gcs: GroundStation, sink: str) -> Any:
         recording = GroundStationRecording(
             Recorder(
                 sink,
-                application_id="sailsitl-groundstation",
+                application_id="sailsitl",
                 properties={"system_id": gcs.target_system, "link": gcs.transport.describe()},
             )
         )

@@ -14,12 +14,15 @@ import subprocess
 import sys
 import tempfile
 import time
+import uuid
 from pathlib import Path
 
 from groundstation.client import GroundStation, GroundStationError
+from groundstation.truth import TruthRecording
 from sailcommon.frames import LocalFrame
 from sailcommon.gcslink import MissionItem
 from sailcommon.mavlink_setup import mavlink
+from sailcommon.recording import Recorder
 
 M = mavlink
 HOME = LocalFrame(47.2667, 8.6667, 0.0)
@@ -37,15 +40,57 @@ def _waypoint(seq: int, east: float, north: float) -> MissionItem:
     )
 
 
-def _start(command: list[str], pattern: str) -> tuple[subprocess.Popen, int]:
+def _start(command: list[str], *patterns: str) -> tuple[subprocess.Popen, list[int]]:
+    """Start a process; -> (it, the int each pattern finds in its first lines, in order)."""
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     assert process.stdout is not None
-    line = process.stdout.readline()
-    found = re.search(pattern, line)
-    if not found:
-        process.kill()
-        raise SystemExit(f"demo: {command[2]} did not start: {line.strip()!r}")
-    return process, int(found[1])
+    values: list[int] = []
+    for pattern in patterns:
+        line = process.stdout.readline()
+        found = re.search(pattern, line)
+        if not found:
+            process.kill()
+            raise SystemExit(f"demo: {command[2]} did not start: {line.strip()!r}")
+        values.append(int(found[1]))
+    return process, values
+
+
+def _record_truth(gcs: GroundStation, sink: str, *, run_id: str, truth_port: int) -> TruthRecording:
+    """The simulator's truth in a recording with the vehicle's id: save:FILE.rrd -> FILE.truth.rrd."""
+
+    def ask() -> None:
+        gcs.send(
+            gcs.link.command_long_encode(
+                gcs.target_system,
+                gcs.target_component,
+                M.MAV_CMD_REQUEST_MESSAGE,
+                0,
+                M.MAVLINK_MSG_ID_HOME_POSITION,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+            )
+        )
+
+    ask()
+    home = gcs.wait_for(lambda m: m.get_type() == "HOME_POSITION", timeout_s=30, what="HOME_POSITION", resend=ask)
+    # The vehicle's map is around its origin (its first GPS fix): HOME_POSITION x, y is home there (NED).
+    origin_lat, origin_lon, _ = LocalFrame(home.latitude * 1e-7, home.longitude * 1e-7).to_geodetic(-home.y, -home.x)
+    offset_x, offset_y, _ = LocalFrame(origin_lat, origin_lon).to_local(HOME.home_lat_deg, HOME.home_lon_deg)
+    if sink.startswith("save:"):
+        path = Path(sink.removeprefix("save:"))
+        sink = f"save:{path.with_name(path.stem + '.truth.rrd')}"
+    recorder = Recorder(
+        sink,
+        application_id="sailsitl",
+        recording_id=run_id,
+        boat_path="world/map/truth",
+        wind_path="world/map/truth/wind",
+    )
+    return TruthRecording(recorder, truth_address=("127.0.0.1", truth_port), offset_xy_m=(offset_x, offset_y))
 
 
 def _stop(process: subprocess.Popen) -> None:
@@ -70,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
 
     gcs = GroundStation.listen()
     state = Path(tempfile.mkdtemp(prefix="sailsitl-demo-")) / "state.json"
-    sitl, sim_port = _start(
+    sitl, ports = _start(
         [
             sys.executable,
             "-m",
@@ -86,10 +131,15 @@ def main(argv: list[str] | None = None) -> int:
             f"{HOME.home_lat_deg},{HOME.home_lon_deg}",
             "--status-interval",
             "3600",
+            *(["--truth-port", "0"] if args.rerun else []),
         ],
         r"udp:127\.0\.0\.1:(\d+)",
+        *([r"truth on udp:127\.0\.0\.1:(\d+)"] if args.rerun else []),
     )
+    sim_port = ports[0]
+    run_id = str(uuid.uuid4())
     autopilot = None
+    truth = None
     try:
         autopilot, _ = _start(
             [
@@ -101,13 +151,15 @@ def main(argv: list[str] | None = None) -> int:
                 "--lockstep",
                 "--gcs",
                 f"127.0.0.1:{gcs.address[1]}",
-                *(["--rerun", args.rerun] if args.rerun else []),
+                *(["--rerun", args.rerun, "--rerun-id", run_id] if args.rerun else []),
                 "--state-file",
                 str(state),
             ],
             r"gcs link on udp:127\.0\.0\.1:(\d+)",
         )
         gcs.connect(timeout_s=30)
+        if args.rerun:
+            truth = _record_truth(gcs, args.rerun, run_id=run_id, truth_port=ports[1])
         mission = [_waypoint(0, 0.0, 0.0)] + [_waypoint(i + 1, e, n) for i, (e, n) in enumerate(WAYPOINTS_M)]
         print(
             f"demo: wind {args.wind} (m/s @ deg toward, CCW from East); waypoints (east, north) m: "
@@ -138,6 +190,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"demo: {err}; last messages: {' | '.join(gcs.statustexts[-5:])}", file=sys.stderr)
         return 1
     finally:
+        if truth is not None:
+            truth.close()
+            print(f"demo: truth recorded beside the vehicle's belief ({truth.frames} frames)")
         if autopilot is not None:
             _stop(autopilot)
         _stop(sitl)

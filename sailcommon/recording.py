@@ -36,10 +36,10 @@ SINK_FORMS = (
     "save:FILE.rrd, spawn (start a viewer) or connect:URL (a running viewer, e.g. rerun+http://127.0.0.1:9876/proxy)"
 )
 PLOTS = {
-    "heading": ("heading_deg", "heading_ref_deg", "course_over_ground_deg"),
-    "actuators": ("rudder_deg", "sail_deg"),
-    "motion": ("speed_m_s", "heel_deg", "cross_track_m"),
-    "wind": ("true_wind_speed_m_s", "true_wind_from_deg"),
+    "heading": ("heading_deg", "heading_ref_deg", "course_over_ground_deg", "truth/heading_deg"),
+    "actuators": ("rudder_deg", "sail_deg", "truth/rudder_deg", "truth/sail_deg"),
+    "motion": ("speed_m_s", "heel_deg", "cross_track_m", "truth/speed_m_s", "truth/heel_deg"),
+    "wind": ("true_wind_speed_m_s", "true_wind_from_deg", "truth/true_wind_speed_m_s", "truth/true_wind_from_deg"),
     "planner": ("planner_solve_ms",),
 }
 _HULL_M = np.array([[2.0, 0.0], [0.8, 0.75], [-2.0, 0.6], [-2.0, -0.6], [0.8, -0.75], [2.0, 0.0]])  # bow first
@@ -90,7 +90,11 @@ class Recorder:
         recording_id: str | None = None,
         properties: Mapping[str, Any] | None = None,
         flush_every: int = 200,
+        boat_path: str = "world/map/boat",
+        wind_path: str = "world/map/wind",
     ) -> None:
+        """boat_path, wind_path: where the hull, track and winds go (the simulator's truth of the same run
+        goes to world/map/truth/..., its plots to truth/<name>, beside the vehicle's belief)."""
         import rerun as rr
 
         self._rr = rr
@@ -115,6 +119,7 @@ class Recorder:
             for name in names:
                 self.stream.log(f"plots/{group}/{name}", rr.SeriesLines(names=name), static=True)
         self.flush_every = flush_every
+        self.boat_path, self.wind_path = boat_path, wind_path
         self._times: list[float] = []
         self._poses: list[tuple[float, float, float, float, float, float, float]] = []
         """x, y, yaw, true wind x, y, apparent wind x, y: plain floats per frame, turned into arrays per batch"""
@@ -227,11 +232,11 @@ class Recorder:
             axis=-1,
         )  # (frames, 6, 2)
         self.stream.send_columns(
-            "world/map/boat/hull",
+            f"{self.boat_path}/hull",
             indexes=[times],
             columns=rr.LineStrips2D.columns(strips=hulls).partition([1] * len(hulls)),  # a 3-D array: 40x a list
         )
-        for path, columns in (("world/map/wind/true", slice(3, 5)), ("world/map/wind/apparent", slice(5, 7))):
+        for path, columns in ((f"{self.wind_path}/true", slice(3, 5)), (f"{self.wind_path}/apparent", slice(5, 7))):
             self.stream.send_columns(
                 path, indexes=[times], columns=rr.Arrows2D.columns(origins=poses[:, :2], vectors=poses[:, columns])
             )
@@ -240,7 +245,7 @@ class Recorder:
         self._track.append(poses[:, :2])
         track = np.concatenate(self._track)
         self._track = [track]
-        self.stream.log("world/map/boat/track", rr.LineStrips2D([track], colors=[200, 200, 200], radii=0.08))
+        self.stream.log(f"{self.boat_path}/track", rr.LineStrips2D([track], colors=[200, 200, 200], radii=0.08))
         self._times, self._poses = [], []
 
     def _flush_series(self) -> None:

@@ -95,3 +95,25 @@ def _rows(path) -> Counter[str]:
     for chunk in rc.RrdReader(path).stream():
         rows[str(chunk.entity_path)] += chunk.num_rows
     return rows
+
+
+def test_the_demo_records_truth_beside_belief_under_one_recording_id(tmp_path):
+    import subprocess
+    import sys
+
+    vehicle = tmp_path / "upwind.rrd"
+    result = subprocess.run(
+        [sys.executable, "-m", "groundstation.demo", "--rerun", f"save:{vehicle}"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    truth = tmp_path / "upwind.truth.rrd"
+    assert "truth recorded beside the vehicle's belief" in result.stdout
+    vehicle_id = rc.RrdReader(vehicle).recordings()[0].recording_id
+    assert rc.RrdReader(truth).recordings()[0].recording_id == vehicle_id  # they merge in the viewer
+    truth_rows = _rows(truth)
+    assert truth_rows["/world/map/truth/hull"] > 1000 and truth_rows["/world/map/truth/wind/true"] > 1000
+    assert truth_rows["/plots/heading/truth/heading_deg"] > 1000
+    assert _rows(vehicle)["/world/map/boat/hull"] > 1000
