@@ -55,7 +55,9 @@ def _start(command: list[str], *patterns: str) -> tuple[subprocess.Popen, list[i
     return process, values
 
 
-def _record_truth(gcs: GroundStation, sink: str, *, run_id: str, truth_port: int) -> TruthRecording:
+def _record_truth(
+    gcs: GroundStation, sink: str, *, run_id: str, truth_port: int, properties: dict[str, str]
+) -> TruthRecording:
     """The simulator's truth in a recording with the vehicle's id: save:FILE.rrd -> FILE.truth.rrd."""
 
     def ask() -> None:
@@ -87,6 +89,7 @@ def _record_truth(gcs: GroundStation, sink: str, *, run_id: str, truth_port: int
         sink,
         application_id="sailsitl",
         recording_id=run_id,
+        properties=properties,
         boat_path="world/map/truth",
         wind_path="world/map/truth/wind",
     )
@@ -159,7 +162,13 @@ def main(argv: list[str] | None = None) -> int:
         )
         gcs.connect(timeout_s=30)
         if args.rerun:
-            truth = _record_truth(gcs, args.rerun, run_id=run_id, truth_port=ports[1])
+            truth = _record_truth(
+                gcs,
+                args.rerun,
+                run_id=run_id,
+                truth_port=ports[1],
+                properties={"scenario": "demo: the upwind mission", "wind": args.wind, "seed": args.seed},
+            )
         mission = [_waypoint(0, 0.0, 0.0)] + [_waypoint(i + 1, e, n) for i, (e, n) in enumerate(WAYPOINTS_M)]
         print(
             f"demo: wind {args.wind} (m/s @ deg toward, CCW from East); waypoints (east, north) m: "

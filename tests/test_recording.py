@@ -117,3 +117,101 @@ def test_the_demo_records_truth_beside_belief_under_one_recording_id(tmp_path):
     assert truth_rows["/world/map/truth/hull"] > 1000 and truth_rows["/world/map/truth/wind/true"] > 1000
     assert truth_rows["/plots/heading/truth/heading_deg"] > 1000
     assert _rows(vehicle)["/world/map/boat/hull"] > 1000
+
+
+def test_the_recording_opens_in_the_viewer_with_its_layout(tmp_path):
+    """Rerun's own web viewer, in headless Chromium (software WebGL): the native viewer needs a Vulkan
+    driver. Skipped where there is no browser."""
+    import os
+    import shutil
+    import signal
+    import socket
+    import subprocess
+    import sys
+
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    rerun_cli = shutil.which("rerun")
+    if chromium is None or rerun_cli is None:
+        pytest.skip(
+            "no headless Chromium for Rerun's web viewer (apt install chromium); the native viewer "
+            "needs a Vulkan driver"
+        )
+    vehicle = tmp_path / "upwind.rrd"
+    demo = subprocess.run(
+        [sys.executable, "-m", "groundstation.demo", "--rerun", f"save:{vehicle}"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert demo.returncode == 0, demo.stderr
+
+    def free_port() -> int:
+        with socket.socket() as sock:
+            sock.bind(("127.0.0.1", 0))
+            return sock.getsockname()[1]
+
+    web, grpc = free_port(), free_port()
+    server = subprocess.Popen(
+        [
+            rerun_cli,
+            str(vehicle),
+            str(tmp_path / "upwind.truth.rrd"),
+            "--serve-web",
+            "--bind",
+            "127.0.0.1",
+            "--web-viewer-port",
+            str(web),
+            "--port",
+            str(grpc),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,  # `rerun` is a wrapper that starts the viewer binary: stop the whole group
+    )
+    shot = tmp_path / "viewer.png"
+    pixels = None
+    try:
+        time.sleep(3)
+        for attempt in range(3):  # a busy machine may shoot before the viewer has drawn: try again
+            shot.unlink(missing_ok=True)
+            subprocess.run(
+                [
+                    chromium,
+                    "--headless",
+                    "--no-sandbox",
+                    "--disable-background-networking",
+                    "--disable-component-update",
+                    "--disable-sync",
+                    "--no-first-run",
+                    f"--user-data-dir={tmp_path / f'chromium{attempt}'}",
+                    "--use-angle=swiftshader",
+                    "--enable-unsafe-swiftshader",
+                    "--window-size=1600,1000",
+                    "--virtual-time-budget=30000",
+                    f"--screenshot={shot}",
+                    f"http://127.0.0.1:{web}/?url=rerun%2Bhttp://127.0.0.1:{grpc}/proxy&renderer=webgl",
+                ],
+                capture_output=True,
+                timeout=120,
+            )
+            if shot.exists():
+                import matplotlib.image
+
+                pixels = matplotlib.image.imread(shot)[..., :3]
+                height, width = pixels.shape[:2]
+                if pixels[: height // 2, : width // 2].std() > 0.02 and pixels[:, width * 2 // 3 :].std() > 0.02:
+                    break
+    finally:
+        os.killpg(server.pid, signal.SIGTERM)
+        try:
+            server.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(server.pid, signal.SIGKILL)
+            server.wait(timeout=10)
+    if pixels is None:
+        pytest.skip("the headless browser made no screenshot here")
+    assert pixels.std() > 0.05  # not a blank page
+    # The layout's panes are there: the map fills the upper left, the plots the right; a blank or an
+    # error page is one colour.
+    height, width = pixels.shape[:2]
+    assert pixels[: height // 2, : width // 2].std() > 0.02 and pixels[:, width * 2 // 3 :].std() > 0.02
