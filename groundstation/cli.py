@@ -256,36 +256,10 @@ def _reasons(gcs: GroundStation, since: int) -> str:
 def _vehicle_home(gcs: GroundStation, *, instead: str) -> tuple[float, float, float]:
     """(lat_deg, lon_deg, alt_m) from HOME_POSITION, asked for if it has not come; `instead` says what the
     user can give when the vehicle has none."""
-    if "HOME_POSITION" not in gcs.last:
-
-        def ask() -> None:
-            gcs.send(
-                gcs.link.command_long_encode(
-                    gcs.target_system,
-                    gcs.target_component,
-                    M.MAV_CMD_REQUEST_MESSAGE,
-                    0,
-                    M.MAVLINK_MSG_ID_HOME_POSITION,
-                    0,
-                    0,
-                    0,
-                    0,
-                    0,
-                    0,
-                )
-            )
-            gcs.send(
-                gcs.link.command_long_encode(
-                    gcs.target_system, gcs.target_component, M.MAV_CMD_GET_HOME_POSITION, 0, 0, 0, 0, 0, 0, 0, 0
-                )
-            )
-
-        ask()
-        try:
-            gcs.wait_for(lambda m: m.get_type() == "HOME_POSITION", timeout_s=5.0, what="HOME_POSITION", resend=ask)
-        except GroundStationError:
-            raise Failure(f"groundstation: the vehicle reports no home position (no GPS fix yet?); {instead}") from None
-    home = gcs.last["HOME_POSITION"]
+    try:
+        home = gcs.home_position()
+    except GroundStationError:
+        raise Failure(f"groundstation: the vehicle reports no home position (no GPS fix yet?); {instead}") from None
     lat, lon, alt = home.latitude * 1e-7, home.longitude * 1e-7, home.altitude * 1e-3
     if not (-90 < lat < 90 and -180 <= lon <= 180):
         raise Failure(f"groundstation: the vehicle's home {lat:g}, {lon:g} is not a position; {instead}")

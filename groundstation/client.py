@@ -328,6 +328,28 @@ class GroundStation:
             what=f"MISSION_ITEM_REACHED {seq}",
         )
 
+    def home_position(self, *, timeout_s: float = 5.0) -> Any:
+        """The vehicle's HOME_POSITION: the latest heard, else asked for (MAV_CMD_REQUEST_MESSAGE, and the
+        older MAV_CMD_GET_HOME_POSITION that MAVProxy sends) until it comes; GroundStationError if not."""
+        if "HOME_POSITION" in self.last:
+            return self.last["HOME_POSITION"]
+
+        def ask() -> None:
+            for command, param1 in (
+                (M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_HOME_POSITION),
+                (M.MAV_CMD_GET_HOME_POSITION, 0),
+            ):
+                self.send(
+                    self.link.command_long_encode(
+                        self.target_system, self.target_component, command, 0, param1, 0, 0, 0, 0, 0, 0
+                    )
+                )
+
+        ask()
+        return self.wait_for(
+            lambda m: m.get_type() == "HOME_POSITION", timeout_s=timeout_s, what="HOME_POSITION", resend=ask
+        )
+
     def request_message(self, message_id: int, *, timeout_s: float = 3.0) -> int:
         return self.command(M.MAV_CMD_REQUEST_MESSAGE, message_id, timeout_s=timeout_s)
 

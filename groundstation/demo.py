@@ -60,25 +60,7 @@ def _record_truth(
 ) -> TruthRecording:
     """The simulator's truth in a recording with the vehicle's id: save:FILE.rrd -> FILE.truth.rrd."""
 
-    def ask() -> None:
-        gcs.send(
-            gcs.link.command_long_encode(
-                gcs.target_system,
-                gcs.target_component,
-                M.MAV_CMD_REQUEST_MESSAGE,
-                0,
-                M.MAVLINK_MSG_ID_HOME_POSITION,
-                0,
-                0,
-                0,
-                0,
-                0,
-                0,
-            )
-        )
-
-    ask()
-    home = gcs.wait_for(lambda m: m.get_type() == "HOME_POSITION", timeout_s=30, what="HOME_POSITION", resend=ask)
+    home = gcs.home_position(timeout_s=30)
     # The vehicle's map is around its origin (its first GPS fix): HOME_POSITION x, y is home there (NED).
     origin_lat, origin_lon, _ = LocalFrame(home.latitude * 1e-7, home.longitude * 1e-7).to_geodetic(-home.y, -home.x)
     offset_x, offset_y, _ = LocalFrame(origin_lat, origin_lon).to_local(HOME.home_lat_deg, HOME.home_lon_deg)
