@@ -350,9 +350,6 @@ class GroundStation:
             lambda m: m.get_type() == "HOME_POSITION", timeout_s=timeout_s, what="HOME_POSITION", resend=ask
         )
 
-    def request_message(self, message_id: int, *, timeout_s: float = 3.0) -> int:
-        return self.command(M.MAV_CMD_REQUEST_MESSAGE, message_id, timeout_s=timeout_s)
-
     # -- missions --------------------------------------------------------------------------------
 
     def upload(

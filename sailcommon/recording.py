@@ -125,7 +125,6 @@ class Recorder:
         """x, y, yaw, true wind x, y, apparent wind x, y: plain floats per frame, turned into arrays per batch"""
         self._series: dict[str, tuple[list[float], list[float]]] = {}
         self._track: list[np.ndarray] = []
-        self.counts = {"samples": 0, "plans": 0, "texts": 0}
         self._fence_logged = False
 
     # -- static things -------------------------------------------------------------------------
@@ -190,7 +189,6 @@ class Recorder:
                 times, values = self._series.setdefault(name, ([], []))
                 times.append(t_s)
                 values.append(float(value))
-        self.counts["samples"] += 1
         if len(self._times) >= self.flush_every:
             self.flush()
 
@@ -209,12 +207,10 @@ class Recorder:
             self.stream.log(
                 "world/map/plan/previous", rr.LineStrips2D([np.asarray(previous)], colors=[0, 230, 120, 70], radii=0.1)
             )
-        self.counts["plans"] += 1
 
     def text(self, t_s: float, text: str, *, level: str = "INFO") -> None:
         self.stream.set_time(TIMELINE, duration=t_s)
         self.stream.log("log", self._rr.TextLog(text, level=level))
-        self.counts["texts"] += 1
 
     def flush(self) -> None:
         rr = self._rr
