@@ -33,7 +33,15 @@ from autopilot.control.sail_law import sail_reference_rad
 from autopilot.estimation import Estimate, update_attitude, update_gps, update_wind
 from autopilot.fence_guard import guarded_course
 from autopilot.guidance import GuidanceState, guide
-from autopilot.mission import POSITIONLESS_COMMANDS, Fence, LocalFence, MissionItem
+from autopilot.mission import (
+    POSITIONLESS_COMMANDS,
+    Fence,
+    ItemError,
+    LocalFence,
+    MissionItem,
+    fence_from_items,
+    validate_mission,
+)
 from autopilot.params import ArmingCheck, FenceAction, GcsLossAction, ParameterTable, Planner
 from autopilot.planner.problem import (
     CircleObstacle,
@@ -58,6 +66,7 @@ __all__ = [
     "request_mode",
     "set_mission",
     "set_fence",
+    "commit_plan",
     "set_current",
     "set_guided_target",
     "set_plan",
@@ -212,6 +221,29 @@ def set_mission(state: VehicleState, items: tuple[MissionItem, ...]) -> VehicleS
 
 def set_fence(state: VehicleState, fence: Fence) -> VehicleState:
     return dataclasses.replace(state, fence=fence, fence_local=None, fence_breach=None)
+
+
+def commit_plan(
+    state: VehicleState, mission_type: int, items: tuple[MissionItem, ...], params: ParameterTable
+) -> tuple[VehicleState, int, str]:
+    """A complete uploaded mission or fence, checked against the other one; -> (state, MAV_MISSION_RESULT,
+    text). A rejected plan leaves the state (and the last good plan) as it was."""
+    origin = state.estimate.origin
+    try:
+        if mission_type == M.MAV_MISSION_TYPE_FENCE:
+            fence = fence_from_items(items)
+            validate_mission(state.mission, fence, origin)
+        else:
+            fence = state.fence
+            validate_mission(items, fence, origin)
+    except ItemError as err:
+        return state, err.result, f"Plan rejected: {err}"
+    if mission_type == M.MAV_MISSION_TYPE_FENCE:
+        return set_fence(state, fence), M.MAV_MISSION_ACCEPTED, f"Fence of {len(items)} items stored"
+    state = set_mission(state, items)
+    if state.mode == Mode.AUTO and not items[1:]:
+        state = request_mode(state, Mode.HOLD, params)[0]
+    return state, M.MAV_MISSION_ACCEPTED, f"Mission of {len(items)} items stored"
 
 
 def set_current(state: VehicleState, seq: int) -> tuple[VehicleState, bool]:

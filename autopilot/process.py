@@ -25,29 +25,21 @@ from pathlib import Path
 from autopilot import core, telemetry
 from autopilot.control.heading import design_heading_gains
 from autopilot.core import Mode, SensorFrame, StepOutput, VehicleState
-from autopilot.mission import ItemError, StoredPlans, fence_from_items, validate_mission
+from autopilot.mission import ItemError, StoredPlans, fence_from_items
 from autopilot.mission_protocol import MissionProtocol, Outgoing
 from autopilot.params import ParameterTable, Planner
 from autopilot.planner.paper import PaperPlanner
 from autopilot.planner.polar_planner import PolarPlanner
 from autopilot.polar import Polar
 from autopilot.recording import RECORDING_APPLICATION_ID, VehicleRecording
+from autopilot.sim_io import FrameAssembler, actuator_command
 from sailcommon.boat import BoatParams
 from sailcommon.gcslink import FORCE_ARM_MAGIC, MissionItem, item_from_message, param_id_text
 from sailcommon.mavlink_setup import mavlink, new_link, pack
 from sailcommon.params import ParamsError
 from sailcommon.simlink import (
     AUTOPILOT_COMPONENT_ID,
-    AWA_NAME,
-    AWS_NAME,
-    ActuatorCommand,
-    ApparentWind,
-    decode_attitude,
-    decode_gps,
-    decode_named_value,
     encode_actuators,
-    rudder_norm_from_angle,
-    sail_norm_from_angle,
 )
 
 __all__ = ["AutopilotConfig", "Autopilot"]
@@ -113,7 +105,7 @@ class Autopilot:
         self.last_output: StepOutput | None = None
         self._stop = False
         self._statustext_id = 0
-        self._frame: dict = {}
+        self._frames = FrameAssembler()
         self._last_frame_wall: float | None = None
         self._sim_link_lost_reported = False
         self._gcs_peers: dict[tuple[str, int], float] = {}
@@ -125,7 +117,7 @@ class Autopilot:
         self._polar = polar
         self._planners: dict[int, object] = {}
         self._planning = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner")
-        self._plan_in_flight: tuple[concurrent.futures.Future, float, tuple[float, float]] | None = None
+        self._plan_in_flight: tuple[concurrent.futures.Future, float, tuple[float, float], bool] | None = None
 
         self.sim_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sim_sock.bind(("127.0.0.1" if config.sim_address[0] in ("127.0.0.1", "localhost") else "", 0))
@@ -174,26 +166,15 @@ class Autopilot:
 
     def _commit_plan(self, mission_type: int, items: tuple[MissionItem, ...]) -> tuple[int, str]:
         """Validate a complete plan against the other one; store it only when it is good."""
-        origin = self.state.estimate.origin
-        try:
-            if mission_type == M.MAV_MISSION_TYPE_FENCE:
-                fence = fence_from_items(items)
-                validate_mission(self.mission_items, fence, origin)
-            else:
-                fence = self.state.fence
-                validate_mission(items, fence, origin)
-        except ItemError as err:
-            return err.result, f"Plan rejected: {err}"
+        self.state, result, text = core.commit_plan(self.state, mission_type, items, self.params)
+        if result != M.MAV_MISSION_ACCEPTED:
+            return result, text
         if mission_type == M.MAV_MISSION_TYPE_FENCE:
             self.fence_items = items
-            self.state = core.set_fence(self.state, fence)
         else:
             self.mission_items = items
-            self.state = core.set_mission(self.state, items)
-            if self.state.mode == Mode.AUTO and not items[1:]:
-                self.state = core.request_mode(self.state, Mode.HOLD, self.params)[0]
         self._save()
-        self._statustext(M.MAV_SEVERITY_INFO, f"{'Fence' if mission_type else 'Mission'} of {len(items)} items stored")
+        self._statustext(M.MAV_SEVERITY_INFO, text)
         return M.MAV_MISSION_ACCEPTED, "accepted"
 
     # -- the loop -------------------------------------------------------------------------------
@@ -226,28 +207,30 @@ class Autopilot:
             return
         previous = core.previous_plan(self.state, request.goal_xy_m)
         if self.config.synchronous_planning:
-            self._take_plan(planner.plan(request, t_s=t_s, previous=previous), t_s, request.goal_xy_m)
+            plan = planner.plan(request, t_s=t_s, previous=previous)
+            self._take_plan(plan, t_s, request.goal_xy_m, first=previous is None)
             return
         if self._plan_in_flight is None:
             future = self._planning.submit(
                 planner.plan, request, t_s=t_s, previous=previous, budget_s=_REAL_TIME_PLAN_BUDGET_S
             )
-            self._plan_in_flight = (future, t_s, request.goal_xy_m)
+            self._plan_in_flight = (future, t_s, request.goal_xy_m, previous is None)
 
     def _collect_plan(self) -> None:
         if self._plan_in_flight is None or not self._plan_in_flight[0].done():
             return
-        future, t_s, goal = self._plan_in_flight
+        future, t_s, goal, first = self._plan_in_flight
         self._plan_in_flight = None
         try:
             plan = future.result()
         except Exception as err:  # a solver crash must not take the vehicle down
             log.warning("planner failed: %s", err)
             return
-        self._take_plan(plan, t_s, goal)
+        self._take_plan(plan, t_s, goal, first=first)
 
-    def _take_plan(self, plan, t_s: float, goal) -> None:
+    def _take_plan(self, plan, t_s: float, goal, *, first: bool) -> None:
         self.counters["plans"] += 1
+        self._send_gcs(telemetry.plan_report(self.link, plan, t_s=t_s, first_of_leg=first))
         self.state, events = core.set_plan(self.state, plan, t_s=t_s, target_xy=goal)
         if self.recording is not None:
             self.recording.plan(t_s, plan)
@@ -289,31 +272,19 @@ class Autopilot:
     # -- simulator link --------------------------------------------------------------------
 
     def _sim_message(self, message) -> None:
-        kind = message.get_type()
-        if kind == "HIL_GPS":
-            self._frame["gps"] = decode_gps(message)
-        elif kind == "NAMED_VALUE_FLOAT":
-            name, time_usec, value = decode_named_value(message)
-            if name == AWA_NAME:
-                self._frame["awa"] = (time_usec, value)
-            elif name == AWS_NAME:
-                self._frame["aws"] = (time_usec, value)
-        elif kind == "ATTITUDE":
-            self._complete_frame(decode_attitude(message))
+        frame = self._frames.add(message)
+        if frame is not None:
+            self._complete_frame(frame)
 
-    def _complete_frame(self, attitude) -> None:
-        frame_data, self._frame = self._frame, {}
-        wind = None
-        if "awa" in frame_data and "aws" in frame_data and frame_data["awa"][0] == frame_data["aws"][0]:
-            wind = ApparentWind(
-                time_usec=frame_data["awa"][0], awa_cw_rad=frame_data["awa"][1], aws_m_s=frame_data["aws"][1]
-            )
-        frame = SensorFrame(attitude=attitude, gps=frame_data.get("gps"), wind=wind)
-        if self.state.last_frame_s is not None and frame.time_s <= self.state.last_frame_s:
-            # A re-sent frame (lockstep after a lost answer): answer again with the same command.
-            self._answer(attitude.time_usec, self.last_output)
-            return
+    def _complete_frame(self, frame: SensorFrame) -> None:
+        time_usec = frame.attitude.time_usec
         now = self.clock()
+        if self.state.last_frame_s is not None and frame.time_s <= self.state.last_frame_s:
+            # A re-sent frame (lockstep after a lost answer, or a simulator holding for the arm): answer
+            # again with the same command; the link is alive.
+            self._last_frame_wall = now
+            self._answer(time_usec, self.last_output)
+            return
         if self._sim_link_lost_reported:
             self._sim_link_lost_reported = False
             self._statustext(M.MAV_SEVERITY_INFO, "Sensor link back")
@@ -331,7 +302,7 @@ class Autopilot:
             self.recording.frame(self.state, output, self.params)
         if output.plan_request is not None:
             self._plan(output.plan_request, frame.time_s)
-        self._answer(attitude.time_usec, output)
+        self._answer(time_usec, output)
         for event in output.events:
             self._statustext(event.severity, event.text)
         for seq in output.reached_seq:
@@ -341,12 +312,11 @@ class Autopilot:
             self._send_gcs_all("MISSION_CURRENT")
 
     def _answer(self, time_usec: int, output: StepOutput | None) -> None:
-        rudder = output.rudder_rad if output else 0.0
-        sail = output.sail_rad if output else self.params.control.sail_max_rad
-        command = ActuatorCommand(
+        command = actuator_command(
+            output,
             time_usec=time_usec,
-            rudder_norm=rudder_norm_from_angle(rudder, rudder_max_angle_rad=self.boat.rudder_max_angle_rad),
-            sail_norm=sail_norm_from_angle(sail, sail_max_angle_rad=self.boat.sail_max_angle_rad),
+            boat=self.boat,
+            idle_sail_rad=self.params.control.sail_max_rad,
             lockstep=self.config.synchronous_planning,
             armed=self.state.armed,
         )

@@ -18,7 +18,7 @@ from sailcommon.frames import (
     wind_from_compass,
     yaw_ned_from_enu,
 )
-from sailcommon.gcslink import AUTOPILOT_TYPE, VEHICLE_TYPE
+from sailcommon.gcslink import AUTOPILOT_TYPE, VEHICLE_TYPE, PlanReport, encode_plan_report
 from sailcommon.mavlink_setup import mavlink
 from sailcommon.simlink import AWA_NAME, AWS_NAME
 
@@ -261,4 +261,11 @@ def home_position(link: mavlink.MAVLink, state: VehicleState) -> mavlink.MAVLink
         0.0,
         0.0,
         int(round((state.last_frame_s or 0.0) * 1e6)),
+    )
+
+
+def plan_report(link: mavlink.MAVLink, plan: Plan, *, t_s: float, first_of_leg: bool) -> mavlink.MAVLink_message:
+    """Each finished re-plan, for evaluation tools (sailcommon.gcslink.PlanReport)."""
+    return encode_plan_report(
+        link, PlanReport(t_s=t_s, solve_ms=plan.solve_s * 1e3, first_of_leg=first_of_leg, success=plan.success)
     )

@@ -26,6 +26,10 @@ __all__ = [
     "item_from_message",
     "item_to_message",
     "param_id_text",
+    "PLAN_REPORT_NAME",
+    "PlanReport",
+    "encode_plan_report",
+    "decode_plan_report",
 ]
 
 M = mavlink
@@ -171,3 +175,43 @@ def _json_number(value):
 
 def _from_json_number(value):
     return float(value) if isinstance(value, str) else value
+
+
+# -- the planner's report (docs/protocol.md §3) ------------------------------------------------------
+
+PLAN_REPORT_NAME = "PLAN"
+
+
+@dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
+class PlanReport:
+    """One finished re-plan, for evaluation tools: DEBUG_VECT name "PLAN", time_usec = the sensor time of
+    the request, x = the solve time in ms (wall clock), y = 1 for the first plan of a leg (no previous
+    plan to warm-start from), z = 1 when the planner found a plan, 0 when it failed (the vehicle falls
+    back on the last plan, then the baseline guidance)."""
+
+    t_s: float
+    solve_ms: float
+    first_of_leg: bool
+    success: bool
+
+
+def encode_plan_report(link: mavlink.MAVLink, report: PlanReport) -> mavlink.MAVLink_message:
+    return link.debug_vect_encode(
+        PLAN_REPORT_NAME.encode(),
+        max(0, int(round(report.t_s * 1e6))),
+        report.solve_ms,
+        1.0 if report.first_of_leg else 0.0,
+        1.0 if report.success else 0.0,
+    )
+
+
+def decode_plan_report(message: mavlink.MAVLink_message) -> PlanReport | None:
+    """A PlanReport, or None for another DEBUG_VECT or one with fields out of their ranges."""
+    name = message.name.decode(errors="replace") if isinstance(message.name, bytes) else str(message.name)
+    if name.rstrip("\x00") != PLAN_REPORT_NAME:
+        return None
+    if not (math.isfinite(message.x) and message.x >= 0 and message.y in (0.0, 1.0) and message.z in (0.0, 1.0)):
+        return None
+    return PlanReport(
+        t_s=message.time_usec * 1e-6, solve_ms=float(message.x), first_of_leg=message.y == 1.0, success=message.z == 1.0
+    )

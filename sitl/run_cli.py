@@ -68,6 +68,11 @@ def parse_shift(text: str) -> WindShift:
         raise argparse.ArgumentTypeError(str(err)) from None
 
 
+def parse_start(text: str) -> tuple[float, float]:
+    found = _match(rf"({_NUMBER}),({_NUMBER})", text, "start", "EAST,NORTH in metres, e.g. 0,-20")
+    return float(found[1]), float(found[2])
+
+
 def parse_home(text: str) -> LocalFrame:
     found = _match(rf"({_NUMBER}),({_NUMBER})(?:,({_NUMBER}))?", text, "home", "LAT,LON[,ALT], e.g. 47.2667,8.6667")
     try:
@@ -151,6 +156,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DEG",
         help="initial heading, compass degrees clockwise from North (default 90: East, yaw 0)",
     )
+    world.add_argument(
+        "--start",
+        type=parse_start,
+        default=(0.0, 0.0),
+        metavar="EAST,NORTH",
+        help="where the boat starts, metres East and North of home (default 0,0)",
+    )
     world.add_argument("--boat", type=Path, help="boat parameter file (default: the reference boat)")
 
     clock = parser.add_argument_group("clock")
@@ -172,6 +184,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=number("duration", minimum=0, exclusive=True),
         metavar="S",
         help="stop after S simulated seconds (default: run until Ctrl-C)",
+    )
+    clock.add_argument(
+        "--hold-at",
+        type=number("hold time", minimum=0),
+        metavar="S",
+        help="lockstep: hold the boat at its start, and stop the clock at S simulated seconds, until the "
+        "autopilot is armed (a ground station sets up and arms at that instant: seeded runs repeat exactly)",
     )
     clock.add_argument(
         "--seed",
@@ -273,6 +292,8 @@ def config_from_args(args: argparse.Namespace) -> SimConfig:
         seed=args.seed,
         home=args.home,
         heading_ned_rad=math.radians(args.heading),
+        start_xy_m=args.start,
+        hold_at_s=args.hold_at,
         wind=wind,
         wave=args.waves,
         sensors=sensors.scaled(args.noise),

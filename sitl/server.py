@@ -54,7 +54,7 @@ from sitl.model import CALM_WATER, BoatModel, Wave
 from sitl.sensors import NORMALS_PER_FRAME, SensorParams, world_velocity_enu
 from sitl.world import Readings, WorldState, advance, initial_world, sense
 
-__all__ = ["SimConfig", "Simulator", "Counters"]
+__all__ = ["SimConfig", "Simulator", "Counters", "frame_bytes", "truth_values"]
 
 log = logging.getLogger("sitl")
 
@@ -73,6 +73,12 @@ class SimConfig:
     seed: int | None = None
     home: LocalFrame = LocalFrame(47.2667, 8.6667, 0.0)
     heading_ned_rad: float = math.pi / 2
+    start_xy_m: tuple[float, float] = (0.0, 0.0)
+    """where the boat starts: metres East, North of home"""
+    hold_at_s: float | None = None
+    """lockstep: the boat is held at its start, and at this simulated time the clock stops, until the
+    autopilot reports armed; a ground station sets up and arms at that one instant, so a seeded run
+    repeats exactly (nothing waits on the wall clock)"""
     wind: WindParams = WindParams(speed_m_s=5.0, toward_rad=math.radians(-135.0))
     wave: Wave = CALM_WATER
     sensors: SensorParams = SensorParams()
@@ -91,6 +97,13 @@ class SimConfig:
             value = getattr(self, name)
             if value is not None and not 0 <= value <= 65535:
                 raise ValueError(f"{name} must be 0-65535, got {value!r}")
+        if not all(math.isfinite(v) and abs(v) <= 1e6 for v in self.start_xy_m):
+            raise ValueError(f"start must be finite metres within 1000 km of home, got {self.start_xy_m!r}")
+        if self.hold_at_s is not None:
+            if not (math.isfinite(self.hold_at_s) and 0 <= self.hold_at_s <= 3600):
+                raise ValueError(f"hold time must be 0-3600 s, got {self.hold_at_s!r}")
+            if not self.lockstep:
+                raise ValueError("holding for the arm needs lockstep (in real time the boat sails when it is armed)")
         if not 1 <= self.autopilot_system_id <= 255:
             raise ValueError(f"autopilot system id must be 1-255, got {self.autopilot_system_id!r}")
 
@@ -158,6 +171,32 @@ class _TruthLog:
             self._file = None
 
 
+def truth_values(world: WorldState, readings: Readings, *, rudder_rad: float, sail_rad: float) -> tuple[float, ...]:
+    """The true state of one frame, in the order of sailcommon.simlink.TRUTH_FIELDS."""
+    return (
+        *(float(v) for v in world.boat),
+        readings.wind_xy_m_s[0],
+        readings.wind_xy_m_s[1],
+        rudder_rad,
+        sail_rad,
+        float(world.boom_side or 0),
+    )
+
+
+def frame_bytes(link: mavlink.MAVLink, readings: Readings, *, frame_index: int, frame_rate_hz: float) -> bytes:
+    """One frame on the wire (docs/protocol.md §1): a heartbeat once a second, GPS and wind when due,
+    and the ATTITUDE that closes the frame."""
+    messages = []
+    if frame_index % max(1, int(round(frame_rate_hz))) == 0:
+        messages.append(encode_heartbeat(link))
+    if readings.gps is not None:
+        messages.append(encode_gps(link, readings.gps))
+    if readings.wind is not None:
+        messages.extend(encode_apparent_wind(link, readings.wind))
+    messages.append(encode_attitude(link, readings.attitude))
+    return b"".join(pack(link, message) for message in messages)
+
+
 class Simulator:
     """One simulated boat and its MAVLink endpoints. `run()` until duration, Ctrl-C or stop()."""
 
@@ -188,8 +227,11 @@ class Simulator:
         self._holding_reported = False
         self._problems_seen: set[str] = set()
         self._answered_time_us: int | None = None
+        self._armed_seen = False
+        self._released = config.hold_at_s is None
 
         initial = np.zeros(14)
+        initial[0], initial[1] = config.start_xy_m
         initial[5] = yaw_enu_from_ned(config.heading_ned_rad)
         self.world: WorldState = initial_world(boat_state=initial)
 
@@ -261,8 +303,29 @@ class Simulator:
                 self._maybe_status()
             if self._stop:
                 break
+            self._hold_for_arm(frame)
+            if self._stop:
+                break
             self._step_world()
             self._maybe_status()
+
+    def _hold_for_arm(self, frame: bytes) -> None:
+        """At the hold time, wait (re-sending the answered frame, whose answers carry the armed flag) until
+        the autopilot is armed; then the boat is released."""
+        if self._released or self.config.hold_at_s is None:
+            return
+        if self.world.time_us < round(self.config.hold_at_s * 1e6):
+            return
+        if not self._armed_seen:
+            log.info("holding at t=%.1f s until the autopilot is armed", self.world.time_s)
+        while not self._stop and not self._armed_seen:
+            self._receive_until(self._clock() + 0.05)
+            if not self._armed_seen:
+                self.counters.resent_frames += 1
+                self._send_frame(frame)
+            self._maybe_status()
+        self._released = True
+        log.info("released at t=%.1f s: the autopilot is armed", self.world.time_s)
 
     def _finished(self) -> bool:
         return self.config.duration_s is not None and self.world.time_us >= round(self.config.duration_s * 1e6)
@@ -280,6 +343,7 @@ class Simulator:
             rudder_rad=self._rudder_rad,
             sail_rad=self._sail_rad,
             normals=normals,
+            moored=not self._released,
         )
 
     def _frame_bytes(self) -> bytes:
@@ -292,30 +356,14 @@ class Simulator:
             frame=self.config.home,
             normals=self._frame_normals,
         )
-        link = self._link
-        messages = []
-        period_frames = max(1, int(round(self.config.sensors.frame_rate_hz)))
-        if self.world.frame_index % period_frames == 0:
-            messages.append(encode_heartbeat(link))
-        if readings.gps is not None:
-            messages.append(encode_gps(link, readings.gps))
-        if readings.wind is not None:
-            messages.extend(encode_apparent_wind(link, readings.wind))
-        messages.append(encode_attitude(link, readings.attitude))
         self._send_truth(readings)
         self.counters.frames += 1
-        return b"".join(pack(link, message) for message in messages)
+        return frame_bytes(
+            self._link, readings, frame_index=self.world.frame_index, frame_rate_hz=self.config.sensors.frame_rate_hz
+        )
 
     def _truth_values(self, readings: Readings) -> tuple[float, ...]:
-        state = self.world.boat
-        return (
-            *(float(v) for v in state),
-            readings.wind_xy_m_s[0],
-            readings.wind_xy_m_s[1],
-            self._rudder_rad,
-            self._sail_rad,
-            float(self.world.boom_side or 0),
-        )
+        return truth_values(self.world, readings, rudder_rad=self._rudder_rad, sail_rad=self._sail_rad)
 
     def _send_truth(self, readings: Readings) -> None:
         if self._truth_log is None and not self._truth_subscribers:
@@ -459,6 +507,7 @@ class Simulator:
         )
         self._sail_rad = sail_angle_from_norm(command.sail_norm, sail_max_angle_rad=self.boat.sail_max_angle_rad)
         self.counters.commands += 1
+        self._armed_seen = self._armed_seen or command.armed
         self._answered_time_us = self.world.time_us
         self._last_command_wall = self._clock()
         if self._holding_reported:
@@ -504,6 +553,8 @@ class Simulator:
         )
         if self.config.lockstep and self._peer is None:
             line += " | waiting for the autopilot to speak first"
+        elif not self._released:
+            line += " | held at the start until the autopilot is armed"
         if final:
             line = "sitl stopped: " + line
         print(line, file=self._status_stream, flush=True)

@@ -74,28 +74,33 @@ def advance(
     rudder_rad: float,
     sail_rad: float,
     normals: np.ndarray,
+    moored: bool = False,
 ) -> WorldState:
-    """One frame period on. normals: the frame's standard-normal draws (sitl.sensors.NORMALS_PER_FRAME)."""
+    """One frame period on. normals: the frame's standard-normal draws (sitl.sensors.NORMALS_PER_FRAME).
+    moored: the boat is held in its state (at the start, before the run begins) while wind, gusts and
+    sensor errors go on."""
     dt_us = sensors.frame_period_us
     dt_s = dt_us * 1e-6
     t_s = world.time_s
-    wind_xy = true_wind_xy(wind, world.gusts, t_s)
-    result = model.advance(
-        t_s,
-        world.boat,
-        dt_s,
-        rudder_ref_rad=rudder_rad,
-        sail_ref_rad=sail_rad,
-        wind_xy_m_s=wind_xy,
-        wave=wave,
-        boom_side=world.boom_side,
-        first_step_s=world.next_step_s,
-    )
+    boat, boom_side, next_step_s = world.boat, world.boom_side, world.next_step_s
+    if not moored:
+        result = model.advance(
+            t_s,
+            world.boat,
+            dt_s,
+            rudder_ref_rad=rudder_rad,
+            sail_ref_rad=sail_rad,
+            wind_xy_m_s=true_wind_xy(wind, world.gusts, t_s),
+            wave=wave,
+            boom_side=world.boom_side,
+            first_step_s=world.next_step_s,
+        )
+        boat, boom_side, next_step_s = result.state, result.boom_side, result.next_step_s
     return WorldState(
         time_us=world.time_us + dt_us,
-        boat=result.state,
-        boom_side=result.boom_side,
-        next_step_s=result.next_step_s,
+        boat=boat,
+        boom_side=boom_side,
+        next_step_s=next_step_s,
         gusts=step_gusts(world.gusts, wind, dt_s=dt_s, normal_speed=normals[0], normal_direction=normals[1]),
         gps_error=step_gps_error(world.gps_error, sensors, dt_s=dt_s, normals=normals[2:4]),
         frame_index=world.frame_index + 1,

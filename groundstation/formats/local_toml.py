@@ -51,7 +51,7 @@ from sailcommon.frames import LocalFrame
 from sailcommon.gcslink import MissionItem
 from sailcommon.mavlink_setup import mavlink as M
 
-__all__ = ["parse_local_toml", "format_local_toml", "HomeProvider", "SCENARIO_TABLES"]
+__all__ = ["parse_local_toml", "format_local_toml", "HomeProvider", "SCENARIO_TABLES", "TableReader"]
 
 HomeProvider = Callable[[], tuple[float, float, float]]
 """-> (lat_deg, lon_deg, alt_m) of the vehicle's home, asked only when the file gives none"""
@@ -67,7 +67,7 @@ _KINDS = {
 _KIND_NAMES = {command: name for name, command in _KINDS.items()}
 
 
-class _Reader:
+class TableReader:
     def __init__(self, source: str) -> None:
         self.source = source
 
@@ -133,7 +133,7 @@ def parse_local_toml(text: str, *, source: str, home: HomeProvider | None = None
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise PlanFileError(f"{source}: not TOML: {err}") from None
-    read = _Reader(source)
+    read = TableReader(source)
     read.keys(data, "", PLAN_KEYS + SCENARIO_TABLES)
     if "home" in data:
         table = read.table(data["home"], "home")

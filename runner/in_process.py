@@ -1,0 +1,261 @@
+"""The in-process backend: the simulated world and the vehicle core in one loop, no
+sockets and no clock, for speed. It is the lockstep run of `sitl` + `autopilot
+--lockstep` + the ground station, step for step: the world comes from the same
+`sitl` arguments (parsed by sitl's own parser), every frame and every answer goes
+through the same MAVLink encoding (so float32 rounding is the same), the ground
+station's set-up (parameters, fence, mission, AUTO, arm) lands at the same held
+frame, and the vehicle takes its plans in the frame, as `--lockstep` does. The
+test `test_scenarios.py` holds the two backends to the same result."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from autopilot import core, telemetry
+from autopilot.control.heading import design_heading_gains
+from autopilot.core import Mode, StepOutput, VehicleState
+from autopilot.params import ParameterTable, Planner
+from autopilot.planner.paper import PaperPlanner
+from autopilot.planner.polar_planner import PolarPlanner
+from autopilot.polar import reference_polar
+from autopilot.sim_io import FrameAssembler, actuator_command
+from runner.record import RunRecord, planned_path
+from runner.scenario import Scenario
+from runner.setup import HOLD_S, sitl_arguments, vehicle_parameters
+from sailcommon.boat import reference_boat_params
+from sailcommon.frames import yaw_enu_from_ned
+from sailcommon.gcslink import decode_plan_report, item_from_message, item_to_message
+from sailcommon.mavlink_setup import float32, mavlink, new_link, pack
+from sailcommon.simlink import (
+    AUTOPILOT_COMPONENT_ID,
+    SIM_COMPONENT_ID,
+    SIM_SYSTEM_ID,
+    SimLinkError,
+    decode_actuators,
+    encode_actuators,
+    rudder_angle_from_norm,
+    sail_angle_from_norm,
+)
+from sitl.model import BoatModel
+from sitl.run_cli import build_parser, config_from_args
+from sitl.sensors import NORMALS_PER_FRAME
+from sitl.server import frame_bytes, truth_values
+from sitl.world import advance, initial_world, sense
+
+__all__ = ["PlannerCache", "run_in_process", "SetupRefused"]
+
+M = mavlink
+Progress = Callable[[float, float, float], None]
+"""(simulated s since release, x_m, y_m) after each frame"""
+
+
+class SetupRefused(RuntimeError):
+    """The vehicle refused a parameter, the mission, the fence, AUTO or the arm."""
+
+
+class PlannerCache:
+    """Planners by NAV_PLANNER, built once (CasADi set-up takes a second or two) and reused across runs."""
+
+    def __init__(self) -> None:
+        self._planners: dict[int, object] = {}
+
+    def get(self, kind: int):
+        if kind == Planner.BASELINE:
+            return None
+        if kind not in self._planners:
+            self._planners[kind] = PaperPlanner() if kind == Planner.PAPER else PolarPlanner(reference_polar())
+        return self._planners[kind]
+
+
+class _Wire:
+    """MAVLink encode-and-decode, so the in-process values are the ones the processes see."""
+
+    def __init__(self) -> None:
+        self.gcs = new_link(system_id=255, component_id=M.MAV_COMP_ID_MISSIONPLANNER)
+        self.vehicle = new_link(system_id=1, component_id=AUTOPILOT_COMPONENT_ID)
+        self.sim = new_link(system_id=SIM_SYSTEM_ID, component_id=SIM_COMPONENT_ID)
+
+    @staticmethod
+    def carry(link, message):
+        parsed = new_link(system_id=0, component_id=0).parse_buffer(pack(link, message)) or []
+        return parsed[0]
+
+
+def run_in_process(
+    scenario: Scenario,
+    *,
+    planners: PlannerCache | None = None,
+    progress: Progress | None = None,
+    recording=None,
+) -> RunRecord:
+    """recording: an autopilot.recording.VehicleRecording to fill, or None."""
+    wall_start = time.perf_counter()
+    planners = planners or PlannerCache()
+    config = config_from_args(build_parser().parse_args(sitl_arguments(scenario)))
+    boat = reference_boat_params()
+    model = BoatModel(boat)
+    rng = np.random.default_rng(config.seed)
+    wire = _Wire()
+    initial = np.zeros(14)
+    initial[0], initial[1] = config.start_xy_m
+    initial[5] = yaw_enu_from_ned(config.heading_ned_rad)
+    world = initial_world(boat_state=initial)
+
+    params = ParameterTable()
+    gains = design_heading_gains(boat, params.control)
+    state = VehicleState()
+    frames = FrameAssembler()
+    output: StepOutput | None = None
+    rudder_rad = sail_rad = 0.0
+    released, armed_seen = False, False
+    hold_us = round(HOLD_S * 1e6)
+    duration_us = round(float(config.duration_s or 0.0) * 1e6)
+    record = RunRecord(backend="in-process", release_s=HOLD_S)
+    truth_rows: list[tuple[float, ...]] = []
+    plan_times: set[int] = set()
+    target = scenario.target_seq
+
+    while world.time_us < duration_us:
+        normals = rng.standard_normal(NORMALS_PER_FRAME)
+        readings = sense(world, wind=config.wind, sensors=config.sensors, frame=config.home, normals=normals)
+        truth_rows.append((world.time_s, *truth_values(world, readings, rudder_rad=rudder_rad, sail_rad=sail_rad)))
+        data = frame_bytes(
+            wire.sim, readings, frame_index=world.frame_index, frame_rate_hz=config.sensors.frame_rate_hz
+        )
+        frame = None
+        for message in new_link(system_id=1, component_id=AUTOPILOT_COMPONENT_ID).parse_buffer(data) or []:
+            frame = frames.add(message) or frame
+        assert frame is not None
+        # -- the vehicle (autopilot.process._complete_frame, lockstep) --
+        state, output = core.step(state, frame, params=params, gains=gains, boat=boat)
+        if recording is not None:
+            recording.frame(state, output, params)
+        if output.plan_request is not None:
+            planner = planners.get(int(params.vehicle.nav_planner))
+            if planner is not None:
+                request = output.plan_request
+                previous = core.previous_plan(state, request.goal_xy_m)
+                plan = planner.plan(request, t_s=frame.time_s, previous=previous)
+                state, _events = core.set_plan(state, plan, t_s=frame.time_s, target_xy=request.goal_xy_m)
+                report = wire.carry(
+                    wire.vehicle,
+                    telemetry.plan_report(wire.vehicle, plan, t_s=frame.time_s, first_of_leg=previous is None),
+                )
+                decoded = decode_plan_report(report)
+                assert decoded is not None
+                record.plan_reports.append(decoded)
+                if recording is not None:
+                    recording.plan(frame.time_s, plan)
+                _keep_plan(record, state, wire, plan_times, scenario)
+        record.reached.extend((frame.time_s, seq) for seq in output.reached_seq)
+        record.texts.extend(event.text for event in output.events)
+
+        taken = _answer(wire, output, state, params, boat, time_usec=frame.attitude.time_usec)
+        if taken is not None:
+            rudder_rad, sail_rad, armed = taken
+            armed_seen = armed_seen or armed
+        if any(seq == target for _, seq in record.reached):
+            break
+        if not released and world.time_us >= hold_us:
+            if not armed_seen:
+                # -- the ground station, at the held frame (runner.processes does the same over MAVLink) --
+                state, params, gains = _set_up(scenario, state, params, gains, boat, wire)
+                # sitl re-sends the held frame; the vehicle answers with the same command, now armed
+                taken = _answer(wire, output, state, params, boat, time_usec=frame.attitude.time_usec)
+                if taken is not None:
+                    rudder_rad, sail_rad, armed = taken
+                    armed_seen = armed_seen or armed
+            released = True
+        world = advance(
+            world,
+            model=model,
+            wind=config.wind,
+            wave=config.wave,
+            sensors=config.sensors,
+            rudder_rad=rudder_rad,
+            sail_rad=sail_rad,
+            normals=normals,
+            moored=not released,
+        )
+        if progress is not None and released:
+            progress(world.time_s - HOLD_S, float(world.boat[0]), float(world.boat[1]))
+
+    record.truth = np.array(truth_rows, dtype=float)
+    record.end_s = float(record.truth[-1, 0]) if len(truth_rows) else 0.0
+    record.wall_time_s = time.perf_counter() - wall_start
+    return record
+
+
+def _answer(
+    wire: _Wire, output: StepOutput, state: VehicleState, params: ParameterTable, boat, *, time_usec: int
+) -> tuple[float, float, bool] | None:
+    """The vehicle's answer to a frame as the simulator takes it: (rudder rad, sail rad, armed), or None
+    for a command the simulator rejects (it keeps the last one)."""
+    command = actuator_command(
+        output,
+        time_usec=time_usec,
+        boat=boat,
+        idle_sail_rad=params.control.sail_max_rad,
+        lockstep=True,
+        armed=state.armed,
+    )
+    message = wire.carry(wire.vehicle, encode_actuators(wire.vehicle, command))
+    try:  # sitl.server.Simulator._handle
+        decoded, _clipped = decode_actuators(message)
+    except SimLinkError:
+        return None
+    return (
+        rudder_angle_from_norm(decoded.rudder_norm, rudder_max_angle_rad=boat.rudder_max_angle_rad),
+        sail_angle_from_norm(decoded.sail_norm, sail_max_angle_rad=boat.sail_max_angle_rad),
+        decoded.armed,
+    )
+
+
+def _set_up(scenario: Scenario, state: VehicleState, params: ParameterTable, gains, boat, wire: _Wire):
+    """Parameters (as PARAM_SET: float32), the fence, the mission (as MISSION_ITEM_INT), AUTO, arm."""
+    for name, value in vehicle_parameters(scenario):
+        try:
+            params = params.with_value(name, float(float32(value)))
+        except ValueError as err:
+            raise SetupRefused(f"parameter {name}: {err}") from None
+        gains = design_heading_gains(boat, params.control)
+    for mission_type, items in (
+        (M.MAV_MISSION_TYPE_FENCE, scenario.plan.fence),
+        (M.MAV_MISSION_TYPE_MISSION, scenario.plan.mission),
+    ):
+        if mission_type == M.MAV_MISSION_TYPE_FENCE and not items:
+            continue
+        carried = tuple(
+            item_from_message(
+                wire.carry(
+                    wire.gcs,
+                    item_to_message(wire.gcs, item, target_system=1, target_component=1, mission_type=mission_type),
+                )
+            )
+            for item in items
+        )
+        state, result, text = core.commit_plan(state, mission_type, carried, params)
+        if result != M.MAV_MISSION_ACCEPTED:
+            raise SetupRefused(text)
+    state, result, text = core.request_mode(state, Mode.AUTO, params)
+    if result != M.MAV_RESULT_ACCEPTED:
+        raise SetupRefused(f"AUTO: {text}")
+    # Never forced: a vehicle that is not ready is a failed run.
+    state, result, text = core.request_arm(state, arm=True, force=False, params=params)
+    if result != M.MAV_RESULT_ACCEPTED:
+        raise SetupRefused(f"arm: {text}")
+    return state, params, gains
+
+
+def _keep_plan(record: RunRecord, state: VehicleState, wire: _Wire, seen: set[int], scenario: Scenario) -> None:
+    """The plan as the vehicle sends it (TRAJECTORY_REPRESENTATION_WAYPOINTS), in the scenario's frame."""
+    message = telemetry.plan_waypoints(wire.vehicle, state)
+    origin = state.estimate.origin
+    if message is None or origin is None or message.time_usec in seen:
+        return
+    seen.add(message.time_usec)
+    offset = scenario.home.to_local(origin.home_lat_deg, origin.home_lon_deg, origin.home_alt_m)
+    record.plans.append(planned_path(wire.carry(wire.vehicle, message), offset_xy_m=(offset[0], offset[1])))

@@ -1,0 +1,193 @@
+"""What a run shows, as numbers: a pure function of the scenario and the run record.
+
+Everything that goes into the result but the wall-clock figures (the run's wall time,
+the planner's solve times) is a function of simulated quantities only, so a seeded
+run gives the same result every time and on either backend."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from autopilot.mission import fence_from_items
+from runner.record import RunRecord, column
+from runner.scenario import Scenario
+from sailcommon.angles import wrap_pi
+
+__all__ = ["summarise", "count_tacks", "signed_clearances", "zones_of", "path_length_m", "Zone"]
+
+_COMMITTED_RAD = math.radians(15.0)
+"""a side of the wind counts once the bow is this far off head-to-wind and off dead downwind"""
+
+Zone = tuple[str, bool, np.ndarray]
+"""('circle', inclusion, [x, y, r]) or ('polygon', inclusion, (K, 2) vertices), local metres"""
+
+
+def zones_of(scenario: Scenario) -> list[Zone]:
+    """The scenario's obstacles and fence zones, in its local frame."""
+    fence = fence_from_items(scenario.plan.fence)
+    home = scenario.home
+    zones: list[Zone] = []
+    for circle in fence.circles:
+        x, y, _ = home.to_local(circle.center_lat_deg, circle.center_lon_deg, 0.0)
+        zones.append(("circle", circle.inclusion, np.array([x, y, circle.radius_m])))
+    for polygon in fence.polygons:
+        vertices = np.array([home.to_local(lat, lon, 0.0)[:2] for lat, lon in polygon.vertices_deg])
+        zones.append(("polygon", polygon.inclusion, vertices))
+    return zones
+
+
+def signed_clearances(points_xy_m: np.ndarray, zones: list[Zone]) -> np.ndarray:
+    """(N,) the smallest distance from each point to the edge of any zone: positive on the allowed side
+    (outside an exclusion zone, inside an inclusion zone), negative on the wrong side. +inf without zones."""
+    points = np.asarray(points_xy_m, dtype=float).reshape(-1, 2)
+    result = np.full(len(points), math.inf)
+    for kind, inclusion, shape in zones:
+        if kind == "circle":
+            outside = np.hypot(points[:, 0] - shape[0], points[:, 1] - shape[1]) - shape[2]
+        else:
+            outside = _polygon_signed_distance(points, shape)
+        result = np.minimum(result, -outside if inclusion else outside)
+    return result
+
+
+def _polygon_signed_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """Distance to the polygon's boundary, negative inside (even-odd rule)."""
+    start, end = vertices, np.roll(vertices, -1, axis=0)
+    edge = end - start
+    length2 = np.maximum(np.sum(edge**2, axis=1), 1e-12)
+    rel = points[:, None, :] - start[None, :, :]
+    fraction = np.clip(np.sum(rel * edge[None], axis=2) / length2[None], 0.0, 1.0)
+    nearest = start[None] + fraction[..., None] * edge[None]
+    distance = np.min(np.hypot(*(points[:, None, :] - nearest).transpose(2, 0, 1)), axis=1)
+    y = points[:, 1:2]
+    crosses = (start[None, :, 1] > y) != (end[None, :, 1] > y)
+    x_cross = (
+        start[None, :, 0]
+        + (y - start[None, :, 1]) / np.where(edge[None, :, 1] == 0, 1e-12, edge[None, :, 1]) * (edge[None, :, 0])
+    )
+    inside = np.sum(crosses & (points[:, 0:1] < x_cross), axis=1) % 2 == 1
+    return np.where(inside, -distance, distance)
+
+
+def count_tacks(yaw_rad: np.ndarray, wind_xy_m_s: np.ndarray) -> tuple[int, int]:
+    """(tacks, gybes): changes of the side the wind comes over, through head to wind (a tack) or through
+    dead downwind (a gybe). A side counts once the heading is committed to it (15 deg off both), so a
+    wobble about head to wind or dead downwind is not a manoeuvre."""
+    from_rad = np.arctan2(-wind_xy_m_s[:, 1], -wind_xy_m_s[:, 0])  # where the wind comes from (ENU)
+    tacks = gybes = 0
+    side = 0
+    through_bow = through_stern = False
+    for yaw, wind_from in zip(np.asarray(yaw_rad, dtype=float), from_rad, strict=True):
+        angle = wrap_pi(float(yaw - wind_from))
+        magnitude = abs(angle)
+        through_bow = through_bow or magnitude < _COMMITTED_RAD
+        through_stern = through_stern or magnitude > math.pi - _COMMITTED_RAD
+        if not _COMMITTED_RAD <= magnitude <= math.pi - _COMMITTED_RAD:
+            continue
+        new_side = 1 if angle > 0 else -1
+        if side and new_side != side:
+            # Straight across in one frame (or round both ends): the nearer way.
+            bow = magnitude < math.pi / 2 if through_bow == through_stern else through_bow
+            tacks, gybes = (tacks + 1, gybes) if bow else (tacks, gybes + 1)
+        side = new_side
+        through_bow = through_stern = False
+    return tacks, gybes
+
+
+def path_length_m(xy_m: np.ndarray) -> float:
+    xy = np.asarray(xy_m, dtype=float).reshape(-1, 2)
+    return float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0
+
+
+def _stats(values: list[float]) -> dict[str, float] | None:
+    if not values:
+        return None
+    array = np.asarray(values, dtype=float)
+    return {
+        "count": len(values),
+        "median": round(float(np.median(array)), 3),
+        "p95": round(float(np.percentile(array, 95)), 3),
+        "max": round(float(np.max(array)), 3),
+    }
+
+
+def _fallbacks(successes: list[bool]) -> int:
+    """Switches to the fallback (autopilot.core.set_plan): a failure while not already falling back."""
+    count, falling_back = 0, False
+    for success in successes:
+        if success:
+            falling_back = False
+        elif not falling_back:
+            count, falling_back = count + 1, True
+    return count
+
+
+def summarise(scenario: Scenario, record: RunRecord) -> dict[str, Any]:
+    """The result (docs/scenarios.md): JSON-ready, rounded to what the simulation resolves."""
+    target = scenario.target_seq
+    end_s = record.end_s if record.end_s is not None else record.release_s
+    truth = record.truth
+    running = truth[(column(truth, "t_s") >= record.release_s - 1e-9) & (column(truth, "t_s") <= end_s + 1e-9)]
+    xy = np.stack([column(running, "pos_x"), column(running, "pos_y")], axis=1)
+    wind = np.stack([column(running, "wind_x"), column(running, "wind_y")], axis=1)
+    reached_times = {seq: t for t, seq in reversed(record.reached) if t <= end_s + 1e-9}
+    reached = target in reached_times
+    zones = zones_of(scenario)
+    clearance = float(np.min(signed_clearances(xy, zones))) if zones and len(xy) else None
+    tacks, gybes = count_tacks(column(running, "yaw"), wind) if len(running) else (0, 0)
+    goal = scenario.waypoints_xy_m[-1] if scenario.waypoints_xy_m else (0.0, 0.0)
+    final_distance = float(math.dist(xy[-1], goal)) if len(xy) else None
+    reports = [r for r in record.plan_reports if r.t_s <= end_s + 1e-9]
+    first = [r.solve_ms for r in reports if r.first_of_leg]
+    result: dict[str, Any] = {
+        "scenario": scenario.name,
+        "file": scenario.source,
+        "planner": scenario.planner,
+        "seed": scenario.environment.seed,
+        "backend": record.backend,
+        "reached": reached,
+        "waypoints_reached": len({seq for seq in reached_times if 1 <= seq <= target}),
+        "waypoints_total": target,
+        "time_to_target_s": round(reached_times[target] - record.release_s, 3) if reached else None,
+        "final_distance_m": None if final_distance is None else round(final_distance, 3),
+        "min_clearance_m": None if clearance is None else round(clearance, 3),
+        "tacks": tacks,
+        "gybes": gybes,
+        "path_length_m": round(path_length_m(xy), 3),
+        "sim_time_s": round(end_s - record.release_s, 3),
+        "wall_time_s": round(record.wall_time_s, 3),
+        "replans": len(reports),
+        "planner_solve_ms": _stats([r.solve_ms for r in reports]),
+        "first_plan_ms": round(max(first), 3) if first else None,
+        "planner_failures": sum(1 for r in reports if not r.success),
+        "planner_fallbacks": _fallbacks([r.success for r in reports]),
+        "error": record.error,
+    }
+    failures = _failures(scenario, result)
+    result["passed"] = not failures
+    result["failures"] = failures
+    return result
+
+
+def _failures(scenario: Scenario, result: dict[str, Any]) -> list[str]:
+    criteria = scenario.passing
+    failures = []
+    if result["error"]:
+        failures.append(f"the run failed: {result['error']}")
+    if criteria.reached and not result["reached"]:
+        failures.append(
+            f"the target was not reached in {scenario.max_sim_time_s:g} s "
+            f"({result['final_distance_m']} m to go at the end)"
+        )
+    clearance = result["min_clearance_m"]
+    if criteria.min_clearance_m is not None and clearance is not None and clearance < criteria.min_clearance_m:
+        failures.append(f"came {clearance:g} m from an obstacle edge (the pass needs >= {criteria.min_clearance_m:g})")
+    limit = criteria.max_time_to_target_s
+    if limit is not None and result["time_to_target_s"] is not None and result["time_to_target_s"] > limit:
+        failures.append(f"took {result['time_to_target_s']:g} s to the target (the pass needs <= {limit:g})")
+    if criteria.max_tacks is not None and result["tacks"] > criteria.max_tacks:
+        failures.append(f"tacked {result['tacks']} times (the pass allows {criteria.max_tacks})")
+    return failures

@@ -1,0 +1,66 @@
+"""What one run leaves behind, whichever backend ran it: the truth at every frame, the
+vehicle's reports (waypoints reached, re-plans, its plans and texts), how it ended."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from sailcommon.gcslink import PlanReport
+from sailcommon.simlink import TRUTH_FIELDS
+
+__all__ = ["RunRecord", "TRUTH_COLUMNS", "column", "read_truth_log", "PlannedPath", "planned_path"]
+
+TRUTH_COLUMNS = ("t_s", *TRUTH_FIELDS)
+_INDEX = {name: index for index, name in enumerate(TRUTH_COLUMNS)}
+
+
+def column(truth: np.ndarray, name: str) -> np.ndarray:
+    return truth[:, _INDEX[name]]
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class PlannedPath:
+    t_s: float
+    """sensor time of the plan's start"""
+    xy_m: np.ndarray
+    """(K, 2) the corners ahead, local metres East, North of the scenario's home"""
+
+
+@dataclasses.dataclass(slots=True, kw_only=True)
+class RunRecord:
+    backend: str
+    truth: np.ndarray = dataclasses.field(default_factory=lambda: np.empty((0, len(TRUTH_COLUMNS))))
+    """(frames, len(TRUTH_COLUMNS)) rows of sitl's truth log, simulated time from the start of the world"""
+    release_s: float = 0.0
+    """when the boat was released (armed): the run's time zero"""
+    end_s: float | None = None
+    """when the run ended: the target reached, or the time limit"""
+    reached: list[tuple[float, int]] = dataclasses.field(default_factory=list)
+    """(sensor time s, mission seq) of every MISSION_ITEM_REACHED"""
+    plan_reports: list[PlanReport] = dataclasses.field(default_factory=list)
+    plans: list[PlannedPath] = dataclasses.field(default_factory=list)
+    texts: list[str] = dataclasses.field(default_factory=list)
+    error: str | None = None
+    wall_time_s: float = 0.0
+
+
+def read_truth_log(path: Path) -> np.ndarray:
+    """sitl --truth-log FILE.csv -> the rows (values written with repr: exact)."""
+    with path.open(newline="", encoding="utf-8") as file:
+        rows = list(csv.reader(file))
+    if not rows or tuple(rows[0]) != TRUTH_COLUMNS:
+        raise ValueError(f"{path}: not a sitl truth log (header {rows[0] if rows else None!r})")
+    return np.array([[float(v) for v in row] for row in rows[1:]], dtype=float).reshape(-1, len(TRUTH_COLUMNS))
+
+
+def planned_path(message, *, offset_xy_m: tuple[float, float]) -> PlannedPath:
+    """TRAJECTORY_REPRESENTATION_WAYPOINTS (local NED of the vehicle's origin) -> the scenario's frame."""
+    count = int(message.valid_points)
+    xy = np.array(
+        [(message.pos_y[i] + offset_xy_m[0], message.pos_x[i] + offset_xy_m[1]) for i in range(count)], dtype=float
+    ).reshape(-1, 2)
+    return PlannedPath(t_s=message.time_usec * 1e-6, xy_m=xy)

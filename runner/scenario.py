@@ -1,0 +1,254 @@
+"""Scenario files (docs/scenarios.md): a plan file in local metres (the waypoints,
+obstacles, fences and rally points of `groundstation.formats.local_toml`) plus
+the tables that say in which world it is sailed and what counts as a pass:
+
+    name = "channel"
+    [environment]
+    wind = "5@45"              # m/s @ degrees the wind blows toward (as sitl --wind)
+    waves = "0.5@45:20"        # optional: amplitude m @ direction deg : length m
+    gusts = 0.0                # optional: gust intensity, m/s
+    shifts = ["120@6@0:30"]    # optional: T s @ speed m/s @ toward deg [: ramp s] (as sitl --shift)
+    seed = 1                   # optional
+    [start]
+    x_m = 0.0                  # local metres, East / North of home
+    y_m = 0.0
+    yaw_deg = 0.0              # counter-clockwise from East, like the paper
+    [run]
+    max_sim_time_s = 600
+    planner = "polar"          # optional: polar, paper or baseline
+    [params]                   # optional: vehicle parameters by their MAVLink names
+    NAV_ACCEPT_M = 5.0
+    [pass]                     # optional: what the run must show to pass
+    reached = true
+    min_clearance_m = 0.0
+    max_time_to_target_s = 400
+
+Everything is checked here, once, with the key (or the TOML line) named.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from autopilot.params import ParameterTable
+from groundstation.formats import read_text_file
+from groundstation.formats.local_toml import PLAN_KEYS, TableReader, parse_local_toml
+from groundstation.plan import Plan, PlanFileError, check_items
+from sailcommon.frames import LocalFrame
+from sailcommon.mavlink_setup import mavlink as M
+from sailcommon.params import ParamsError
+from sitl.run_cli import parse_shift, parse_waves, parse_wind
+
+__all__ = ["ScenarioError", "Scenario", "load_scenario", "parse_scenario", "PLANNERS", "DEFAULT_HOME"]
+
+PLANNERS = ("polar", "paper", "baseline")
+DEFAULT_HOME = LocalFrame(47.2667, 8.6667, 0.0)  # sitl's default home
+_TOP_KEYS = ("name", "description", "environment", "start", "run", "params", "pass")
+_PASS_KEYS = ("reached", "min_clearance_m", "max_time_to_target_s", "max_tacks")
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be run: the message names the file and the key or line."""
+
+
+@dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
+class Environment:
+    wind: str
+    """SPEED@DIR, m/s @ degrees the wind blows toward, counter-clockwise from East (sitl --wind)"""
+    waves: str | None = None
+    gusts_m_s: float = 0.0
+    shifts: tuple[str, ...] = ()
+    seed: int = 1
+
+
+@dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
+class PassCriteria:
+    reached: bool = True
+    min_clearance_m: float | None = None
+    max_time_to_target_s: float | None = None
+    max_tacks: int | None = None
+
+
+@dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
+class Scenario:
+    name: str
+    source: str
+    description: str = ""
+    environment: Environment
+    start_xy_m: tuple[float, float] = (0.0, 0.0)
+    start_yaw_rad: float = 0.0
+    """counter-clockwise from East"""
+    max_sim_time_s: float = 600.0
+    planner: str = "polar"
+    params: tuple[tuple[str, float], ...] = ()
+    """vehicle parameters by MAVLink name, in file order"""
+    passing: PassCriteria = PassCriteria()
+    plan: Plan
+    home: LocalFrame = DEFAULT_HOME
+
+    @property
+    def waypoints_xy_m(self) -> tuple[tuple[float, float], ...]:
+        """The navigation waypoints (not the home item), local metres East, North of home."""
+        points = []
+        for item in self.plan.mission[1:]:
+            if item.command in (M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LOITER_UNLIM):
+                east, north, _ = self.home.to_local(item.x * 1e-7, item.y * 1e-7, 0.0)
+                points.append((east, north))
+        return tuple(points)
+
+    @property
+    def target_seq(self) -> int:
+        """The mission item whose arrival ends the run: the last one."""
+        return len(self.plan.mission) - 1
+
+    def with_changes(self, *, planner: str | None = None, seed: int | None = None) -> Scenario:
+        scenario = self
+        if planner is not None:
+            if planner not in PLANNERS:
+                raise ScenarioError(f"planner must be one of {', '.join(PLANNERS)}, got {planner!r}")
+            scenario = dataclasses.replace(scenario, planner=planner)
+        if seed is not None:
+            if not 0 <= seed < 2**32:
+                raise ScenarioError(f"seed must be 0 to 2**32-1, got {seed}")
+            scenario = dataclasses.replace(scenario, environment=dataclasses.replace(scenario.environment, seed=seed))
+        return scenario
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    path = Path(path)
+    try:
+        text = read_text_file(path)
+    except PlanFileError as err:
+        raise ScenarioError(str(err)) from None
+    return parse_scenario(text, source=str(path))
+
+
+def parse_scenario(text: str, *, source: str) -> Scenario:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{source}: not TOML: {err}") from None
+    read = TableReader(source)
+    try:
+        read.keys(data, "", _TOP_KEYS + PLAN_KEYS)
+        return _scenario(data, read, text, source)
+    except PlanFileError as err:
+        raise ScenarioError(str(err)) from None
+
+
+def _scenario(data: dict[str, Any], read: TableReader, text: str, source: str) -> Scenario:
+    name = data.get("name")
+    if not isinstance(name, str) or not name.strip():
+        raise read.fail("name", f"a scenario needs a name (a non-empty string), got {name!r}")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise read.fail("description", f"must be a string, got {description!r}")
+
+    environment = _environment(read, read.table(data.get("environment"), "environment"))
+
+    start = read.table(data.get("start", {}), "start")
+    read.keys(start, "start", ("x_m", "y_m", "yaw_deg"))
+    start_xy = (
+        read.number(start, "x_m", "start", default=0.0, limit=1e6),
+        read.number(start, "y_m", "start", default=0.0, limit=1e6),
+    )
+    yaw_rad = math.radians(read.number(start, "yaw_deg", "start", default=0.0, limit=1e4))
+
+    run = read.table(data.get("run", {}), "run")
+    read.keys(run, "run", ("max_sim_time_s", "planner"))
+    max_time = read.number(run, "max_sim_time_s", "run", default=600.0, positive=True, limit=86400)
+    planner = run.get("planner", "polar")
+    if planner not in PLANNERS:
+        raise read.fail("run.planner", f"must be one of {', '.join(PLANNERS)}, got {planner!r}")
+
+    params = _params(read, read.table(data.get("params", {}), "params"))
+    passing = _passing(read, read.table(data.get("pass", {}), "pass"))
+
+    default = (DEFAULT_HOME.home_lat_deg, DEFAULT_HOME.home_lon_deg, DEFAULT_HOME.home_alt_m)
+    plan = parse_local_toml(text, source=source, home=lambda: default)
+    home = DEFAULT_HOME
+    if "home" in data:  # checked by the plan reader
+        table = data["home"]
+        home = LocalFrame(float(table["lat_deg"]), float(table["lon_deg"]), float(table.get("alt_m", 0.0)))
+    for mission_type in (M.MAV_MISSION_TYPE_MISSION, M.MAV_MISSION_TYPE_FENCE, M.MAV_MISSION_TYPE_RALLY):
+        check_items(plan, mission_type, source=source)
+    if len(plan.mission) < 2:
+        raise read.fail("waypoints", "a scenario needs at least one [[waypoints]] entry to sail to")
+    return Scenario(
+        name=name.strip(),
+        source=source,
+        description=description.strip(),
+        environment=environment,
+        start_xy_m=start_xy,
+        start_yaw_rad=yaw_rad,
+        max_sim_time_s=max_time,
+        planner=planner,
+        params=params,
+        passing=passing,
+        plan=plan,
+        home=home,
+    )
+
+
+def _environment(read: TableReader, table: dict[str, Any]) -> Environment:
+    read.keys(table, "environment", ("wind", "waves", "gusts", "shifts", "seed"), ("wind",))
+
+    def parsed(key: str, value: Any, parse: Any) -> str:
+        if not isinstance(value, str):
+            raise read.fail(key, f"must be a string such as {parse.__doc__ or ''}, got {value!r}".rstrip())
+        try:
+            parse(value)
+        except argparse.ArgumentTypeError as err:
+            raise read.fail(key, str(err)) from None
+        return value.strip()
+
+    wind = parsed("environment.wind", table["wind"], parse_wind)
+    waves = parsed("environment.waves", table["waves"], parse_waves) if "waves" in table else None
+    gusts = read.number(table, "gusts", "environment", default=0.0, minimum=0.0, limit=20.0)
+    shifts_value = table.get("shifts", [])
+    if not isinstance(shifts_value, list):
+        raise read.fail("environment.shifts", f"must be a list of strings T@SPEED@DIR[:RAMP], got {shifts_value!r}")
+    shifts = tuple(parsed(f"environment.shifts[{i}]", s, parse_shift) for i, s in enumerate(shifts_value))
+    seed = table.get("seed", 1)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
+        raise read.fail("environment.seed", f"must be a whole number 0 to 2**32-1, got {seed!r}")
+    return Environment(wind=wind, waves=waves, gusts_m_s=gusts, shifts=shifts, seed=seed)
+
+
+def _params(read: TableReader, table: dict[str, Any]) -> tuple[tuple[str, float], ...]:
+    names = ParameterTable.names()
+    values = []
+    check = ParameterTable()
+    for name, value in table.items():
+        if name not in names:
+            raise read.fail(f"params.{name}", "not a vehicle parameter (see docs/parameters.md)")
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise read.fail(f"params.{name}", f"must be a number, got {value!r}")
+        try:
+            check = check.with_value(name, float(value))
+        except ParamsError as err:
+            raise read.fail(f"params.{name}", str(err)) from None
+        values.append((name, float(value)))
+    return tuple(values)
+
+
+def _passing(read: TableReader, table: dict[str, Any]) -> PassCriteria:
+    read.keys(table, "pass", _PASS_KEYS)
+    max_tacks = table.get("max_tacks")
+    if max_tacks is not None and (isinstance(max_tacks, bool) or not isinstance(max_tacks, int) or max_tacks < 0):
+        raise read.fail("pass.max_tacks", f"must be a whole number >= 0, got {max_tacks!r}")
+    return PassCriteria(
+        reached=read.flag(table, "reached", "pass", True),
+        min_clearance_m=read.number(table, "min_clearance_m", "pass", limit=1e4)
+        if "min_clearance_m" in table
+        else None,
+        max_time_to_target_s=read.number(table, "max_time_to_target_s", "pass", positive=True, limit=86400)
+        if "max_time_to_target_s" in table
+        else None,
+        max_tacks=max_tacks,
+    )
