@@ -8,44 +8,28 @@ from __future__ import annotations
 import math
 import socket
 import threading
+from collections.abc import Sequence
 
 from sailcommon.frames import compass_rad, wind_from_compass, yaw_ned_from_enu
 from sailcommon.mavlink_setup import new_link
 from sailcommon.recording import Recorder
 from sailcommon.simlink import TRUTH_FIELDS, TRUTH_NAME
 
-__all__ = ["TruthRecording"]
+__all__ = ["TruthRecorder", "TruthRecording"]
 
 _INDEX = {name: index for index, name in enumerate(TRUTH_FIELDS)}
 
 
-class TruthRecording:
-    """offset_xy_m: the simulator's home in the vehicle's local frame (its origin is its first GPS fix)."""
+class TruthRecorder:
+    """Truth rows (sailcommon.simlink.TRUTH_FIELDS) into a recording. offset_xy_m: the simulator's home in
+    the vehicle's local frame (its origin is its first GPS fix)."""
 
-    def __init__(self, recorder: Recorder, *, truth_address: tuple[str, int], offset_xy_m: tuple[float, float]) -> None:
+    def __init__(self, recorder: Recorder, *, offset_xy_m: tuple[float, float]) -> None:
         self.recorder = recorder
         self.offset_xy_m = offset_xy_m
         self.frames = 0
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self._sock.bind(("127.0.0.1", 0))
-        self._sock.settimeout(0.2)
-        self._sock.sendto(b"subscribe", truth_address)  # any datagram subscribes (docs/protocol.md, section 2)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="truth-recording", daemon=True)
-        self._thread.start()
 
-    def _run(self) -> None:
-        parser = new_link(system_id=255, component_id=0)
-        while not self._stop.is_set():
-            try:
-                data, _ = self._sock.recvfrom(65535)
-            except (TimeoutError, OSError):
-                continue
-            for message in parser.parse_buffer(data) or []:
-                if message.get_type() == "DEBUG_FLOAT_ARRAY" and message.name.rstrip("\x00") == TRUTH_NAME:
-                    self._record(message.time_usec * 1e-6, list(message.data))
-
-    def _record(self, t_s: float, values: list[float]) -> None:
+    def record(self, t_s: float, values: Sequence[float]) -> None:
         def value(name: str) -> float:
             return float(values[_INDEX[name]])
 
@@ -71,7 +55,35 @@ class TruthRecording:
         self.frames += 1
 
     def close(self) -> None:
+        self.recorder.close()
+
+
+class TruthRecording(TruthRecorder):
+    """Live: a thread subscribes to the simulator's truth stream and records every frame."""
+
+    def __init__(self, recorder: Recorder, *, truth_address: tuple[str, int], offset_xy_m: tuple[float, float]) -> None:
+        super().__init__(recorder, offset_xy_m=offset_xy_m)
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._sock.bind(("127.0.0.1", 0))
+        self._sock.settimeout(0.2)
+        self._sock.sendto(b"subscribe", truth_address)  # any datagram subscribes (docs/protocol.md, section 2)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="truth-recording", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        parser = new_link(system_id=255, component_id=0)
+        while not self._stop.is_set():
+            try:
+                data, _ = self._sock.recvfrom(65535)
+            except (TimeoutError, OSError):
+                continue
+            for message in parser.parse_buffer(data) or []:
+                if message.get_type() == "DEBUG_FLOAT_ARRAY" and message.name.rstrip("\x00") == TRUTH_NAME:
+                    self.record(message.time_usec * 1e-6, list(message.data))
+
+    def close(self) -> None:
         self._stop.set()
         self._thread.join(timeout=5)
         self._sock.close()
-        self.recorder.close()
+        super().close()
