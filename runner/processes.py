@@ -21,7 +21,12 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from groundstation.client import GroundStation, GroundStationError
+from groundstation.client import (
+    GroundStation,
+    GroundStationError,
+    describe_command_result,
+    describe_mission_result,
+)
 from runner.children import Child, ChildFailed, start_child
 from runner.record import RunRecord, planned_path, read_truth_log
 from runner.scenario import Scenario
@@ -242,12 +247,16 @@ class _Session:
             since = len(gcs.statustexts)
             result = gcs.upload(items, mission_type=mission_type)
             if result != M.MAV_MISSION_ACCEPTED:
-                name = M.enums["MAV_MISSION_RESULT"][result].name if result in M.enums["MAV_MISSION_RESULT"] else result
-                raise RunFailed(f"the vehicle refused the {what}: {name}: {self._reasons(since)}")
+                raise RunFailed(
+                    f"the vehicle refused the {what}: {describe_mission_result(result)}: {self._reasons(since)}"
+                )
         for step, send in (("AUTO", lambda: gcs.set_mode("AUTO")), ("the arm", gcs.arm)):
             since = len(gcs.statustexts)
-            if send() != M.MAV_RESULT_ACCEPTED:
-                raise RunFailed(f"the vehicle refused {step}: {self._reasons(since)}")
+            answer = send()
+            if answer != M.MAV_RESULT_ACCEPTED:
+                raise RunFailed(
+                    f"the vehicle refused {step}: {describe_command_result(answer)}: {self._reasons(since)}"
+                )
         home = gcs.home_position(timeout_s=10)
         # HOME_POSITION: home's lat/lon, and its x, y (NED) in the vehicle's local frame: that frame's origin.
         origin_lat, origin_lon, _ = LocalFrame(home.latitude * 1e-7, home.longitude * 1e-7).to_geodetic(
