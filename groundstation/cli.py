@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib.metadata
 import json
 import math
 import os
@@ -203,6 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="also record the map and plots for the Rerun viewer: save:FILE.rrd, spawn or connect:URL "
         "(docs/recording.md)",
     )
+    _add_plugins(commands)
     return parser
 
 
@@ -862,8 +864,24 @@ def _watch_live(gcs: GroundStation, deadline: float, recording: Any = None) -> i
 
 # -- entry ----------------------------------------------------------------------------------------
 
+PLUGIN_GROUP = "groundstation.commands"
+
+
+def _add_plugins(commands: Any) -> None:
+    """Sub-commands that other installed packages add (entry point group groundstation.commands: a
+    function that takes the sub-parsers and sets `plugin_handler`), e.g. `scenario` from the runner; found
+    by name at run time, so this package imports none of them."""
+    for entry in sorted(importlib.metadata.entry_points(group=PLUGIN_GROUP), key=lambda e: e.name):
+        try:
+            entry.load()(commands)
+        except Exception as err:  # a broken plugin must not take the other commands with it
+            print(f"groundstation: the {entry.name!r} command is unavailable: {err}", file=sys.stderr)
+
 
 def _run(args: argparse.Namespace) -> int:
+    plugin = getattr(args, "plugin_handler", None)
+    if plugin is not None:
+        return int(plugin(args))
     if args.command in _TYPES:
         action = {"upload": _plan_upload, "download": _plan_download, "clear": _plan_clear, "show": _plan_show}
         return action[args.action](args, args.command)

@@ -184,6 +184,10 @@ def run_in_process(
             progress(world.time_s - HOLD_S, float(world.boat[0]), float(world.boat[1]))
 
     record.truth = np.array(truth_rows, dtype=float)
+    origin = state.estimate.origin
+    if origin is not None:
+        east, north, _ = scenario.home.to_local(origin.home_lat_deg, origin.home_lon_deg, origin.home_alt_m)
+        record.vehicle_origin_xy_m = (east, north)
     record.end_s = float(record.truth[-1, 0]) if len(truth_rows) else 0.0
     record.wall_time_s = time.perf_counter() - wall_start
     return record

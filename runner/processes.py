@@ -264,6 +264,7 @@ class _Session:
         )
         east, north, _ = self.scenario.home.to_local(origin_lat, origin_lon, 0.0)
         self._offset_xy_m = (east, north)
+        self.record.vehicle_origin_xy_m = (east, north)
 
     def follow(self, progress: Progress | None) -> None:
         target = self.scenario.target_seq

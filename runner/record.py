@@ -44,6 +44,8 @@ class RunRecord:
     plan_reports: list[PlanReport] = dataclasses.field(default_factory=list)
     plans: list[PlannedPath] = dataclasses.field(default_factory=list)
     texts: list[str] = dataclasses.field(default_factory=list)
+    vehicle_origin_xy_m: tuple[float, float] = (0.0, 0.0)
+    """the origin of the vehicle's local frame (its first GPS fix) in the scenario's frame"""
     error: str | None = None
     wall_time_s: float = 0.0
 

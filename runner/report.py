@@ -8,6 +8,7 @@ display."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 from typing import Any
@@ -64,16 +65,16 @@ def figure(*, scenario: Scenario, record: RunRecord, result: dict[str, Any]) -> 
     waypoints = _waypoints(scenario)
     start_xy_m = np.asarray(scenario.start_xy_m, dtype=float)
 
-    handles: list[Any] = []
-    handles += _draw_zones(ax, zones)
-    handles += _draw_plans(ax, record)
+    # Drawn bottom up (zones, plans, track, markers); listed in the legend by importance.
+    zone_handles = _draw_zones(ax, zones)
+    handles = _draw_plans(ax, record)
     if len(track_xy_m):
         (line,) = ax.plot(track_xy_m[:, 0], track_xy_m[:, 1], color=_TRACK_COLOUR, lw=1.8, zorder=4, label="track")
-        handles.append(line)
-    handles += _draw_waypoints(ax, waypoints)
-    handles.append(
-        ax.plot(*start_xy_m, "o", ms=7, mfc="tab:green", mec="black", mew=0.8, zorder=6, label="start", ls="none")[0]
+        handles.insert(0, line)
+    handles += ax.plot(
+        *start_xy_m, "o", ms=7, mfc="tab:green", mec="black", mew=0.8, zorder=6, label="start", ls="none"
     )
+    handles += _draw_waypoints(ax, waypoints) + zone_handles
 
     limits = _frame(ax, track_xy_m, start_xy_m, waypoints, zones)
     ax.set_aspect("equal", adjustable="box")
@@ -113,7 +114,10 @@ def _waypoints(scenario: Scenario) -> list[tuple[np.ndarray, float]]:
         if item.command in (M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LOITER_UNLIM)
     ]
     return [
-        (np.asarray(xy, dtype=float), float(item.param2) if math.isfinite(item.param2) and item.param2 > 0 else default_m)
+        (
+            np.asarray(xy, dtype=float),
+            float(item.param2) if math.isfinite(item.param2) and item.param2 > 0 else default_m,
+        )
         for item, xy in zip(items, scenario.waypoints_xy_m, strict=True)
     ]
 
@@ -142,7 +146,7 @@ def _draw_plans(ax: Any, record: RunRecord) -> list[Any]:
         return []
     # Re-plans every few seconds lie on top of each other: fainter the more there are, so the
     # bundle reads as one band and the track on top stays visible.
-    alpha = float(np.clip(6.0 / len(paths), 0.15, 0.8))
+    alpha = float(np.clip(2.5 / math.sqrt(len(paths)), 0.2, 0.8))
     ax.add_collection(LineCollection(paths, colors=_PLAN_COLOUR, linewidths=0.8, alpha=alpha, zorder=3))
     return [Line2D([], [], color=_PLAN_COLOUR, lw=1.0, label=f"planned paths ({len(paths)})")]
 
@@ -159,9 +163,13 @@ def _draw_waypoints(ax: Any, waypoints: list[tuple[np.ndarray, float]]) -> list[
                 str(index + 1), xy, xytext=(5, 5), textcoords="offset points", fontsize=8, color="tab:red", zorder=7
             )
     if len(waypoints) > 1:
-        handles.append(Line2D([], [], marker="D", ms=5, mfc="tab:red", mec="black", mew=0.5, ls="none", label="waypoint"))
+        handles.append(
+            Line2D([], [], marker="D", ms=5, mfc="tab:red", mec="black", mew=0.5, ls="none", label="waypoint")
+        )
     if waypoints:
-        handles.append(Line2D([], [], marker="*", ms=11, mfc="tab:red", mec="black", mew=0.6, ls="none", label="target"))
+        handles.append(
+            Line2D([], [], marker="*", ms=11, mfc="tab:red", mec="black", mew=0.6, ls="none", label="target")
+        )
         handles.append(Line2D([], [], color="tab:red", ls="--", lw=0.9, label="acceptance circle"))
     return handles
 
@@ -205,7 +213,7 @@ def _title(scenario: Scenario, result: dict[str, Any]) -> str:
         outcome = f"not reached: {result['final_distance_m']:.1f} m to go"
     else:
         outcome = "not reached"
-    return f"{scenario.name}\nplanner {result.get('planner', scenario.planner)}: {outcome}"
+    return f"{scenario.name}\n{result.get('planner', scenario.planner)} planner: {outcome}"
 
 
 def _wind_text(scenario: Scenario) -> str:
@@ -249,7 +257,7 @@ def _densify(xy_m: np.ndarray, count: int = 20) -> np.ndarray:
     """Points along a polyline, so a long straight leg through a corner counts, not only its ends."""
     xy = np.asarray(xy_m, dtype=float)
     fractions = np.linspace(0.0, 1.0, count)[:, None]
-    return np.concatenate([a + fractions * (b - a) for a, b in zip(xy[:-1], xy[1:], strict=True)])
+    return np.concatenate([a + fractions * (b - a) for a, b in itertools.pairwise(xy)])
 
 
 def _inside(xy_m: np.ndarray, box: tuple[float, float, float, float]) -> int:
@@ -291,14 +299,19 @@ def _wind_box(scenario: Scenario, notes: list[str], corner: str) -> AnchoredOffs
 def _legend(ax: Any, handles: list[Any], limits: tuple[float, float, float, float]) -> None:
     """Outside the map, so it never hides the track: below a wide map, to the right of a tall one."""
     x0, x1, y0, y1 = limits
-    if (x1 - x0) >= 1.2 * (y1 - y0):
-        ax.legend(
-            handles=handles,
-            loc="upper center",
-            bbox_to_anchor=(0.5, -0.14),
-            ncol=min(len(handles), 4),
-            fontsize=8,
-            frameon=False,
-        )
-    else:
+    if (x1 - x0) < 1.2 * (y1 - y0):
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
+        return
+    # Below the tick labels and the axis label, wherever the equal aspect has put them: only a draw knows.
+    canvas = ax.figure.canvas
+    canvas.draw()
+    below_px = ax.get_tightbbox(canvas.get_renderer()).y0 - 4.0
+    below = float(ax.transAxes.inverted().transform((0.0, below_px))[1])
+    ax.legend(
+        handles=handles,
+        loc="upper center",
+        bbox_to_anchor=(0.5, below),
+        ncol=min(len(handles), 4),
+        fontsize=8,
+        frameon=False,
+    )

@@ -1,0 +1,274 @@
+"""`groundstation scenario ...`: run a scenario file end to end and report what happened.
+
+The `groundstation` command finds this sub-command through the entry point group
+`groundstation.commands` (pyproject.toml), so the ground station never imports
+the runner (docs/architecture.md).
+
+    groundstation scenario run FILE [--planner polar|paper|baseline] [--seed N] [--json OUT]
+                                    [--report DIR] [--rerun [FILE]] [--in-process]
+    groundstation scenario check FILE...
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import signal
+import sys
+import uuid
+from pathlib import Path
+from typing import Any
+
+from sailcommon.cliutil import Parser, number
+
+__all__ = ["register", "main"]
+
+_CONVENTIONS = (
+    "Scenario files are TOML in local metres East/North of home (docs/scenarios.md); wind is m/s @ degrees "
+    "it blows toward, counter-clockwise from East, as the seed paper and `sitl --wind` give it."
+)
+
+
+def register(commands: Any) -> None:
+    """Add `scenario` to the groundstation command's sub-commands."""
+    scenario = commands.add_parser(
+        "scenario",
+        help="run a scenario end to end (sitl + autopilot + this ground station) and report",
+        description="Scenarios: a world, a mission and what counts as a pass, run through the real processes "
+        "over MAVLink (or in one process) with a result in numbers and a figure. " + _CONVENTIONS,
+    )
+    actions = scenario.add_subparsers(dest="action", metavar="ACTION", required=True, parser_class=Parser)
+    run = actions.add_parser(
+        "run",
+        help="run FILE and report the result",
+        description="Start sitl and autopilot as child processes on free loopback ports, in lockstep; upload "
+        "the fence and mission, arm, AUTO; follow until the last waypoint is reached or the time runs out; "
+        "stop the children; print the result. Exit 0 when the scenario's pass criteria hold, 1 when not, "
+        "2 for a bad file or option. " + _CONVENTIONS,
+    )
+    run.add_argument("file", type=Path, metavar="FILE", help="the scenario (.toml)")
+    run.add_argument("--planner", choices=("polar", "paper", "baseline"), help="override the scenario's planner")
+    run.add_argument("--seed", type=number("seed", minimum=0, integer=True), help="override the scenario's seed")
+    run.add_argument("--json", metavar="OUT", help="write the result as JSON to OUT ('-': stdout, nothing else)")
+    run.add_argument("--report", type=Path, metavar="DIR", help="write DIR/NAME.json, DIR/NAME.png (and the recording)")
+    run.add_argument(
+        "--rerun",
+        nargs="?",
+        const="",
+        metavar="FILE",
+        help="record the run for the Rerun viewer: FILE.rrd (the vehicle) and FILE.truth.rrd (the simulator's "
+        "truth); without FILE, DIR/NAME.rrd of --report",
+    )
+    run.add_argument(
+        "--in-process",
+        action="store_true",
+        help="run the same vehicle core against the same world in one loop, no sockets (faster; same result)",
+    )
+    run.add_argument(
+        "--sim-port",
+        type=number("port", minimum=0, integer=True),
+        default=0,
+        help="UDP port of the simulator link (default 0: a free one)",
+    )
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(plugin_handler=_run)
+    check = actions.add_parser("check", help="check scenario files without running them")
+    check.add_argument("files", type=Path, nargs="+", metavar="FILE")
+    check.set_defaults(plugin_handler=_check)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m runner ...`: the same as `groundstation scenario ...`."""
+    parser = Parser(prog="python -m runner", description=__doc__.split("\n\n")[0])
+    register(parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=Parser))
+    args = parser.parse_args(argv)
+    return args.plugin_handler(args)
+
+
+def _check(args: argparse.Namespace) -> int:
+    from runner.scenario import ScenarioError, load_scenario
+
+    bad = 0
+    for path in args.files:
+        try:
+            scenario = load_scenario(path)
+        except ScenarioError as err:
+            print(f"groundstation: {err}", file=sys.stderr)
+            bad += 1
+            continue
+        print(
+            f"{path}: ok: {scenario.name!r}, {len(scenario.waypoints_xy_m)} waypoints, wind {scenario.environment.wind}"
+        )
+    return 2 if bad else 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    from runner.scenario import ScenarioError, load_scenario
+
+    try:
+        scenario = load_scenario(args.file).with_changes(
+            planner=args.planner, seed=None if args.seed is None else int(args.seed)
+        )
+    except ScenarioError as err:
+        print(f"groundstation: {err}", file=sys.stderr)
+        return 2
+    if args.rerun == "" and args.report is None:
+        print("groundstation: --rerun without FILE needs --report DIR (the recording goes there)", file=sys.stderr)
+        return 2
+    stem = args.file.stem
+    if args.report is not None:
+        try:
+            args.report.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            print(f"groundstation: cannot make the report folder {args.report}: {err}", file=sys.stderr)
+            return 2
+    rerun_path = None
+    if args.rerun is not None:
+        rerun_path = Path(args.rerun) if args.rerun else args.report / f"{stem}.rrd"
+    to_stdout = args.json == "-"
+    quiet = args.quiet or to_stdout or not sys.stderr.isatty()
+    # SIGTERM as Ctrl-C: the children are stopped on the way out either way.
+    signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        record = _execute(
+            scenario, in_process=args.in_process, rerun=rerun_path, sim_port=int(args.sim_port), quiet=quiet
+        )
+    except KeyboardInterrupt:
+        print("groundstation: scenario interrupted; the simulator and the autopilot are stopped", file=sys.stderr)
+        return 130
+    from runner.metrics import summarise
+
+    outcome = summarise(scenario, record)
+    if rerun_path is not None:
+        outcome["recording"] = [str(rerun_path), str(_truth_path(rerun_path))]
+    text = json.dumps(outcome, indent=2, allow_nan=False, default=_json_default)
+    if to_stdout:
+        print(text)
+    else:
+        print(_summary_line(outcome))
+        if args.json:
+            Path(args.json).write_text(text + "\n")
+    if args.report is not None:
+        from runner.report import write_figure
+
+        (args.report / f"{stem}.json").write_text(text + "\n")
+        figure = write_figure(args.report / f"{stem}.png", scenario=scenario, record=record, result=outcome)
+        if not to_stdout:
+            print(f"report: {args.report / f'{stem}.json'}, {figure}")
+    return 0 if outcome["passed"] else 1
+
+
+def _execute(scenario, *, in_process: bool, rerun: Path | None, sim_port: int, quiet: bool):
+    from runner.progress import ProgressBar
+
+    recording_id = str(uuid.uuid4()) if rerun is not None else None
+    with ProgressBar(scenario, enabled=not quiet) as bar:
+        if in_process:
+            from runner.in_process import run_in_process
+
+            recording = _vehicle_recording(scenario, rerun, recording_id) if rerun is not None else None
+            try:
+                record = run_in_process(scenario, progress=bar.update, recording=recording)
+            finally:
+                if recording is not None:
+                    recording.close()
+        else:
+            from runner.processes import run_processes
+
+            record = run_processes(
+                scenario,
+                progress=bar.update,
+                rerun_sink=f"save:{rerun}" if rerun is not None else None,
+                rerun_id=recording_id,
+                sim_port=sim_port,
+            )
+    if rerun is not None:
+        _record_truth(scenario, record, rerun, recording_id)
+    return record
+
+
+def _interrupt(_signum: int, _frame: Any) -> None:
+    raise KeyboardInterrupt
+
+
+def _truth_path(rerun: Path) -> Path:
+    return rerun.with_name(rerun.stem + ".truth.rrd")
+
+
+def _properties(scenario) -> dict[str, str]:
+    return {
+        "scenario": scenario.name,
+        "planner": scenario.planner,
+        "wind": scenario.environment.wind,
+        "seed": str(scenario.environment.seed),
+    }
+
+
+def _vehicle_recording(scenario, rerun: Path, recording_id: str | None):
+    from autopilot.recording import RECORDING_APPLICATION_ID, VehicleRecording
+    from sailcommon.recording import Recorder
+
+    return VehicleRecording(
+        Recorder(
+            f"save:{rerun}",
+            application_id=RECORDING_APPLICATION_ID,
+            recording_id=recording_id,
+            properties=_properties(scenario),
+        )
+    )
+
+
+def _record_truth(scenario, record, rerun: Path, recording_id: str | None) -> None:
+    """The simulator's truth beside the vehicle's belief: FILE.truth.rrd under the same recording id, in
+    the vehicle's frame (its origin is where its first GPS fix put it: the first plan's offset tells)."""
+    from groundstation.truth import TruthRecorder
+    from runner.record import TRUTH_COLUMNS
+    from sailcommon.recording import Recorder
+
+    recorder = TruthRecorder(
+        Recorder(
+            f"save:{_truth_path(rerun)}",
+            application_id="sailsitl",
+            recording_id=recording_id,
+            properties=_properties(scenario),
+            boat_path="world/map/truth",
+            wind_path="world/map/truth/wind",
+        ),
+        # The recorder wants the simulator's home in the vehicle's frame.
+        offset_xy_m=(-record.vehicle_origin_xy_m[0], -record.vehicle_origin_xy_m[1]),
+    )
+    try:
+        for row in record.truth:
+            recorder.record(float(row[0]), row[1 : len(TRUTH_COLUMNS)])
+    finally:
+        recorder.close()
+
+
+def _summary_line(outcome: dict[str, Any]) -> str:
+    head = "PASS" if outcome["passed"] else "FAIL"
+    if outcome["reached"]:
+        what = f"reached the target in {outcome['time_to_target_s']:.1f} s"
+    else:
+        what = f"did not reach the target ({outcome['final_distance_m']} m to go after {outcome['sim_time_s']:.1f} s)"
+    parts = [
+        f"{head} {outcome['scenario']} [{outcome['planner']}, seed {outcome['seed']}, {outcome['backend']}]: {what}",
+        f"{outcome['tacks']} tacks",
+        f"path {outcome['path_length_m']:.1f} m",
+    ]
+    if outcome["min_clearance_m"] is not None:
+        parts.append(f"min clearance {outcome['min_clearance_m']:.2f} m")
+    solve = outcome["planner_solve_ms"]
+    if solve:
+        parts.append(f"plans {solve['count']}: median {solve['median']:.1f} ms, max {solve['max']:.1f} ms")
+    parts.append(f"wall {outcome['wall_time_s']:.1f} s")
+    line = "; ".join(parts)
+    for failure in outcome["failures"]:
+        line += f"\n  - {failure}"
+    return line
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    raise TypeError(f"not JSON: {value!r}")
