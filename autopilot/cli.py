@@ -87,7 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--rerun-id",
         metavar="ID",
         help="the recording id: recordings of the same run with the same id (the simulator's truth, saved by "
-        "the demo) merge in the viewer (default: a new one)",
+        "the scenario runner) merge in the viewer (default: a new one)",
     )
     parser.add_argument(
         "--lockstep",

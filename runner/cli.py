@@ -149,6 +149,8 @@ def _run(args: argparse.Namespace) -> int:
         print(_summary_line(outcome))
         if args.json:
             Path(args.json).write_text(text + "\n")
+    if rerun_path is not None and not to_stdout:
+        print(f"recording: {rerun_path} (the vehicle's belief), {_truth_path(rerun_path)} (the simulator's truth)")
     if args.report is not None:
         from runner.report import write_figure
 
@@ -222,8 +224,8 @@ def _vehicle_recording(scenario, rerun: Path, recording_id: str | None):
 def _record_truth(scenario, record, rerun: Path, recording_id: str | None) -> None:
     """The simulator's truth beside the vehicle's belief: FILE.truth.rrd under the same recording id, in
     the vehicle's frame (its origin is where its first GPS fix put it: the first plan's offset tells)."""
-    from groundstation.truth import TruthRecorder
     from runner.record import TRUTH_COLUMNS
+    from runner.truth_recording import TruthRecorder
     from sailcommon.recording import Recorder
 
     recorder = TruthRecorder(

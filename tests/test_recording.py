@@ -3,6 +3,7 @@ back with Rerun's own reader (entity paths, the blueprint, the properties, count
 
 import time
 from collections import Counter
+from pathlib import Path
 
 import pytest
 
@@ -14,6 +15,8 @@ from sailcommon.recording import RecordingError, parse_sink
 from sitl_harness import running_autopilot, running_sitl
 
 rc = pytest.importorskip("rerun.chunk")
+
+SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "upwind_course.toml"
 
 
 def test_sinks_are_named_as_documented():
@@ -97,20 +100,20 @@ def _rows(path) -> Counter[str]:
     return rows
 
 
-def test_the_demo_records_truth_beside_belief_under_one_recording_id(tmp_path):
+def test_a_scenario_run_records_truth_beside_belief_under_one_recording_id(tmp_path):
     import subprocess
     import sys
 
     vehicle = tmp_path / "upwind.rrd"
     result = subprocess.run(
-        [sys.executable, "-m", "groundstation.demo", "--rerun", f"save:{vehicle}"],
+        [sys.executable, "-m", "groundstation", "scenario", "run", str(SCENARIO), "--rerun", str(vehicle), "--quiet"],
         capture_output=True,
         text=True,
         timeout=300,
     )
     assert result.returncode == 0, result.stdout + result.stderr
     truth = tmp_path / "upwind.truth.rrd"
-    assert "truth recorded beside the vehicle's belief" in result.stdout
+    assert f"recording: {vehicle} (the vehicle's belief), {truth} (the simulator's truth)" in result.stdout
     vehicle_id = rc.RrdReader(vehicle).recordings()[0].recording_id
     assert rc.RrdReader(truth).recordings()[0].recording_id == vehicle_id  # they merge in the viewer
     truth_rows = _rows(truth)
@@ -138,7 +141,7 @@ def test_the_recording_opens_in_the_viewer_with_its_layout(tmp_path):
         )
     vehicle = tmp_path / "upwind.rrd"
     demo = subprocess.run(
-        [sys.executable, "-m", "groundstation.demo", "--rerun", f"save:{vehicle}"],
+        [sys.executable, "-m", "groundstation", "scenario", "run", str(SCENARIO), "--rerun", str(vehicle), "--quiet"],
         capture_output=True,
         text=True,
         timeout=300,
