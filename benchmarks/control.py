@@ -21,10 +21,10 @@ from autopilot.control.heading import (
 )
 from autopilot.control.params import ControlParams
 from autopilot.control.sail_law import sail_reference_rad
+from runner.closed_loop import ClosedLoop, start_state
+from runner.polar_tool import wind_for
 from sailcommon.boat import reference_boat_params
-from sitl.closed_loop import ClosedLoop, start_state
 from sitl.model import BoatModel
-from sitl.polar_tool import wind_for
 
 CALLS = 200_000
 

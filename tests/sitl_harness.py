@@ -4,18 +4,14 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import queue
-import re
 import signal
 import socket
 import subprocess
 import sys
-import tempfile
-import threading
-import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
+from runner.children import ChildFailed, start_child
 from sailcommon.mavlink_setup import mavlink, new_link, pack
 from sailcommon.simlink import ActuatorCommand, encode_actuators, encode_heartbeat
 
@@ -50,38 +46,16 @@ class SitlProcess:
 
 @contextlib.contextmanager
 def running(command: list[str], patterns: dict[str, str]) -> Iterator[tuple[subprocess.Popen, dict[str, int], Path]]:
-    """Start a process, wait until its stdout has matched every pattern (one int group each),
-    yield (process, {name: value}, stderr path); always stop it by PID at the end."""
-    with tempfile.NamedTemporaryFile("w", prefix="process-stderr-", suffix=".log", delete=False) as stderr_file:
-        process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=stderr_file, text=True)
-        try:
-            found_values: dict[str, int] = {}
-            deadline = time.monotonic() + START_TIMEOUT_S
-            assert process.stdout is not None
-            # A thread reads stdout: select() on a buffered pipe misses lines already in the buffer.
-            lines: queue.Queue[str] = queue.Queue()
-            threading.Thread(target=_pump, args=(process.stdout, lines), daemon=True).start()
-            while len(found_values) < len(patterns):
-                try:
-                    line = lines.get(timeout=max(0.0, deadline - time.monotonic()))
-                except queue.Empty:
-                    raise TimeoutError(
-                        f"{command[2]} did not start within {START_TIMEOUT_S} s: {Path(stderr_file.name).read_text()}"
-                    ) from None
-                if not line:
-                    raise RuntimeError(f"{command[2]} exited at start: {Path(stderr_file.name).read_text()}")
-                for name, pattern in patterns.items():
-                    if found := re.search(pattern, line):
-                        found_values[name] = int(found[1])
-            yield process, found_values, Path(stderr_file.name)
-        finally:
-            if process.poll() is None:
-                process.send_signal(signal.SIGTERM)
-                try:
-                    process.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    process.kill()
-                    process.wait(timeout=10)
+    """Start a process (the scenario runner's way: runner.children), wait until its stdout has matched
+    every pattern (one int group each), yield (process, {name: value}, stderr path); always stop it by PID."""
+    try:
+        child, found_values = start_child(command[2], command, patterns, timeout_s=START_TIMEOUT_S)
+    except ChildFailed as err:
+        raise RuntimeError(str(err)) from None
+    try:
+        yield child.process, found_values, child.stderr_path
+    finally:
+        child.stop()
 
 
 @contextlib.contextmanager
@@ -110,12 +84,6 @@ def running_autopilot(*, sim_port: int, gcs_port: int, state_file: Path, extra: 
     ]
     with running(command, {"gcs": r"gcs link on udp:127\.0\.0\.1:(\d+)"}) as (process, ports, stderr_path):
         yield SitlProcess(process, ports["gcs"], None, stderr_path)
-
-
-def _pump(stream, lines: queue.Queue[str]) -> None:
-    for line in stream:
-        lines.put(line)
-    lines.put("")
 
 
 class RawClient:

@@ -24,7 +24,9 @@ from autopilot.estimation import Estimate, update_gps, update_wind
 from autopilot.guidance import GuidanceState, guide
 from autopilot.mission import Circle, Fence, point_in_polygon
 from autopilot.params import ParameterTable, VehicleParams
-from inprocess import HOME, mission_through, polygon, sail_mission
+from inprocess import HOME, mission_through, polygon, scenario_text
+from runner.in_process import run_in_process
+from runner.scenario import parse_scenario
 from sailcommon.boat import reference_boat_params
 from sailcommon.frames import awa_cw_from_model
 from sailcommon.mavlink_setup import mavlink
@@ -239,17 +241,24 @@ def test_ground_station_loss_action(action, mode):
 # -- missions in one process with the simulated world -------------------------------------
 
 
-def test_a_dead_upwind_waypoint_is_reached_by_tacking(model):
-    run = sail_mission(model, points=[(40.0, 40.0)], wind_toward_deg=-135.0, duration_s=600.0)
-    assert [seq for _, seq in run.reached] == [1]
-    assert sum(1 for _, text in run.events if text == "Tack") >= 1
-    assert np.hypot(*(run.track[-1] - (40.0, 40.0))) < 5.0 + 3.0  # acceptance radius + GPS error (1 m sigma per axis)
+def sail(text: str):
+    """A scenario (TOML) sailed by the runner's in-process backend: -> (record, its true track)."""
+    record = run_in_process(parse_scenario(text, source="test.toml"))
+    running = record.truth[record.truth[:, 0] >= record.release_s]
+    return record, running[:, 1:3]
 
 
-def test_in_process_runs_are_deterministic(model):
-    first = sail_mission(model, points=[(40.0, 40.0), (80.0, 10.0)], duration_s=600.0, seed=5)
-    second = sail_mission(model, points=[(40.0, 40.0), (80.0, 10.0)], duration_s=600.0, seed=5)
-    assert first.track.tobytes() == second.track.tobytes() and first.reached == second.reached
+def test_a_dead_upwind_waypoint_is_reached_by_tacking():
+    record, track = sail(scenario_text(points=[(40.0, 40.0)], wind="5@-135"))
+    assert [seq for _, seq in record.reached] == [1]
+    assert sum(1 for text in record.texts if text == "Tack") >= 1
+    assert np.hypot(*(track[-1] - (40.0, 40.0))) < 5.0 + 3.0  # acceptance radius + GPS error (1 m sigma per axis)
+
+
+def test_in_process_runs_are_deterministic():
+    text = scenario_text(points=[(40.0, 40.0), (80.0, 10.0)], wind="5@-135", seed=5)
+    (first, first_track), (second, second_track) = sail(text), sail(text)
+    assert first_track.tobytes() == second_track.tobytes() and first.reached == second.reached
 
 
 def test_guided_goes_to_the_point_then_loiters():
@@ -321,30 +330,23 @@ def test_the_fence_guard_turns_a_course_off_a_wall_and_stops_when_boxed_in():
     assert guarded and course == pytest.approx(-math.pi / 2)  # head to wind: the wind comes from the south
 
 
-def test_the_planned_mission_keeps_out_of_an_exclusion_polygon_and_inside_the_inclusion(model):
+def test_the_planned_mission_keeps_out_of_an_exclusion_polygon_and_inside_the_inclusion():
     block = [(15.0, 10.0), (30.0, 10.0), (30.0, 30.0), (15.0, 30.0)]  # across the straight line to (40, 40)
     field = [(-20.0, -20.0), (70.0, -20.0), (70.0, 70.0), (-20.0, 70.0)]
-    fence = Fence(polygons=(polygon(block, inclusion=False), polygon(field, inclusion=True)))
-    run = sail_mission(model, points=[(40.0, 40.0)], wind_toward_deg=-135.0, duration_s=600.0, fence=fence)
-    assert [seq for _, seq in run.reached] == [1]
-    assert not any(point_in_polygon(tuple(p), block) for p in run.track)
-    assert all(point_in_polygon(tuple(p), field) for p in run.track)
-    assert not any("Fence breach" in text for _, text in run.events)
+    record, track = sail(scenario_text(points=[(40.0, 40.0)], wind="5@-135", polygons=[(block, False), (field, True)]))
+    assert [seq for _, seq in record.reached] == [1]
+    assert not any(point_in_polygon(tuple(p), block) for p in track)
+    assert all(point_in_polygon(tuple(p), field) for p in track)
+    assert not any("Fence breach" in text for text in record.texts)
 
 
-def test_the_baseline_guidance_never_sails_into_an_exclusion_polygon(model):
+def test_the_baseline_guidance_never_sails_into_an_exclusion_polygon():
     block = [(25.0, 25.0), (55.0, 25.0), (55.0, 55.0), (25.0, 55.0)]  # the waypoint lies beyond it, downwind
-    fence = Fence(polygons=(polygon(block, inclusion=False),))
-    run = sail_mission(
-        model,
-        points=[(70.0, 70.0)],
-        wind_toward_deg=45.0,
-        duration_s=300.0,
-        fence=fence,
-        params=PARAMS.with_value("NAV_PLANNER", 0),
+    record, track = sail(
+        scenario_text(points=[(70.0, 70.0)], wind="5@45", polygons=[(block, False)], planner="baseline", time_s=300)
     )
-    assert not any(point_in_polygon(tuple(p), block) for p in run.track)
-    assert any("Fence guard: steering clear" in text for _, text in run.events)
+    assert not any(point_in_polygon(tuple(p), block) for p in track)
+    assert any("Fence guard: steering clear" in text for text in record.texts)
 
 
 def test_plan_requests_carry_the_next_waypoint_until_the_last():

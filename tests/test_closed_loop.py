@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from sitl.closed_loop import ClosedLoop, start_state
-from sitl.polar_tool import wind_for
+from runner.closed_loop import ClosedLoop, start_state
+from runner.polar_tool import wind_for
 
 # Measured here (docs/control.md): a 90 degree step settles to within 5 degrees
 # of the new course in 12.3 s bearing away (close reach to broad reach) and in

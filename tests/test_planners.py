@@ -21,9 +21,16 @@ from autopilot.planner.problem import (
     clearances,
 )
 from autopilot.polar import reference_polar
-from planner_loop import EXPERIMENTS, run_experiment, wind_toward
+from sailcommon.frames import wind_vector_toward_enu
 
 NO_GO_RAD = VehicleParams().nav_no_go_rad  # the vehicle's NAV_NOGO_RAD
+# The paper's channel (experiment E, scenarios/paper/channel.toml).
+CHANNEL = (CircleObstacle(60.0, 30.0, 10.0), CircleObstacle(60.0, 6.0, 8.0))
+
+
+def wind_toward(deg: float, speed: float = 5.0) -> tuple[float, float]:
+    return wind_vector_toward_enu(speed, math.radians(deg))
+
 
 POLAR = reference_polar()
 
@@ -107,8 +114,7 @@ def test_random_obstacle_fields_keep_the_margin(polar_planner):
 
 
 def test_the_channel_is_threaded(polar_planner):
-    channel = EXPERIMENTS["E_channel_in_waves"]["obstacles"]
-    plan = polar_planner.plan(request(start=(38.0, 12.0), yaw_deg=20.0, goal=(100.0, 40.0), obstacles=channel))
+    plan = polar_planner.plan(request(start=(38.0, 12.0), yaw_deg=20.0, goal=(100.0, 40.0), obstacles=CHANNEL))
     assert plan.success
     xy = plan.xy_m
     crossing = np.flatnonzero((xy[:-1, 0] < 60.0) & (xy[1:, 0] >= 60.0))
@@ -150,13 +156,6 @@ def test_the_paper_planner_built_once_agrees_with_the_papers_own_method(paper_pl
     np.testing.assert_allclose(ours.xy_m, theirs.xy_m, atol=1e-3)
     # The paper's constant-speed model: 50 s at 0.8 m/s.
     assert np.sum(np.hypot(*np.diff(ours.xy_m, axis=0).T)) == pytest.approx(40.0, rel=1e-6)
-
-
-@pytest.mark.parametrize("name", list(EXPERIMENTS))
-def test_closed_loop_paper_experiments_with_the_polar_planner(model, polar_planner, name):
-    outcome = run_experiment(model, polar_planner, name)  # 400 s; E (0.5 m waves) 600 s
-    assert outcome.reached, f"closest {outcome.closest_m:.1f} m"
-    assert outcome.clearance_m > 0.0  # never touched an obstacle
 
 
 def test_a_time_budget_stops_further_guesses(polar_planner):

@@ -11,6 +11,7 @@ import pytest
 
 from autopilot.control.params import ControlParams
 from autopilot.polar import reference_polar
+from runner.polar_tool import PolarSettings, measure_point, to_polar
 from sailcommon.polar import (
     KNOTS_PER_M_S,
     PolarError,
@@ -19,7 +20,6 @@ from sailcommon.polar import (
     parse_pol,
 )
 from sitl.cli import main
-from sitl.polar_tool import PolarSettings, measure_point, to_polar
 
 SMALL_POL = "TWA\\TWS\t6\t12\n0\t0\t0\n45\t3\t5\n90\t4\t6\n180\t2\t4\n"
 

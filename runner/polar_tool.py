@@ -12,7 +12,7 @@ point is
 - `ok` otherwise.
 
 Pure: a function of the model, the control parameters and the grid; the CLI
-in `sitl.cli` prints and writes the results.
+in `runner.polar_cli` prints and writes the results.
 """
 
 from __future__ import annotations
@@ -27,9 +27,9 @@ import numpy as np
 
 from autopilot.control.params import ControlParams
 from autopilot.control.sail_law import sail_reference_rad
+from runner.closed_loop import ClosedLoop, start_state
 from sailcommon.frames import wind_vector_toward_enu
 from sailcommon.polar import Polar
-from sitl.closed_loop import ClosedLoop, start_state
 from sitl.dynamics import FLOAT_OPS, apparent_wind
 from sitl.model import BoatModel
 
