@@ -1,0 +1,168 @@
+"""The runner's pure parts against oracles: geometry by hand, tacks on made-up headings,
+statistics of a hand-made record; scenario files, good and bad."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from runner.metrics import _fallbacks, count_tacks, path_length_m, signed_clearances, summarise
+from runner.record import TRUTH_COLUMNS, RunRecord
+from runner.scenario import ScenarioError, parse_scenario
+from runner.setup import HOLD_S, sitl_arguments, vehicle_parameters
+from sailcommon.gcslink import PlanReport
+from sitl.environment import WindParams
+from sitl.model import BoatModel
+from sitl.sensors import NORMALS_PER_FRAME, SensorParams
+from sitl.world import advance, initial_world
+
+BASE = """
+name = "unit"
+[environment]
+wind = "5@-90"
+[[waypoints]]
+x_m = 0.0
+y_m = 50.0
+"""
+
+
+def test_circle_and_polygon_clearances_are_the_distances_to_their_edges():
+    square = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]])
+    zones = [("circle", False, np.array([30.0, 0.0, 5.0])), ("polygon", False, square)]
+    points = np.array([[5.0, 5.0], [5.0, -3.0], [30.0, 2.0], [20.0, 0.0], [13.0, 14.0]])
+    expected = [-5.0, 3.0, -3.0, 5.0, 5.0]  # inside the square by 5; 3 below it; inside the circle by 3; ...
+    np.testing.assert_allclose(signed_clearances(points, zones), expected, atol=1e-12)
+    # An inclusion zone is the other way round: inside is allowed.
+    inclusion = [("polygon", True, square)]
+    np.testing.assert_allclose(signed_clearances(points[:2], inclusion), [5.0, -3.0], atol=1e-12)
+    assert signed_clearances(points, []).tolist() == [math.inf] * 5
+
+
+def test_a_concave_polygon_is_inside_where_the_even_odd_rule_says():
+    u_shape = np.array([[0, 0], [30, 0], [30, 30], [20, 30], [20, 10], [10, 10], [10, 30], [0, 30]], dtype=float)
+    clearance = signed_clearances(np.array([[15.0, 20.0], [15.0, 5.0], [5.0, 25.0]]), [("polygon", False, u_shape)])
+    assert clearance[0] == pytest.approx(5.0)  # in the notch: outside the polygon, 5 m from its arms
+    assert clearance[1] == pytest.approx(-5.0) and clearance[2] == pytest.approx(-5.0)
+
+
+def _headings(*degrees: float, per: int = 20) -> np.ndarray:
+    """A heading history that moves smoothly through the given headings (degrees, ENU)."""
+    knots = np.radians(np.array(degrees, dtype=float))
+    return np.concatenate([np.linspace(a, b, per, endpoint=False) for a, b in itertools.pairwise(knots)])
+
+
+def test_tacks_and_gybes_are_counted_by_where_the_bow_crosses_the_wind():
+    def count(yaw):
+        wind = np.tile([0.0, -5.0], (len(yaw), 1))  # toward the south: from the north (yaw 90 deg)
+        return count_tacks(yaw, wind)
+
+    assert count(_headings(45, 135, 45)) == (2, 0)  # close-hauled on one side, then the other: two tacks
+    assert count(_headings(-45, -135, -45)) == (0, 2)  # broad reaches through dead downwind: two gybes
+    assert count(_headings(80, 100, 80, 100, 80)) == (0, 0)  # a wobble about head to wind is no tack
+    assert count(_headings(-80, -100, -80)) == (0, 0)  # nor about dead downwind
+    assert count(_headings(0, 180)) == (1, 0)  # from a reach on one side to the other, through the wind
+    assert count(np.radians([60.0, 60.0, 120.0, 120.0])) == (1, 0)  # straight across in one frame: the near way
+
+
+def test_path_length_and_fallback_episodes():
+    assert path_length_m(np.array([[0.0, 0.0], [3.0, 4.0], [3.0, 0.0]])) == pytest.approx(9.0)
+    assert path_length_m(np.zeros((1, 2))) == 0.0
+    assert _fallbacks([True, False, False, True, False, True]) == 2
+    assert _fallbacks([False, True]) == 1 and _fallbacks([]) == 0
+
+
+def _record(*, reached_at: float | None) -> RunRecord:
+    times = np.arange(0.0, 60.0, 0.1)
+    truth = np.zeros((len(times), len(TRUTH_COLUMNS)))
+    truth[:, 0] = times
+    truth[:, 2] = np.clip(times - HOLD_S, 0.0, None)  # 1 m/s north after the release
+    truth[:, 6] = math.pi / 2
+    truth[:, TRUTH_COLUMNS.index("wind_y")] = -5.0
+    reports = [
+        PlanReport(t_s=2.1 + 5 * k, solve_ms=float(k + 1), first_of_leg=k == 0, success=k != 3) for k in range(10)
+    ]
+    end = reached_at if reached_at is not None else float(times[-1])
+    return RunRecord(
+        backend="test",
+        truth=truth,
+        release_s=HOLD_S,
+        end_s=end,
+        reached=[(reached_at, 1)] if reached_at is not None else [],
+        plan_reports=reports,
+    )
+
+
+def test_the_result_of_a_hand_made_run():
+    scenario = parse_scenario(BASE + "[[obstacles]]\nx_m = 4.0\ny_m = 20.0\nradius_m = 1.0\n", source="unit.toml")
+    result = summarise(scenario, _record(reached_at=47.0))
+    assert result["reached"] and result["time_to_target_s"] == pytest.approx(45.0)
+    assert result["sim_time_s"] == pytest.approx(45.0) and result["path_length_m"] == pytest.approx(45.0)
+    assert result["final_distance_m"] == pytest.approx(5.0, abs=0.01)  # items carry 1e-7 deg: ~1 cm
+    assert result["min_clearance_m"] == pytest.approx(3.0, abs=0.01)
+    # Re-plans up to the end (t = 2.1 ... 42.1: 9 of them); solve times 1..9 ms, the fourth failed.
+    assert result["replans"] == 9 and result["planner_solve_ms"]["median"] == 5.0
+    assert result["planner_solve_ms"]["max"] == 9.0 and result["first_plan_ms"] == 1.0
+    assert result["planner_failures"] == 1 and result["planner_fallbacks"] == 1
+    assert result["passed"] and result["failures"] == []
+    missed = summarise(scenario, _record(reached_at=None))
+    assert not missed["reached"] and missed["time_to_target_s"] is None and not missed["passed"]
+    assert "not reached" in missed["failures"][0]
+
+
+def test_a_scenario_file_with_defaults_and_overrides():
+    scenario = parse_scenario(BASE, source="unit.toml")
+    assert scenario.planner == "polar" and scenario.environment.seed == 1 and scenario.max_sim_time_s == 600
+    assert scenario.waypoints_xy_m[0] == pytest.approx((0.0, 50.0), abs=0.01) and scenario.target_seq == 1
+    paper = scenario.with_changes(planner="paper", seed=9)
+    assert paper.environment.seed == 9 and dict(vehicle_parameters(paper)) == {"NAV_PLANNER": 1.0, "NAV_REPLAN_S": 50.0}
+    arguments = sitl_arguments(paper)
+    assert arguments[arguments.index("--seed") + 1] == "9" and "--lockstep" in arguments
+    assert arguments[arguments.index("--heading") + 1] == "90.0"  # yaw 0 (East, CCW) is compass 90
+    with pytest.raises(ScenarioError, match="planner"):
+        scenario.with_changes(planner="fast")
+    own = parse_scenario(BASE + "[params]\nNAV_REPLAN_S = 10\n", source="unit.toml").with_changes(planner="paper")
+    assert dict(vehicle_parameters(own))["NAV_REPLAN_S"] == 10.0  # the file's own parameters win
+
+
+@pytest.mark.parametrize(
+    ("change", "named"),
+    [
+        (('wind = "5@-90"', "wind = 5"), "environment.wind"),
+        (('wind = "5@-90"', 'wind = "-5@0"'), "environment.wind"),
+        (("[environment]", "[environment]\nseed = -1"), "environment.seed"),
+        (("[environment]", '[environment]\ngusts = "lots"'), "environment.gusts"),
+        (("[environment]", '[environment]\nshifts = ["60@5"]'), "environment.shifts[0]"),
+        (("[environment]", '[environment]\nwaves = "0.5"'), "environment.waves"),
+        (('name = "unit"', 'name = ""'), "name"),
+        (('name = "unit"', 'name = "unit"\n[run]\nmax_sim_time_s = 0'), "run.max_sim_time_s"),
+        (('name = "unit"', 'name = "unit"\n[run]\nplanner = "fast"'), "run.planner"),
+        (('name = "unit"', 'name = "unit"\n[params]\nNOPE = 1'), "params.NOPE"),
+        (('name = "unit"', 'name = "unit"\n[pass]\nreached = 1'), "pass.reached"),
+        (('name = "unit"', 'name = "unit"\n[pass]\nmax_tacks = -2'), "pass.max_tacks"),
+        (('name = "unit"', 'name = "unit"\n[enviroment]\nwind = "1@0"'), "enviroment"),
+        (("[[waypoints]]\nx_m = 0.0\ny_m = 50.0", ""), "waypoints"),
+        (("y_m = 50.0", "y_m = nan"), "waypoints[0].y_m"),
+    ],
+)
+def test_a_bad_scenario_names_the_key(change, named):
+    with pytest.raises(ScenarioError) as error:
+        parse_scenario(BASE.replace(*change), source="bad.toml")
+    assert str(error.value).startswith("bad.toml: ") and named in str(error.value)
+
+
+def test_a_moored_boat_stays_put_while_the_world_goes_on():
+    model = BoatModel()
+    state = np.zeros(14)
+    state[6] = 1.0  # even moving: held as it is
+    world = initial_world(boat_state=state)
+    wind = WindParams(speed_m_s=5.0, toward_rad=0.3, gust_sigma_m_s=1.0)
+    normals = np.ones(NORMALS_PER_FRAME)
+    common = dict(model=model, wind=wind, sensors=SensorParams(), rudder_rad=0.2, sail_rad=0.5, normals=normals)
+    held = advance(world, moored=True, **common)
+    assert np.array_equal(held.boat, world.boat) and held.time_us > world.time_us
+    assert held.gusts != world.gusts  # the wind goes on
+    free = advance(world, **common)
+    assert free.boat[0] > 0.05
