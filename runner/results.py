@@ -74,8 +74,10 @@ def _row(runs: list[dict[str, Any]]) -> list[str]:
     worst = [r["planner_solve_ms"]["max"] for r in runs if r["planner_solve_ms"]]
     first = [r["first_plan_ms"] for r in runs if r["first_plan_ms"] is not None]
     fallbacks = sum(r["planner_fallbacks"] for r in runs)
+    total = runs[0]["waypoints_total"]
     return [
         f"{len(reached)}/{len(runs)}",
+        _cell([float(r["waypoints_reached"]) for r in runs], 0) + f" of {total}",
         _cell(times),
         _cell([r["final_distance_m"] for r in runs if not r["reached"]]),
         _cell(clearance, 2) if clearance else "–",
@@ -89,9 +91,9 @@ def _row(runs: list[dict[str, Any]]) -> list[str]:
 
 
 _HEADER = (
-    "| planner | reached | time to target, s | left to go, m (missed) | min clearance, m | tacks | path, m "
+    "| planner | reached | waypoints | time to target, s | left to go, m (missed) | min clearance, m | tacks | path, m "
     "| solve median, ms | solve max, ms | first plan, ms | fallbacks |\n"
-    "|---|---|---|---|---|---|---|---|---|---|---|"
+    "|---|---|---|---|---|---|---|---|---|---|---|---|"
 )
 
 
