@@ -240,7 +240,6 @@ class _Session:
         for mission_type, items, what in (
             (M.MAV_MISSION_TYPE_FENCE, plan.fence, "fence"),
             (M.MAV_MISSION_TYPE_MISSION, plan.mission, "mission"),
-            (M.MAV_MISSION_TYPE_RALLY, plan.rally, "rally points"),
         ):
             if not items and mission_type != M.MAV_MISSION_TYPE_MISSION:
                 continue
