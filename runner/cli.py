@@ -97,8 +97,9 @@ def _check(args: argparse.Namespace) -> int:
             print(f"groundstation: {err}", file=sys.stderr)
             bad += 1
             continue
+        count = len(scenario.waypoints_xy_m)
         print(
-            f"{path}: ok: {scenario.name!r}, {len(scenario.waypoints_xy_m)} waypoints, wind {scenario.environment.wind}"
+            f"{path}: ok: {scenario.name!r}, {count} waypoint{'' if count == 1 else 's'}, wind {scenario.environment.wind}"
         )
     return 2 if bad else 0
 
