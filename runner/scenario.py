@@ -178,7 +178,9 @@ def _scenario(data: dict[str, Any], read: TableReader, text: str, source: str) -
     for mission_type in (M.MAV_MISSION_TYPE_MISSION, M.MAV_MISSION_TYPE_FENCE, M.MAV_MISSION_TYPE_RALLY):
         check_items(plan, mission_type, source=source)
     if plan.rally:
-        raise read.fail("rally", "the vehicle keeps no rally points (MAV_MISSION_UNSUPPORTED): use [fence.return_point]")
+        raise read.fail(
+            "rally", "the vehicle keeps no rally points (MAV_MISSION_UNSUPPORTED): use [fence.return_point]"
+        )
     if len(plan.mission) < 2:
         raise read.fail("waypoints", "a scenario needs at least one [[waypoints]] entry to sail to")
     return Scenario(
