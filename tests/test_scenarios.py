@@ -112,7 +112,7 @@ def test_a_seeded_run_repeats_exactly_and_both_backends_agree(tmp_path):
     assert _without_wall_clock(first) == _without_wall_clock(second)
     assert _without_wall_clock(first) == _without_wall_clock(in_process)
     # Not a constant: another seed sails another race.
-    other = summarise(scenario.with_changes(seed=8), run_in_process(scenario.with_changes(seed=8)))
+    other = summarise(scenario.with_changes(seed=9), run_in_process(scenario.with_changes(seed=9)))
     assert _without_wall_clock(other) != _without_wall_clock(first)
 
 
