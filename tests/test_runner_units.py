@@ -3,11 +3,15 @@ statistics of a hand-made record; scenario files, good and bad."""
 
 from __future__ import annotations
 
+import contextlib
 import itertools
+import json
 import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from runner.metrics import _fallbacks, count_tacks, path_length_m, signed_clearances, summarise
 from runner.record import TRUTH_COLUMNS, RunRecord
@@ -166,3 +170,57 @@ def test_a_moored_boat_stays_put_while_the_world_goes_on():
     assert held.gusts != world.gusts  # the wind goes on
     free = advance(world, **common)
     assert free.boat[0] > 0.05
+
+
+_KEYS = ("name", "environment", "wind", "waves", "gusts", "seed", "shifts", "start", "x_m", "y_m", "yaw_deg", "run")
+_VALUES = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(min_value=-(2**70), max_value=2**70),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=12),
+    st.sampled_from(["5@45", "0.5@45:20", "1e308@0", "nan@1", "5@", "@", "60@5@0:20", "polar"]),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.recursive(
+        _VALUES,
+        lambda children: st.one_of(
+            st.lists(children, max_size=4), st.dictionaries(st.sampled_from(_KEYS), children, max_size=5)
+        ),
+        max_leaves=12,
+    ).filter(lambda value: isinstance(value, dict))
+)
+def test_any_scenario_table_is_run_or_refused_with_a_scenario_error(data):
+    document = {"name": "fuzz", "environment": {"wind": "5@0"}, "waypoints": [{"x_m": 1.0, "y_m": 2.0}], **data}
+    text = "".join(f"{key} = {_toml(value)}\n" for key, value in document.items() if value is not None)
+    try:
+        parse_scenario(text, source="fuzz.toml")
+    except ScenarioError as err:
+        assert str(err).startswith("fuzz.toml: ")
+
+
+def _toml(value) -> str:
+    """A value as TOML (inline tables and arrays): good enough to hand the reader anything."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf") if math.isinf(value) else repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml(v) for v in value if v is not None) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {_toml(v)}" for k, v in value.items() if v is not None) + "}"
+    return '""'
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.binary(max_size=300))
+def test_garbage_bytes_are_refused_with_a_scenario_error(data):
+    with contextlib.suppress(ScenarioError):
+        parse_scenario(data.decode("utf-8", errors="replace"), source="garbage.toml")
