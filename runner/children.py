@@ -61,11 +61,14 @@ class Child:
 
 
 def start_child(
-    name: str, command: list[str], patterns: dict[str, str], *, timeout_s: float = 60.0
+    name: str, command: list[str], patterns: dict[str, str], *, timeout_s: float = 60.0, directory: Path | None = None
 ) -> tuple[Child, dict[str, int]]:
     """Start `command`, wait until its stdout has matched every pattern (one int group each);
-    -> (the child, {pattern name: value}). A child that exits or stays silent is stopped and raised."""
-    stderr_file = tempfile.NamedTemporaryFile("w", prefix=f"{name}-stderr-", suffix=".log", delete=False)  # noqa: SIM115
+    -> (the child, {pattern name: value}). A child that exits or stays silent is stopped and raised.
+    Its stderr goes to a file in `directory` (default: the temporary folder), which the caller removes."""
+    stderr_file = tempfile.NamedTemporaryFile(  # noqa: SIM115 - closed below, kept for the child's last words
+        "w", prefix=f"{name}-stderr-", suffix=".log", delete=False, dir=directory
+    )
     with stderr_file:
         process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=stderr_file, text=True)
     child = Child(name, process, Path(stderr_file.name))

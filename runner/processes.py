@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import shutil
 import socket
 import sys
 import tempfile
@@ -86,6 +87,7 @@ def run_processes(
                 *sitl_arguments(scenario),
             ],
             {"port": r"listening on udp:127\.0\.0\.1:(\d+)", "truth": r"truth on udp:127\.0\.0\.1:(\d+)"},
+            directory=work,
         )
         children.append(sitl)
         truth_sock.sendto(b"subscribe", ("127.0.0.1", ports["truth"]))  # any datagram subscribes
@@ -106,6 +108,7 @@ def run_processes(
                 *(["--rerun-id", rerun_id] if rerun_sink and rerun_id else []),
             ],
             {"gcs": r"gcs link on udp:127\.0\.0\.1:(\d+)"},
+            directory=work,
         )
         children.append(autopilot)
         session = _Session(scenario, gcs, truth_sock, sitl=sitl, autopilot=autopilot, record=record)
@@ -125,6 +128,7 @@ def run_processes(
     if truth_log.exists():
         with contextlib.suppress(ValueError):
             record.truth = read_truth_log(truth_log)
+    shutil.rmtree(work, ignore_errors=True)  # the truth log, the state file, the children's stderr
     target_times = [t for t, seq in record.reached if seq == scenario.target_seq]
     record.end_s = target_times[0] if target_times else (float(record.truth[-1, 0]) if len(record.truth) else 0.0)
     record.wall_time_s = time.perf_counter() - wall_start
