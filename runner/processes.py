@@ -59,8 +59,23 @@ def run_processes(
     sim_port: int = 0,
 ) -> RunRecord:
     """rerun_sink: the vehicle records the run (autopilot --rerun), under rerun_id."""
-    wall_start = time.perf_counter()
     work = Path(tempfile.mkdtemp(prefix="sailsitl-run-"))
+    try:
+        return _run(scenario, work, progress=progress, rerun_sink=rerun_sink, rerun_id=rerun_id, sim_port=sim_port)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)  # the truth log, the state file, the children's stderr
+
+
+def _run(
+    scenario: Scenario,
+    work: Path,
+    *,
+    progress: Progress | None,
+    rerun_sink: str | None,
+    rerun_id: str | None,
+    sim_port: int,
+) -> RunRecord:
+    wall_start = time.perf_counter()
     truth_log = work / "truth.csv"
     record = RunRecord(backend="processes", release_s=HOLD_S)
     children: list[Child] = []
@@ -128,7 +143,6 @@ def run_processes(
     if truth_log.exists():
         with contextlib.suppress(ValueError):
             record.truth = read_truth_log(truth_log)
-    shutil.rmtree(work, ignore_errors=True)  # the truth log, the state file, the children's stderr
     target_times = [t for t, seq in record.reached if seq == scenario.target_seq]
     record.end_s = target_times[0] if target_times else (float(record.truth[-1, 0]) if len(record.truth) else 0.0)
     record.wall_time_s = time.perf_counter() - wall_start
