@@ -4,10 +4,12 @@ last lines when one dies), stopped by PID (SIGTERM, then SIGKILL)."""
 
 from __future__ import annotations
 
+import os
 import queue
 import re
 import signal
 import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -15,6 +17,17 @@ from pathlib import Path
 from typing import IO
 
 __all__ = ["Child", "ChildFailed", "start_child"]
+
+# On Linux a child asks the kernel for SIGTERM when its parent dies (PR_SET_PDEATHSIG), so even a runner
+# killed with SIGKILL leaves nothing running; set in a fresh interpreter before exec (a preexec_fn is not
+# safe beside the runner's threads).
+_DIE_WITH_PARENT = (
+    "import ctypes, os, signal, sys\n"
+    "ctypes.CDLL(None).prctl(1, signal.SIGTERM)\n"
+    "if os.getppid() != int(sys.argv[1]):\n"
+    "    sys.exit(1)\n"
+    "os.execv(sys.argv[2], sys.argv[2:])\n"
+)
 
 
 class ChildFailed(RuntimeError):
@@ -66,6 +79,8 @@ def start_child(
     """Start `command`, wait until its stdout has matched every pattern (one int group each);
     -> (the child, {pattern name: value}). A child that exits or stays silent is stopped and raised.
     Its stderr goes to a file in `directory` (default: the temporary folder), which the caller removes."""
+    if sys.platform == "linux":
+        command = [sys.executable, "-c", _DIE_WITH_PARENT, str(os.getpid()), *command]
     stderr_file = tempfile.NamedTemporaryFile(  # noqa: SIM115 - closed below, kept for the child's last words
         "w", prefix=f"{name}-stderr-", suffix=".log", delete=False, dir=directory
     )

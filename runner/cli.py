@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import signal
 import sys
 import uuid
@@ -67,7 +68,7 @@ def register(commands: Any) -> None:
     )
     run.add_argument(
         "--sim-port",
-        type=number("port", minimum=0, integer=True),
+        type=_port,
         default=0,
         help="UDP port of the simulator link (default 0: a free one)",
     )
@@ -117,6 +118,14 @@ def _run(args: argparse.Namespace) -> int:
     if args.rerun == "" and args.report is None:
         print("groundstation: --rerun without FILE needs --report DIR (the recording goes there)", file=sys.stderr)
         return 2
+    if args.in_process and args.sim_port:
+        print("groundstation: --sim-port has no meaning with --in-process (no sockets)", file=sys.stderr)
+        return 2
+    for option, target in (("--json", args.json), ("--rerun", args.rerun)):
+        problem = _unwritable(Path(target)) if target not in (None, "", "-") else None
+        if problem:
+            print(f"groundstation: {option} {target}: {problem}", file=sys.stderr)
+            return 2
     stem = args.file.stem
     if args.report is not None:
         try:
@@ -130,6 +139,7 @@ def _run(args: argparse.Namespace) -> int:
     to_stdout = args.json == "-"
     quiet = args.quiet or to_stdout or not sys.stderr.isatty()
     # SIGTERM as Ctrl-C: the children are stopped on the way out either way.
+    signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
     try:
         record = _execute(
@@ -144,6 +154,15 @@ def _run(args: argparse.Namespace) -> int:
     if rerun_path is not None:
         outcome["recording"] = [str(rerun_path), str(_truth_path(rerun_path))]
     text = json.dumps(outcome, indent=2, allow_nan=False, default=_json_default)
+    try:
+        _write_outputs(args, scenario, record, outcome, text, stem=stem, rerun_path=rerun_path, to_stdout=to_stdout)
+    except OSError as err:
+        print(f"groundstation: cannot write {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
+        return 1
+    return 0 if outcome["passed"] else 1
+
+
+def _write_outputs(args, scenario, record, outcome, text: str, *, stem: str, rerun_path, to_stdout: bool) -> None:
     if to_stdout:
         print(text)
     else:
@@ -159,7 +178,6 @@ def _run(args: argparse.Namespace) -> int:
         figure = write_figure(args.report / f"{stem}.png", scenario=scenario, record=record, result=outcome)
         if not to_stdout:
             print(f"report: {args.report / f'{stem}.json'}, {figure}")
-    return 0 if outcome["passed"] else 1
 
 
 def _execute(scenario, *, in_process: bool, rerun: Path | None, sim_port: int, quiet: bool):
@@ -192,7 +210,29 @@ def _execute(scenario, *, in_process: bool, rerun: Path | None, sim_port: int, q
 
 
 def _interrupt(_signum: int, _frame: Any) -> None:
+    # Once: a second Ctrl-C or SIGTERM must not cut short the stopping of the children.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     raise KeyboardInterrupt
+
+
+def _port(text: str) -> int:
+    value = int(number("port", minimum=0, integer=True)(text))
+    if value > 65535:
+        raise argparse.ArgumentTypeError(f"a UDP port is 0-65535, got {text!r}")
+    return value
+
+
+def _unwritable(path: Path) -> str | None:
+    """Why `path` cannot be written, or None: found before the run, not after it."""
+    if path.is_dir():
+        return "is a folder, not a file"
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        return f"its folder {folder} does not exist"
+    if not os.access(folder, os.W_OK):
+        return f"its folder {folder} is not writable"
+    return None
 
 
 def _truth_path(rerun: Path) -> Path:

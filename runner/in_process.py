@@ -39,7 +39,7 @@ from sailcommon.simlink import (
     rudder_angle_from_norm,
     sail_angle_from_norm,
 )
-from sitl.model import BoatModel
+from sitl.model import BoatModel, IntegrationError
 from sitl.run_cli import build_parser, config_from_args
 from sitl.sensors import NORMALS_PER_FRAME
 from sitl.server import frame_bytes, truth_values
@@ -162,24 +162,32 @@ def run_in_process(
         if not released and world.time_us >= hold_us:
             if not armed_seen:
                 # -- the ground station, at the held frame (runner.processes does the same over MAVLink) --
-                state, params, gains = _set_up(scenario, state, params, gains, boat, wire)
+                try:
+                    state, params, gains = _set_up(scenario, state, params, gains, boat, wire)
+                except SetupRefused as err:
+                    record.error = str(err)
+                    break
                 # sitl re-sends the held frame; the vehicle answers with the same command, now armed
                 taken = _answer(wire, output, state, params, boat, time_usec=frame.attitude.time_usec)
                 if taken is not None:
                     rudder_rad, sail_rad, armed = taken
                     armed_seen = armed_seen or armed
             released = True
-        world = advance(
-            world,
-            model=model,
-            wind=config.wind,
-            wave=config.wave,
-            sensors=config.sensors,
-            rudder_rad=rudder_rad,
-            sail_rad=sail_rad,
-            normals=normals,
-            moored=not released,
-        )
+        try:
+            world = advance(
+                world,
+                model=model,
+                wind=config.wind,
+                wave=config.wave,
+                sensors=config.sensors,
+                rudder_rad=rudder_rad,
+                sail_rad=sail_rad,
+                normals=normals,
+                moored=not released,
+            )
+        except IntegrationError as err:
+            record.error = f"the simulation failed at t={world.time_s:.1f} s: {err}"
+            break
         if progress is not None and released:
             progress(world.time_s - HOLD_S, float(world.boat[0]), float(world.boat[1]))
 
@@ -224,7 +232,7 @@ def _set_up(scenario: Scenario, state: VehicleState, params: ParameterTable, gai
         try:
             params = params.with_value(name, float(float32(value)))
         except ValueError as err:
-            raise SetupRefused(f"parameter {name}: {err}") from None
+            raise SetupRefused(f"the vehicle refused {name} = {value:g}: {err}") from None
         gains = design_heading_gains(boat, params.control)
     for mission_type, items in (
         (M.MAV_MISSION_TYPE_FENCE, scenario.plan.fence),
@@ -243,14 +251,15 @@ def _set_up(scenario: Scenario, state: VehicleState, params: ParameterTable, gai
         )
         state, result, text = core.commit_plan(state, mission_type, carried, params)
         if result != M.MAV_MISSION_ACCEPTED:
-            raise SetupRefused(text)
+            what = "fence" if mission_type == M.MAV_MISSION_TYPE_FENCE else "mission"
+            raise SetupRefused(f"the vehicle refused the {what}: {text}")
     state, result, text = core.request_mode(state, Mode.AUTO, params)
     if result != M.MAV_RESULT_ACCEPTED:
-        raise SetupRefused(f"AUTO: {text}")
+        raise SetupRefused(f"the vehicle refused AUTO: {text}")
     # Never forced: a vehicle that is not ready is a failed run.
     state, result, text = core.request_arm(state, arm=True, force=False, params=params)
     if result != M.MAV_RESULT_ACCEPTED:
-        raise SetupRefused(f"arm: {text}")
+        raise SetupRefused(f"the vehicle refused the arm: {text}")
     return state, params, gains
 
 

@@ -157,7 +157,7 @@ def summarise(scenario: Scenario, record: RunRecord) -> dict[str, Any]:
         "tacks": tacks,
         "gybes": gybes,
         "path_length_m": round(path_length_m(xy), 3),
-        "sim_time_s": round(end_s - record.release_s, 3),
+        "sim_time_s": round(max(0.0, end_s - record.release_s), 3),
         "wall_time_s": round(record.wall_time_s, 3),
         "replans": len(reports),
         "planner_solve_ms": _stats([r.solve_ms for r in reports]),

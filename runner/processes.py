@@ -131,7 +131,7 @@ def _run(
         session.wait_until(HOLD_S, what="the world to reach the arming instant")
         session.set_up()
         session.follow(progress)
-    except (RunFailed, ChildFailed, GroundStationError) as err:
+    except (RunFailed, ChildFailed, GroundStationError, OverflowError) as err:
         record.error = str(err)
     finally:
         for child in reversed(children):  # the vehicle first: it would report the simulator's loss

@@ -35,11 +35,13 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from autopilot.mission import ItemError, fence_from_items, validate_mission
 from autopilot.params import ParameterTable
 from groundstation.formats import read_text_file
 from groundstation.formats.local_toml import PLAN_KEYS, TableReader, parse_local_toml
 from groundstation.plan import Plan, PlanFileError, check_items
 from sailcommon.frames import LocalFrame
+from sailcommon.mavlink_setup import float32
 from sailcommon.mavlink_setup import mavlink as M
 from sailcommon.params import ParamsError
 from sitl.run_cli import parse_shift, parse_waves, parse_wind
@@ -50,6 +52,11 @@ PLANNERS = ("polar", "paper", "baseline")
 DEFAULT_HOME = LocalFrame(47.2667, 8.6667, 0.0)  # sitl's default home
 _TOP_KEYS = ("name", "description", "environment", "start", "run", "params", "pass")
 _PASS_KEYS = ("reached", "min_clearance_m", "max_time_to_target_s", "max_tacks")
+_WALL_CLOCK_PARAMETERS = ("FS_GCS_TOUT_S", "FS_GCS_ACTION")
+MAX_WIND_M_S = 20.0
+MAX_WAVE_AMPLITUDE_M = 1.0
+MAX_WAVE_STEEPNESS = 1.0 / 30.0
+"""amplitude / wavelength: 0.5 m in 20 m (the paper's channel, 1/40) integrates; 1 m in 10 m does not"""
 
 
 class ScenarioError(ValueError):
@@ -93,18 +100,19 @@ class Scenario:
 
     @property
     def waypoints_xy_m(self) -> tuple[tuple[float, float], ...]:
-        """The navigation waypoints (not the home item), local metres East, North of home."""
+        """The waypoints to reach (NAV_WAYPOINT items up to the target), local metres East, North of home."""
         points = []
-        for item in self.plan.mission[1:]:
-            if item.command in (M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LOITER_UNLIM):
+        for item in self.plan.mission[1 : self.target_seq + 1]:
+            if item.command == M.MAV_CMD_NAV_WAYPOINT:
                 east, north, _ = self.home.to_local(item.x * 1e-7, item.y * 1e-7, 0.0)
                 points.append((east, north))
         return tuple(points)
 
     @property
     def target_seq(self) -> int:
-        """The mission item whose arrival ends the run: the last one."""
-        return len(self.plan.mission) - 1
+        """The mission item whose arrival ends the run: the last waypoint (a loiter or RTL after it is
+        what the vehicle does next; the vehicle never reports those reached)."""
+        return max(item.seq for item in self.plan.mission[1:] if item.command == M.MAV_CMD_NAV_WAYPOINT)
 
     def with_changes(self, *, planner: str | None = None, seed: int | None = None) -> Scenario:
         scenario = self
@@ -161,7 +169,7 @@ def _scenario(data: dict[str, Any], read: TableReader, text: str, source: str) -
 
     run = read.table(data.get("run", {}), "run")
     read.keys(run, "run", ("max_sim_time_s", "planner"))
-    max_time = read.number(run, "max_sim_time_s", "run", default=600.0, positive=True, limit=86400)
+    max_time = read.number(run, "max_sim_time_s", "run", default=600.0, minimum=1.0, limit=86400)
     planner = run.get("planner", "polar")
     if planner not in PLANNERS:
         raise read.fail("run.planner", f"must be one of {', '.join(PLANNERS)}, got {planner!r}")
@@ -181,8 +189,9 @@ def _scenario(data: dict[str, Any], read: TableReader, text: str, source: str) -
         raise read.fail(
             "rally", "the vehicle keeps no rally points (MAV_MISSION_UNSUPPORTED): use [fence.return_point]"
         )
-    if len(plan.mission) < 2:
-        raise read.fail("waypoints", "a scenario needs at least one [[waypoints]] entry to sail to")
+    if not any(item.command == M.MAV_CMD_NAV_WAYPOINT for item in plan.mission[1:]):
+        raise read.fail("waypoints", "a scenario needs at least one [[waypoints]] entry (kind waypoint) to sail to")
+    _check_as_the_vehicle_does(read, plan, home)
     return Scenario(
         name=name.strip(),
         source=source,
@@ -199,6 +208,16 @@ def _scenario(data: dict[str, Any], read: TableReader, text: str, source: str) -
     )
 
 
+def _check_as_the_vehicle_does(read: TableReader, plan: Plan, home: LocalFrame) -> None:
+    """The vehicle's own whole-plan checks (no waypoint inside an exclusion zone or outside the inclusion
+    zone): a mission it would refuse is a bad file, not a failed run."""
+    try:
+        fence = fence_from_items(plan.fence)
+        validate_mission(plan.mission, fence, home)
+    except ItemError as err:
+        raise read.fail("waypoints", f"the vehicle would refuse this plan: {err}") from None
+
+
 def _environment(read: TableReader, table: dict[str, Any]) -> Environment:
     read.keys(table, "environment", ("wind", "waves", "gusts", "shifts", "seed"), ("wind",))
 
@@ -212,12 +231,27 @@ def _environment(read: TableReader, table: dict[str, Any]) -> Environment:
         return value.strip()
 
     wind = parsed("environment.wind", table["wind"], parse_wind)
+    if parse_wind(wind)[0] > MAX_WIND_M_S:
+        raise read.fail(
+            "environment.wind", f"at most {MAX_WIND_M_S:g} m/s (the polar and the model's range), got {wind!r}"
+        )
     waves = parsed("environment.waves", table["waves"], parse_waves) if "waves" in table else None
+    if waves is not None:
+        wave = parse_waves(waves)
+        if wave.amplitude_m > MAX_WAVE_AMPLITUDE_M or wave.amplitude_m > MAX_WAVE_STEEPNESS * wave.length_m:
+            raise read.fail(
+                "environment.waves",
+                f"at most {MAX_WAVE_AMPLITUDE_M:g} m high and {MAX_WAVE_STEEPNESS:g} of the wavelength (steeper seas "
+                f"break the model's integration), got {waves!r}",
+            )
     gusts = read.number(table, "gusts", "environment", default=0.0, minimum=0.0, limit=20.0)
     shifts_value = table.get("shifts", [])
     if not isinstance(shifts_value, list):
         raise read.fail("environment.shifts", f"must be a list of strings T@SPEED@DIR[:RAMP], got {shifts_value!r}")
     shifts = tuple(parsed(f"environment.shifts[{i}]", s, parse_shift) for i, s in enumerate(shifts_value))
+    for index, shift in enumerate(shifts):
+        if parse_shift(shift).speed_m_s > MAX_WIND_M_S:
+            raise read.fail(f"environment.shifts[{index}]", f"at most {MAX_WIND_M_S:g} m/s, got {shift!r}")
     seed = table.get("seed", 1)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
         raise read.fail("environment.seed", f"must be a whole number 0 to 2**32-1, got {seed!r}")
@@ -233,8 +267,17 @@ def _params(read: TableReader, table: dict[str, Any]) -> tuple[tuple[str, float]
             raise read.fail(f"params.{name}", "not a vehicle parameter (see docs/parameters.md)")
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise read.fail(f"params.{name}", f"must be a number, got {value!r}")
+        if name in _WALL_CLOCK_PARAMETERS:
+            raise read.fail(
+                f"params.{name}",
+                "the ground-station failsafe runs on the wall clock, which a lockstep run does not follow: "
+                "a scenario cannot set it",
+            )
+        wire = float(float32(value)) if abs(value) < 3.5e38 else math.inf  # PARAM_SET carries a float32
+        if not math.isfinite(wire):
+            raise read.fail(f"params.{name}", f"{value!r} does not fit a MAVLink parameter (float32)")
         try:
-            check = check.with_value(name, float(value))
+            check = check.with_value(name, wire)
         except ParamsError as err:
             raise read.fail(f"params.{name}", str(err)) from None
         values.append((name, float(value)))

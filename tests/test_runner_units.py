@@ -149,6 +149,15 @@ def test_a_scenario_file_with_defaults_and_overrides():
         (('name = "unit"', 'name = "unit"\n[enviroment]\nwind = "1@0"'), "enviroment"),
         (("[[waypoints]]\nx_m = 0.0\ny_m = 50.0", ""), "waypoints"),
         (("y_m = 50.0", "y_m = nan"), "waypoints[0].y_m"),
+        (('name = "unit"', 'name = "unit"\n[params]\nNAV_ACCEPT_M = 1e39'), "params.NAV_ACCEPT_M"),
+        (('name = "unit"', 'name = "unit"\n[params]\nFS_GCS_ACTION = 2'), "params.FS_GCS_ACTION"),
+        (('wind = "5@-90"', 'wind = "1e6@0"'), "environment.wind"),
+        (("[environment]", '[environment]\nwaves = "1@0:10"'), "environment.waves"),
+        (("[environment]", '[environment]\nshifts = ["10@1e9@0:0"]'), "environment.shifts[0]"),
+        (('name = "unit"', 'name = "unit"\n[run]\nmax_sim_time_s = 1e-9'), "run.max_sim_time_s"),
+        (("y_m = 50.0", "y_m = 50.0\n[[obstacles]]\nx_m = 0.0\ny_m = 50.0\nradius_m = 3.0"), "would refuse"),
+        (("y_m = 50.0", "y_m = 50.0\n[[rally]]\nx_m = 0.0\ny_m = 5.0"), "rally"),
+        (("x_m = 0.0\ny_m = 50.0", 'kind = "rtl"'), "waypoints"),
     ],
 )
 def test_a_bad_scenario_names_the_key(change, named):
@@ -224,3 +233,10 @@ def _toml(value) -> str:
 def test_garbage_bytes_are_refused_with_a_scenario_error(data):
     with contextlib.suppress(ScenarioError):
         parse_scenario(data.decode("utf-8", errors="replace"), source="garbage.toml")
+
+
+def test_the_run_ends_at_the_last_waypoint_whatever_follows_it():
+    scenario = parse_scenario(BASE + '[[waypoints]]\nkind = "rtl"\n', source="unit.toml")
+    assert scenario.target_seq == 1 and len(scenario.plan.mission) == 3
+    result = summarise(scenario, _record(reached_at=47.0))
+    assert result["reached"] and result["waypoints_total"] == 1

@@ -154,6 +154,17 @@ def test_a_bad_scenario_file_names_the_key_or_line(tmp_path):
         assert "Traceback" not in run.stderr
     missing = _run_cli(str(tmp_path / "nothing-here.toml"), timeout_s=60)
     assert missing.returncode == 2 and "nothing-here.toml" in missing.stderr
+    paper = "scenarios/paper/with_wind.toml"
+    for options, named in (
+        (("--sim-port", "70000"), "0-65535"),
+        (("--in-process", "--sim-port", "5000"), "--in-process"),
+        (("--json", str(tmp_path / "no" / "such" / "x.json")), "does not exist"),
+        (("--json", str(tmp_path)), "is a folder"),
+        (("--rerun",), "needs --report"),
+        (("--planner", "fast"), "invalid choice"),
+    ):
+        run = _run_cli(paper, *options, timeout_s=60)
+        assert run.returncode == 2 and named in run.stderr and "Traceback" not in run.stderr, (options, run.stderr)
 
 
 def test_a_port_in_use_is_a_clear_failed_run():
