@@ -225,6 +225,10 @@ def validate_mission(items: Sequence[MissionItem], fence: Fence, frame: LocalFra
             raise ItemError(M.MAV_MISSION_DENIED, f"item {item.seq} lies {breach} of the fence")
 
 
+class StateFileError(ValueError):
+    """A state file that cannot be used: the message names the file and the reason."""
+
+
 @dataclasses.dataclass(frozen=True, slots=True)
 class StoredPlans:
     """What the vehicle keeps across restarts, written atomically."""
@@ -254,11 +258,36 @@ class StoredPlans:
 
     @staticmethod
     def load(path: Path) -> StoredPlans:
+        """The stored plans, or none for a file that is not there yet; StateFileError for one that cannot be
+        read or is not a state file (refused at start-up: silently starting empty would lose the mission)."""
         if not path.exists():
+            StoredPlans.check_writable(path)
             return StoredPlans()
-        data = json.loads(path.read_text(encoding="utf-8"))
-        return StoredPlans(
-            mission=tuple(MissionItem.from_json(i) for i in data.get("mission", [])),
-            fence_items=tuple(MissionItem.from_json(i) for i in data.get("fence", [])),
-            parameters=data.get("parameters") or {},
-        )
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+            if not isinstance(data, dict) or data.get("version") != 1:
+                raise ValueError("not a version 1 state file")
+            plans = StoredPlans(
+                mission=tuple(MissionItem.from_json(i) for i in data.get("mission", [])),
+                fence_items=tuple(MissionItem.from_json(i) for i in data.get("fence", [])),
+                parameters=dict(data.get("parameters") or {}),
+            )
+        except (OSError, UnicodeDecodeError) as err:
+            raise StateFileError(f"state file {path}: cannot be read: {err}") from None
+        except (ValueError, TypeError, KeyError, AttributeError) as err:
+            raise StateFileError(
+                f"state file {path}: not usable ({type(err).__name__}: {err}); move it away to start empty"
+            ) from None
+        StoredPlans.check_writable(path)
+        return plans
+
+    @staticmethod
+    def check_writable(path: Path) -> None:
+        """StateFileError unless the vehicle will be able to store its plans there."""
+        folder = path.parent if str(path.parent) else Path(".")
+        if path.is_dir():
+            raise StateFileError(f"state file {path}: is a folder")
+        if folder.exists() and not (folder.is_dir() and os.access(folder, os.W_OK | os.X_OK)):
+            raise StateFileError(f"state file {path}: its folder {folder} is not writable")
+        if path.exists() and not os.access(path, os.W_OK):
+            raise StateFileError(f"state file {path}: not writable")

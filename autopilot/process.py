@@ -22,6 +22,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
 from autopilot import core, telemetry
 from autopilot.control.heading import design_heading_gains
 from autopilot.core import Mode, SensorFrame, StepOutput, VehicleState
@@ -160,9 +162,14 @@ class Autopilot:
         return self.fence_items if mission_type == M.MAV_MISSION_TYPE_FENCE else self.mission_items
 
     def _save(self) -> None:
-        StoredPlans(mission=self.mission_items, fence_items=self.fence_items, parameters=self.params.as_dict()).save(
-            self.config.state_file
-        )
+        try:
+            StoredPlans(
+                mission=self.mission_items, fence_items=self.fence_items, parameters=self.params.as_dict()
+            ).save(self.config.state_file)
+        except OSError as err:  # a full disk: fly what was accepted, and say it will not survive a restart
+            self._statustext(
+                M.MAV_SEVERITY_CRITICAL, f"Cannot store the plans in {self.config.state_file}: {err.strerror or err}"
+            )
 
     def _commit_plan(self, mission_type: int, items: tuple[MissionItem, ...]) -> tuple[int, str]:
         """Validate a complete plan against the other one; store it only when it is good."""
@@ -264,10 +271,17 @@ class Autopilot:
             for message in messages:
                 if message.get_type() == "BAD_DATA":
                     continue
-                if sock is self.sim_sock:
-                    self._sim_message(message)
-                else:
-                    self._gcs_message(message, address)
+                try:
+                    if sock is self.sim_sock:
+                        self._sim_message(message)
+                    else:
+                        self._gcs_message(message, address)
+                except Exception as err:  # the last line of defence: one datagram never ends the vehicle
+                    self.counters["handler_errors"] = self.counters.get("handler_errors", 0) + 1
+                    log.exception("%s from %s:%d not handled", message.get_type(), *address)
+                    self._statustext(
+                        M.MAV_SEVERITY_ERROR, f"{message.get_type()} not handled: {type(err).__name__}: {err}"
+                    )
 
     # -- simulator link --------------------------------------------------------------------
 
@@ -387,11 +401,15 @@ class Autopilot:
             return
         try:
             table = self.params.with_value(name, value)
+            gains = design_heading_gains(self.boat, table.control)
         except ParamsError as err:
             self._statustext(M.MAV_SEVERITY_WARNING, f"Parameter refused: {err}")
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as err:  # the heading controller's design
+            self._statustext(
+                M.MAV_SEVERITY_WARNING, f"Parameter refused: {name} = {value:g} gives no controller: {err}"
+            )
         else:
-            self.params = table
-            self.gains = design_heading_gains(self.boat, table.control)
+            self.params, self.gains = table, gains
             self._save()
         self._send_gcs(self._param_value(name, names.index(name), len(names)))
 
@@ -412,7 +430,7 @@ class Autopilot:
                 self._ack(message, M.MAV_RESULT_DENIED, f"Arm: param1 must be 0 or 1, got {p[0]!r}")
                 return
             self.state, result, text = core.request_arm(
-                self.state, arm=p[0] == 1.0, force=int(p[1]) == FORCE_ARM_MAGIC, params=self.params
+                self.state, arm=p[0] == 1.0, force=p[1] == FORCE_ARM_MAGIC, params=self.params
             )
             self._ack(message, result, text)
         elif command == M.MAV_CMD_DO_SET_MODE:

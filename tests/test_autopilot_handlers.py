@@ -4,6 +4,7 @@ driven in process with hostile fields: every datagram gets its answer, none ends
 import socket
 import struct
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -112,3 +113,105 @@ def test_autopilot_version_says_what_the_vehicle_offers(vehicle):
     assert version.capabilities & M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
     assert not version.capabilities & M.MAV_PROTOCOL_CAPABILITY_FTP  # we NAK FTP
     assert not version.capabilities & M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+
+
+_FLOATS = st.one_of(
+    st.floats(width=32, allow_nan=True, allow_infinity=True),
+    st.sampled_from([0.0, 1.0, -1.0, 21196.0, 2989.0, 3.4e38, -3.4e38]),
+)
+_HANDLED_COMMANDS = (
+    M.MAV_CMD_COMPONENT_ARM_DISARM,
+    M.MAV_CMD_DO_SET_MODE,
+    M.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+    M.MAV_CMD_DO_SET_MISSION_CURRENT,
+    M.MAV_CMD_SET_MESSAGE_INTERVAL,
+    M.MAV_CMD_REQUEST_MESSAGE,
+    M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+    M.MAV_CMD_GET_HOME_POSITION,
+    M.MAV_CMD_DO_REPOSITION,
+    31000,
+)
+
+
+@settings(max_examples=100, deadline=None)
+@given(command=st.sampled_from(_HANDLED_COMMANDS), params=st.lists(_FLOATS, min_size=7, max_size=7))
+def test_every_command_with_any_field_values_is_answered_and_never_raises(vehicle, command, params):
+    autopilot, listener = vehicle
+    gcs = new_link(system_id=255, component_id=190)
+    _deliver(autopilot, gcs.command_long_encode(1, 1, command, 0, *params))
+    x, y = (int(v) if abs(v) < 2**31 else 0 for v in params[4:6])
+    _deliver(autopilot, gcs.command_int_encode(1, 1, 0, command, 0, 0, *params[:4], x, y, params[6]))
+    acks = [m for m in _replies(listener) if m.get_type() == "COMMAND_ACK" and m.command == command]
+    assert len(acks) == 2
+    if command == M.MAV_CMD_COMPONENT_ARM_DISARM and params[0] == 1.0 and params[1] != 21196.0:
+        assert acks[0].result == M.MAV_RESULT_DENIED  # no GPS, no wind: the pre-arm checks refuse
+    _deliver(autopilot, gcs.command_long_encode(1, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0, 21196, 0, 0, 0, 0, 0))
+    _replies(listener)
+
+
+@settings(max_examples=80, deadline=None)
+@given(name=st.sampled_from(ParameterTable.names()), value=_FLOATS)
+def test_any_parameter_value_is_taken_only_when_it_gives_a_working_vehicle(vehicle, name, value):
+    from autopilot.control.heading import design_heading_gains
+
+    autopilot, listener = vehicle
+    before = autopilot.params
+    _deliver(autopilot, new_link(system_id=255, component_id=190).param_set_encode(1, 1, name.encode(), value, 9))
+    replies = [m for m in _replies(listener) if m.get_type() == "PARAM_VALUE"]
+    assert replies and replies[-1].param_id == name
+    if autopilot.params is not before:  # taken: the controller designs, and the value reads back
+        design_heading_gains(autopilot.boat, autopilot.params.control)
+        assert replies[-1].param_value == pytest.approx(value, rel=1e-6)
+        # and what was read back can be written back (a parameter file restore)
+        _deliver(
+            autopilot,
+            new_link(system_id=255, component_id=190).param_set_encode(1, 1, name.encode(), replies[-1].param_value, 9),
+        )
+        again = [m for m in _replies(listener) if m.get_type() == "PARAM_VALUE"]
+        assert again[-1].param_value == replies[-1].param_value
+    autopilot.params, autopilot.gains = ParameterTable(), design_heading_gains(autopilot.boat, ParameterTable().control)
+
+
+def test_a_handler_that_raises_is_reported_and_the_vehicle_goes_on(vehicle, monkeypatch):
+    autopilot, listener = vehicle
+
+    def broken(_message):
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(autopilot, "_command", broken)
+    gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    gcs.bind(("127.0.0.1", 0))
+    link = new_link(system_id=255, component_id=190)
+    gcs.sendto(pack(link, link.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)), autopilot.gcs_address)
+    gcs.close()
+    import time
+
+    deadline = time.monotonic() + 5
+    while autopilot.counters.get("handler_errors", 0) == 0 and time.monotonic() < deadline:
+        autopilot._drain(autopilot.gcs_sock)
+    assert autopilot.counters["handler_errors"] == 1
+    texts = [m for m in _replies(listener) if m.get_type() == "STATUSTEXT"]
+    assert any("COMMAND_LONG not handled: RuntimeError: a bug" in m.text for m in texts)
+
+
+def test_an_unusable_state_file_is_refused_at_start_up_with_its_path(tmp_path):
+    from autopilot.cli import main
+
+    corrupt = tmp_path / "state.json"
+    corrupt.write_text("{garbage")
+    assert main(["--udp", "127.0.0.1:9", "--state-file", str(corrupt)]) == 2
+    blocked = tmp_path / "a-file"
+    blocked.write_text("")
+    assert main(["--udp", "127.0.0.1:9", "--state-file", str(blocked / "state.json")]) == 2
+    assert corrupt.read_text() == "{garbage"  # never overwritten
+
+
+def test_every_default_read_as_float32_writes_back(vehicle):
+    """A parameter-file restore from any ground station: each value as the wire carries it is taken."""
+    autopilot, listener = vehicle
+    link = new_link(system_id=255, component_id=190)
+    for name in ParameterTable.names():
+        wire = float(np.float32(ParameterTable().get(name)))
+        _deliver(autopilot, link.param_set_encode(1, 1, name.encode(), wire, 9))
+        texts = [m.text for m in _replies(listener) if m.get_type() == "STATUSTEXT"]
+        assert not any("refused" in text for text in texts), (name, texts)

@@ -215,3 +215,21 @@ def test_helm_relief_comes_in_under_heavy_helm_and_out_slowly():
     assert 0.3 - PARAMS.sail_helm_release_rate_rad_s * 1.0 <= command.state.sail_relief_rad < 0.3
     mid = HeadingControllerState(helm_rad=0.5 * PARAMS.rudder_limit_rad, sail_relief_rad=0.3)
     assert update(mid, heading_ref_rad=0.0, heading_rad=0.0, dt_s=0.1).state.sail_relief_rad > 0.29
+
+
+def test_every_weight_a_ground_station_can_set_gives_a_working_controller():
+    """The corners of the weights' ranges (and the speed floor's): the design succeeds with finite gains."""
+    import dataclasses
+    import itertools
+
+    from sailcommon.params import specs
+
+    rules = specs(ControlParams)
+    names = ("lqr_q_heading", "lqr_q_yaw_rate", "lqr_q_integral", "lqr_r", "min_control_speed_m_s")
+    corners = [(rules[n].minimum, rules[n].maximum) for n in names]
+    assert all(low is not None and high is not None for low, high in corners)
+    for values in itertools.product(*corners):
+        params = dataclasses.replace(ControlParams(), **dict(zip(names, values, strict=True)))
+        gains = design_heading_gains(BOAT, params)
+        numbers = [v for v in dataclasses.astuple(gains) if isinstance(v, float)]
+        assert numbers and all(math.isfinite(v) for v in numbers), values

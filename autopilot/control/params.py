@@ -14,10 +14,14 @@ __all__ = ["ControlParams", "load_control_params"]
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
 class ControlParams:
     # LQR design of the heading PID (docs/boat-model.md): Q = diag(q_heading, q_yaw_rate, q_integral), R = r.
-    lqr_q_heading: float = param(0.1, unit="1/rad^2", doc="LQR weight on the heading error", gt=0)
-    lqr_q_yaw_rate: float = param(1.0, unit="s^2/rad^2", doc="LQR weight on the yaw rate", ge=0)
-    lqr_q_integral: float = param(0.3, unit="1/(rad s)^2", doc="LQR weight on the integral of the heading error", gt=0)
-    lqr_r: float = param(30.0, unit="1", doc="LQR weight on the control effort", gt=0)
+    # The weights' ranges are where the LQR design is well-conditioned (tests/test_heading_controller.py
+    # designs over the corners of the box): any value a ground station can set gives a working controller.
+    lqr_q_heading: float = param(0.1, unit="1/rad^2", doc="LQR weight on the heading error", ge=1e-4, le=1e4)
+    lqr_q_yaw_rate: float = param(1.0, unit="s^2/rad^2", doc="LQR weight on the yaw rate", ge=0, le=1e4)
+    lqr_q_integral: float = param(
+        0.3, unit="1/(rad s)^2", doc="LQR weight on the integral of the heading error", ge=1e-4, le=1e4
+    )
+    lqr_r: float = param(30.0, unit="1", doc="LQR weight on the control effort", ge=1e-3, le=1e5)
     rudder_limit_rad: float = param(
         math.radians(15.0), unit="rad", doc="largest rudder reference the controller commands", gt=0, le=math.pi / 2
     )
@@ -31,7 +35,11 @@ class ControlParams:
         le=math.pi,
     )
     min_control_speed_m_s: float = param(
-        0.3, unit="m/s", doc="speed floor in the gain schedule 1/V^2, so a boat at rest gets finite rudder", gt=0
+        0.3,
+        unit="m/s",
+        doc="speed floor in the gain schedule 1/V^2, so a boat at rest gets finite rudder",
+        ge=0.05,
+        le=5.0,
     )
     # Seaway: waves swing the speed (the boat is stopped and even pushed astern in every trough of a steep
     # following sea), the leeway and the helm at the encounter period; these filters keep the wave
