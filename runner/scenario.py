@@ -44,7 +44,7 @@ from sailcommon.frames import LocalFrame
 from sailcommon.mavlink_setup import float32
 from sailcommon.mavlink_setup import mavlink as M
 from sailcommon.params import ParamsError
-from sitl.run_cli import parse_shift, parse_waves, parse_wind
+from sitl.run_cli import MAX_GUST_SIGMA_M_S, parse_shift, parse_waves, parse_wind
 
 __all__ = ["ScenarioError", "Scenario", "load_scenario", "parse_scenario", "PLANNERS", "DEFAULT_HOME"]
 
@@ -53,10 +53,6 @@ DEFAULT_HOME = LocalFrame(47.2667, 8.6667, 0.0)  # sitl's default home
 _TOP_KEYS = ("name", "description", "environment", "start", "run", "params", "pass")
 _PASS_KEYS = ("reached", "min_clearance_m", "max_time_to_target_s", "max_tacks")
 _WALL_CLOCK_PARAMETERS = ("FS_GCS_TOUT_S", "FS_GCS_ACTION")
-MAX_WIND_M_S = 20.0
-MAX_WAVE_AMPLITUDE_M = 1.0
-MAX_WAVE_STEEPNESS = 1.0 / 30.0
-"""amplitude / wavelength: 0.5 m in 20 m (the paper's channel, 1/40) integrates; 1 m in 10 m does not"""
 
 
 class ScenarioError(ValueError):
@@ -230,28 +226,14 @@ def _environment(read: TableReader, table: dict[str, Any]) -> Environment:
             raise read.fail(key, str(err)) from None
         return value.strip()
 
+    # sitl's own parsers: its limits (what the model integrates) are the scenario's.
     wind = parsed("environment.wind", table["wind"], parse_wind)
-    if parse_wind(wind)[0] > MAX_WIND_M_S:
-        raise read.fail(
-            "environment.wind", f"at most {MAX_WIND_M_S:g} m/s (the polar and the model's range), got {wind!r}"
-        )
     waves = parsed("environment.waves", table["waves"], parse_waves) if "waves" in table else None
-    if waves is not None:
-        wave = parse_waves(waves)
-        if wave.amplitude_m > MAX_WAVE_AMPLITUDE_M or wave.amplitude_m > MAX_WAVE_STEEPNESS * wave.length_m:
-            raise read.fail(
-                "environment.waves",
-                f"at most {MAX_WAVE_AMPLITUDE_M:g} m high and {MAX_WAVE_STEEPNESS:g} of the wavelength (steeper seas "
-                f"break the model's integration), got {waves!r}",
-            )
-    gusts = read.number(table, "gusts", "environment", default=0.0, minimum=0.0, limit=20.0)
+    gusts = read.number(table, "gusts", "environment", default=0.0, minimum=0.0, limit=MAX_GUST_SIGMA_M_S)
     shifts_value = table.get("shifts", [])
     if not isinstance(shifts_value, list):
         raise read.fail("environment.shifts", f"must be a list of strings T@SPEED@DIR[:RAMP], got {shifts_value!r}")
     shifts = tuple(parsed(f"environment.shifts[{i}]", s, parse_shift) for i, s in enumerate(shifts_value))
-    for index, shift in enumerate(shifts):
-        if parse_shift(shift).speed_m_s > MAX_WIND_M_S:
-            raise read.fail(f"environment.shifts[{index}]", f"at most {MAX_WIND_M_S:g} m/s, got {shift!r}")
     seed = table.get("seed", 1)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
         raise read.fail("environment.seed", f"must be a whole number 0 to 2**32-1, got {seed!r}")

@@ -20,6 +20,14 @@ from sitl.sensors import SensorParams
 from sitl.server import SimConfig, Simulator
 
 _NUMBER = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
+# The world the model integrates (measured: steeper or shorter waves, or stronger winds, make the adaptive
+# step shrink to nothing: a 0.3 m, 5 m wave ends in 'step size underflow', a 25 m/s wind crawls).
+MAX_WIND_M_S = 20.0
+MAX_WAVE_AMPLITUDE_M = 2.0
+MAX_WAVE_STEEPNESS = 0.05
+"""amplitude / wavelength"""
+MIN_WAVELENGTH_M = 8.0
+MAX_GUST_SIGMA_M_S = 5.0
 
 
 def _match(pattern: str, text: str, what: str, example: str) -> re.Match[str]:
@@ -33,21 +41,33 @@ def parse_wind(text: str) -> tuple[float, float]:
     """'SPEED@DIR' -> (speed_m_s, toward_rad)."""
     found = _match(rf"({_NUMBER})@({_NUMBER})", text, "wind", "SPEED@DIR, e.g. 5@-135")
     speed, direction = float(found[1]), float(found[2])
-    if not (math.isfinite(speed) and speed >= 0):
-        raise argparse.ArgumentTypeError(f"wind speed must be >= 0 m/s, got {speed:g}")
+    if not (math.isfinite(speed) and 0 <= speed <= MAX_WIND_M_S):
+        raise argparse.ArgumentTypeError(f"wind speed must be 0-{MAX_WIND_M_S:g} m/s, got {speed:g}")
+    if not (math.isfinite(direction) and abs(direction) <= 3600):
+        raise argparse.ArgumentTypeError(f"wind direction must be a finite angle in degrees, got {direction:g}")
     return speed, math.radians(direction)
 
 
 def parse_waves(text: str) -> Wave:
     found = _match(rf"({_NUMBER})@({_NUMBER})(?::({_NUMBER}))?", text, "waves", "AMP@DIR[:LENGTH], e.g. 0.5@45:20")
     try:
-        return Wave(
+        wave = Wave(
             amplitude_m=float(found[1]),
             direction_rad=math.radians(float(found[2])),
             length_m=float(found[3]) if found[3] else 50.0,
         )
     except ValueError as err:
         raise argparse.ArgumentTypeError(str(err)) from None
+    if wave.amplitude_m > 0 and (
+        wave.amplitude_m > MAX_WAVE_AMPLITUDE_M
+        or wave.length_m < MIN_WAVELENGTH_M
+        or wave.amplitude_m > MAX_WAVE_STEEPNESS * wave.length_m
+    ):
+        raise argparse.ArgumentTypeError(
+            f"waves {text!r}: the model integrates waves up to {MAX_WAVE_AMPLITUDE_M:g} m high, "
+            f"{MIN_WAVELENGTH_M:g} m long or more, and no higher than {MAX_WAVE_STEEPNESS:g} of their length"
+        )
+    return wave
 
 
 def parse_shift(text: str) -> WindShift:
@@ -57,6 +77,8 @@ def parse_shift(text: str) -> WindShift:
         "wind shift",
         "TIME@SPEED@DIR[:RAMP], e.g. 120@6@-100:30",
     )
+    if not 0 <= float(found[2]) <= MAX_WIND_M_S:
+        raise argparse.ArgumentTypeError(f"wind shift speed must be 0-{MAX_WIND_M_S:g} m/s, got {found[2]}")
     try:
         return WindShift(
             at_s=float(found[1]),
@@ -66,6 +88,13 @@ def parse_shift(text: str) -> WindShift:
         )
     except ValueError as err:
         raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def _gust_sigma(text: str) -> float:
+    value = number("gust intensity", minimum=0)(text)
+    if value > MAX_GUST_SIGMA_M_S:
+        raise argparse.ArgumentTypeError(f"gust intensity must be 0-{MAX_GUST_SIGMA_M_S:g} m/s, got {text!r}")
+    return value
 
 
 def parse_start(text: str) -> tuple[float, float]:
@@ -106,7 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     world.add_argument(
         "--gusts",
-        type=number("gust intensity", minimum=0),
+        type=_gust_sigma,
         default=0.0,
         metavar="SIGMA_M_S",
         help="gust intensity: standard deviation of the wind speed, m/s (default 0: steady)",
@@ -334,4 +363,7 @@ def run_simulator(argv: Sequence[str]) -> int:
         simulator.run()
     finally:
         simulator.close()
+    if simulator.failure is not None:
+        print(f"sitl: stopped: {simulator.failure}", file=sys.stderr)
+        return 3
     return 0

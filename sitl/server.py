@@ -50,7 +50,7 @@ from sailcommon.simlink import (
     sail_angle_from_norm,
 )
 from sitl.environment import WindParams, true_wind_xy
-from sitl.model import CALM_WATER, BoatModel, Wave
+from sitl.model import CALM_WATER, BoatModel, IntegrationError, Wave
 from sitl.sensors import NORMALS_PER_FRAME, SensorParams, world_velocity_enu
 from sitl.world import Readings, WorldState, advance, initial_world, sense
 
@@ -228,6 +228,8 @@ class Simulator:
         self._problems_seen: set[str] = set()
         self._answered_time_us: int | None = None
         self._armed_seen = False
+        self.failure: str | None = None
+        """why the world stopped early (the model could not integrate), or None"""
         self._released = config.hold_at_s is None
 
         initial = np.zeros(14)
@@ -334,6 +336,14 @@ class Simulator:
 
     def _step_world(self) -> None:
         normals = self._frame_normals
+        try:
+            self._advance(normals)
+        except IntegrationError as err:  # the world cannot go on: say where and why, and stop cleanly
+            self.failure = f"the model could not integrate at t={self.world.time_s:.1f} s: {err}"
+            log.error("%s", self.failure)
+            self._stop = True
+
+    def _advance(self, normals: np.ndarray) -> None:
         self.world = advance(
             self.world,
             model=self.model,
