@@ -214,7 +214,7 @@ def test_sigterm_stops_cleanly_and_says_so():
     "args, message",
     [
         (["--wind", "5"], "not in the form SPEED@DIR"),
-        (["--wind=-5@10"], "wind speed must be >= 0"),
+        (["--wind=-5@10"], "wind speed must be 0-20 m/s"),
         (["--waves", "0.5@45:0"], "Wave.length_m must be"),
         (["--rate", "3"], "whole-millisecond period"),
         (["--speedup", "0"], "speedup must be > 0"),
