@@ -58,6 +58,19 @@ class ItemError(ValueError):
         self.result = result
 
 
+def validate_home_item(item: MissionItem) -> None:
+    """Item 0 of a mission, the home the ground station shows: the vehicle sets its own home at the arm,
+    so only what no home can be is refused (ground stations send 0, 0 for 'unknown')."""
+    if item.command != M.MAV_CMD_NAV_WAYPOINT:
+        raise ItemError(M.MAV_MISSION_UNSUPPORTED, f"item 0 (home): command {item.command} is not NAV_WAYPOINT (16)")
+    if not -90e7 <= item.x <= 90e7:
+        raise ItemError(M.MAV_MISSION_INVALID_PARAM5_X, f"item 0 (home): latitude {item.x * 1e-7:g} is out of range")
+    if not -180e7 <= item.y <= 180e7:
+        raise ItemError(M.MAV_MISSION_INVALID_PARAM6_Y, f"item 0 (home): longitude {item.y * 1e-7:g} is out of range")
+    if not math.isfinite(item.z):
+        raise ItemError(M.MAV_MISSION_INVALID_PARAM7, f"item 0 (home): altitude {item.z!r} is not finite")
+
+
 def validate_item(item: MissionItem, *, mission_type: int) -> None:
     """Raise ItemError with the precise MAV_MISSION_RESULT for an item that cannot be flown."""
     commands = FENCE_COMMANDS if mission_type == M.MAV_MISSION_TYPE_FENCE else MISSION_COMMANDS

@@ -3,8 +3,10 @@
 Upload: MISSION_COUNT -> MISSION_REQUEST_INT(0) -> MISSION_ITEM_INT(0) -> ...
 -> MISSION_ACK. A missing item is requested again after `request_timeout_s`
 (wall time: the ground station is a real-time peer, whatever the simulation
-speed); after `cancel_timeout_s` of silence the upload is cancelled
-(MISSION_ACK OPERATION_CANCELLED). Every item is validated as it arrives and
+speed); after `cancel_timeout_s` of silence (8 s, as ArduPilot) the upload is
+cancelled (MISSION_ACK OPERATION_CANCELLED). When the final MISSION_ACK is
+lost, the ground station sends its last item again: it gets the same ACK
+again (as PX4 does), not silence. Every item is validated as it arrives and
 the whole plan at the end; any refusal answers with the precise
 MAV_MISSION_RESULT and leaves the previous plan untouched. A second ground
 station that starts an upload while one is running is DENIED. Rally points
@@ -21,7 +23,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 
-from autopilot.mission import MAX_ITEMS, ItemError, validate_item
+from autopilot.mission import MAX_ITEMS, ItemError, validate_home_item, validate_item
 from sailcommon.gcslink import MissionItem, item_from_message, item_to_message
 from sailcommon.mavlink_setup import mavlink
 
@@ -59,7 +61,7 @@ class MissionProtocol:
         commit: Callable[[int, tuple[MissionItem, ...]], tuple[int, str]],
         stored: Callable[[int], tuple[MissionItem, ...]],
         request_timeout_s: float = 1.0,
-        cancel_timeout_s: float = 5.0,
+        cancel_timeout_s: float = 8.0,
     ) -> None:
         self.link = link
         self.commit = commit
@@ -67,6 +69,8 @@ class MissionProtocol:
         self.request_timeout_s = request_timeout_s
         self.cancel_timeout_s = cancel_timeout_s
         self.upload: _Upload | None = None
+        self._finished: tuple[tuple[int, int], int, int, float, Outgoing] | None = None
+        """(peer, mission type, last seq, when, the ACK) of the last completed upload, to re-ACK a repeat"""
 
     # -- helpers -------------------------------------------------------------------------
 
@@ -170,6 +174,12 @@ class MissionProtocol:
 
     def _item(self, peer, message, mission_type, now_s) -> list[Outgoing]:
         upload = self.upload
+        finished = self._finished
+        if upload is None and finished is not None:
+            finished_peer, finished_type, last_seq, when, ack = finished
+            repeat = (peer, mission_type, int(message.seq)) == (finished_peer, finished_type, last_seq)
+            if repeat and now_s - when <= self.cancel_timeout_s:
+                return [ack]  # our ACK was lost and the ground station repeats its last item
         if upload is None or mission_type != upload.mission_type:
             return []  # no transfer for this item (a guided "fly to here" item is the vehicle's business)
         if upload.peer != peer:
@@ -184,7 +194,9 @@ class MissionProtocol:
             return [self._request(upload)]
         item = item_from_message(message)
         try:
-            if not (seq == 0 and upload.mission_type == M.MAV_MISSION_TYPE_MISSION):  # item 0: home
+            if seq == 0 and upload.mission_type == M.MAV_MISSION_TYPE_MISSION:
+                validate_home_item(item)
+            else:
                 validate_item(item, mission_type=upload.mission_type)
         except ItemError as err:
             self.upload = None
@@ -195,7 +207,9 @@ class MissionProtocol:
             return [self._request(upload)]
         self.upload = None
         result, text = self.commit(upload.mission_type, tuple(upload.items))
-        return [self._ack(peer, result, upload.mission_type, None if result == M.MAV_MISSION_ACCEPTED else text)]
+        ack = self._ack(peer, result, upload.mission_type, None if result == M.MAV_MISSION_ACCEPTED else text)
+        self._finished = (peer, upload.mission_type, seq, now_s, ack)
+        return [ack]
 
     def poll(self, now_s: float) -> list[Outgoing]:
         """Timeouts: re-request a missing item, cancel a stalled upload."""

@@ -215,3 +215,47 @@ def test_every_default_read_as_float32_writes_back(vehicle):
         _deliver(autopilot, link.param_set_encode(1, 1, name.encode(), wire, 9))
         texts = [m.text for m in _replies(listener) if m.get_type() == "STATUSTEXT"]
         assert not any("refused" in text for text in texts), (name, texts)
+
+
+def test_a_lost_final_ack_is_sent_again_when_the_last_item_is_repeated():
+    from autopilot.mission_protocol import MissionProtocol
+    from inprocess import waypoint
+
+    stored = []
+    protocol = MissionProtocol(
+        new_link(system_id=1, component_id=1),
+        commit=lambda kind, items: (stored.append(items), (M.MAV_MISSION_ACCEPTED, "ok"))[1],
+        stored=lambda kind: (),
+    )
+    gcs = new_link(system_id=255, component_id=190)
+    items = [waypoint(0, 0.0, 0.0), waypoint(1, 30.0, 10.0)]
+
+    def item(seq):
+        from sailcommon.gcslink import item_to_message
+
+        return item_to_message(gcs, items[seq], target_system=1, target_component=1, mission_type=0)
+
+    protocol.handle(gcs.mission_count_encode(1, 1, 2, 0), 0.0)
+    protocol.handle(item(0), 0.1)
+    first = protocol.handle(item(1), 0.2)
+    again = protocol.handle(item(1), 1.5)  # the ACK was lost: the ground station repeats its last item
+    assert [o.message.get_type() for o in first + again] == ["MISSION_ACK", "MISSION_ACK"]
+    assert again[0].message.type == M.MAV_MISSION_ACCEPTED and len(stored) == 1  # acknowledged, not stored twice
+    assert protocol.handle(item(1), 20.0) == []  # long after: a stray item, not a repeat
+
+
+def test_a_home_item_that_cannot_be_a_home_is_refused():
+    from autopilot.mission import ItemError, validate_home_item
+    from inprocess import waypoint
+
+    validate_home_item(waypoint(0, 0.0, 0.0))
+    for change, result in (
+        (dict(x=95 * 10**7), M.MAV_MISSION_INVALID_PARAM5_X),
+        (dict(z=float("nan")), M.MAV_MISSION_INVALID_PARAM7),
+        (dict(command=31000), M.MAV_MISSION_UNSUPPORTED),
+    ):
+        import dataclasses
+
+        with pytest.raises(ItemError) as error:
+            validate_home_item(dataclasses.replace(waypoint(0, 0.0, 0.0), **change))
+        assert error.value.result == result
