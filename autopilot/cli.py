@@ -9,6 +9,7 @@ import argparse
 import logging
 import os
 import re
+import socket
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,7 +26,11 @@ def _address(text: str) -> tuple[str, int]:
     found = re.fullmatch(r"([\w.\-]+):(\d{1,5})", text.strip())
     if not found or not 0 <= int(found[2]) <= 65535:
         raise argparse.ArgumentTypeError(f"{text!r} is not HOST:PORT, e.g. 127.0.0.1:4560")
-    return found[1], int(found[2])
+    try:  # resolved once, here: a name that does not resolve is an error now, not silence later
+        host = socket.getaddrinfo(found[1], int(found[2]), socket.AF_INET, socket.SOCK_DGRAM)[0][4][0]
+    except (OSError, UnicodeError) as err:
+        raise argparse.ArgumentTypeError(f"{found[1]!r} is not a host this machine can find ({err})") from None
+    return str(host), int(found[2])
 
 
 def _default_state_file(system_id: int) -> Path:

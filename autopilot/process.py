@@ -268,6 +268,9 @@ class Autopilot:
                 messages = []
             if not messages or any(m.get_type() == "BAD_DATA" for m in messages):
                 self.counters["malformed"] += 1
+            if sock is self.sim_sock and address != self.config.sim_address:
+                self.counters["foreign"] = self.counters.get("foreign", 0) + 1
+                continue  # sensor frames come from the simulator we were told, no one else
             for message in messages:
                 if message.get_type() == "BAD_DATA":
                     continue

@@ -335,6 +335,9 @@ def config_from_args(args: argparse.Namespace) -> SimConfig:
 def run_simulator(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(stream=sys.stderr, level=logging.INFO, format="sitl: %(levelname)s: %(message)s")
+    if args.truth_log is not None and not args.truth_log.parent.is_dir():
+        print(f"sitl: cannot write the truth log {args.truth_log}: its folder does not exist", file=sys.stderr)
+        return 2
     try:
         config = config_from_args(args)
         boat = load_boat_params(args.boat) if args.boat else reference_boat_params()

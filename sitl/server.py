@@ -60,6 +60,8 @@ log = logging.getLogger("sitl")
 
 _RECV_BYTES = 65535
 _MAX_TRUTH_SUBSCRIBERS = 8
+PEER_TAKEOVER_S = 3.0
+"""wall seconds of silence from the autopilot before another address may take its place"""
 
 
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
@@ -220,6 +222,7 @@ class Simulator:
         self._truth_link = new_link(system_id=SIM_SYSTEM_ID, component_id=SIM_COMPONENT_ID)  # its own channel
         self._stop = False
         self._peer: tuple[str, int] | None = None
+        self._peer_heard_wall: float | None = None
         self._truth_subscribers: list[tuple[str, int]] = []
         self._rudder_rad = 0.0
         self._sail_rad = 0.0
@@ -485,8 +488,22 @@ class Simulator:
             )
             return
         if self._peer != address:
+            # The first autopilot to speak is the one the world answers; another address (a second process
+            # sending as the same system) is ignored while it lives, and taken over only when it has been
+            # silent for PEER_TAKEOVER_S (an autopilot restarted on a new port).
+            now = self._clock()
+            heard = self._peer_heard_wall
+            if self._peer is not None and heard is not None and now - heard < PEER_TAKEOVER_S:
+                self.counters.foreign += 1
+                self._problem(
+                    "intruder",
+                    f"ignoring {kind} from {address[0]}:{address[1]}: the autopilot at "
+                    f"{self._peer[0]}:{self._peer[1]} is alive",
+                )
+                return
             log.info("autopilot at %s:%d", *address)
             self._peer = address
+        self._peer_heard_wall = self._clock()
         if kind != "HIL_ACTUATOR_CONTROLS":
             self.counters.other += 1
             return

@@ -58,3 +58,32 @@ def test_the_command_exits_3_with_the_reason(monkeypatch, capsys):
     monkeypatch.setattr(Simulator, "_advance", fail)
     assert run_simulator(["--port", "0", "--duration", "1"]) == 3
     assert "sitl: stopped: the model could not integrate" in capsys.readouterr().err
+
+
+def test_a_truth_log_into_a_missing_folder_is_named(capsys, tmp_path):
+    assert run_simulator(["--port", "0", "--truth-log", str(tmp_path / "no" / "truth.csv")]) == 2
+    assert "cannot write the truth log" in capsys.readouterr().err
+
+
+def test_the_world_answers_the_first_autopilot_not_whoever_sends_last():
+    """A second process sending as the autopilot's system is ignored while the first one lives."""
+    import socket
+
+    from sailcommon.mavlink_setup import new_link, pack
+    from sailcommon.simlink import ActuatorCommand, encode_actuators
+
+    simulator = Simulator(SimConfig(port=0, lockstep=True))
+    sockets = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(2)]
+    try:
+        for sock in sockets:
+            sock.bind(("127.0.0.1", 0))
+            link = new_link(system_id=1, component_id=1)
+            command = ActuatorCommand(time_usec=0, rudder_norm=0.5, sail_norm=0.5, lockstep=True)
+            sock.sendto(pack(link, encode_actuators(link, command)), simulator.address)
+            simulator._receive_until(simulator._clock() + 0.5, until_answer=False)
+        assert simulator._peer == sockets[0].getsockname()
+        assert simulator.counters.foreign == 1
+    finally:
+        for sock in sockets:
+            sock.close()
+        simulator.close()
