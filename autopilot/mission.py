@@ -58,6 +58,13 @@ class ItemError(ValueError):
         self.result = result
 
 
+def _degrees_text(value_e7: int) -> str:
+    # sailcommon.gcslink maps a NaN, infinite or wild float coordinate to +-2e9 (200 deg): say so, not "200.0".
+    if abs(value_e7) == 2_000_000_000:
+        return "(not a finite number of degrees)"
+    return f"{value_e7 * 1e-7:g} deg"
+
+
 def validate_home_item(item: MissionItem) -> None:
     """Item 0 of a mission, the home the ground station shows: the vehicle sets its own home at the arm,
     so only what no home can be is refused (ground stations send 0, 0 for 'unknown')."""
@@ -87,9 +94,13 @@ def validate_item(item: MissionItem, *, mission_type: int) -> None:
     if not positionless:
         lat, lon = item.lat_deg, item.lon_deg
         if not (math.isfinite(lat) and -90.0 <= lat <= 90.0) or (item.x == 0 and item.y == 0):
-            raise ItemError(M.MAV_MISSION_INVALID_PARAM5_X, f"item {item.seq}: latitude {lat!r} is not a position")
+            raise ItemError(
+                M.MAV_MISSION_INVALID_PARAM5_X, f"item {item.seq}: latitude {_degrees_text(item.x)} is not a position"
+            )
         if not (math.isfinite(lon) and -180.0 <= lon <= 180.0):
-            raise ItemError(M.MAV_MISSION_INVALID_PARAM6_Y, f"item {item.seq}: longitude {lon!r} is out of range")
+            raise ItemError(
+                M.MAV_MISSION_INVALID_PARAM6_Y, f"item {item.seq}: longitude {_degrees_text(item.y)} is out of range"
+            )
         if not math.isfinite(item.z):
             raise ItemError(M.MAV_MISSION_INVALID_PARAM7, f"item {item.seq}: altitude {item.z!r} is not finite")
     if item.command == M.MAV_CMD_NAV_WAYPOINT:

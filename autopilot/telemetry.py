@@ -74,7 +74,9 @@ def heartbeat(link: mavlink.MAVLink, state: VehicleState) -> mavlink.MAVLink_mes
         base |= M.MAV_MODE_FLAG_SAFETY_ARMED
     if state.mode in (Mode.AUTO, Mode.RTL, Mode.GUIDED, Mode.LOITER):
         base |= M.MAV_MODE_FLAG_GUIDED_ENABLED | M.MAV_MODE_FLAG_STABILIZE_ENABLED
-    status = M.MAV_STATE_CRITICAL if state.failsafe else (M.MAV_STATE_ACTIVE if state.armed else M.MAV_STATE_STANDBY)
+    # CRITICAL in any failsafe, the ground-station loss included (docs/protocol.md).
+    in_failsafe = state.failsafe is not None or state.gcs_lost
+    status = M.MAV_STATE_CRITICAL if in_failsafe else (M.MAV_STATE_ACTIVE if state.armed else M.MAV_STATE_STANDBY)
     return link.heartbeat_encode(VEHICLE_TYPE, AUTOPILOT_TYPE, base, int(state.mode), status)
 
 

@@ -259,3 +259,25 @@ def test_a_home_item_that_cannot_be_a_home_is_refused():
         with pytest.raises(ItemError) as error:
             validate_home_item(dataclasses.replace(waypoint(0, 0.0, 0.0), **change))
         assert error.value.result == result
+
+
+def test_a_nan_latitude_is_named_as_such_not_as_200_degrees():
+    from autopilot.mission import ItemError, validate_item
+    from sailcommon.gcslink import item_from_message
+
+    link = new_link(system_id=255, component_id=190)
+    message = link.mission_item_encode(1, 1, 1, 6, 16, 0, 1, 0, 0, 0, 0, float("nan"), 8.6, 0.0, 0)
+    with pytest.raises(ItemError, match="latitude \\(not a finite number of degrees\\)"):
+        validate_item(item_from_message(message), mission_type=0)
+
+
+def test_the_heartbeat_says_critical_in_the_ground_station_failsafe():
+    import dataclasses
+
+    from autopilot import telemetry
+    from autopilot.core import VehicleState
+
+    link = new_link(system_id=1, component_id=1)
+    assert telemetry.heartbeat(link, VehicleState()).system_status == M.MAV_STATE_STANDBY
+    lost = dataclasses.replace(VehicleState(), gcs_lost=True)
+    assert telemetry.heartbeat(link, lost).system_status == M.MAV_STATE_CRITICAL
