@@ -7,7 +7,7 @@ import pytest
 
 from groundstation.client import GroundStation
 from inprocess import HOME, waypoint
-from sailcommon.gcslink import MissionItem
+from sailcommon.gcslink import MissionItem, item_to_message
 from sailcommon.mavlink_setup import mavlink
 from sitl_harness import running_autopilot, running_sitl
 
@@ -188,6 +188,34 @@ def test_a_restarted_autopilot_keeps_mission_fence_and_parameters(tmp_path, grou
         ground_station.connect(timeout_s=30)
         assert ground_station.download() == three_waypoints()
         assert ground_station.download(mission_type=M.MAV_MISSION_TYPE_FENCE) == fence
+        assert ground_station.parameters()["NAV_ACCEPT_M"] == 7.0
+
+
+def test_kill_9_mid_upload_keeps_the_last_complete_mission_and_parameters(tmp_path, ground_station):
+    """A vehicle that dies in the middle of an upload restarts with the plan it had: the state file is
+    written whole or not at all (atomic replace), and an upload is stored only when it is complete."""
+    import signal
+
+    state = tmp_path / "state.json"
+    with running_autopilot(sim_port=9, gcs_port=ground_station.address[1], state_file=state) as ap:
+        ground_station.connect(timeout_s=30)
+        assert ground_station.upload_mission(three_waypoints()) == M.MAV_MISSION_ACCEPTED
+        assert ground_station.set_parameter("NAV_ACCEPT_M", 7.0) == 7.0
+        longer = [waypoint(0, 0.0, 0.0)] + [waypoint(i, 10.0 * i, 5.0) for i in range(1, 20)]
+        ground_station.send(ground_station.link.mission_count_encode(1, 1, len(longer), M.MAV_MISSION_TYPE_MISSION))
+        for seq in range(8):  # part of the new mission, then the vehicle dies
+            ground_station.wait_for(
+                lambda m, seq=seq: m.get_type() == "MISSION_REQUEST_INT" and m.seq == seq, timeout_s=5, what="request"
+            )
+            ground_station.send(
+                item_to_message(ground_station.link, longer[seq], target_system=1, target_component=1, mission_type=0)
+            )
+        ap.process.send_signal(signal.SIGKILL)
+        ap.process.wait(timeout=10)
+    ground_station.vehicle = None
+    with running_autopilot(sim_port=9, gcs_port=ground_station.address[1], state_file=state):
+        ground_station.connect(timeout_s=30)
+        assert ground_station.download() == three_waypoints()
         assert ground_station.parameters()["NAV_ACCEPT_M"] == 7.0
 
 
