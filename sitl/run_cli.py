@@ -332,8 +332,29 @@ def config_from_args(args: argparse.Namespace) -> SimConfig:
     )
 
 
+_VALUE_OPTIONS = ("--wind", "--waves", "--shift", "--start")
+
+
+def _joined_negative_values(argv: Sequence[str]) -> list[str]:
+    """`--waves -1@0` -> `--waves=-1@0`: argparse takes a value that starts with '-' for an option (and says
+    'expected one argument'); joined, the value reaches its parser, which says what is wrong with it."""
+    joined: list[str] = []
+    items = list(argv)
+    index = 0
+    while index < len(items):
+        item = items[index]
+        following = items[index + 1] if index + 1 < len(items) else None
+        if item in _VALUE_OPTIONS and following is not None and re.match(r"-[\d.]", following):
+            joined.append(f"{item}={following}")
+            index += 2
+            continue
+        joined.append(item)
+        index += 1
+    return joined
+
+
 def run_simulator(argv: Sequence[str]) -> int:
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(_joined_negative_values(argv))
     logging.basicConfig(stream=sys.stderr, level=logging.INFO, format="sitl: %(levelname)s: %(message)s")
     if args.truth_log is not None and not args.truth_log.parent.is_dir():
         print(f"sitl: cannot write the truth log {args.truth_log}: its folder does not exist", file=sys.stderr)

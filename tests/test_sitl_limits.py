@@ -87,3 +87,10 @@ def test_the_world_answers_the_first_autopilot_not_whoever_sends_last():
         for sock in sockets:
             sock.close()
         simulator.close()
+
+
+def test_a_negative_value_reaches_its_parser_and_is_named(capsys):
+    with pytest.raises(SystemExit):
+        run_simulator(["--port", "0", "--waves", "-1@0"])
+    err = capsys.readouterr().err
+    assert "expected one argument" not in err and "amplitude_m must be a finite number >= 0" in err
