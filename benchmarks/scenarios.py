@@ -16,12 +16,10 @@ import sys
 from pathlib import Path
 
 from runner.in_process import PlannerCache, run_in_process
-from runner.metrics import summarise
+from runner.metrics import summarise, without_wall_clock
 from runner.processes import run_processes
 from runner.results import scenario_files
 from runner.scenario import load_scenario
-
-WALL_CLOCK_KEYS = ("wall_time_s", "planner_solve_ms", "first_plan_ms", "backend")
 
 
 def main() -> int:
@@ -43,7 +41,7 @@ def main() -> int:
                 record = run_processes(scenario) if backend == "processes" else run_in_process(scenario, planners=cache)
                 result = summarise(scenario, record)
                 walls[backend].append(record.wall_time_s)
-                results.append({k: v for k, v in result.items() if k not in WALL_CLOCK_KEYS})
+                results.append(without_wall_clock(result))
         sim_s = results[0]["sim_time_s"]
         same = all(r == results[0] for r in results)
         processes, in_process = statistics.median(walls["processes"]), statistics.median(walls["in-process"])

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import signal
 import sys
@@ -153,7 +152,7 @@ def _run(args: argparse.Namespace) -> int:
     outcome = summarise(scenario, record)
     if rerun_path is not None:
         outcome["recording"] = [str(rerun_path), str(_truth_path(rerun_path))]
-    text = json.dumps(outcome, indent=2, allow_nan=False, default=_json_default)
+    text = json.dumps(outcome, indent=2, allow_nan=False)
     try:
         _write_outputs(args, scenario, record, outcome, text, stem=stem, rerun_path=rerun_path, to_stdout=to_stdout)
     except OSError as err:
@@ -309,9 +308,3 @@ def _summary_line(outcome: dict[str, Any]) -> str:
     for failure in outcome["failures"]:
         line += f"\n  - {failure}"
     return line
-
-
-def _json_default(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    raise TypeError(f"not JSON: {value!r}")

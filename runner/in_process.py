@@ -77,11 +77,14 @@ class _Wire:
         self.gcs = new_link(system_id=255, component_id=M.MAV_COMP_ID_MISSIONPLANNER)
         self.vehicle = new_link(system_id=1, component_id=AUTOPILOT_COMPONENT_ID)
         self.sim = new_link(system_id=SIM_SYSTEM_ID, component_id=SIM_COMPONENT_ID)
+        # One reader for every datagram, made once: each datagram holds whole messages, so no state carries over.
+        self.reader = new_link(system_id=0, component_id=0)
 
-    @staticmethod
-    def carry(link, message):
-        parsed = new_link(system_id=0, component_id=0).parse_buffer(pack(link, message)) or []
-        return parsed[0]
+    def carry(self, link, message):
+        return self.read(pack(link, message))[0]
+
+    def read(self, data: bytes) -> list:
+        return self.reader.parse_buffer(data) or []
 
 
 def run_in_process(
@@ -126,7 +129,7 @@ def run_in_process(
             wire.sim, readings, frame_index=world.frame_index, frame_rate_hz=config.sensors.frame_rate_hz
         )
         frame = None
-        for message in new_link(system_id=1, component_id=AUTOPILOT_COMPONENT_ID).parse_buffer(data) or []:
+        for message in wire.read(data):
             frame = frames.add(message) or frame
         assert frame is not None
         # -- the vehicle (autopilot.process._complete_frame, lockstep) --

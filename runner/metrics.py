@@ -16,7 +16,16 @@ from runner.record import RunRecord, column
 from runner.scenario import Scenario
 from sailcommon.angles import wrap_pi
 
-__all__ = ["summarise", "count_tacks", "signed_clearances", "zones_of", "path_length_m", "Zone"]
+__all__ = [
+    "summarise",
+    "WALL_CLOCK_KEYS",
+    "without_wall_clock",
+    "count_tacks",
+    "signed_clearances",
+    "zones_of",
+    "path_length_m",
+    "Zone",
+]
 
 _COMMITTED_RAD = math.radians(15.0)
 """a side of the wind counts once the bow is this far off head-to-wind and off dead downwind"""
@@ -27,15 +36,9 @@ Zone = tuple[str, bool, np.ndarray]
 
 def zones_of(scenario: Scenario) -> list[Zone]:
     """The scenario's obstacles and fence zones, in its local frame."""
-    fence = fence_from_items(scenario.plan.fence)
-    home = scenario.home
-    zones: list[Zone] = []
-    for circle in fence.circles:
-        x, y, _ = home.to_local(circle.center_lat_deg, circle.center_lon_deg, 0.0)
-        zones.append(("circle", circle.inclusion, np.array([x, y, circle.radius_m])))
-    for polygon in fence.polygons:
-        vertices = np.array([home.to_local(lat, lon, 0.0)[:2] for lat, lon in polygon.vertices_deg])
-        zones.append(("polygon", polygon.inclusion, vertices))
+    local = fence_from_items(scenario.plan.fence).localized(scenario.home)
+    zones: list[Zone] = [("circle", inclusion, np.array([x, y, radius])) for x, y, radius, inclusion in local.circles]
+    zones += [("polygon", inclusion, np.array(vertices)) for vertices, inclusion in local.polygons]
     return zones
 
 
@@ -123,6 +126,14 @@ def _fallbacks(successes: list[bool]) -> int:
         elif not falling_back:
             count, falling_back = count + 1, True
     return count
+
+
+WALL_CLOCK_KEYS = ("wall_time_s", "planner_solve_ms", "first_plan_ms", "backend")
+"""what in a result depends on the machine or the backend; everything else repeats with the seed"""
+
+
+def without_wall_clock(result: dict[str, Any]) -> dict[str, Any]:
+    return {key: value for key, value in result.items() if key not in WALL_CLOCK_KEYS}
 
 
 def summarise(scenario: Scenario, record: RunRecord) -> dict[str, Any]:

@@ -35,7 +35,7 @@ from runner.setup import HOLD_S, sitl_arguments, vehicle_parameters
 from sailcommon.frames import LocalFrame
 from sailcommon.gcslink import decode_plan_report
 from sailcommon.mavlink_setup import float32, mavlink, new_link
-from sailcommon.simlink import TRUTH_FIELDS, TRUTH_NAME
+from sailcommon.simlink import TRUTH_FIELDS, decode_truth
 
 __all__ = ["run_processes", "RunFailed"]
 
@@ -207,9 +207,11 @@ class _Session:
             except OSError:
                 return
             for message in self._truth_parser.parse_buffer(data) or []:
-                if message.get_type() == "DEBUG_FLOAT_ARRAY" and message.name.rstrip("\x00") == TRUTH_NAME:
-                    self.truth_t_s = message.time_usec * 1e-6
-                    self.truth_xy_m = (float(message.data[_X]), float(message.data[_Y]))
+                truth = decode_truth(message)
+                if truth is not None:
+                    time_usec, values = truth
+                    self.truth_t_s = time_usec * 1e-6
+                    self.truth_xy_m = (values[_X], values[_Y])
                     self._last_truth_wall = time.monotonic()
 
     def _check_children(self) -> None:

@@ -27,6 +27,7 @@ __all__ = [
     "AWA_NAME",
     "AWS_NAME",
     "TRUTH_NAME",
+    "decode_truth",
     "TRUTH_FIELDS",
     "GpsFix",
     "Attitude",
@@ -291,6 +292,13 @@ def encode_truth(link: mavlink.MAVLink, *, time_usec: int, values: tuple[float, 
         raise ValueError(f"truth has {len(TRUTH_FIELDS)} values, got {len(values)}")
     data = list(values) + [0.0] * (58 - len(values))
     return link.debug_float_array_encode(time_usec, TRUTH_NAME.encode(), 0, data)
+
+
+def decode_truth(message: mavlink.MAVLink_message) -> tuple[int, tuple[float, ...]] | None:
+    """(time_usec, values in TRUTH_FIELDS order) of a DEBUG_FLOAT_ARRAY "TRUTH", or None for another message."""
+    if message.get_type() != "DEBUG_FLOAT_ARRAY" or str(message.name).rstrip("\x00") != TRUTH_NAME:
+        return None
+    return int(message.time_usec), tuple(float(v) for v in message.data[: len(TRUTH_FIELDS)])
 
 
 def encode_truth_state(

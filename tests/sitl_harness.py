@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import signal
 import socket
 import subprocess
 import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from runner.children import ChildFailed, start_child
+from runner.children import Child, ChildFailed, start_child
 from sailcommon.mavlink_setup import mavlink, new_link, pack
 from sailcommon.simlink import ActuatorCommand, encode_actuators, encode_heartbeat
 
@@ -20,40 +19,36 @@ START_TIMEOUT_S = 60.0
 
 @dataclasses.dataclass
 class SitlProcess:
-    process: subprocess.Popen
+    child: Child
     port: int
     truth_port: int | None
-    stderr_path: Path
+
+    @property
+    def process(self) -> subprocess.Popen:
+        return self.child.process
 
     @property
     def address(self) -> tuple[str, int]:
         return ("127.0.0.1", self.port)
 
     def stderr(self) -> str:
-        return self.stderr_path.read_text()
+        return self.child.stderr_path.read_text()
 
     def stop(self, timeout_s: float = 10.0) -> int:
         """SIGTERM by PID, then SIGKILL if it does not go; returns the exit code."""
-        if self.process.poll() is None:
-            self.process.send_signal(signal.SIGTERM)
-            try:
-                self.process.wait(timeout=timeout_s)
-            except subprocess.TimeoutExpired:
-                self.process.kill()
-                self.process.wait(timeout=timeout_s)
-        return self.process.returncode
+        return self.child.stop(timeout_s)
 
 
 @contextlib.contextmanager
-def running(command: list[str], patterns: dict[str, str]) -> Iterator[tuple[subprocess.Popen, dict[str, int], Path]]:
+def running(command: list[str], patterns: dict[str, str]) -> Iterator[tuple[Child, dict[str, int]]]:
     """Start a process (the scenario runner's way: runner.children), wait until its stdout has matched
-    every pattern (one int group each), yield (process, {name: value}, stderr path); always stop it by PID."""
+    every pattern (one int group each), yield (the child, {name: value}); always stop it by PID."""
     try:
         child, found_values = start_child(command[2], command, patterns, timeout_s=START_TIMEOUT_S)
     except ChildFailed as err:
         raise RuntimeError(str(err)) from None
     try:
-        yield child.process, found_values, child.stderr_path
+        yield child, found_values
     finally:
         child.stop()
 
@@ -64,8 +59,8 @@ def running_sitl(*args: str, truth: bool = True) -> Iterator[SitlProcess]:
     patterns = {"port": r"listening on udp:127\.0\.0\.1:(\d+)"}
     if truth:
         patterns["truth"] = r"truth on udp:127\.0\.0\.1:(\d+)"
-    with running(command, patterns) as (process, ports, stderr_path):
-        yield SitlProcess(process, ports["port"], ports.get("truth"), stderr_path)
+    with running(command, patterns) as (child, ports):
+        yield SitlProcess(child, ports["port"], ports.get("truth"))
 
 
 @contextlib.contextmanager
@@ -82,8 +77,8 @@ def running_autopilot(*, sim_port: int, gcs_port: int, state_file: Path, extra: 
         str(state_file),
         *extra,
     ]
-    with running(command, {"gcs": r"gcs link on udp:127\.0\.0\.1:(\d+)"}) as (process, ports, stderr_path):
-        yield SitlProcess(process, ports["gcs"], None, stderr_path)
+    with running(command, {"gcs": r"gcs link on udp:127\.0\.0\.1:(\d+)"}) as (child, ports):
+        yield SitlProcess(child, ports["gcs"], None)
 
 
 class RawClient:

@@ -17,13 +17,12 @@ from pathlib import Path
 import pytest
 
 from runner.in_process import run_in_process
-from runner.metrics import summarise
+from runner.metrics import summarise, without_wall_clock
 from runner.processes import run_processes
 from runner.scenario import parse_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ("with_wind", "crosswind", "against_wind", "single_obstacle", "channel")
-WALL_CLOCK_KEYS = ("wall_time_s", "planner_solve_ms", "first_plan_ms", "backend")
 
 # Seeded gusts, waves and sensor noise, an obstacle, a fence and a parameter: every source of difference.
 GUSTY = """
@@ -58,10 +57,6 @@ def _scenario_command(*args: str) -> list[str]:
 
 def _run_cli(*args: str, timeout_s: float = 170) -> subprocess.CompletedProcess:
     return subprocess.run(_scenario_command(*args), capture_output=True, text=True, timeout=timeout_s, cwd=ROOT)
-
-
-def _without_wall_clock(result: dict) -> dict:
-    return {key: value for key, value in result.items() if key not in WALL_CLOCK_KEYS}
 
 
 def _children_of(pid: int) -> list[int]:
@@ -109,11 +104,11 @@ def test_a_seeded_run_repeats_exactly_and_both_backends_agree(tmp_path):
     second = summarise(scenario, run_processes(scenario))
     in_process = summarise(scenario, run_in_process(scenario))
     assert first["error"] is None and first["replans"] > 0 and first["min_clearance_m"] is not None
-    assert _without_wall_clock(first) == _without_wall_clock(second)
-    assert _without_wall_clock(first) == _without_wall_clock(in_process)
+    assert without_wall_clock(first) == without_wall_clock(second)
+    assert without_wall_clock(first) == without_wall_clock(in_process)
     # Not a constant: another seed sails another race.
     other = summarise(scenario.with_changes(seed=9), run_in_process(scenario.with_changes(seed=9)))
-    assert _without_wall_clock(other) != _without_wall_clock(first)
+    assert without_wall_clock(other) != without_wall_clock(first)
 
 
 def test_a_target_out_of_reach_in_time_is_reported_not_reached(tmp_path):
