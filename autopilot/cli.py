@@ -20,6 +20,7 @@ from autopilot.process import Autopilot, AutopilotConfig
 from sailcommon.boat import ParamsError, load_boat_params, reference_boat_params
 from sailcommon.cliutil import Parser, stop_on_signals
 from sailcommon.gcslink import GCS_PORT
+from sailcommon.signing import SigningError, load_key_file
 
 
 def _address(text: str) -> tuple[str, int]:
@@ -95,6 +96,14 @@ def build_parser() -> argparse.ArgumentParser:
         "the scenario runner) merge in the viewer (default: a new one)",
     )
     parser.add_argument(
+        "--signing-key",
+        type=Path,
+        metavar="FILE",
+        help="sign the ground-station link with the passphrase on FILE's first line (MAVLink 2 signing, the key "
+        "MAVProxy's 'signing key PASSPHRASE' makes): unsigned and wrongly signed frames are then refused "
+        "(docs/protocol.md). Without it, a ground station's SETUP_SIGNING sets the key",
+    )
+    parser.add_argument(
         "--lockstep",
         action="store_true",
         help="the simulator runs in lockstep: plan inside the frame, so runs are deterministic "
@@ -109,6 +118,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not 1 <= args.sysid <= 255:
         print(f"autopilot: --sysid must be 1-255, got {args.sysid}", file=sys.stderr)
         return 2
+    try:
+        signing_key = load_key_file(args.signing_key) if args.signing_key else None
+    except SigningError as err:
+        print(f"autopilot: --signing-key {err}", file=sys.stderr)
+        return 2
     config = AutopilotConfig(
         sim_address=args.udp,
         gcs_bind=args.gcs_bind,
@@ -118,6 +132,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         synchronous_planning=args.lockstep,
         rerun=args.rerun,
         rerun_id=args.rerun_id,
+        signing_key=signing_key,
     )
     try:
         boat = load_boat_params(args.boat) if args.boat else reference_boat_params()

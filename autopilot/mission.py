@@ -16,10 +16,12 @@ import dataclasses
 import json
 import math
 import os
-import tempfile
+import reprlib
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
+from sailcommon.atomic_file import write_atomically
 from sailcommon.frames import LocalFrame
 from sailcommon.gcslink import (
     FENCE_CIRCLE_COMMANDS,
@@ -28,7 +30,7 @@ from sailcommon.gcslink import (
     GLOBAL_FRAMES,
     MissionItem,
 )
-from sailcommon.mavlink_setup import mavlink
+from sailcommon.mavlink_setup import float32, mavlink
 
 __all__ = [
     "MissionItem",
@@ -268,17 +270,7 @@ class StoredPlans:
             "fence": [i.to_json() for i in self.fence_items],
             "parameters": self.parameters or {},
         }
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(prefix=".plans-", dir=path.parent)
-        try:
-            with os.fdopen(handle, "w", encoding="utf-8") as file:
-                json.dump(data, file, indent=1)
-                file.flush()
-                os.fsync(file.fileno())
-            os.replace(temporary, path)  # atomic: a crash leaves the old file or the new, never half
-        except BaseException:
-            Path(temporary).unlink(missing_ok=True)
-            raise
+        write_atomically(path, json.dumps(data, indent=1))
 
     @staticmethod
     def load(path: Path) -> StoredPlans:
@@ -288,20 +280,35 @@ class StoredPlans:
             StoredPlans.check_writable(path)
             return StoredPlans()
         try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-            if not isinstance(data, dict) or data.get("version") != 1:
-                raise ValueError("not a version 1 state file")
-            plans = StoredPlans(
-                mission=tuple(MissionItem.from_json(i) for i in data.get("mission", [])),
-                fence_items=tuple(MissionItem.from_json(i) for i in data.get("fence", [])),
-                parameters=dict(data.get("parameters") or {}),
-            )
+            text = path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as err:
             raise StateFileError(f"state file {path}: cannot be read: {err}") from None
-        except (ValueError, TypeError, KeyError, AttributeError) as err:
-            raise StateFileError(
-                f"state file {path}: not usable ({type(err).__name__}: {err}); move it away to start empty"
-            ) from None
+
+        def unusable(why: str) -> StateFileError:
+            return StateFileError(f"state file {path}: not usable ({why}); move it away to start empty")
+
+        try:
+            data = json.loads(text)
+        except RecursionError:  # json reads nested arrays and objects recursively
+            raise unusable("nested too deeply") from None
+        except ValueError as err:  # JSONDecodeError names the line and column; int() refuses 4300+ digits
+            raise unusable(f"not JSON: {err}") from None
+        # bool is an int in Python: `"version": true` is not version 1.
+        if not isinstance(data, dict) or isinstance(data.get("version"), bool) or data.get("version") != 1:
+            raise unusable("not a version 1 state file")
+        parameters = data.get("parameters")
+        if parameters is None:
+            parameters = {}
+        elif not isinstance(parameters, dict):
+            raise unusable(f"parameters: must be an object of NAME: value, got {type(parameters).__name__}")
+        try:
+            plans = StoredPlans(
+                mission=_stored_items(data, "mission", M.MAV_MISSION_TYPE_MISSION),
+                fence_items=_stored_items(data, "fence", M.MAV_MISSION_TYPE_FENCE),
+                parameters=parameters,
+            )
+        except ValueError as err:  # _stored_items names the item and the field
+            raise unusable(str(err)) from None
         StoredPlans.check_writable(path)
         return plans
 
@@ -315,3 +322,66 @@ class StoredPlans:
             raise StateFileError(f"state file {path}: its folder {folder} is not writable")
         if path.exists() and not os.access(path, os.W_OK):
             raise StateFileError(f"state file {path}: not writable")
+
+
+# The ranges of MissionItem's integer fields in MISSION_ITEM_INT; the other fields are float32 there.
+_ITEM_INTEGERS = {
+    "seq": (0, 2**16 - 1),
+    "frame": (0, 2**8 - 1),
+    "command": (0, 2**16 - 1),
+    "x": (-(2**31), 2**31 - 1),
+    "y": (-(2**31), 2**31 - 1),
+    "autocontinue": (0, 2**8 - 1),
+}
+
+
+def _stored_items(data: dict, key: str, mission_type: int) -> tuple[MissionItem, ...]:
+    """The items under `key`, checked as an upload checks them: a hand-edited or damaged file must not give the
+    vehicle items it would have refused. ValueError names the item and the field."""
+    entries = data.get(key, [])
+    if not isinstance(entries, list):
+        raise ValueError(f"{key}: must be a list of items, got {type(entries).__name__}")
+    items = []
+    for index, entry in enumerate(entries):
+        where = f"{key}[{index}]"
+        if not isinstance(entry, dict):
+            raise ValueError(f"{where}: must be an object, got {type(entry).__name__}")
+        values: dict[str, Any] = {}
+        for field in dataclasses.fields(MissionItem):
+            if field.name not in entry:
+                raise ValueError(f"{where}: missing key '{field.name}'")
+            values[field.name] = _stored_number(
+                entry[field.name], where=f"{where}.{field.name}", whole=_ITEM_INTEGERS.get(field.name)
+            )
+        item = MissionItem(**values)
+        if item.seq != index:
+            raise ValueError(f"{where}.seq: must be {index}, got {item.seq}")
+        try:
+            if index == 0 and mission_type == M.MAV_MISSION_TYPE_MISSION:
+                validate_home_item(item)
+            else:
+                validate_item(item, mission_type=mission_type)
+        except ItemError as err:
+            raise ValueError(f"{key}: {err}") from None
+        items.append(item)
+    return tuple(items)
+
+
+def _stored_number(raw: object, *, where: str, whole: tuple[int, int] | None) -> int | float:
+    """One field as MissionItem.to_json writes it: a whole number in the range `whole`, or else a float32 number
+    (NaN and the infinities as the strings "nan", "inf", "-inf")."""
+    if whole is not None:
+        low, high = whole
+        if isinstance(raw, bool) or not isinstance(raw, int) or not low <= raw <= high:
+            raise ValueError(f"{where}: must be a whole number {low}-{high}, got {reprlib.repr(raw)}")
+        return raw
+    wrong = ValueError(f"{where}: must be a number, got {reprlib.repr(raw)}")
+    if isinstance(raw, bool) or not isinstance(raw, (int, float, str)):
+        raise wrong
+    try:
+        value = float(raw)
+    except (ValueError, OverflowError):  # not a number, or an integer beyond any float
+        raise wrong from None
+    if math.isfinite(value) and not math.isfinite(float32(value)):  # MISSION_ITEM_INT could not carry it
+        raise ValueError(f"{where}: {value!r} does not fit a float32")
+    return value

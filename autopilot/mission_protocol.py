@@ -24,6 +24,7 @@ import dataclasses
 from collections.abc import Callable
 
 from autopilot.mission import MAX_ITEMS, ItemError, validate_home_item, validate_item
+from autopilot.outgoing import Outgoing
 from sailcommon.gcslink import MissionItem, item_from_message, item_to_message
 from sailcommon.mavlink_setup import mavlink
 
@@ -31,15 +32,6 @@ __all__ = ["MissionProtocol", "Outgoing"]
 
 M = mavlink
 SUPPORTED_TYPES = (M.MAV_MISSION_TYPE_MISSION, M.MAV_MISSION_TYPE_FENCE)
-
-
-@dataclasses.dataclass(frozen=True, slots=True)
-class Outgoing:
-    message: mavlink.MAVLink_message
-    peer: tuple[int, int]
-    """(system, component) of the ground station it answers"""
-    text: str | None = None
-    """a STATUSTEXT to send with it (why something was refused)"""
 
 
 @dataclasses.dataclass

@@ -203,7 +203,15 @@ class ParameterTable:
                 raise ParamsError(f"{source}: unknown parameter {name!r}")
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ParamsError(f"{source}: parameter {name} must be a number, got {value!r}")
-            table = table.with_value(name, float(value))
+            try:
+                table = table.with_value(name, float(value))
+            except OverflowError:  # an integer beyond any float (JSON integers are unbounded)
+                raise ParamsError(
+                    f"{source}: {name} = an integer of {len(str(abs(value)))} digits is beyond any float: "
+                    f"must be {ParameterTable.spec(name).rule()}"
+                ) from None
+            except ParamsError as err:  # with_value names the parameter and the rule; the file is said here
+                raise ParamsError(f"{source}: {err}") from None
         return table
 
 

@@ -14,31 +14,31 @@ import contextlib
 import dataclasses
 import importlib.metadata
 import logging
-import math
 import select
 import socket
-import struct
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
-import numpy as np
-
 from autopilot import core, telemetry
+from autopilot.command_protocol import CommandContext, handle_command, is_command
 from autopilot.control.heading import design_heading_gains
-from autopilot.core import Mode, SensorFrame, StepOutput, VehicleState
+from autopilot.core import SensorFrame, StepOutput, VehicleState
 from autopilot.mission import ItemError, StoredPlans, fence_from_items
-from autopilot.mission_protocol import MissionProtocol, Outgoing
+from autopilot.mission_protocol import MissionProtocol
+from autopilot.outgoing import Outgoing
+from autopilot.param_protocol import PARAM_MESSAGES, handle_param
 from autopilot.params import ParameterTable, Planner
 from autopilot.planner.paper import PaperPlanner
 from autopilot.planner.polar_planner import PolarPlanner
 from autopilot.polar import Polar
 from autopilot.recording import RECORDING_APPLICATION_ID, VehicleRecording
+from autopilot.signing import SigningStore, handle_setup_signing, store_path
 from autopilot.sim_io import FrameAssembler, actuator_command
 from sailcommon.boat import BoatParams
-from sailcommon.gcslink import FORCE_ARM_MAGIC, MissionItem, item_from_message, param_id_text
+from sailcommon.gcslink import MissionItem
 from sailcommon.mavlink_setup import mavlink, new_link, pack
-from sailcommon.params import ParamsError
+from sailcommon.signing import advance_timestamp, check_frame, start_signing, stop_signing, timestamp_from_unix
 from sailcommon.simlink import (
     AUTOPILOT_COMPONENT_ID,
     encode_actuators,
@@ -53,12 +53,10 @@ try:
     _VERSION = importlib.metadata.version("sailsitl")
 except importlib.metadata.PackageNotFoundError:  # run from a checkout that was never installed
     _VERSION = "0.0.0"
-# MAVLink FTP (we answer every request with a NAK): opcodes and ArduPilot's error codes.
-_FTP_ACK, _FTP_NAK = 128, 129
-_FTP_OPEN_OPCODES = (4, 6, 11)  # OpenFileRO, CreateFile, OpenFileWO
-_FTP_FAIL, _FTP_FILE_NOT_FOUND = 1, 10
 _REAL_TIME_PLAN_BUDGET_S = 0.2  # guesses after this are skipped; the previous plan flies meanwhile
 _MAX_GCS_PEERS = 8
+_REFUSAL_REPORT_INTERVAL_S = 5.0
+_SIGNING_SAVE_INTERVAL_S = 10.0  # how far back a restart may set our timestamp: a replay window of 10 s + 1 min
 
 
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
@@ -71,9 +69,11 @@ class AutopilotConfig:
     synchronous_planning: bool = False
     rerun: str | None = None
     """a Rerun sink (save:FILE, spawn, connect:URL) for the vehicle's recording, or None"""
+    """plan inside the frame (deterministic; for a lockstep simulator, which waits) instead of beside it"""
     rerun_id: str | None = None
     """the recording id (another process's recording of the same run, the simulator's truth, merges with it)"""
-    """plan inside the frame (deterministic; for a lockstep simulator, which waits) instead of beside it"""
+    signing_key: bytes | None = None
+    """a fixed MAVLink 2 signing key (--signing-key FILE); None: a ground station's SETUP_SIGNING sets one"""
 
 
 class Autopilot:
@@ -128,6 +128,8 @@ class Autopilot:
         self.gcs_sock.bind(config.gcs_bind)
         self.gcs_sock.setblocking(False)
         self.gcs_address = self.gcs_sock.getsockname()
+        self._signing_path = store_path(config.state_file)
+        self._start_signing(SigningStore.load(self._signing_path))
         self.recording: VehicleRecording | None = None
         if config.rerun:
             from sailcommon.recording import Recorder  # rerun starts a thread or two: only when asked
@@ -186,10 +188,67 @@ class Autopilot:
 
     # -- the loop -------------------------------------------------------------------------------
 
+    # -- signing ------------------------------------------------------------------------------------
+
+    def _start_signing(self, stored: SigningStore) -> None:
+        self._refused: dict[tuple[str, int], tuple[int, str]] = {}
+        self._next_refusal_report = 0.0
+        self._next_signing_save = 0.0
+        key = self.config.signing_key or stored.key
+        if key is not None:
+            start_signing(
+                self.link,
+                key,
+                timestamp=max(stored.timestamp, timestamp_from_unix(time.time())),
+                streams=stored.streams if key == stored.key else (),
+            )
+
+    def _save_signing(self) -> None:
+        signing = self.link.signing
+        try:
+            streams = tuple(signing.stream_timestamps.items()) if signing.secret_key is not None else ()
+            SigningStore(signing.secret_key, signing.timestamp, streams).save(self._signing_path)
+        except OSError as err:
+            self._statustext(
+                M.MAV_SEVERITY_CRITICAL,
+                f"Cannot store the signing state in {self._signing_path}: {err.strerror or err}",
+            )
+
+    def _setup_signing(self, message) -> None:
+        change, answer = handle_setup_signing(
+            message,
+            key_fixed=self.config.signing_key is not None,
+            timestamp=max(self.link.signing.timestamp, timestamp_from_unix(time.time())),
+        )
+        # The answer goes under the old arrangement, the one the asking ground station still uses.
+        self._send_outgoing((answer,))
+        if change is not None:
+            if change.key is None:
+                stop_signing(self.link)
+            else:
+                start_signing(self.link, change.key, timestamp=change.timestamp)
+            self._save_signing()
+
+    def _refuse(self, address: tuple[str, int], reason: str) -> None:
+        """Count a frame refused by signing; say so now and then (never once per frame: a flood stays quiet)."""
+        self.counters["refused_frames"] = self.counters.get("refused_frames", 0) + 1
+        count, _ = self._refused.get(address, (0, reason))
+        if address in self._refused or len(self._refused) < _MAX_GCS_PEERS:
+            self._refused[address] = (count + 1, reason)
+        now = self.clock()
+        if now < self._next_refusal_report:
+            return
+        self._next_refusal_report = now + _REFUSAL_REPORT_INTERVAL_S
+        for (host, port), (frames, why) in self._refused.items():
+            self._statustext(M.MAV_SEVERITY_WARNING, f"Refused {frames} frame(s) from {host}:{port}: {why}")
+        self._refused.clear()
+
     def stop(self) -> None:
         self._stop = True
 
     def close(self) -> None:
+        if self.link.signing.secret_key is not None:
+            self._save_signing()
         if self.recording is not None:
             self.recording.close()
         self._planning.shutdown(wait=False, cancel_futures=True)
@@ -274,6 +333,11 @@ class Autopilot:
             for message in messages:
                 if message.get_type() == "BAD_DATA":
                     continue
+                if sock is self.gcs_sock:
+                    refusal = check_frame(self.link, message)
+                    if refusal is not None:
+                        self._refuse(address, refusal)
+                        continue
                 try:
                     if sock is self.sim_sock:
                         self._sim_message(message)
@@ -363,196 +427,32 @@ class Autopilot:
                     log.info("ground station %d at %s:%d", message.get_srcSystem(), *address)
                 self._gcs_heartbeat_wall = now
             return
-        if kind in ("COMMAND_LONG", "COMMAND_INT"):
-            self._command(message)
-        elif kind == "SET_MODE":
-            self._set_mode(int(message.custom_mode), message.base_mode, None, message)
-        elif kind == "MISSION_SET_CURRENT":
-            self._set_current(int(message.seq))
-        elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and int(message.current) == 2:
-            self._guided_item(message)
+        if is_command(message):
+            context = CommandContext(link=self.link, params=self.params, last_output=self.last_output, version=_VERSION)
+            outcome = handle_command(message, self.state, context=context)
+            self.state = outcome.state
+            if outcome.interval_s is not None:
+                name, interval_s = outcome.interval_s
+                self._intervals[name] = interval_s
+                self._next_send[name] = now
+            self._send_outgoing(outcome.replies)
         elif kind.startswith("MISSION_"):
             self._send_outgoing(self.protocol.handle(message, now))
-        elif kind == "PARAM_REQUEST_LIST":
-            names = ParameterTable.names()
-            for index, name in enumerate(names):
-                self._send_gcs(self._param_value(name, index, len(names)))
-        elif kind == "PARAM_REQUEST_READ":
-            names = ParameterTable.names()
-            name = param_id_text(message.param_id)
-            index = int(message.param_index)
-            if 0 <= index < len(names):
-                name = names[index]
-            if name in names:
-                self._send_gcs(self._param_value(name, names.index(name), len(names)))
-            else:
-                self._statustext(M.MAV_SEVERITY_WARNING, f"Unknown parameter {name!r}")
-        elif kind == "PARAM_SET":
-            self._param_set(param_id_text(message.param_id), float(message.param_value))
-        elif kind == "FILE_TRANSFER_PROTOCOL":
-            self._ftp_nak(message)
-        elif kind == "SET_POSITION_TARGET_GLOBAL_INT":
-            self._guided(message.lat_int * 1e-7, message.lon_int * 1e-7, None)
+        elif kind == "SETUP_SIGNING":
+            self._setup_signing(message)
+        elif kind in PARAM_MESSAGES:
+            changed = handle_param(message, self.params, boat=self.boat, link=self.link)
+            if changed.gains is not None:
+                self.params, self.gains = changed.params, changed.gains
+                self._save()
+            self._send_outgoing(changed.replies)
 
-    def _param_value(self, name: str, index: int, count: int):
-        return self.link.param_value_encode(name.encode(), self.params.get(name), M.MAV_PARAM_TYPE_REAL32, count, index)
-
-    def _param_set(self, name: str, value: float) -> None:
-        names = ParameterTable.names()
-        if name not in names:
-            self._statustext(M.MAV_SEVERITY_WARNING, f"Unknown parameter {name!r}")
-            return
-        try:
-            table = self.params.with_value(name, value)
-            gains = design_heading_gains(self.boat, table.control)
-        except ParamsError as err:
-            self._statustext(M.MAV_SEVERITY_WARNING, f"Parameter refused: {err}")
-        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as err:  # the heading controller's design
-            self._statustext(
-                M.MAV_SEVERITY_WARNING, f"Parameter refused: {name} = {value:g} gives no controller: {err}"
-            )
-        else:
-            self.params, self.gains = table, gains
-            self._save()
-        self._send_gcs(self._param_value(name, names.index(name), len(names)))
-
-    def _ack(self, message, result: int, text: str | None = None) -> None:
-        if text:  # the reason first, so it is there when the ground station reads the ack
-            self._statustext(M.MAV_SEVERITY_INFO if result == M.MAV_RESULT_ACCEPTED else M.MAV_SEVERITY_WARNING, text)
-        self._send_gcs(
-            self.link.command_ack_encode(
-                message.command, result, 0, 0, message.get_srcSystem(), message.get_srcComponent()
-            )
-        )
-
-    def _command(self, message) -> None:
-        command = int(message.command)
-        p = [message.param1, message.param2, message.param3, message.param4]
-        if command == M.MAV_CMD_COMPONENT_ARM_DISARM:
-            if p[0] not in (0.0, 1.0):
-                self._ack(message, M.MAV_RESULT_DENIED, f"Arm: param1 must be 0 or 1, got {p[0]!r}")
-                return
-            self.state, result, text = core.request_arm(
-                self.state, arm=p[0] == 1.0, force=p[1] == FORCE_ARM_MAGIC, params=self.params
-            )
-            self._ack(message, result, text)
-        elif command == M.MAV_CMD_DO_SET_MODE:
-            self._set_mode(
-                int(p[1]) if math.isfinite(p[1]) else -1, int(p[0]) if math.isfinite(p[0]) else 0, message, message
-            )
-        elif command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            self._set_mode(Mode.RTL, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, message, message)
-        elif command == M.MAV_CMD_DO_SET_MISSION_CURRENT:
-            ok = self._set_current(int(p[0]) if math.isfinite(p[0]) else -1)
-            self._ack(message, M.MAV_RESULT_ACCEPTED if ok else M.MAV_RESULT_DENIED)
-        elif command == M.MAV_CMD_SET_MESSAGE_INTERVAL:
-            self._set_interval(message, p[0], p[1])
-        elif (command == M.MAV_CMD_REQUEST_MESSAGE and p[0] == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION) or (
-            command == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES and p[0] == 1
-        ):
-            self._ack(message, M.MAV_RESULT_ACCEPTED)
-            self._send_gcs(telemetry.autopilot_version(self.link, version=_VERSION))
-        elif command == M.MAV_CMD_REQUEST_MESSAGE:
-            names = [n for n, i in telemetry.MESSAGE_IDS.items() if i == int(p[0])] if math.isfinite(p[0]) else []
-            if names:
-                self._send_requested(message, names[0])
-            else:
-                self._ack(message, M.MAV_RESULT_UNSUPPORTED)
-        elif command == M.MAV_CMD_GET_HOME_POSITION:  # deprecated, but MAVProxy and older GCSs send it
-            self._send_requested(message, "HOME_POSITION")
-        elif command == M.MAV_CMD_DO_REPOSITION and message.get_type() == "COMMAND_INT":
-            self._guided(message.x * 1e-7, message.y * 1e-7, message)
-        else:
-            self._ack(message, M.MAV_RESULT_UNSUPPORTED)
-
-    def _send_requested(self, message, name: str) -> None:
-        """ACCEPTED and the message; FAILED when there is nothing to say yet (no position, no home)."""
-        built = telemetry.build(name, self.link, self.state, self.last_output)
-        self._ack(
-            message,
-            M.MAV_RESULT_ACCEPTED if built else M.MAV_RESULT_FAILED,
-            None if built else f"{name}: not available yet (no GPS fix)",
-        )
-        for reply in built:
-            self._send_gcs(reply)
-
-    def _ftp_nak(self, message) -> None:
-        """MAVLink FTP is not offered: NAK every request (FileNotFound for an open, as ArduPilot answers a
-        missing file), so MAVProxy and QGroundControl fall back to the parameter protocol at once instead
-        of waiting for their FTP timeouts."""
-        payload = bytes(message.payload)
-        if len(payload) < 12:
-            return
-        seq, session, opcode = struct.unpack_from("<HBB", payload, 0)
-        if opcode in (_FTP_NAK, _FTP_ACK):
-            return
-        error = _FTP_FILE_NOT_FOUND if opcode in _FTP_OPEN_OPCODES else _FTP_FAIL
-        header = struct.pack("<HBBBBBBI", (seq + 1) & 0xFFFF, session, _FTP_NAK, 1, opcode, 0, 0, 0)
-        reply = header + bytes([error])
-        self._send_gcs(
-            self.link.file_transfer_protocol_encode(
-                0, message.get_srcSystem(), message.get_srcComponent(), list(reply + bytes(251 - len(reply)))
-            )
-        )
-
-    def _set_mode(self, custom_mode: int, base_mode: int, ack_to, message) -> None:
-        if not base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-            if ack_to is not None:
-                self._ack(ack_to, M.MAV_RESULT_DENIED, "Set mode: only custom modes (base mode flag 1)")
-            return
-        self.state, result, text = core.request_mode(self.state, custom_mode, self.params)
-        if ack_to is not None:
-            self._ack(ack_to, result, text)
-        else:
-            self._statustext(M.MAV_SEVERITY_INFO if result == M.MAV_RESULT_ACCEPTED else M.MAV_SEVERITY_WARNING, text)
-        self._send_gcs(telemetry.heartbeat(self.link, self.state))
-
-    def _set_current(self, seq: int) -> bool:
-        self.state, ok = core.set_current(self.state, seq)
-        if ok:
-            self._send_gcs_all("MISSION_CURRENT")
-        else:
-            self._statustext(M.MAV_SEVERITY_WARNING, f"No mission item {seq}")
-        return ok
-
-    def _guided_item(self, message) -> None:
-        item = item_from_message(message)
-        self.state, result, text = core.set_guided_target(self.state, item.lat_deg, item.lon_deg)
-        mission_result = M.MAV_MISSION_ACCEPTED if result == M.MAV_RESULT_ACCEPTED else M.MAV_MISSION_DENIED
-        self._send_gcs(
-            self.link.mission_ack_encode(
-                message.get_srcSystem(), message.get_srcComponent(), mission_result, M.MAV_MISSION_TYPE_MISSION
-            )
-        )
-        self._statustext(M.MAV_SEVERITY_INFO, text)
-
-    def _guided(self, lat: float, lon: float, ack_to) -> None:
-        self.state, result, text = core.set_guided_target(self.state, lat, lon)
-        if ack_to is not None:
-            self._ack(ack_to, result, text)
-        else:
-            self._statustext(M.MAV_SEVERITY_INFO, text)
-
-    def _set_interval(self, message, message_id: float, interval_us: float) -> None:
-        names = [n for n, i in telemetry.MESSAGE_IDS.items() if math.isfinite(message_id) and i == int(message_id)]
-        if not names or not math.isfinite(interval_us):
-            self._ack(message, M.MAV_RESULT_UNSUPPORTED if not names else M.MAV_RESULT_DENIED)
-            return
-        name = names[0]
-        if interval_us == 0:
-            self._intervals[name] = telemetry.DEFAULT_INTERVALS_S[name]
-        elif interval_us < 0:
-            self._intervals[name] = math.inf
-        else:
-            self._intervals[name] = max(interval_us * 1e-6, 0.01)
-        self._next_send[name] = self.clock()
-        self._ack(message, M.MAV_RESULT_ACCEPTED)
-
-    def _send_outgoing(self, outgoing: list[Outgoing]) -> None:
+    def _send_outgoing(self, outgoing: Iterable[Outgoing]) -> None:
         for item in outgoing:
             if item.text:  # the reason first, so it is there when the ground station reads the ack
-                self._statustext(M.MAV_SEVERITY_WARNING, item.text)
-            self._send_gcs(item.message)
+                self._statustext(item.severity, item.text)
+            if item.message is not None:
+                self._send_gcs(item.message)
 
     def _send_gcs(self, message) -> None:
         data = pack(self.link, message)
@@ -584,6 +484,11 @@ class Autopilot:
     def _periodic(self) -> None:
         self._collect_plan()
         now = self.clock()
+        if self.link.signing.secret_key is not None:
+            advance_timestamp(self.link, timestamp_from_unix(time.time()))
+            if now >= self._next_signing_save:
+                self._next_signing_save = now + _SIGNING_SAVE_INTERVAL_S
+                self._save_signing()
         for name, interval in self._intervals.items():
             if now >= self._next_send[name]:
                 self._next_send[name] = now + interval

@@ -43,6 +43,7 @@ from sailcommon.cliutil import Parser, number
 from sailcommon.frames import LocalFrame
 from sailcommon.gcslink import MissionItem
 from sailcommon.mavlink_setup import mavlink as M
+from sailcommon.signing import KEY_LENGTH, SigningError, load_key_file, timestamp_from_unix
 
 __all__ = ["main", "build_parser"]
 
@@ -50,6 +51,8 @@ _MAX_LOCAL_M = 1e6  # as the local-metres files: beyond it the flat-earth frame 
 _FLOAT32_MAX = 3.4028234663852886e38
 _KINDS = {"wpl": "QGC WPL 110", "qgc": "QGroundControl plan", "toml": "local-metres TOML"}
 _TYPES = {"mission": M.MAV_MISSION_TYPE_MISSION, "fence": M.MAV_MISSION_TYPE_FENCE, "rally": M.MAV_MISSION_TYPE_RALLY}
+_READ_ONLY_COMMANDS = ("status", "watch")
+"""what works without the key of a signing vehicle: its telemetry is signed, not secret"""
 _CONVENTIONS = (
     "Conventions: local positions are metres East (x) and North (y) of the vehicle's home; "
     "angles at this boundary are degrees, compass (clockwise from North); wind is where it comes from."
@@ -109,6 +112,14 @@ def _connection_options(parser: argparse.ArgumentParser, *, top: bool) -> None:
         metavar="ID",
         help="this ground station's system id (default 255)",
     )
+    parser.add_argument(
+        "--signing-key",
+        type=Path,
+        default=default(None),
+        metavar="FILE",
+        help="sign with the passphrase on FILE's first line (MAVLink 2 signing; the key MAVProxy's 'signing "
+        "key PASSPHRASE' makes) and accept only the vehicle's frames signed with it",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -145,6 +156,21 @@ def build_parser() -> argparse.ArgumentParser:
         show = sub(group, "show", f"list the vehicle's {kind} (or FILE's, checked, without a vehicle)")
         show.add_argument("file", type=Path, nargs="?", metavar="FILE")
         show.add_argument("--json", action="store_true", help="one JSON object per item")
+    signing = commands.add_parser(
+        "signing",
+        help="key the vehicle's MAVLink 2 signing, or turn it off",
+        description="MAVLink 2 signing (docs/protocol.md): once the vehicle has a key it refuses frames not "
+        "signed with it. The key is the SHA-256 of the passphrase on --signing-key FILE's first line, as "
+        "MAVProxy's 'signing setup PASSPHRASE' makes it.",
+    ).add_subparsers(dest="action", metavar="ACTION", required=True, parser_class=Parser)
+    setup = sub(signing, "setup", "send the key of --signing-key FILE to the vehicle (SETUP_SIGNING)")
+    setup.add_argument(
+        "--current-key",
+        type=Path,
+        metavar="FILE",
+        help="the key the vehicle has now, to sign the change with (default: the vehicle is not keyed yet)",
+    )
+    sub(signing, "remove", "turn the vehicle's signing off (signed with --signing-key FILE, its key)")
     arm = sub(commands, "arm", "arm the vehicle (its pre-arm checks must pass)")
     arm.add_argument("--force", action="store_true", help="skip the pre-arm checks (MAVLink's 21196)")
     disarm = sub(commands, "disarm", "disarm the vehicle")
@@ -211,11 +237,27 @@ def build_parser() -> argparse.ArgumentParser:
 # -- helpers ----------------------------------------------------------------------------------
 
 
-def _connect(args: argparse.Namespace) -> GroundStation:
+def signing_key(args: argparse.Namespace, option: str = "--signing-key") -> bytes | None:
+    """The key of --signing-key FILE (or another option's; Failure, exit 2, for a file that cannot be used)."""
+    path = getattr(args, option.lstrip("-").replace("-", "_"), None)
+    if path is None:
+        return None
+    try:
+        return load_key_file(path)
+    except SigningError as err:
+        raise Failure(f"groundstation: {option} {err}", 2) from None
+
+
+def connect(args: argparse.Namespace, *, key: bytes | bool | None = True) -> GroundStation:
+    """A ground station connected to the vehicle the options name; key: the signing key (True: --signing-key's)."""
+    chosen = signing_key(args) if key is True else key or None
     try:
         connection = parse_connection(args.connect)
         gcs = GroundStation.open(
-            connection, system_id=int(args.sysid), target_system=int(args.target_system) if args.target_system else None
+            connection,
+            system_id=int(args.sysid),
+            target_system=int(args.target_system) if args.target_system else None,
+            signing_key=chosen,
         )
     except TransportError as err:
         hint = ""
@@ -236,14 +278,28 @@ def _connect(args: argparse.Namespace) -> GroundStation:
             else "is the vehicle listening there?"
         )
         who = f"vehicle {args.target_system} not" if args.target_system else "no vehicle"
+        refused = gcs.stats.refused
+        if refused:
+            check = (
+                f"{refused} frame(s) came that were not signed with this key: give the vehicle's key "
+                "(--signing-key FILE), or set it with 'groundstation signing setup'"
+            )
         raise Failure(f"groundstation: {who} heard on {where} within {args.timeout:g} s: {check}", 2) from None
+    if gcs.vehicle_signs and chosen is None and args.command not in _READ_ONLY_COMMANDS:
+        gcs.close()
+        option = "--current-key FILE" if args.command == "signing" else "--signing-key FILE"
+        raise Failure(
+            f"groundstation: system {gcs.target_system} signs its link (MAVLink 2 signing) and refuses unsigned "
+            f"commands: give its key with {option}",
+            2,
+        )
     return gcs
 
 
 @contextlib.contextmanager
-def _session(args: argparse.Namespace) -> Iterator[GroundStation]:
-    """A connected ground station for one command, closed after it."""
-    gcs = _connect(args)
+def _session(args: argparse.Namespace, *, key: bytes | bool | None = True) -> Iterator[GroundStation]:
+    """A connected ground station for one command, closed after it (key: as `connect`)."""
+    gcs = connect(args, key=key)
     try:
         yield gcs
     finally:
@@ -479,6 +535,51 @@ def _acknowledged(gcs: GroundStation, what: str, result: int, since: int, *, don
     if result != M.MAV_RESULT_ACCEPTED:
         raise Failure(f"groundstation: {what} refused: {describe_command_result(result)}{_reasons(gcs, since)}")
     print(f"{done} ({describe_command_result(result).split(' (')[0]})")
+    return 0
+
+
+def _signing(args: argparse.Namespace) -> int:
+    """SETUP_SIGNING, then hear the vehicle under the new arrangement: its answer says what it did."""
+    key = signing_key(args)
+    if key is None:
+        raise Failure("groundstation: signing needs --signing-key FILE (the passphrase on its first line)", 2)
+    if args.action == "setup":
+        current = signing_key(args, "--current-key")
+        new_key, initial_timestamp, after = key, timestamp_from_unix(time.time()), key
+    else:
+        current, new_key, initial_timestamp, after = key, bytes(KEY_LENGTH), 0, None
+    with _session(args, key=current if current is not None else False) as gcs:
+        since = len(gcs.statustexts)
+
+        def send() -> None:
+            gcs.send(
+                gcs.link.setup_signing_encode(gcs.target_system, gcs.target_component, list(new_key), initial_timestamp)
+            )
+
+        send()
+        answers = ("Signing on", "Signing off", "SETUP_SIGNING refused")
+        try:
+            gcs.wait_for(
+                lambda _m: any(t.startswith(answers) for t in gcs.texts_since(since)),
+                timeout_s=args.timeout,
+                what="the vehicle's answer to SETUP_SIGNING",
+                resend=send,
+            )
+        except GroundStationError:
+            raise Failure(
+                f"groundstation: the vehicle did not answer SETUP_SIGNING within {args.timeout:g} s"
+                + (" (is it keyed? then give its key with --current-key FILE)" if current is None else "")
+            ) from None
+        answer = next(t for t in gcs.texts_since(since) if t.startswith(answers))
+        if answer.startswith("SETUP_SIGNING refused"):
+            raise Failure(f"groundstation: {answer}")
+        gcs.sign_with(after)
+        gcs.wait_for(
+            lambda m: m.get_type() == "HEARTBEAT",
+            timeout_s=args.timeout,
+            what="a heartbeat " + ("signed with the new key" if after else "after signing was turned off"),
+        )
+    print(f"system {gcs.target_system}: {answer}")
     return 0
 
 
@@ -894,6 +995,7 @@ def _run(args: argparse.Namespace) -> int:
         "param": _param,
         "status": _status,
         "watch": _watch,
+        "signing": _signing,
     }
     return handlers[args.command](args)
 

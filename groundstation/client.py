@@ -25,6 +25,14 @@ from groundstation import modes
 from groundstation.transport import DEFAULT_CONNECTION, Connection, Transport, TransportError, open_transport
 from sailcommon.gcslink import FORCE_ARM_MAGIC, MissionItem, item_from_message, item_to_message, param_id_text
 from sailcommon.mavlink_setup import float32, mavlink, new_link, pack
+from sailcommon.signing import (
+    advance_timestamp,
+    check_frame,
+    is_signed,
+    start_signing,
+    stop_signing,
+    timestamp_from_unix,
+)
 
 __all__ = ["GroundStation", "GroundStationError", "LinkStats"]
 
@@ -45,6 +53,8 @@ class LinkStats:
     def __init__(self) -> None:
         self.received = 0
         self.lost = 0
+        self.refused = 0
+        """frames refused by signing: unsigned, wrongly signed or replayed"""
         self.first_s: float | None = None
         self.last_s: float | None = None
         self._last_seq: dict[tuple[int, int], int] = {}
@@ -74,10 +84,17 @@ class LinkStats:
 
 class GroundStation:
     def __init__(
-        self, transport: Transport, *, system_id: int = GCS_SYSTEM_ID, target_system: int | None = None
+        self,
+        transport: Transport,
+        *,
+        system_id: int = GCS_SYSTEM_ID,
+        target_system: int | None = None,
+        signing_key: bytes | None = None,
     ) -> None:
         self.transport = transport
         self.link = new_link(system_id=system_id, component_id=GCS_COMPONENT_ID)
+        if signing_key is not None:
+            self.sign_with(signing_key)
         self._stream_parser = new_link(system_id=0, component_id=0)
         self.wanted_system = target_system
         self.target_system = target_system or 1
@@ -93,6 +110,8 @@ class GroundStation:
         self.param_types: dict[str, int] = {}
         self.listeners: list[Callable[[Any], None]] = []
         self._chunks: dict[int, dict[int, str]] = {}
+        self.vehicle_signs: bool | None = None
+        """whether the vehicle's last frame was signed (MAVLink 2 signing); None before it is heard"""
         self._next_heartbeat = 0.0
 
     @staticmethod
@@ -101,8 +120,11 @@ class GroundStation:
         *,
         system_id: int = GCS_SYSTEM_ID,
         target_system: int | None = None,
+        signing_key: bytes | None = None,
     ) -> GroundStation:
-        return GroundStation(open_transport(connection), system_id=system_id, target_system=target_system)
+        return GroundStation(
+            open_transport(connection), system_id=system_id, target_system=target_system, signing_key=signing_key
+        )
 
     @staticmethod
     def listen(host: str = "127.0.0.1", port: int = 0, *, system_id: int = GCS_SYSTEM_ID) -> GroundStation:
@@ -126,6 +148,13 @@ class GroundStation:
     def close(self) -> None:
         self.transport.close()
 
+    def sign_with(self, key: bytes | None) -> None:
+        """Sign what we send with `key` and accept only the vehicle's frames signed with it (None: neither)."""
+        if key is None:
+            stop_signing(self.link)
+        else:
+            start_signing(self.link, key, timestamp=timestamp_from_unix(time.time()))
+
     # -- plumbing ---------------------------------------------------------------------------------
 
     def send(self, message: Any) -> None:
@@ -134,6 +163,8 @@ class GroundStation:
         self.transport.send(pack(self.link, message))
 
     def _heartbeat(self, now: float) -> None:
+        if self.link.signing.secret_key is not None:
+            advance_timestamp(self.link, timestamp_from_unix(time.time()))
         if now >= self._next_heartbeat and self.transport.peer is not None:
             self._next_heartbeat = now + 1.0
             beat = self.link.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE)
@@ -153,7 +184,11 @@ class GroundStation:
             for message in parsed:
                 if message.get_type() == "BAD_DATA":
                     continue
+                if check_frame(self.link, message) is not None:
+                    self.stats.refused += 1
+                    continue
                 if self._accept(message, address):
+                    self.vehicle_signs = is_signed(bytes(message.get_msgbuf()))
                     messages.append(message)
         now = time.monotonic()
         for message in messages:

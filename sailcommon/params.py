@@ -133,7 +133,13 @@ def from_mapping(cls: type[T], table: Mapping[str, Any], *, source: str, partial
         # bool is an int in Python; a `true` in a boat file is a mistake, not 1.0.
         if isinstance(raw, bool) or not isinstance(raw, (int, float)):
             raise ParamsError(f"{source}: '{name}' must be a number in {spec.unit}, got {type(raw).__name__} {raw!r}")
-        value = float(raw)
+        try:
+            value = float(raw)
+        except OverflowError:  # an integer beyond any float (tomllib reads TOML integers unbounded)
+            raise ParamsError(
+                f"{source}: '{name}' = an integer of {len(str(abs(raw)))} digits [{spec.unit}] is beyond any float: "
+                f"must be {spec.rule()}"
+            ) from None
         if not spec.admits(value):
             raise ParamsError(f"{source}: '{name}' = {raw!r} [{spec.unit}] breaks the rule: must be {spec.rule()}")
         values[name] = value
@@ -147,6 +153,8 @@ def load_toml(cls: type[T], path: str | Path, *, table: str | None = None, parti
         text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise ParamsError(f"{path}: cannot read parameter file: {err.strerror or err}") from None
+    except UnicodeDecodeError as err:  # a binary file, or one saved in another encoding
+        raise ParamsError(f"{path}: not a text file (UTF-8): {err.reason} at byte {err.start}") from None
     return loads_toml(cls, text, source=str(path), table=table, partial=partial)
 
 
@@ -155,6 +163,10 @@ def loads_toml(cls: type[T], text: str, *, source: str, table: str | None = None
         document = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ParamsError(f"{source}: not valid TOML: {err}") from None
+    except ValueError as err:  # tomllib lets int()'s refusal of a number of more than 4300 digits out as is
+        raise ParamsError(f"{source}: not valid TOML: {err}") from None
+    except RecursionError:  # tomllib reads nested arrays and inline tables recursively
+        raise ParamsError(f"{source}: not valid TOML: nested too deeply") from None
     if table is not None:
         if table not in document or not isinstance(document[table], dict):
             raise ParamsError(f"{source}: missing table [{table}]")

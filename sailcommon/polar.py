@@ -13,6 +13,7 @@ which is why it lives here.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import re
 from pathlib import Path
@@ -77,14 +78,26 @@ def parse_pol(text: str, *, source: str = "<polar>") -> Polar:
     tws_kn = [_number(cell, source, header_line, "true wind speed") for cell in cells[1:]]
     if not tws_kn:
         raise PolarError(f"{source}:{header_line}: no true wind speeds in the header")
+    # Polar checks the same rules again for tables built in code; here each is tied to its line.
+    if not (tws_kn[0] > 0 and all(low < high for low, high in itertools.pairwise(tws_kn))):
+        raise PolarError(f"{source}:{header_line}: true wind speeds must ascend and be > 0, got {cells[1:]}")
     twa_deg: list[float] = []
     speeds_kn: list[list[float]] = []
     for number, line in rows[1:]:
         cells = _SEPARATORS.split(line)
         if len(cells) != len(tws_kn) + 1:
             raise PolarError(f"{source}:{number}: expected a TWA and {len(tws_kn)} boat speeds, got {len(cells)} cells")
-        twa_deg.append(_number(cells[0], source, number, "true wind angle"))
-        speeds_kn.append([_number(cell, source, number, "boat speed") for cell in cells[1:]])
+        twa = _number(cells[0], source, number, "true wind angle")
+        if not 0 <= twa <= 180 or (twa_deg and twa <= twa_deg[-1]):
+            after = f" after {twa_deg[-1]:g}" if twa_deg else ""
+            raise PolarError(
+                f"{source}:{number}: true wind angles must ascend within 0-180 degrees, got {twa:g}{after}"
+            )
+        speeds = [_number(cell, source, number, "boat speed") for cell in cells[1:]]
+        if any(speed < 0 for speed in speeds):
+            raise PolarError(f"{source}:{number}: boat speeds must be finite and >= 0, got {cells[1:]}")
+        twa_deg.append(twa)
+        speeds_kn.append(speeds)
     try:
         return Polar(
             twa_rad=np.radians(np.array(twa_deg, dtype=float)),
@@ -111,6 +124,8 @@ def load_polar(path: str | Path) -> Polar:
         text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise PolarError(f"{path}: cannot read polar file: {err.strerror or err}") from None
+    except UnicodeDecodeError as err:  # a binary file, or one saved in another encoding
+        raise PolarError(f"{path}: not a text file (UTF-8): {err.reason} at byte {err.start}") from None
     return parse_pol(text, source=str(path))
 
 

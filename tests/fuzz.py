@@ -5,11 +5,13 @@ broken checksum, or as noise. Seeded: a failing run can be replayed."""
 from __future__ import annotations
 
 import struct
+import time
 
 import numpy as np
 
 from sailcommon.mavlink_setup import mavlink as M
 from sailcommon.mavlink_setup import new_link
+from sailcommon.signing import start_signing, timestamp_from_unix
 
 # What the autopilot's ground-station side and simulator side, and sitl, read (docs/protocol.md).
 GCS_MESSAGES = (
@@ -32,6 +34,8 @@ GCS_MESSAGES = (
     "FILE_TRANSFER_PROTOCOL",
     "SET_POSITION_TARGET_GLOBAL_INT",
 )
+SIGNED_GCS_MESSAGES = (*GCS_MESSAGES, "SETUP_SIGNING")
+"""for a vehicle with a fixed key (an unkeyed one would take a random key, and no one could talk to it)"""
 SIM_MESSAGES = ("HEARTBEAT", "HIL_GPS", "ATTITUDE", "NAMED_VALUE_FLOAT", "HIL_ACTUATOR_CONTROLS")
 _WILD_FLOATS = (0.0, -0.0, 1.0, -1.0, 1e-45, 3.4e38, -3.4e38, 1e20, float("nan"), float("inf"), float("-inf"))
 _INT_RANGES = {
@@ -70,11 +74,13 @@ def random_message(rng: np.random.Generator, name: str):
     return message
 
 
-def datagrams(seed: int, names: tuple[str, ...], count: int, *, system_id: int = 255):
+def datagrams(seed: int, names: tuple[str, ...], count: int, *, system_id: int = 255, key: bytes | None = None):
     """Yield `count` hostile datagrams: 60 % whole messages, the rest truncated, with a flipped byte (bad CRC)
-    or noise."""
+    or noise. key: sign them with it (MAVLink 2 signing)."""
     rng = np.random.default_rng(seed)
     link = new_link(system_id=system_id, component_id=190)
+    if key is not None:
+        start_signing(link, key, timestamp=timestamp_from_unix(time.time()))
     for _ in range(count):
         name = names[int(rng.integers(len(names)))]
         try:

@@ -7,19 +7,22 @@ from __future__ import annotations
 import socket
 import time
 
-from fuzz import GCS_MESSAGES, SIM_MESSAGES, datagrams
+from fuzz import GCS_MESSAGES, SIGNED_GCS_MESSAGES, SIM_MESSAGES, datagrams
 
 from groundstation.client import GroundStation
 from inprocess import mission_through
 from sailcommon.mavlink_setup import mavlink as M
+from sailcommon.signing import key_from_passphrase, load_key_file
 from sitl_harness import running_autopilot, running_sitl
 
 COUNT = 1500
 
 
-def _send(address: tuple[str, int], seed: int, names: tuple[str, ...], *, system_id: int = 255) -> None:
+def _send(
+    address: tuple[str, int], seed: int, names: tuple[str, ...], *, system_id: int = 255, key: bytes | None = None
+) -> None:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-        for index, data in enumerate(datagrams(seed, names, COUNT, system_id=system_id)):
+        for index, data in enumerate(datagrams(seed, names, COUNT, system_id=system_id, key=key)):
             sock.sendto(data, address)
             if index % 100 == 0:
                 time.sleep(0.01)  # a burst the socket buffers hold: the datagrams are handled, not dropped
@@ -57,5 +60,34 @@ def test_no_datagram_ends_a_process_and_the_mission_survives(tmp_path):
             # The handlers themselves were total: the last line of defence never had to catch anything.
             assert not [text for text in gcs.statustexts if "not handled" in text]
             assert "not handled" not in ap.stderr()
+    finally:
+        gcs.close()
+
+
+def test_a_keyed_vehicle_survives_signed_unsigned_and_wrongly_signed_frames(tmp_path):
+    """With a fixed key: frames signed with it reach every handler (SETUP_SIGNING included, refused: the key
+    is the file's); unsigned and wrongly signed ones stop at the signature check. The keyed ground station
+    is still answered."""
+    key_file = tmp_path / "key.txt"
+    key_file.write_text("fuzzing passphrase\n")
+    key = load_key_file(key_file)
+    gcs = GroundStation.listen()
+    gcs.sign_with(key)
+    try:
+        with running_autopilot(
+            sim_port=9,
+            gcs_port=gcs.address[1],
+            state_file=tmp_path / "state.json",
+            extra=("--signing-key", str(key_file)),
+        ) as ap:
+            gcs.connect(timeout_s=30)
+            _send(("127.0.0.1", ap.port), 4, SIGNED_GCS_MESSAGES, key=key)
+            _send(("127.0.0.1", ap.port), 5, SIGNED_GCS_MESSAGES, key=key_from_passphrase("not the key at all"))
+            _send(("127.0.0.1", ap.port), 6, SIGNED_GCS_MESSAGES)
+            time.sleep(1.0)
+            assert ap.process.poll() is None, ap.stderr()
+            assert gcs.get_parameter("NAV_ACCEPT_M", timeout_s=10) > 0
+            assert gcs.stats.refused == 0 and gcs.vehicle_signs  # all it hears is signed with the key
+            assert "Traceback" not in ap.stderr() and "not handled" not in ap.stderr()
     finally:
         gcs.close()

@@ -1,0 +1,123 @@
+"""The vehicle's signing state: the key and our timestamp, kept across restarts, and SETUP_SIGNING.
+
+The key comes from `--signing-key FILE` (fixed: SETUP_SIGNING is then refused,
+the file is the one place it is set) or from a ground station's SETUP_SIGNING
+(MAVProxy `signing setup PASSPHRASE`), which is stored. An all-zero key with a
+zero timestamp turns signing off (MAVProxy `signing remove`); once keyed, that
+command must itself be signed with the key, like every other frame.
+
+The store is a small JSON file beside the state file, readable by its owner
+only: {"key": hex or null, "timestamp": int, "streams": [[link id, system,
+component, last timestamp], ...]}. It is saved every few seconds and at exit,
+so after a restart our timestamp starts no earlier than where it was and each
+ground station's stream goes on from its last frame: a frame recorded before
+the restart is refused as a replay. (ArduPilot keeps the timestamp only, which
+lets a frame of the last minute replay once after a restart; a kill -9 here
+leaves the frames of the last save interval open to that.)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+from autopilot.outgoing import Outgoing, text
+from sailcommon.atomic_file import write_atomically
+from sailcommon.mavlink_setup import mavlink
+from sailcommon.signing import KEY_LENGTH, MAX_TIMESTAMP, SigningError
+
+__all__ = ["SigningStore", "SigningChange", "store_path", "handle_setup_signing"]
+
+M = mavlink
+
+
+def store_path(state_file: Path) -> Path:
+    """autopilot-sysid1.json -> autopilot-sysid1.signing.json"""
+    return state_file.with_name(state_file.stem + ".signing.json")
+
+
+Stream = tuple[int, int, int]
+"""(link id, system id, component id) of a signed sender"""
+_MAX_STORED_STREAMS = 256
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class SigningStore:
+    key: bytes | None = None
+    timestamp: int = 0
+    streams: tuple[tuple[Stream, int], ...] = ()
+    """each stream's last accepted timestamp"""
+
+    @staticmethod
+    def load(path: Path) -> SigningStore:
+        """The stored key and timestamp; nothing for a file not there yet; SigningError (with the path and
+        the reason) for one that is not a signing store: starting unkeyed would open the vehicle to anyone."""
+        if not path.exists():
+            return SigningStore()
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, ValueError, RecursionError) as err:
+            raise SigningError(f"{path}: not a signing store ({err}); remove it to start unkeyed") from None
+        if not isinstance(data, dict) or set(data) != {"key", "timestamp", "streams"}:
+            raise SigningError(f"{path}: not a signing store (want the keys 'key', 'timestamp' and 'streams')")
+        key, timestamp, streams = data["key"], data["timestamp"], data["streams"]
+        if not _is_int(timestamp, MAX_TIMESTAMP):
+            raise SigningError(f"{path}: 'timestamp' must be an integer 0..2^48-1, got {timestamp!r}")
+        limits = (255, 255, 255, MAX_TIMESTAMP)
+        if not isinstance(streams, list) or len(streams) > _MAX_STORED_STREAMS:
+            raise SigningError(f"{path}: 'streams' must be a list of at most {_MAX_STORED_STREAMS}")
+        for index, entry in enumerate(streams):
+            if not (isinstance(entry, list) and len(entry) == 4 and all(map(_is_int, entry, limits))):
+                raise SigningError(f"{path}: streams[{index}] must be [link id, system, component, timestamp]")
+        kept = tuple(((e[0], e[1], e[2]), e[3]) for e in streams)
+        if key is None:
+            return SigningStore(None, timestamp, kept)
+        try:
+            raw = bytes.fromhex(key) if isinstance(key, str) else b""
+        except ValueError:
+            raw = b""
+        if len(raw) != KEY_LENGTH:
+            raise SigningError(f"{path}: 'key' must be {KEY_LENGTH} bytes in hex, or null")
+        return SigningStore(raw, timestamp, kept)
+
+    def save(self, path: Path) -> None:
+        newest = sorted(self.streams, key=lambda entry: entry[1])[-_MAX_STORED_STREAMS:]
+        data = {
+            "key": self.key.hex() if self.key is not None else None,
+            "timestamp": int(self.timestamp),
+            "streams": [[*stream, int(last)] for stream, last in newest],
+        }
+        write_atomically(path, json.dumps(data) + "\n")
+
+
+def _is_int(value: object, maximum: int) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= maximum
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class SigningChange:
+    key: bytes | None
+    """the new key; None: signing off"""
+    timestamp: int
+
+
+def handle_setup_signing(
+    message: mavlink.MAVLink_message, *, key_fixed: bool, timestamp: int
+) -> tuple[SigningChange | None, Outgoing]:
+    """SETUP_SIGNING -> (the change to make, or None; the words that say what happened)."""
+    if key_fixed:
+        return None, text("SETUP_SIGNING refused: the signing key is set by --signing-key FILE")
+    key = bytes(message.secret_key)
+    initial = int(message.initial_timestamp)
+    if len(key) != KEY_LENGTH:
+        return None, text(f"SETUP_SIGNING refused: a key is {KEY_LENGTH} bytes, got {len(key)}")
+    if key == bytes(KEY_LENGTH):
+        if initial != 0:
+            return None, text("SETUP_SIGNING refused: an all-zero key turns signing off only with timestamp 0")
+        return SigningChange(None, timestamp), text("Signing off: unsigned frames are accepted")
+    if initial > MAX_TIMESTAMP:
+        return None, text(f"SETUP_SIGNING refused: initial timestamp {initial} is beyond 48 bits")
+    return SigningChange(key, max(timestamp, initial)), text(
+        "Signing on: unsigned frames are refused", severity=M.MAV_SEVERITY_NOTICE
+    )
