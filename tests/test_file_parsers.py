@@ -501,14 +501,6 @@ def saved_state(scratch) -> dict:
     return json.loads((scratch / "saved.json").read_text())
 
 
-@settings(max_examples=150, deadline=None)
-@given(
-    st.one_of(
-        GARBAGE,
-        st.text(alphabet='{}[]",: \n0123456789.eE-+truefalsnNaIiy', max_size=200).map(str.encode),
-        st.text(alphabet='{}[]",: 0123456789.-NaInfity', max_size=150).map(lambda t: ('{"version": 1, ' + t).encode()),
-    )
-)
 def _loaded_or_refused_by_place(path):
     """A state file either loads into plans the vehicle can fly, or is refused naming the file and the key."""
     try:
@@ -519,6 +511,14 @@ def _loaded_or_refused_by_place(path):
         _used_as_the_vehicle_does(plans, str(path))
 
 
+@settings(max_examples=150, deadline=None)
+@given(
+    st.one_of(
+        GARBAGE,
+        st.text(alphabet='{}[]",: \n0123456789.eE-+truefalsnNaIiy', max_size=200).map(str.encode),
+        st.text(alphabet='{}[]",: 0123456789.-NaInfity', max_size=150).map(lambda t: ('{"version": 1, ' + t).encode()),
+    )
+)
 def test_garbage_state_files_give_a_state_file_error_naming_the_file(scratch, data):
     path = _written(scratch, "state.json", data)
     _loaded_or_refused_by_place(path)
