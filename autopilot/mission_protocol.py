@@ -2,9 +2,10 @@
 
 Upload: MISSION_COUNT -> MISSION_REQUEST_INT(0) -> MISSION_ITEM_INT(0) -> ...
 -> MISSION_ACK. A missing item is requested again after `request_timeout_s`
-(wall time: the ground station is a real-time peer, whatever the simulation
-speed); after `cancel_timeout_s` of silence (8 s, as ArduPilot) the upload is
-cancelled (MISSION_ACK OPERATION_CANCELLED). When the final MISSION_ACK is
+(0.5 s, between ArduPilot's 1 s and PX4's 0.25 s; wall time: the ground
+station is a real-time peer, whatever the simulation speed); a repeated
+MISSION_COUNT of the running upload goes on where it is; after
+`cancel_timeout_s` of silence (8 s, as ArduPilot) the upload is cancelled (MISSION_ACK OPERATION_CANCELLED). When the final MISSION_ACK is
 lost, the ground station sends its last item again: it gets the same ACK
 again (as PX4 does), not silence. Every item is validated as it arrives and
 the whole plan at the end; any refusal answers with the precise
@@ -52,7 +53,7 @@ class MissionProtocol:
         *,
         commit: Callable[[int, tuple[MissionItem, ...]], tuple[int, str]],
         stored: Callable[[int], tuple[MissionItem, ...]],
-        request_timeout_s: float = 1.0,
+        request_timeout_s: float = 0.5,
         cancel_timeout_s: float = 8.0,
     ) -> None:
         self.link = link
@@ -155,6 +156,12 @@ class MissionProtocol:
             return [self._ack(peer, M.MAV_MISSION_NO_SPACE, mission_type, f"At most {MAX_ITEMS} items, got {count}")]
         if count < 0:
             return [self._ack(peer, M.MAV_MISSION_INVALID, mission_type)]
+        running = self.upload
+        if running is not None and (running.peer, running.mission_type, running.count) == (peer, mission_type, count):
+            # A late or repeated copy of the MISSION_COUNT that began this upload (a lossy link): go on
+            # where we are instead of starting again from item 0.
+            running.last_request_s = now_s
+            return [self._request(running)]
         self.upload = None
         if count == 0:
             result, text = self.commit(mission_type, ())
@@ -171,7 +178,10 @@ class MissionProtocol:
             finished_peer, finished_type, last_seq, when, ack = finished
             repeat = (peer, mission_type, int(message.seq)) == (finished_peer, finished_type, last_seq)
             if repeat and now_s - when <= self.cancel_timeout_s:
-                return [ack]  # our ACK was lost and the ground station repeats its last item
+                # Our ACK was lost and the ground station repeats its last item: the ACK again, for as long
+                # as it keeps repeating (each repeat opens the window anew).
+                self._finished = (finished_peer, finished_type, last_seq, now_s, ack)
+                return [ack]
         if upload is None or mission_type != upload.mission_type:
             return []  # no transfer for this item (a guided "fly to here" item is the vehicle's business)
         if upload.peer != peer:

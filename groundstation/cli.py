@@ -275,7 +275,8 @@ def connect(args: argparse.Namespace, *, key: bytes | bool | None = True) -> Gro
         check = (
             "is the autopilot running and sending here (autopilot --gcs HOST:PORT, default 127.0.0.1:14550)?"
             if connection.kind == "udpin"
-            else "is the vehicle listening there?"
+            else "is the vehicle listening there? (one that signs its link answers only frames signed with its key: "
+            "--signing-key FILE)"
         )
         who = f"vehicle {args.target_system} not" if args.target_system else "no vehicle"
         refused = gcs.stats.refused

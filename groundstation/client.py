@@ -41,6 +41,7 @@ GCS_SYSTEM_ID = 255
 GCS_COMPONENT_ID = M.MAV_COMP_ID_MISSIONPLANNER
 _RETRY_S = 1.0  # re-send a request that got no answer after this long
 _RETRIES = 5
+_ITEM_RETRY_S = 0.5  # mission items: many small exchanges, where a lossy link costs a retry each
 
 
 class GroundStationError(RuntimeError):
@@ -251,17 +252,23 @@ class GroundStation:
         return getattr(message, "target_component", 0) in (0, own_component)
 
     def wait_for(
-        self, predicate: Callable[[Any], bool], *, timeout_s: float, what: str, resend: Callable[[], None] | None = None
+        self,
+        predicate: Callable[[Any], bool],
+        *,
+        timeout_s: float,
+        what: str,
+        resend: Callable[[], None] | None = None,
+        retry_s: float = _RETRY_S,
     ) -> Any:
-        """The first message that satisfies predicate; resend() is called every second without one."""
+        """The first message that satisfies predicate; resend() is called every retry_s without one."""
         deadline = time.monotonic() + timeout_s
-        next_resend = time.monotonic() + _RETRY_S
+        next_resend = time.monotonic() + retry_s
         while time.monotonic() < deadline:
             for message in self.poll():
                 if predicate(message):
                     return message
             if resend is not None and time.monotonic() >= next_resend:
-                next_resend = time.monotonic() + _RETRY_S
+                next_resend = time.monotonic() + retry_s
                 resend()
         raise GroundStationError(f"timed out after {timeout_s:.1f} s waiting for {what}")
 
@@ -396,16 +403,21 @@ class GroundStation:
         timeout_s: float = 30.0,
     ) -> int:
         """Upload a plan; -> the MISSION_ACK result. MISSION_COUNT is re-sent until the first request
-        comes; every request is answered. drop_every=N leaves every Nth item request unanswered once
-        (a lost packet) to exercise the vehicle's re-requests."""
+        comes; every request is answered; when the vehicle goes quiet (our item or its next request lost,
+        or its final ACK), the last item is sent again, which the vehicle answers with its request or the
+        ACK again. An ACCEPTED ACK counts only once the last item has gone (an earlier one is a late copy
+        of the previous upload's). drop_every=N leaves every Nth item request unanswered once (a lost
+        packet) to exercise the vehicle's re-requests."""
         items = list(items)
         count = self.link.mission_count_encode(self.target_system, self.target_component, len(items), mission_type)
         self.send(count)
         requests = 0
         dropped: set[int] = set()
         requested = False
+        last_sent: Any = None
+        sent_last_item = not items
         deadline = time.monotonic() + timeout_s
-        next_count = time.monotonic() + _RETRY_S * 1.5
+        quiet_until = time.monotonic() + _RETRY_S
         count_sends = 1
         while time.monotonic() < deadline:
             for message in self.poll():
@@ -415,28 +427,33 @@ class GroundStation:
                 if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
                     requested = True
                     requests += 1
+                    quiet_until = time.monotonic() + _RETRY_S
                     seq = int(message.seq)
                     if not 0 <= seq < len(items):
                         continue
                     if drop_every and requests % drop_every == 0 and seq not in dropped:
                         dropped.add(seq)
                         continue
-                    self.send(
-                        item_to_message(
-                            self.link,
-                            items[seq],
-                            target_system=self.target_system,
-                            target_component=self.target_component,
-                            mission_type=mission_type,
-                        )
+                    last_sent = item_to_message(
+                        self.link,
+                        items[seq],
+                        target_system=self.target_system,
+                        target_component=self.target_component,
+                        mission_type=mission_type,
                     )
-                elif kind == "MISSION_ACK" and (requested or not items or message.type != M.MAV_MISSION_ACCEPTED):
+                    sent_last_item = sent_last_item or seq == len(items) - 1
+                    self.send(last_sent)
+                elif kind == "MISSION_ACK" and (message.type != M.MAV_MISSION_ACCEPTED or sent_last_item):
                     return int(message.type)
-            if not requested and items and time.monotonic() >= next_count:
+            if time.monotonic() < quiet_until:
+                continue
+            quiet_until = time.monotonic() + _RETRY_S
+            if requested and last_sent is not None:
+                self.send(last_sent)
+            elif not requested and items:
                 if count_sends > _RETRIES:
                     break
                 count_sends += 1
-                next_count = time.monotonic() + _RETRY_S * 1.5
                 self.send(count)
         raise GroundStationError(
             f"{mission_type_name(mission_type)} upload timed out: "
@@ -462,7 +479,12 @@ class GroundStation:
         request_list()
         answer = self.wait_for(
             lambda m: (
-                m.get_type() in ("MISSION_COUNT", "MISSION_ACK") and getattr(m, "mission_type", 0) == mission_type
+                getattr(m, "mission_type", 0) == mission_type
+                and (
+                    m.get_type() == "MISSION_COUNT"
+                    # a refusal; an ACCEPTED one is a late copy of an upload's, not an answer to the list
+                    or (m.get_type() == "MISSION_ACK" and m.type != M.MAV_MISSION_ACCEPTED)
+                )
             ),
             timeout_s=timeout_s,
             what="MISSION_COUNT",
@@ -495,6 +517,7 @@ class GroundStation:
                 timeout_s=timeout_s,
                 what=f"MISSION_ITEM_INT {seq}",
                 resend=request_item,
+                retry_s=_ITEM_RETRY_S,
             )
             items.append(item_from_message(message))
         self.send(

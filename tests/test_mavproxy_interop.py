@@ -139,3 +139,34 @@ def _free_udp_port() -> int:
     port = sock.getsockname()[1]
     sock.close()
     return port
+
+
+@pytest.mark.skipif(not Path(MAVPROXY).exists(), reason="MAVProxy is a test dependency: pip install '.[test]'")
+def test_mavproxy_keys_our_vehicle_and_both_ground_stations_talk_signed(tmp_path, capsys):
+    """MAVProxy's `signing setup PASSPHRASE` keys the vehicle; its own signed commands are obeyed; our
+    `groundstation` with the same passphrase is answered, and without it is told the vehicle signs."""
+    from groundstation.cli import main as groundstation
+
+    key_file = tmp_path / "key.txt"
+    key_file.write_text("sailingpassphrase\n")
+    gcs_port = _free_udp_port()
+    with running_autopilot(sim_port=9, gcs_port=gcs_port, state_file=tmp_path / "state.json") as autopilot:
+        proxy = MavProxy(gcs_port, tmp_path)
+        try:
+            proxy.expect("Detected vehicle 1:1")
+            proxy.expect("HOLD>")
+            proxy.send("signing setup sailingpassphrase")
+            proxy.expect("Sent secret_key")
+            ours = ["--connect", f"udpout:127.0.0.1:{autopilot.port}", "--timeout", "10"]
+            assert groundstation([*ours, "--signing-key", str(key_file), "param", "get", "NAV_ACCEPT_M"]) == 0
+            assert "NAV_ACCEPT_M" in capsys.readouterr().out
+            # Unsigned, over its own port: refused, so not answered at all (nothing to strangers but telemetry
+            # to its --gcs targets), and the ground station says what may be wrong.
+            assert groundstation([*ours, "--timeout", "3", "param", "get", "NAV_ACCEPT_M"]) == 2
+            assert "signed with its key" in capsys.readouterr().err
+            proxy.send("mode LOITER")  # signed by MAVProxy with the key it set up
+            proxy.expect("Got COMMAND_ACK: DO_SET_MODE: ACCEPTED")
+            proxy.send("signing remove")
+            proxy.expect("Signing off")
+        finally:
+            proxy.stop()
