@@ -148,7 +148,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     host, port = vehicle.gcs_address
     print(
         f"autopilot: gcs link on udp:{host}:{port}, simulator at udp:{args.udp[0]}:{args.udp[1]}, "
-        f"state in {config.state_file}",
+        f"state in {config.state_file}, {vehicle.signing_status()}",
         flush=True,
     )
     try:

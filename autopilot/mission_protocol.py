@@ -4,16 +4,18 @@ Upload: MISSION_COUNT -> MISSION_REQUEST_INT(0) -> MISSION_ITEM_INT(0) -> ...
 -> MISSION_ACK. A missing item is requested again after `request_timeout_s`
 (0.5 s, between ArduPilot's 1 s and PX4's 0.25 s; wall time: the ground
 station is a real-time peer, whatever the simulation speed); a repeated
-MISSION_COUNT of the running upload goes on where it is; after
-`cancel_timeout_s` of silence (8 s, as ArduPilot) the upload is cancelled (MISSION_ACK OPERATION_CANCELLED). When the final MISSION_ACK is
-lost, the ground station sends its last item again: it gets the same ACK
-again (as PX4 does), not silence. Every item is validated as it arrives and
-the whole plan at the end; any refusal answers with the precise
-MAV_MISSION_RESULT and leaves the previous plan untouched. A second ground
-station that starts an upload while one is running is DENIED. Rally points
-are refused (MAV_MISSION_UNSUPPORTED). Download: MISSION_REQUEST_LIST ->
-MISSION_COUNT, then each MISSION_REQUEST_INT / MISSION_REQUEST is answered
-with the item. MISSION_CLEAR_ALL clears.
+MISSION_COUNT before any item is answered with the request again; after
+`cancel_timeout_s` of silence (8 s, as ArduPilot) the upload is cancelled
+(MISSION_ACK OPERATION_CANCELLED). When the final MISSION_ACK is lost, the
+ground station sends its last item again: it gets the same ACK again (as PX4
+does), not silence; a refused item repeated gets its refusal again. A ground
+station's MISSION_ACK with an error during its upload cancels it. Every item
+is validated as it arrives and the whole plan at the end; any refusal answers
+with the precise MAV_MISSION_RESULT and leaves the previous plan untouched. A
+second ground station that starts an upload while one is running is DENIED.
+Rally points are refused (MAV_MISSION_UNSUPPORTED). Download:
+MISSION_REQUEST_LIST -> MISSION_COUNT, then each MISSION_REQUEST_INT /
+MISSION_REQUEST is answered with the item. MISSION_CLEAR_ALL clears.
 
 The state machine produces MAVLink messages and calls `commit(mission_type,
 items) -> (MAV_MISSION_RESULT, text)` to validate and store a complete plan.
@@ -129,6 +131,12 @@ class MissionProtocol:
                     self.link, item, target_system=peer[0], target_component=peer[1], mission_type=mission_type
                 )
             return [Outgoing(out, peer)]
+        if kind == "MISSION_ACK":
+            upload = self.upload
+            mine = upload is not None and (upload.peer, upload.mission_type) == (peer, mission_type)
+            if mine and int(message.type) != M.MAV_MISSION_ACCEPTED:
+                self.upload = None  # the ground station cancels its upload (an ACK with an error, as MAVLink says)
+            return []
         if kind == "MISSION_CLEAR_ALL":
             if mission_type == M.MAV_MISSION_TYPE_ALL:
                 results = [self.commit(t, ())[0] for t in SUPPORTED_TYPES]
@@ -157,12 +165,18 @@ class MissionProtocol:
         if count < 0:
             return [self._ack(peer, M.MAV_MISSION_INVALID, mission_type)]
         running = self.upload
-        if running is not None and (running.peer, running.mission_type, running.count) == (peer, mission_type, count):
-            # A late or repeated copy of the MISSION_COUNT that began this upload (a lossy link): go on
-            # where we are instead of starting again from item 0.
+        same = running is not None and (running.peer, running.mission_type, running.count) == (
+            peer,
+            mission_type,
+            count,
+        )
+        if same and running is not None and not running.items:
+            # A repeated MISSION_COUNT before any item (our request was lost): ask again. Once items have come,
+            # the same count may begin another plan of that length, so it starts again from item 0.
             running.last_request_s = now_s
             return [self._request(running)]
         self.upload = None
+        self._finished = None  # a new upload: a repeat of the last one's last item is not answered any more
         if count == 0:
             result, text = self.commit(mission_type, ())
             return [self._ack(peer, result, mission_type, None if result == M.MAV_MISSION_ACCEPTED else text)]
@@ -202,7 +216,9 @@ class MissionProtocol:
                 validate_item(item, mission_type=upload.mission_type)
         except ItemError as err:
             self.upload = None
-            return [self._ack(peer, err.result, upload.mission_type, f"Mission rejected: {err}")]
+            refusal = self._ack(peer, err.result, upload.mission_type, f"Mission rejected: {err}")
+            self._finished = (peer, upload.mission_type, seq, now_s, refusal)  # its repeat gets the refusal again
+            return [refusal]
         upload.items.append(item)
         if len(upload.items) < upload.count:
             upload.last_request_s = now_s
@@ -220,6 +236,7 @@ class MissionProtocol:
             return []
         if now_s - upload.last_heard_s > self.cancel_timeout_s:
             self.upload = None
+            self._finished = None
             return [
                 self._ack(
                     upload.peer,

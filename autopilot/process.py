@@ -38,7 +38,14 @@ from autopilot.sim_io import FrameAssembler, actuator_command
 from sailcommon.boat import BoatParams
 from sailcommon.gcslink import MissionItem
 from sailcommon.mavlink_setup import mavlink, new_link, pack
-from sailcommon.signing import advance_timestamp, check_frame, start_signing, stop_signing, timestamp_from_unix
+from sailcommon.signing import (
+    advance_timestamp,
+    check_frame,
+    is_signed,
+    start_signing,
+    stop_signing,
+    timestamp_from_unix,
+)
 from sailcommon.simlink import (
     AUTOPILOT_COMPONENT_ID,
     encode_actuators,
@@ -203,6 +210,13 @@ class Autopilot:
                 streams=stored.streams if key == stored.key else (),
             )
 
+    def signing_status(self) -> str:
+        """How the link is protected, in words for the start-up line."""
+        if self.link.signing.secret_key is None:
+            return "signing off (anyone on the link may command the vehicle)"
+        origin = "--signing-key" if self.config.signing_key is not None else str(self._signing_path)
+        return f"signing on (key from {origin})"
+
     def _save_signing(self) -> None:
         signing = self.link.signing
         try:
@@ -333,16 +347,19 @@ class Autopilot:
             for message in messages:
                 if message.get_type() == "BAD_DATA":
                     continue
+                authenticated = True
                 if sock is self.gcs_sock:
                     refusal = check_frame(self.link, message)
                     if refusal is not None:
                         self._refuse(address, refusal)
                         continue
+                    keyed = self.link.signing.secret_key is not None
+                    authenticated = not keyed or is_signed(bytes(message.get_msgbuf()))
                 try:
                     if sock is self.sim_sock:
                         self._sim_message(message)
                     else:
-                        self._gcs_message(message, address)
+                        self._gcs_message(message, address, authenticated=authenticated)
                 except Exception as err:  # the last line of defence: one datagram never ends the vehicle
                     self.counters["handler_errors"] = self.counters.get("handler_errors", 0) + 1
                     log.exception("%s from %s:%d not handled", message.get_type(), *address)
@@ -409,18 +426,23 @@ class Autopilot:
 
     # -- ground-station link ------------------------------------------------------------------
 
-    def _gcs_message(self, message, address) -> None:
+    def _gcs_message(self, message, address, *, authenticated: bool = True) -> None:
+        """authenticated: signed with our key, or we have none. Only then is the sender answered: a radio's
+        unsigned RADIO_STATUS (let through) must not make a stranger a peer, or push a ground station out."""
         if message.get_srcSystem() == self.config.system_id and message.get_srcComponent() == AUTOPILOT_COMPONENT_ID:
             return  # our own echo
         self.counters["gcs_messages"] += 1
         now = self.clock()
-        if address not in self._gcs_peers and len(self._gcs_peers) >= _MAX_GCS_PEERS:
-            self._gcs_peers.pop(min(self._gcs_peers, key=self._gcs_peers.__getitem__))
-        self._gcs_peers[address] = now
+        if authenticated:
+            if address not in self._gcs_peers and len(self._gcs_peers) >= _MAX_GCS_PEERS:
+                self._gcs_peers.pop(min(self._gcs_peers, key=self._gcs_peers.__getitem__))
+            self._gcs_peers[address] = now
         kind = message.get_type()
         target = getattr(message, "target_system", None)
         if target not in (None, 0, self.config.system_id):
             return
+        if getattr(message, "target_component", None) not in (None, 0, AUTOPILOT_COMPONENT_ID):
+            return  # for another component of this system (a camera, a gimbal)
         if kind == "HEARTBEAT":
             if message.type == M.MAV_TYPE_GCS:
                 if self._gcs_heartbeat_wall is None:

@@ -6,6 +6,9 @@ the file is the one place it is set) or from a ground station's SETUP_SIGNING
 zero timestamp turns signing off (MAVProxy `signing remove`); once keyed, that
 command must itself be signed with the key, like every other frame.
 
+SETUP_SIGNING carries the key in the clear: key a vehicle over a link no one
+else hears (loopback, a USB cable), or give both ends the key file.
+
 The store is a small JSON file beside the state file, readable by its owner
 only: {"key": hex or null, "timestamp": int, "streams": [[link id, system,
 component, last timestamp], ...]}. It is saved every few seconds and at exit,
@@ -40,6 +43,7 @@ def store_path(state_file: Path) -> Path:
 Stream = tuple[int, int, int]
 """(link id, system id, component id) of a signed sender"""
 _MAX_STORED_STREAMS = 256
+_FIELD_MAX = 2**48 - 1
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -53,7 +57,7 @@ class SigningStore:
     def load(path: Path) -> SigningStore:
         """The stored key and timestamp; nothing for a file not there yet; SigningError (with the path and
         the reason) for one that is not a signing store: starting unkeyed would open the vehicle to anyone."""
-        if not path.exists():
+        if not path.exists() and not path.is_symlink():
             return SigningStore()
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
@@ -62,15 +66,16 @@ class SigningStore:
         if not isinstance(data, dict) or set(data) != {"key", "timestamp", "streams"}:
             raise SigningError(f"{path}: not a signing store (want the keys 'key', 'timestamp' and 'streams')")
         key, timestamp, streams = data["key"], data["timestamp"], data["streams"]
-        if not _is_int(timestamp, MAX_TIMESTAMP):
+        if not _is_int(timestamp, _FIELD_MAX):
             raise SigningError(f"{path}: 'timestamp' must be an integer 0..2^48-1, got {timestamp!r}")
-        limits = (255, 255, 255, MAX_TIMESTAMP)
+        timestamp = min(timestamp, MAX_TIMESTAMP)  # a few ticks past it (one per frame signed): back to it
+        limits = (255, 255, 255, _FIELD_MAX)
         if not isinstance(streams, list) or len(streams) > _MAX_STORED_STREAMS:
             raise SigningError(f"{path}: 'streams' must be a list of at most {_MAX_STORED_STREAMS}")
         for index, entry in enumerate(streams):
             if not (isinstance(entry, list) and len(entry) == 4 and all(map(_is_int, entry, limits))):
                 raise SigningError(f"{path}: streams[{index}] must be [link id, system, component, timestamp]")
-        kept = tuple(((e[0], e[1], e[2]), e[3]) for e in streams)
+        kept = tuple(((e[0], e[1], e[2]), min(e[3], MAX_TIMESTAMP)) for e in streams)
         if key is None:
             return SigningStore(None, timestamp, kept)
         try:
@@ -117,7 +122,7 @@ def handle_setup_signing(
             return None, text("SETUP_SIGNING refused: an all-zero key turns signing off only with timestamp 0")
         return SigningChange(None, timestamp), text("Signing off: unsigned frames are accepted")
     if initial > MAX_TIMESTAMP:
-        return None, text(f"SETUP_SIGNING refused: initial timestamp {initial} is beyond 48 bits")
+        return None, text(f"SETUP_SIGNING refused: initial timestamp {initial} is beyond 2100")
     return SigningChange(key, max(timestamp, initial)), text(
         "Signing on: unsigned frames are refused", severity=M.MAV_SEVERITY_NOTICE
     )

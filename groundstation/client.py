@@ -16,6 +16,7 @@ can be explained (`texts_since`).
 
 from __future__ import annotations
 
+import secrets
 import struct
 import time
 from collections.abc import Callable, Iterable
@@ -154,13 +155,17 @@ class GroundStation:
         if key is None:
             stop_signing(self.link)
         else:
-            start_signing(self.link, key, timestamp=timestamp_from_unix(time.time()))
+            # A link id of its own: two ground-station processes with the same system id are two streams,
+            # not one that each sees going backwards.
+            start_signing(self.link, key, timestamp=timestamp_from_unix(time.time()), link_id=secrets.randbelow(256))
 
     # -- plumbing ---------------------------------------------------------------------------------
 
     def send(self, message: Any) -> None:
         if not self.identified and self.transport.peer is None:
             raise GroundStationError("no vehicle yet: call connect() first")
+        if self.link.signing.secret_key is not None:
+            advance_timestamp(self.link, timestamp_from_unix(time.time()))
         self.transport.send(pack(self.link, message))
 
     def _heartbeat(self, now: float) -> None:

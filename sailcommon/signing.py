@@ -34,6 +34,7 @@ from sailcommon.mavlink_setup import mavlink
 __all__ = [
     "KEY_LENGTH",
     "MAX_TIMESTAMP",
+    "NEW_STREAM_WINDOW",
     "SigningError",
     "UNSIGNED_ALLOWED",
     "key_from_passphrase",
@@ -48,10 +49,12 @@ __all__ = [
 
 M = mavlink
 KEY_LENGTH = 32
-MAX_TIMESTAMP = 2**48 - 1
-"""the signature's timestamp field is 48 bits"""
 SIGNING_EPOCH_UNIX_S = 1420070400  # 2015-01-01T00:00:00Z
 _TICKS_PER_S = 100_000  # the timestamp counts 10 us
+MAX_TIMESTAMP = (4102444800 - SIGNING_EPOCH_UNIX_S) * _TICKS_PER_S
+"""2100-01-01: later timestamps are refused, and ours never passes it. The field is 48 bits (2104); the
+years between leave room for pymavlink's one tick per signed frame, so a key holder with a wild clock
+cannot make the timestamps wrap."""
 NEW_STREAM_WINDOW = 60 * _TICKS_PER_S
 """how far behind our timestamp a stream not heard before may start (the MAVLink signing spec's minute)"""
 UNSIGNED_ALLOWED = frozenset({M.MAVLINK_MSG_ID_RADIO_STATUS, M.MAVLINK_MSG_ID_RADIO})
@@ -111,11 +114,14 @@ def start_signing(
     if len(key) != KEY_LENGTH:
         raise SigningError(f"a signing key is {KEY_LENGTH} bytes, got {len(key)}")
     signing = link.signing
+    same_key = signing.secret_key == bytes(key)
     signing.secret_key = bytes(key)
     signing.sign_outgoing = True
     signing.link_id = link_id & 0xFF
     signing.timestamp = min(max(int(timestamp), signing.timestamp), MAX_TIMESTAMP)
-    signing.stream_timestamps = dict(streams)
+    # The same key again (a repeated SETUP_SIGNING) keeps what each stream has sent: forgetting it would
+    # let a frame of the last minute be replayed.
+    signing.stream_timestamps = {**(signing.stream_timestamps if same_key else {}), **dict(streams)}
 
 
 def stop_signing(link: mavlink.MAVLink) -> None:
@@ -138,7 +144,7 @@ def check_frame(link: mavlink.MAVLink, message: mavlink.MAVLink_message) -> str 
     """None when `link` (keyed by `start_signing`) accepts the parsed message; otherwise why not.
 
     Refusals: unsigned (MAVLink 1 included), a wrong signature, a timestamp not newer than its stream's
-    last one (a replay), a new stream more than a minute behind our timestamp."""
+    last one (a replay), a new stream more than a minute behind our timestamp, a timestamp beyond 2100."""
     signing = link.signing
     key = signing.secret_key
     if key is None:
@@ -153,6 +159,8 @@ def check_frame(link: mavlink.MAVLink, message: mavlink.MAVLink_message) -> str 
         return "wrong signature"
     link_id = frame[-_SIGNATURE_LENGTH]
     timestamp = int.from_bytes(frame[-12:-6], "little")
+    if timestamp > MAX_TIMESTAMP:
+        return "timestamp beyond 2100 (a wild clock)"
     stream = (link_id, message.get_srcSystem(), message.get_srcComponent())
     last = signing.stream_timestamps.get(stream)
     if last is not None and timestamp <= last:

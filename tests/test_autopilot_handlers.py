@@ -281,3 +281,72 @@ def test_the_heartbeat_says_critical_in_the_ground_station_failsafe():
     assert telemetry.heartbeat(link, VehicleState()).system_status == M.MAV_STATE_STANDBY
     lost = dataclasses.replace(VehicleState(), gcs_lost=True)
     assert telemetry.heartbeat(link, lost).system_status == M.MAV_STATE_CRITICAL
+
+
+def _protocol_and_items():
+    from autopilot.mission_protocol import MissionProtocol
+    from inprocess import waypoint
+    from sailcommon.gcslink import item_to_message
+
+    stored = []
+    protocol = MissionProtocol(
+        new_link(system_id=1, component_id=1),
+        commit=lambda kind, items: (stored.append(items), (M.MAV_MISSION_ACCEPTED, "ok"))[1],
+        stored=lambda kind: (),
+    )
+    gcs = new_link(system_id=255, component_id=190)
+
+    def item(plan, seq):
+        return item_to_message(gcs, plan[seq], target_system=1, target_component=1, mission_type=0)
+
+    plan_a = [waypoint(0, 0.0, 0.0), *(waypoint(i, 10.0 * i, 0.0) for i in range(1, 4))]
+    plan_b = [waypoint(0, 0.0, 0.0), *(waypoint(i, 0.0, 10.0 * i) for i in range(1, 4))]
+    return protocol, stored, gcs, item, plan_a, plan_b
+
+
+def test_a_new_upload_of_the_same_length_never_mixes_with_an_abandoned_one():
+    protocol, stored, gcs, item, plan_a, plan_b = _protocol_and_items()
+    protocol.handle(gcs.mission_count_encode(1, 1, 4, 0), 0.0)
+    protocol.handle(item(plan_a, 0), 0.1)
+    protocol.handle(item(plan_a, 1), 0.2)  # then the ground station gives up (Ctrl-C) and uploads B
+    restart = protocol.handle(gcs.mission_count_encode(1, 1, 4, 0), 1.0)
+    assert restart[0].message.seq == 0  # from the start, not item 2
+    for seq in range(4):
+        answer = protocol.handle(item(plan_b, seq), 1.1 + 0.1 * seq)
+    assert answer[0].message.type == M.MAV_MISSION_ACCEPTED and stored == [tuple(plan_b)]
+
+
+def test_a_repeated_item_of_a_refused_upload_gets_the_refusal_not_an_older_acceptance():
+    import dataclasses
+
+    protocol, stored, gcs, item, plan_a, plan_b = _protocol_and_items()
+    protocol.handle(gcs.mission_count_encode(1, 1, 4, 0), 0.0)
+    for seq in range(4):
+        protocol.handle(item(plan_a, seq), 0.1 + 0.1 * seq)
+    bad_b = [*plan_b[:3], dataclasses.replace(plan_b[3], x=95 * 10**7)]
+    protocol.handle(gcs.mission_count_encode(1, 1, 4, 0), 1.0)
+    for seq in range(3):
+        protocol.handle(item(bad_b, seq), 1.1 + 0.1 * seq)
+    refused = protocol.handle(item(bad_b, 3), 1.5)
+    again = protocol.handle(item(bad_b, 3), 2.5)  # its refusal was lost: the ground station repeats
+    assert refused[0].message.type == again[0].message.type == M.MAV_MISSION_INVALID_PARAM5_X
+    assert stored == [tuple(plan_a)]
+
+
+def test_a_ground_station_cancels_its_upload_with_an_ack():
+    protocol, stored, gcs, item, plan_a, _ = _protocol_and_items()
+    protocol.handle(gcs.mission_count_encode(1, 1, 4, 0), 0.0)
+    protocol.handle(item(plan_a, 0), 0.1)
+    protocol.handle(gcs.mission_ack_encode(1, 1, M.MAV_MISSION_ACCEPTED, 0), 0.2)  # a download's: no effect
+    assert protocol.upload is not None
+    protocol.handle(gcs.mission_ack_encode(1, 1, M.MAV_MISSION_OPERATION_CANCELLED, 0), 0.3)
+    assert protocol.upload is None and protocol.poll(20.0) == [] and stored == []
+
+
+def test_a_command_for_another_component_is_not_obeyed(vehicle):
+    autopilot, listener = vehicle
+    _replies(listener)
+    camera_arm = new_link(system_id=255, component_id=190).command_long_encode(1, 100, 400, 0, 1, 21196, 0, 0, 0, 0, 0)
+    _deliver(autopilot, camera_arm)
+    assert not autopilot.state.armed
+    assert not [m for m in _replies(listener) if m.get_type() == "COMMAND_ACK"]

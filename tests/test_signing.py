@@ -21,6 +21,7 @@ from sailcommon.boat import reference_boat_params
 from sailcommon.mavlink_setup import mavlink as M
 from sailcommon.mavlink_setup import new_link, pack
 from sailcommon.signing import (
+    MAX_TIMESTAMP,
     SigningError,
     check_frame,
     key_from_passphrase,
@@ -142,7 +143,7 @@ def test_setup_signing_sets_turns_off_and_is_refused_with_the_reason():
     for message, fixed, reason in [
         (_setup(KEY, 5), True, "--signing-key"),
         (_setup(bytes(32), 9), False, "timestamp 0"),
-        (_setup(KEY, 2**60), False, "48 bits"),
+        (_setup(KEY, 2**60), False, "beyond 2100"),
     ]:
         change, answer = handle_setup_signing(message, key_fixed=fixed, timestamp=10)
         assert change is None and reason in answer.text
@@ -272,3 +273,32 @@ def test_groundstation_keys_a_vehicle_talks_signed_and_turns_it_off(tmp_path, ca
         assert groundstation([*connect, "signing", "remove", "--signing-key", str(key_file)]) == 0
         assert "Signing off" in capsys.readouterr().out
         assert groundstation([*connect, "param", "get", "CTL_R"]) == 0
+
+
+def test_a_key_holder_with_a_wild_clock_cannot_make_timestamps_wrap(tmp_path):
+    vehicle = _vehicle_side()
+    wild = _gcs()
+    wild.signing.timestamp = 2**48 - 5  # pymavlink signs what it is given
+    assert check_frame(vehicle, _parsed(_heartbeat(wild))) == "timestamp beyond 2100 (a wild clock)"
+    path = tmp_path / "s.signing.json"
+    path.write_text(json.dumps({"key": KEY.hex(), "timestamp": 2**48 - 1, "streams": [[0, 255, 190, 2**48 - 1]]}))
+    stored = SigningStore.load(path)  # a few ticks past the limit (one per frame signed) is pulled back to it
+    assert stored.timestamp == MAX_TIMESTAMP and stored.streams[0][1] == MAX_TIMESTAMP
+
+
+def test_the_same_key_again_keeps_the_streams_so_a_replay_stays_refused():
+    vehicle = _vehicle_side()
+    captured = _heartbeat(_gcs())
+    assert check_frame(vehicle, _parsed(captured)) is None
+    start_signing(vehicle, KEY, timestamp=vehicle.signing.timestamp)  # a repeated SETUP_SIGNING
+    assert check_frame(vehicle, _parsed(captured)).startswith("replayed")
+
+
+def test_an_unsigned_radio_status_never_makes_a_stranger_a_peer(keyed_vehicle):
+    vehicle, listener, _ = keyed_vehicle
+    vehicle._seen = 0
+    _exchange(vehicle, listener, pack(_gcs(None), _gcs(None).setup_signing_encode(1, 1, list(KEY), 0)), key=None)
+    peers = dict(vehicle._gcs_peers)
+    radio = _gcs(None)
+    _exchange(vehicle, listener, pack(radio, radio.radio_status_encode(200, 190, 100, 50, 40, 0, 0)), key=None)
+    assert vehicle._gcs_peers.keys() == peers.keys()  # heard (let through), not answered
