@@ -218,30 +218,15 @@ def test_every_default_read_as_float32_writes_back(vehicle):
 
 
 def test_a_lost_final_ack_is_sent_again_when_the_last_item_is_repeated():
-    from autopilot.mission_protocol import MissionProtocol
-    from inprocess import waypoint
-
-    stored = []
-    protocol = MissionProtocol(
-        new_link(system_id=1, component_id=1),
-        commit=lambda kind, items: (stored.append(items), (M.MAV_MISSION_ACCEPTED, "ok"))[1],
-        stored=lambda kind: (),
-    )
-    gcs = new_link(system_id=255, component_id=190)
-    items = [waypoint(0, 0.0, 0.0), waypoint(1, 30.0, 10.0)]
-
-    def item(seq):
-        from sailcommon.gcslink import item_to_message
-
-        return item_to_message(gcs, items[seq], target_system=1, target_component=1, mission_type=0)
-
-    protocol.handle(gcs.mission_count_encode(1, 1, 2, 0), 0.0)
-    protocol.handle(item(0), 0.1)
-    first = protocol.handle(item(1), 0.2)
-    again = protocol.handle(item(1), 1.5)  # the ACK was lost: the ground station repeats its last item
+    protocol, stored, gcs, item, plan_a, _ = _protocol_and_items()
+    protocol.handle(gcs.mission_count_encode(1, 1, 4, 0), 0.0)
+    for seq in range(3):
+        protocol.handle(item(plan_a, seq), 0.1 * seq)
+    first = protocol.handle(item(plan_a, 3), 0.4)
+    again = protocol.handle(item(plan_a, 3), 1.5)  # the ACK was lost: the ground station repeats its last item
     assert [o.message.get_type() for o in first + again] == ["MISSION_ACK", "MISSION_ACK"]
     assert again[0].message.type == M.MAV_MISSION_ACCEPTED and len(stored) == 1  # acknowledged, not stored twice
-    assert protocol.handle(item(1), 20.0) == []  # long after: a stray item, not a repeat
+    assert protocol.handle(item(plan_a, 3), 20.0) == []  # long after: a stray item, not a repeat
 
 
 def test_a_home_item_that_cannot_be_a_home_is_refused():
