@@ -5,7 +5,7 @@ import time
 
 import pytest
 
-from groundstation.client import GroundStation
+from groundstation.client import GroundStation, GroundStationError
 from inprocess import HOME, waypoint
 from sailcommon.gcslink import MissionItem, item_to_message
 from sailcommon.mavlink_setup import mavlink
@@ -217,6 +217,48 @@ def test_kill_9_mid_upload_keeps_the_last_complete_mission_and_parameters(tmp_pa
         ground_station.connect(timeout_s=30)
         assert ground_station.download() == three_waypoints()
         assert ground_station.parameters()["NAV_ACCEPT_M"] == 7.0
+
+
+def test_kill_9_mid_mission_keeps_mission_fence_parameters_and_the_signing_key(tmp_path, ground_station):
+    """Sailing in AUTO, keyed, while the vehicle saves its signing timestamps: kill -9, restart; everything is
+    there and the vehicle still refuses what is not signed."""
+    import signal
+
+    from sailcommon.signing import key_from_passphrase
+
+    key = key_from_passphrase("kill nine passphrase")
+    state = tmp_path / "state.json"
+    fence = [item(0, M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, east=-50.0, north=-50.0, param1=10.0)]
+    with (
+        running_sitl("--wind", "5@-135", "--lockstep", "--seed", "5", truth=False) as sitl,
+        running_autopilot(
+            sim_port=sitl.port, gcs_port=ground_station.address[1], state_file=state, extra=("--lockstep",)
+        ) as ap,
+    ):
+        ground_station.connect(timeout_s=30)
+        assert ground_station.upload_mission(three_waypoints()) == M.MAV_MISSION_ACCEPTED
+        assert ground_station.upload_fence(fence) == M.MAV_MISSION_ACCEPTED
+        assert ground_station.set_parameter("NAV_ACCEPT_M", 7.0) == 7.0
+        ground_station.send(ground_station.link.setup_signing_encode(1, 1, list(key), 0))
+        ground_station.wait_for(lambda m: m.get_type() == "STATUSTEXT", timeout_s=10, what="the signing answer")
+        ground_station.sign_with(key)
+        assert ground_station.set_mode("AUTO") == M.MAV_RESULT_ACCEPTED
+        assert ground_station.arm(force=True) == M.MAV_RESULT_ACCEPTED
+        ground_station.wait_for(
+            lambda m: m.get_type() == "VFR_HUD" and m.groundspeed > 0.3, timeout_s=30, what="the boat under way"
+        )
+        ap.process.send_signal(signal.SIGKILL)
+        ap.process.wait(timeout=10)
+    ground_station.vehicle = None
+    with running_autopilot(sim_port=9, gcs_port=ground_station.address[1], state_file=state):
+        ground_station.connect(timeout_s=30)
+        assert ground_station.vehicle_signs and ground_station.stats.refused == 0
+        assert ground_station.download() == three_waypoints()
+        assert ground_station.download(mission_type=M.MAV_MISSION_TYPE_FENCE) == fence
+        assert ground_station.parameters()["NAV_ACCEPT_M"] == 7.0
+        ground_station.sign_with(None)  # unsigned now: refused, so no answer
+        with pytest.raises(GroundStationError):
+            ground_station.get_parameter("NAV_ACCEPT_M", timeout_s=2)
 
 
 def test_telemetry_fields_and_message_intervals(tmp_path, ground_station):
