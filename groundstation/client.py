@@ -42,7 +42,7 @@ GCS_SYSTEM_ID = 255
 GCS_COMPONENT_ID = M.MAV_COMP_ID_MISSIONPLANNER
 _RETRY_S = 1.0  # re-send a request that got no answer after this long
 _RETRIES = 5
-_ITEM_RETRY_S = 0.5  # mission items: many small exchanges, where a lossy link costs a retry each
+_QUICK_RETRY_S = 0.5  # mission items and parameters: small exchanges, where a lossy link costs a retry each
 
 
 class GroundStationError(RuntimeError):
@@ -522,7 +522,7 @@ class GroundStation:
                 timeout_s=timeout_s,
                 what=f"MISSION_ITEM_INT {seq}",
                 resend=request_item,
-                retry_s=_ITEM_RETRY_S,
+                retry_s=_QUICK_RETRY_S,
             )
             items.append(item_from_message(message))
         self.send(
@@ -608,6 +608,7 @@ class GroundStation:
             timeout_s=timeout_s,
             what=f"PARAM_VALUE {name}",
             resend=send,
+            retry_s=_QUICK_RETRY_S,
         )
         return self._decode_value(reply)
 
