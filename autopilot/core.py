@@ -628,9 +628,11 @@ def _navigate(state: VehicleState, t: float, params: ParameterTable):
             seq += 1
             state = dataclasses.replace(state, current_seq=seq)
             continue
-        if distance < radius:
+        passed = distance < params.vehicle.nav_pass_m and _passed(position, start, target)
+        if distance < radius or passed:
             reached.append(seq)
-            events.append(Event(M.MAV_SEVERITY_INFO, f"Reached waypoint #{seq} dist {distance:.1f} m"))
+            how = " (passed abeam)" if distance >= radius else ""
+            events.append(Event(M.MAV_SEVERITY_INFO, f"Reached waypoint #{seq} dist {distance:.1f} m{how}"))
             hold = item.param1 if math.isfinite(item.param1) else 0.0
             if hold > 0:
                 state = dataclasses.replace(state, hold_until_s=t + hold, current_seq=seq)
@@ -649,6 +651,15 @@ def _navigate(state: VehicleState, t: float, params: ParameterTable):
     )
     state, target, start = _loiter_target(state, t, params)
     return state, target, start, events, reached
+
+
+def _passed(position: tuple[float, float], start: tuple[float, float], target: tuple[float, float]) -> bool:
+    """Past the line through the target square to the leg start -> target (ArduPilot's location_passed_point);
+    a leg shorter than 1 m has no direction, so no line."""
+    leg_x, leg_y = target[0] - start[0], target[1] - start[1]
+    if math.hypot(leg_x, leg_y) < 1.0:
+        return False
+    return (position[0] - target[0]) * leg_x + (position[1] - target[1]) * leg_y > 0.0
 
 
 def _next_point(state: VehicleState) -> tuple[float, float] | None:

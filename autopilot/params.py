@@ -69,6 +69,14 @@ class VehicleParams:
     nav_corridor_m: float = param(20.0, unit="m", doc="half-width of the tacking corridor around the track", gt=0)
     nav_min_tack_interval_s: float = param(15.0, unit="s", doc="shortest time between two tacks", ge=0)
     nav_acceptance_m: float = param(5.0, unit="m", doc="default waypoint acceptance radius", gt=0)
+    nav_pass_m: float = param(
+        0.0,
+        unit="m",
+        doc="a waypoint passed (past the line through it square to the leg, as ArduPilot Rover) within this "
+        "distance counts as reached too, so the boat does not turn back for one it went by; 0 (default): the "
+        "circle only, since a beating boat crosses that line at the layline, far from the mark",
+        ge=0,
+    )
     nav_lookahead_m: float = param(15.0, unit="m", doc="line-of-sight look-ahead along the track", gt=0)
     loiter_radius_m: float = param(20.0, unit="m", doc="LOITER: half-length of the reach sailed across the wind", gt=0)
     wind_filter_tau_s: float = param(
@@ -143,6 +151,7 @@ _NAMES: dict[str, tuple[str, str]] = {
     "NAV_CORRIDOR_M": ("vehicle", "nav_corridor_m"),
     "NAV_TACK_MIN_S": ("vehicle", "nav_min_tack_interval_s"),
     "NAV_ACCEPT_M": ("vehicle", "nav_acceptance_m"),
+    "NAV_PASS_M": ("vehicle", "nav_pass_m"),
     "NAV_LOOKAHD_M": ("vehicle", "nav_lookahead_m"),
     "LOIT_RADIUS_M": ("vehicle", "loiter_radius_m"),
     "WIND_TAU_S": ("vehicle", "wind_filter_tau_s"),

@@ -163,6 +163,7 @@ def summarise(scenario: Scenario, record: RunRecord) -> dict[str, Any]:
         "waypoints_reached": len({seq for seq in reached_times if 1 <= seq <= target}),
         "waypoints_total": target,
         "time_to_target_s": round(reached_times[target] - record.release_s, 3) if reached else None,
+        "reached_true_distance_m": _true_distances(scenario, record, reached_times),
         "final_distance_m": None if final_distance is None else round(final_distance, 3),
         "min_clearance_m": None if clearance is None else round(clearance, 3),
         "tacks": tacks,
@@ -181,6 +182,23 @@ def summarise(scenario: Scenario, record: RunRecord) -> dict[str, Any]:
     result["passed"] = not failures
     result["failures"] = failures
     return result
+
+
+def _true_distances(scenario: Scenario, record: RunRecord, reached_times: dict[int, float]) -> list[float]:
+    """For each waypoint the vehicle reported reached, in order: how far the boat truly was from it then
+    (the vehicle judges on its GPS, which wanders about a metre)."""
+    truth = record.truth
+    if not len(truth):
+        return []
+    times = column(truth, "t_s")
+    distances = []
+    for seq in sorted(reached_times):
+        if not 1 <= seq <= len(scenario.waypoints_xy_m):
+            continue
+        row = int(np.clip(np.searchsorted(times, reached_times[seq]), 0, len(times) - 1))
+        boat = (column(truth, "pos_x")[row], column(truth, "pos_y")[row])
+        distances.append(round(float(math.dist(boat, scenario.waypoints_xy_m[seq - 1])), 2))
+    return distances
 
 
 def _failures(scenario: Scenario, result: dict[str, Any]) -> list[str]:

@@ -60,10 +60,10 @@ def frame(
     )
 
 
-def run_frames(state, frames, **kwargs):
+def run_frames(state, frames, *, params=PARAMS, **kwargs):
     outputs = []
     for f in frames:
-        state, out = step(state, f, params=kwargs.pop("params", PARAMS), gains=GAINS, boat=BOAT, **kwargs)
+        state, out = step(state, f, params=params, gains=GAINS, boat=BOAT, **kwargs)
         outputs.append(out)
     return state, outputs
 
@@ -411,3 +411,23 @@ def test_a_parameter_read_as_float32_can_be_written_back():
     assert PARAMS.with_value("SAIL_MAX_RAD", read_back) == PARAMS
     with pytest.raises(Exception, match="breaks the rule"):
         PARAMS.with_value("SAIL_MAX_RAD", 1.6)
+
+
+def _reached_going_by(offset_east_m: float, *, pass_m: float, past_north_m: float = 2.0):
+    """A leg north from (0, 0) to (0, 40); the boat goes by the waypoint offset_east_m to the side, ending
+    past_north_m beyond the line through it square to the leg. -> the seqs reported reached."""
+    params = PARAMS.with_value("NAV_PASS_M", pass_m)
+    state = armed_in_auto([(0.0, 40.0), (0.0, 80.0)])
+    state, _ = run_frames(state, [frame(0.3)], params=params)  # the leg starts where the boat is: (0, 0)
+    steps = int(round((10.0 + past_north_m) / 0.5))
+    frames = [frame(0.4 + 0.1 * i, east=offset_east_m, north=30.0 + i * 0.5, yaw_ned=0.0) for i in range(steps + 1)]
+    _, outputs = run_frames(state, frames, params=params)
+    return [seq for out in outputs for seq in out.reached_seq]
+
+
+def test_a_waypoint_passed_abeam_counts_as_reached_as_in_ardupilot_rover():
+    assert _reached_going_by(8.0, pass_m=15.0) == [1]  # outside the 5 m circle, but past the line: reached
+    assert _reached_going_by(8.0, pass_m=0.0) == []  # the circle only
+    assert _reached_going_by(20.0, pass_m=15.0) == []  # went by too far off: not reached, it turns back
+    assert _reached_going_by(8.0, pass_m=15.0, past_north_m=-1.0) == []  # not yet abeam
+    assert _reached_going_by(3.0, pass_m=0.0, past_north_m=-2.5) == [1]  # the circle, before the line

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from autopilot.params import ParameterTable
 from groundstation.formats.wpl import format_wpl
 from inprocess import HOME, waypoint
 from sailcommon.gcslink import MissionItem
@@ -107,7 +108,7 @@ def test_mavproxy_loads_waypoints_and_fence_sets_auto_and_arms(tmp_path):
             proxy.expect("Detected vehicle 1:1")
             detected = time.monotonic()
             # Our NAK to its MAVLink FTP request sends it straight to the parameter protocol (else ~11 s).
-            proxy.expect("Received 28 parameters", timeout_s=30)
+            proxy.expect(f"Received {len(ParameterTable.names())} parameters", timeout_s=30)
             assert time.monotonic() - detected < 8.0, "MAVProxy waited for its FTP timeout"
             proxy.expect("HOLD>")  # the mode display knows our modes
             proxy.send(f"wp load {waypoints}")
