@@ -167,6 +167,7 @@ def summarise(scenario: Scenario, record: RunRecord) -> dict[str, Any]:
         "final_distance_m": None if final_distance is None else round(final_distance, 3),
         "min_clearance_m": None if clearance is None else round(clearance, 3),
         "tacks": tacks,
+        "announced_tacks": sum(1 for text in record.texts if text == "Tack"),
         "gybes": gybes,
         "path_length_m": round(path_length_m(xy), 3),
         "sim_time_s": round(max(0.0, end_s - record.release_s), 3),
