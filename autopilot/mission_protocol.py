@@ -165,12 +165,11 @@ class MissionProtocol:
         if count < 0:
             return [self._ack(peer, M.MAV_MISSION_INVALID, mission_type)]
         running = self.upload
-        same = running is not None and (running.peer, running.mission_type, running.count) == (
-            peer,
-            mission_type,
-            count,
-        )
-        if same and running is not None and not running.items:
+        if (
+            running is not None
+            and not running.items
+            and (running.peer, running.mission_type, running.count) == (peer, mission_type, count)
+        ):
             # A repeated MISSION_COUNT before any item (our request was lost): ask again. Once items have come,
             # the same count may begin another plan of that length, so it starts again from item 0.
             running.last_request_s = now_s

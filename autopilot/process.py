@@ -74,9 +74,9 @@ class AutopilotConfig:
     system_id: int = 1
     state_file: Path = Path("autopilot-state.json")
     synchronous_planning: bool = False
+    """plan inside the frame (deterministic; for a lockstep simulator, which waits) instead of beside it"""
     rerun: str | None = None
     """a Rerun sink (save:FILE, spawn, connect:URL) for the vehicle's recording, or None"""
-    """plan inside the frame (deterministic; for a lockstep simulator, which waits) instead of beside it"""
     rerun_id: str | None = None
     """the recording id (another process's recording of the same run, the simulator's truth, merges with it)"""
     signing_key: bytes | None = None
@@ -135,6 +135,9 @@ class Autopilot:
         self.gcs_sock.bind(config.gcs_bind)
         self.gcs_sock.setblocking(False)
         self.gcs_address = self.gcs_sock.getsockname()
+        self._refused: dict[tuple[str, int], tuple[int, str]] = {}
+        self._next_refusal_report = 0.0
+        self._next_signing_save = 0.0
         self._signing_path = store_path(config.state_file)
         self._start_signing(SigningStore.load(self._signing_path))
         self.recording: VehicleRecording | None = None
@@ -198,9 +201,6 @@ class Autopilot:
     # -- signing ------------------------------------------------------------------------------------
 
     def _start_signing(self, stored: SigningStore) -> None:
-        self._refused: dict[tuple[str, int], tuple[int, str]] = {}
-        self._next_refusal_report = 0.0
-        self._next_signing_save = 0.0
         key = self.config.signing_key or stored.key
         if key is not None:
             start_signing(

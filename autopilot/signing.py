@@ -28,7 +28,14 @@ from pathlib import Path
 from autopilot.outgoing import Outgoing, text
 from sailcommon.atomic_file import write_atomically
 from sailcommon.mavlink_setup import mavlink
-from sailcommon.signing import KEY_LENGTH, MAX_TIMESTAMP, SigningError
+from sailcommon.signing import (
+    KEY_LENGTH,
+    MAX_TIMESTAMP,
+    SETUP_REFUSED_TEXT,
+    SIGNING_OFF_TEXT,
+    SIGNING_ON_TEXT,
+    SigningError,
+)
 
 __all__ = ["SigningStore", "SigningChange", "store_path", "handle_setup_signing"]
 
@@ -112,17 +119,17 @@ def handle_setup_signing(
 ) -> tuple[SigningChange | None, Outgoing]:
     """SETUP_SIGNING -> (the change to make, or None; the words that say what happened)."""
     if key_fixed:
-        return None, text("SETUP_SIGNING refused: the signing key is set by --signing-key FILE")
+        return None, text(f"{SETUP_REFUSED_TEXT}: the signing key is set by --signing-key FILE")
     key = bytes(message.secret_key)
     initial = int(message.initial_timestamp)
     if len(key) != KEY_LENGTH:
-        return None, text(f"SETUP_SIGNING refused: a key is {KEY_LENGTH} bytes, got {len(key)}")
+        return None, text(f"{SETUP_REFUSED_TEXT}: a key is {KEY_LENGTH} bytes, got {len(key)}")
     if key == bytes(KEY_LENGTH):
         if initial != 0:
-            return None, text("SETUP_SIGNING refused: an all-zero key turns signing off only with timestamp 0")
-        return SigningChange(None, timestamp), text("Signing off: unsigned frames are accepted")
+            return None, text(f"{SETUP_REFUSED_TEXT}: an all-zero key turns signing off only with timestamp 0")
+        return SigningChange(None, timestamp), text(f"{SIGNING_OFF_TEXT}: unsigned frames are accepted")
     if initial > MAX_TIMESTAMP:
-        return None, text(f"SETUP_SIGNING refused: initial timestamp {initial} is beyond 2100")
+        return None, text(f"{SETUP_REFUSED_TEXT}: initial timestamp {initial} is beyond 2100")
     return SigningChange(key, max(timestamp, initial)), text(
-        "Signing on: unsigned frames are refused", severity=M.MAV_SEVERITY_NOTICE
+        f"{SIGNING_ON_TEXT}: unsigned frames are refused", severity=M.MAV_SEVERITY_NOTICE
     )

@@ -43,7 +43,15 @@ from sailcommon.cliutil import Parser, number
 from sailcommon.frames import LocalFrame
 from sailcommon.gcslink import MissionItem
 from sailcommon.mavlink_setup import mavlink as M
-from sailcommon.signing import KEY_LENGTH, SigningError, load_key_file, timestamp_from_unix
+from sailcommon.signing import (
+    KEY_LENGTH,
+    SETUP_REFUSED_TEXT,
+    SIGNING_OFF_TEXT,
+    SIGNING_ON_TEXT,
+    SigningError,
+    load_key_file,
+    timestamp_from_unix,
+)
 
 __all__ = ["main", "build_parser"]
 
@@ -549,7 +557,7 @@ def _signing(args: argparse.Namespace) -> int:
         new_key, initial_timestamp, after = key, timestamp_from_unix(time.time()), key
     else:
         current, new_key, initial_timestamp, after = key, bytes(KEY_LENGTH), 0, None
-    with _session(args, key=current if current is not None else False) as gcs:
+    with _session(args, key=current) as gcs:
         since = len(gcs.statustexts)
 
         def send() -> None:
@@ -558,7 +566,7 @@ def _signing(args: argparse.Namespace) -> int:
             )
 
         send()
-        answers = ("Signing on", "Signing off", "SETUP_SIGNING refused")
+        answers = (SIGNING_ON_TEXT, SIGNING_OFF_TEXT, SETUP_REFUSED_TEXT)
         try:
             gcs.wait_for(
                 lambda _m: any(t.startswith(answers) for t in gcs.texts_since(since)),
@@ -572,7 +580,7 @@ def _signing(args: argparse.Namespace) -> int:
                 + (" (is it keyed? then give its key with --current-key FILE)" if current is None else "")
             ) from None
         answer = next(t for t in gcs.texts_since(since) if t.startswith(answers))
-        if answer.startswith("SETUP_SIGNING refused"):
+        if answer.startswith(SETUP_REFUSED_TEXT):
             raise Failure(f"groundstation: {answer}")
         gcs.sign_with(after)
         gcs.wait_for(

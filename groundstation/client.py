@@ -164,17 +164,18 @@ class GroundStation:
     def send(self, message: Any) -> None:
         if not self.identified and self.transport.peer is None:
             raise GroundStationError("no vehicle yet: call connect() first")
-        if self.link.signing.secret_key is not None:
+        self.transport.send(self._pack(message))
+
+    def _pack(self, message: Any) -> bytes:
+        if self.link.signing.secret_key is not None:  # the signing timestamp follows the clock, never back
             advance_timestamp(self.link, timestamp_from_unix(time.time()))
-        self.transport.send(pack(self.link, message))
+        return pack(self.link, message)
 
     def _heartbeat(self, now: float) -> None:
-        if self.link.signing.secret_key is not None:
-            advance_timestamp(self.link, timestamp_from_unix(time.time()))
         if now >= self._next_heartbeat and self.transport.peer is not None:
             self._next_heartbeat = now + 1.0
             beat = self.link.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE)
-            self.transport.send(pack(self.link, beat))
+            self.transport.send(self._pack(beat))
 
     def poll(self, timeout_s: float = 0.05) -> list[Any]:
         """Receive what comes within timeout_s; remember the vehicle, the latest of each message, texts."""

@@ -36,6 +36,9 @@ __all__ = [
     "MAX_TIMESTAMP",
     "NEW_STREAM_WINDOW",
     "SigningError",
+    "SIGNING_ON_TEXT",
+    "SIGNING_OFF_TEXT",
+    "SETUP_REFUSED_TEXT",
     "UNSIGNED_ALLOWED",
     "key_from_passphrase",
     "load_key_file",
@@ -60,6 +63,12 @@ NEW_STREAM_WINDOW = 60 * _TICKS_PER_S
 UNSIGNED_ALLOWED = frozenset({M.MAVLINK_MSG_ID_RADIO_STATUS, M.MAVLINK_MSG_ID_RADIO})
 _MAX_STREAMS = 256
 _SIGNATURE_LENGTH = 13
+
+
+SIGNING_ON_TEXT = "Signing on"
+SIGNING_OFF_TEXT = "Signing off"
+SETUP_REFUSED_TEXT = "SETUP_SIGNING refused"
+"""how the vehicle's STATUSTEXT answer to SETUP_SIGNING begins (it has no ACK message of its own)"""
 
 
 class SigningError(ValueError):
