@@ -223,12 +223,13 @@ def test_sigterm_stops_cleanly_and_says_so():
         (["--bogus"], "unrecognized arguments: --bogus"),
     ],
 )
-def test_bad_options_are_refused_with_a_message(args, message):
-    result = subprocess.run(
+def test_bad_options_are_refused_with_a_message(args, message, tmp_path):
+    result = subprocess.run(  # in a temporary folder: the parquet case writes its file there
         [sys.executable, "-m", "sitl", "--port", "0", "--duration", "0.1", *args],
         capture_output=True,
         text=True,
         timeout=60,
+        cwd=tmp_path,
     )
     if message is None:  # parquet works where pyarrow is installed, else says how to get it
         assert result.returncode == 0 or "needs pyarrow" in result.stderr
