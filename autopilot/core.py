@@ -52,6 +52,7 @@ from autopilot.planner.problem import (
 )
 from sailcommon.boat import BoatParams
 from sailcommon.gcslink import Mode
+from sailcommon.manoeuvres import COMMITTED_RAD, through_bow, wind_side
 from sailcommon.mavlink_setup import mavlink
 from sailcommon.simlink import ApparentWind, Attitude, GpsFix
 
@@ -129,6 +130,10 @@ class VehicleState:
     planner_fallback: bool = False
     fence_guard_s: float | None = None
     """when the baseline course was last turned away from a fence (None: clear for FENCE_GUARD_CLEAR_S)"""
+    course_side: int = 0
+    """the side of the wind the commanded course last held (sailcommon.manoeuvres.wind_side; 0: none yet)"""
+    committed_course_rad: float | None = None
+    """the last commanded course that held a side: a change of side is a tack or a gybe from it"""
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -353,7 +358,7 @@ def step(
     eased = control.sail_max_rad  # the safe state: sail eased, rudder centred
     if not state.armed or state.mode == Mode.HOLD or state.failsafe:
         return (
-            dataclasses.replace(state, course_ref_rad=None, target_xy=None),
+            dataclasses.replace(state, course_ref_rad=None, target_xy=None, course_side=0),
             StepOutput(rudder_rad=0.0, sail_rad=eased, events=tuple(events)),
         )
 
@@ -363,7 +368,7 @@ def step(
     reached.extend(nav_reached)
     if target is None:
         return (
-            dataclasses.replace(state, course_ref_rad=None, target_xy=None),
+            dataclasses.replace(state, course_ref_rad=None, target_xy=None, course_side=0),
             StepOutput(rudder_rad=0.0, sail_rad=eased, events=tuple(events), reached_seq=tuple(reached)),
         )
 
@@ -400,18 +405,13 @@ def step(
                 no_go_rad=vehicle.nav_no_go_rad,
                 next_goal_xy_m=_next_point(state),
                 obstacles=fence_obstacles(state),
+                course_ref_rad=state.course_ref_rad,
             )
             state = dataclasses.replace(state, plan_requested_s=t)
         plan = state.plan
         planned = plan is not None and same_target and t - state.plan_t_s <= plan.t_s[-1]
         if planned and plan is not None:  # (planned implies a plan; the test narrows its type)
             course = plan.course_at(t - state.plan_t_s)
-            previous = state.course_ref_rad
-            # A plan's tack is a course jump across the no-go zone.
-            tacked = (
-                previous is not None and abs(math.remainder(course - previous, 2 * math.pi)) > vehicle.nav_no_go_rad
-            )
-            guidance_out = dataclasses.replace(guidance_out, tacked=tacked)
     else:
         planned = False
     if not planned and state.fence_local is not None:
@@ -432,8 +432,9 @@ def step(
         elif state.fence_guard_s is not None and t - state.fence_guard_s >= FENCE_GUARD_CLEAR_S:
             events.append(Event(M.MAV_SEVERITY_INFO, "Fence guard: clear"))
             state = dataclasses.replace(state, fence_guard_s=None)
-    if guidance_out.tacked:
-        events.append(Event(M.MAV_SEVERITY_INFO, "Tack"))
+    state, manoeuvre = _announced_manoeuvre(state, course, estimate)
+    if manoeuvre is not None:
+        events.append(Event(M.MAV_SEVERITY_INFO, manoeuvre))
 
     # The heading loop runs every CTL_PERIOD_S of sensor time; between its updates the rudder holds.
     heading_due = state.heading_updated_s is None or t >= state.heading_updated_s + control.heading_period_s - 1e-9
@@ -488,6 +489,21 @@ def step(
         cross_track_m=guidance_out.cross_track_m,
         plan_request=plan_request,
     )
+
+
+def _announced_manoeuvre(state: VehicleState, course_rad: float, estimate: Estimate) -> tuple[VehicleState, str | None]:
+    """ "Tack" or "Gybe" when the commanded course, whatever guidance made it, takes the other side of the
+    wind (committed: COMMITTED_RAD off head to wind and dead downwind), as the results count the boat's."""
+    if estimate.true_wind_xy_m_s is None:
+        return state, None
+    wind_from = estimate.true_wind_toward_rad + math.pi
+    side = wind_side(course_rad, wind_from, committed_rad=COMMITTED_RAD)
+    if side == 0:
+        return state, None
+    manoeuvre = None
+    if state.course_side and side != state.course_side and state.committed_course_rad is not None:
+        manoeuvre = "Tack" if through_bow(state.committed_course_rad, course_rad, wind_from) else "Gybe"
+    return dataclasses.replace(state, course_side=side, committed_course_rad=course_rad), manoeuvre
 
 
 def set_plan(

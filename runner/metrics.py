@@ -15,6 +15,7 @@ from autopilot.mission import fence_from_items
 from runner.record import RunRecord, column
 from runner.scenario import Scenario
 from sailcommon.angles import wrap_pi
+from sailcommon.manoeuvres import COMMITTED_RAD
 
 __all__ = [
     "summarise",
@@ -26,9 +27,6 @@ __all__ = [
     "path_length_m",
     "Zone",
 ]
-
-_COMMITTED_RAD = math.radians(15.0)
-"""a side of the wind counts once the bow is this far off head-to-wind and off dead downwind"""
 
 Zone = tuple[str, bool, np.ndarray]
 """('circle', inclusion, [x, y, r]) or ('polygon', inclusion, (K, 2) vertices), local metres"""
@@ -75,6 +73,17 @@ def _polygon_signed_distance(points: np.ndarray, vertices: np.ndarray) -> np.nda
     return np.where(inside, -distance, distance)
 
 
+def _announced(texts: list[str], manoeuvre: str, target_seq: int) -> int:
+    """How often the vehicle announced the manoeuvre until it reported the target reached: a course it
+    commands in that frame, for after the run, is never sailed in it."""
+    count = 0
+    for text in texts:
+        if text.startswith(f"Reached waypoint #{target_seq} "):
+            break
+        count += text == manoeuvre
+    return count
+
+
 def count_tacks(yaw_rad: np.ndarray, wind_xy_m_s: np.ndarray) -> tuple[int, int]:
     """(tacks, gybes): changes of the side the wind comes over, through head to wind (a tack) or through
     dead downwind (a gybe). A side counts once the heading is committed to it (15 deg off both), so a
@@ -86,9 +95,9 @@ def count_tacks(yaw_rad: np.ndarray, wind_xy_m_s: np.ndarray) -> tuple[int, int]
     for yaw, wind_from in zip(np.asarray(yaw_rad, dtype=float), from_rad, strict=True):
         angle = wrap_pi(float(yaw - wind_from))
         magnitude = abs(angle)
-        through_bow = through_bow or magnitude < _COMMITTED_RAD
-        through_stern = through_stern or magnitude > math.pi - _COMMITTED_RAD
-        if not _COMMITTED_RAD <= magnitude <= math.pi - _COMMITTED_RAD:
+        through_bow = through_bow or magnitude < COMMITTED_RAD
+        through_stern = through_stern or magnitude > math.pi - COMMITTED_RAD
+        if not COMMITTED_RAD <= magnitude <= math.pi - COMMITTED_RAD:
             continue
         new_side = 1 if angle > 0 else -1
         if side and new_side != side:
@@ -167,8 +176,9 @@ def summarise(scenario: Scenario, record: RunRecord) -> dict[str, Any]:
         "final_distance_m": None if final_distance is None else round(final_distance, 3),
         "min_clearance_m": None if clearance is None else round(clearance, 3),
         "tacks": tacks,
-        "announced_tacks": sum(1 for text in record.texts if text == "Tack"),
+        "announced_tacks": _announced(record.texts, "Tack", target),
         "gybes": gybes,
+        "announced_gybes": _announced(record.texts, "Gybe", target),
         "path_length_m": round(path_length_m(xy), 3),
         "sim_time_s": round(max(0.0, end_s - record.release_s), 3),
         "wall_time_s": round(record.wall_time_s, 3),

@@ -88,6 +88,9 @@ def test_the_paper_experiments_pass_through_the_processes_with_the_polar_planner
     assert result["reached"] and result["passed"], result["failures"]
     assert result["waypoints_reached"] == result["waypoints_total"] == 1
     assert 0 < result["time_to_target_s"] <= result["sim_time_s"] + 1e-6
+    # Every tack the vehicle announced was sailed, and none was sailed unannounced (issue 14, goal 2).
+    assert result["announced_tacks"] == result["tacks"], (result["announced_tacks"], result["tacks"])
+    assert (result["tacks"] > 0) == (name == "against_wind")
     # The vehicle judges arrival from its estimate; the truth is within the acceptance radius plus GPS error.
     assert result["final_distance_m"] < 5.0 + 3.0
     if name in ("single_obstacle", "channel"):

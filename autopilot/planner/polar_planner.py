@@ -38,6 +38,7 @@ from autopilot.planner.problem import (
     constraint_violation,
 )
 from autopilot.planner.steering import clear_course
+from sailcommon.manoeuvres import through_bow, wind_side
 from sailcommon.polar import Polar
 
 __all__ = ["PolarPlannerParams", "PolarPlanner"]
@@ -46,6 +47,8 @@ SLOT_CAPACITIES = (0, 2)
 """solvers are built for this many obstacle slots per stage: each stage is kept clear of the obstacles
 nearest to it (chosen per plan from the guess, checked against all of them after the solve)"""
 _CURVE_COS = np.cos(np.radians(np.arange(180.0, -0.25, -0.5)))  # ascending cos(TWA), 0.5 deg apart
+BEAT_MARGIN_RAD = math.radians(3.0)
+"""a goal this close outside the no-go zone is still beaten to (close-hauled courses, tack patterns)"""
 POLAR_SPEED_CEILING_FACTOR = 1.2  # the boat may beat its polar a little (gusts, surfing)
 
 
@@ -152,7 +155,21 @@ class PolarPlanner:
         wind = ca.SX.sym("wind", 2)  # wind_from (rad), tws
         goal = ca.SX.sym("goal", 2)
         next_leg = ca.SX.sym("next_leg", 2)  # the course onto the next leg at the goal, and 1 if it counts (else 0)
-        vmg = ca.SX.sym("vmg")  # best speed made good toward the goal, for the terminal cost
+        vmg = ca.SX.sym("vmg")  # best speed made good toward the goal (beating: to windward), for the terminal cost
+        beat_cos = ca.SX.sym("beat_cos")  # beating: cos of the best-VMG angle off the wind; else 0
+
+        def distance_equivalent(point):
+            """The distance to the goal, or, beating, what the time still needed makes of it at `vmg`: inside
+            the laylines only the windward part counts (two boards of any split take the same time), beyond
+            them the way is longer. So a plan is not drawn back to the rhumb line by needless tacks."""
+            offset = goal - point
+            distance = ca.sqrt(ca.sumsqr(offset) + 1e-6)
+            windward = offset[0] * ca.cos(wind[0]) + offset[1] * ca.sin(wind[0])
+            # max(windward, distance * beat_cos), smoothed over about a metre so IPOPT sees a smooth cost
+            beyond = distance * beat_cos
+            smooth_max = 0.5 * (windward + beyond + ca.sqrt((windward - beyond) ** 2 + 1.0))
+            return ca.if_else(beat_cos > 0, smooth_max, distance)
+
         tack_lock = ca.SX.sym("tack_lock")  # +1/-1: stay on this side of the wind for the first intervals; 0: free
         lock_steps = ca.SX.sym("lock_steps")
         # Per stage k, `capacity` capsules (ax, ay, bx, by, radius) that its midpoint and end node keep clear of.
@@ -176,8 +193,7 @@ class PolarPlanner:
             constraints.append(locked * ca.sin(course[k] - wind[0]))
             lower.append(0.0)
             upper.append(ca.inf)
-            distance = ca.sqrt(ca.sumsqr(xy[:, k + 1] - goal) + 1e-6)
-            cost += p.w_distance * dt * distance
+            cost += p.w_distance * dt * distance_equivalent(xy[:, k + 1])
             if k > 0:
                 cost += p.w_turn * (course[k] - course[k - 1]) ** 2
             midpoint = 0.5 * (xy[:, k] + xy[:, k + 1])
@@ -190,14 +206,13 @@ class PolarPlanner:
                     upper.append(ca.inf)
                     soft = capsule[4] + p.soft_margin_m
                     cost += p.w_soft_obstacle * ca.fmax(0.0, soft - ca.sqrt(d2 + 1e-6)) ** 2
-        terminal = ca.sqrt(ca.sumsqr(xy[:, n] - goal) + 1e-6)
-        cost += p.w_terminal * terminal / ca.fmax(vmg, 0.05) * p.w_distance
+        cost += p.w_terminal * distance_equivalent(xy[:, n]) / ca.fmax(vmg, 0.05) * p.w_distance
         # The next waypoint in view: the turn at the goal is charged like a course change within the plan
         # (2 (1 - cos d) ~ d^2 for small turns, bounded for a tack), so the approach sets up the next leg.
         cost += next_leg[1] * p.w_next_leg * p.w_turn * 2.0 * (1.0 - ca.cos(course[n - 1] - next_leg[0]))
         nlp = {
             "x": ca.vertcat(course, ca.vec(xy)),
-            "p": ca.vertcat(start, wind, goal, next_leg, vmg, dt, tack_lock, lock_steps, ca.vec(slots)),
+            "p": ca.vertcat(start, wind, goal, next_leg, vmg, beat_cos, dt, tack_lock, lock_steps, ca.vec(slots)),
             "f": cost,
             "g": ca.vertcat(*constraints),
         }
@@ -255,10 +270,9 @@ class PolarPlanner:
         n = p.steps
         goal = np.array(request.goal_xy_m)
         bearing = math.atan2(goal[1] - request.y_m, goal[0] - request.x_m)
-        twa = math.remainder(bearing - wind_from, 2 * math.pi)
         unwrap = lambda angle: request.yaw_rad + math.remainder(angle - request.yaw_rad, 2 * math.pi)  # noqa: E731
-        close = request.no_go_rad + math.radians(3.0)
-        if abs(twa) >= close:
+        close = request.no_go_rad + BEAT_MARGIN_RAD
+        if not self._beating(request, wind_from):
             guesses = [np.full(n, unwrap(bearing))]
             for side in (1, -1) if len(table) else ():  # the straight line may cross one: around either side
                 steered = np.array([unwrap(c) for c in self._steered(request, table, wind_from, speed, dt, side)])
@@ -284,6 +298,12 @@ class PolarPlanner:
                 position = position + step_of(course)
             guesses.append(np.array(courses))
         return guesses, True
+
+    @staticmethod
+    def _beating(request: PlanRequest, wind_from: float) -> bool:
+        """Whether the goal lies upwind (within the no-go zone and BEAT_MARGIN_RAD of the wind): a beat."""
+        bearing = math.atan2(request.goal_xy_m[1] - request.y_m, request.goal_xy_m[0] - request.x_m)
+        return abs(math.remainder(bearing - wind_from, 2 * math.pi)) < request.no_go_rad + BEAT_MARGIN_RAD
 
     def _steered(
         self, request: PlanRequest, table: np.ndarray, wind_from: float, speed: Callable, dt: float, side: int
@@ -342,6 +362,15 @@ class PolarPlanner:
         vmg = float(np.max((speed(bearing + offsets) * np.cos(offsets))[sailable]))
         distance = math.hypot(request.goal_xy_m[0] - request.x_m, request.goal_xy_m[1] - request.y_m)
         horizon = min(p.horizon_s, max(p.min_horizon_s, 1.3 * distance / max(vmg, 0.05)))
+        beat_cos = 0.0
+        if self._beating(request, wind_from) and horizon >= p.horizon_s:
+            # Beating to a goal beyond the horizon, time to go is the windward distance over the best windward
+            # VMG (see distance_equivalent). (A horizon that reaches the goal ends there anyway.)
+            off_wind = np.radians(np.arange(math.degrees(request.no_go_rad), 90.25, 0.5))
+            windward = speed(wind_from + off_wind) * np.cos(off_wind)
+            pointing = int(np.argmax(windward))
+            if windward[pointing] > 0.0:
+                vmg, beat_cos = float(windward[pointing]), float(math.cos(off_wind[pointing]))
         dt = horizon / p.steps
         # Only obstacles the boat can reach within the horizon constrain this plan (fewer, faster solves).
         reach = horizon * float(np.max(POLAR_SPEED_CEILING_FACTOR * self.polar.speed_m_s)) + p.soft_margin_m
@@ -349,17 +378,14 @@ class PolarPlanner:
         table = table[clearances([[request.x_m, request.y_m]], table)[0] < reach]
         capacity, solvers = self._solver_for(len(table))
         solvers = solvers.for_no_go(request.no_go_rad)
-        # Without way on, a tack ends in irons: then hold the present side of the wind for a while.
-        heading_side = 1.0 if math.sin(request.yaw_rad - wind_from) >= 0 else -1.0
-        slow = request.speed_m_s < p.tack_speed_fraction * float(speed(request.yaw_rad))
-        lock = heading_side if slow else 0.0
+        lock = self._tack_lock(request, wind_from, speed)
         parameters = np.concatenate(
             [
                 [request.x_m, request.y_m, request.yaw_rad],
                 [wind_from, tws],
                 request.goal_xy_m,
                 self._next_leg(request, wind_from, reaches_goal=horizon < p.horizon_s),
-                [vmg, dt, lock, math.ceil(p.tack_lock_s / dt)],
+                [vmg, beat_cos, dt, lock, math.ceil(p.tack_lock_s / dt)],
             ]
         )
         candidates, beating = self._guesses(request, wind_from, speed, dt, table)
@@ -441,6 +467,20 @@ class PolarPlanner:
             duals=(capacity, best[3]),
         )
 
+    def _tack_lock(self, request: PlanRequest, wind_from: float, speed: Callable) -> float:
+        """The side of the wind the plan's first `tack_lock_s` must keep (+1/-1), or 0: free.
+
+        A tack the vehicle has begun (its commanded course across the wind from its heading, the short way
+        through head to wind) is finished: a re-plan that turned back would leave the boat in irons, and its
+        announced tack undone. Without way on, a new tack would end in irons too: the boat keeps its side."""
+        heading_side = 1 if math.sin(request.yaw_rad - wind_from) >= 0 else -1
+        if request.course_ref_rad is not None:
+            course_side = wind_side(request.course_ref_rad, wind_from)
+            if course_side not in (0, heading_side) and through_bow(request.yaw_rad, request.course_ref_rad, wind_from):
+                return float(course_side)
+        slow = request.speed_m_s < self.params.tack_speed_fraction * float(speed(request.yaw_rad))
+        return float(heading_side) if slow else 0.0
+
     def _next_leg(self, request: PlanRequest, wind_from: float, *, reaches_goal: bool) -> tuple[float, float]:
         """(course onto the next leg, weight 1 or 0). A next leg inside the no-go zone starts close-hauled on
         the tack nearer its bearing."""
@@ -470,13 +510,19 @@ class PolarPlanner:
         """One guess: (usable, cost, solution, status, constraint multipliers). With `duals` (a re-plan) the
         warm-start solver goes first; should it fail, the guess is solved the ordinary way. explore: a usable
         plan is already in hand, so this guess gets the tighter iteration bound."""
-        if duals is not None:
-            answer = self._solve_rounds(solvers, x0, parameters, table, capacity, duals, solvers.cold)
-            if answer[0]:
-                return answer
-        return self._solve_rounds(
-            solvers, x0, parameters, table, capacity, None, solvers.explore if explore else solvers.cold
-        )
+        ordinary = solvers.explore if explore else solvers.cold
+        if duals is None:
+            return self._solve_rounds(solvers, x0, parameters, table, capacity, None, ordinary)
+        answer = self._solve_rounds(solvers, x0, parameters, table, capacity, duals, solvers.cold)
+        slots = _slots(_xy_of(x0, self.params.steps), table, capacity)
+        guess_cost = float(solvers.objective(x0, np.concatenate([parameters, slots])))
+        if answer[0] and answer[1] <= guess_cost + 1e-3 * abs(guess_cost):
+            return answer
+        # Trusting the shifted multipliers can end on a stationary point that costs more than its own guess
+        # (measured on a long beat: the straight board came back with a loop round through the stern onto the
+        # same board, kept re-plan after re-plan until sailed): then solve the guess the ordinary way too.
+        again = self._solve_rounds(solvers, x0, parameters, table, capacity, None, ordinary)
+        return answer if answer[0] and (not again[0] or answer[1] <= again[1]) else again
 
     def _solve_rounds(
         self,

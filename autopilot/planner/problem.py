@@ -83,6 +83,8 @@ class PlanRequest:
     obstacles: tuple[Obstacle, ...] = ()
     no_go_rad: float = dataclasses.field(kw_only=True)
     """half-angle of the no-go zone: no course closer to the wind (the vehicle's NAV_NOGO_RAD)"""
+    course_ref_rad: float | None = None
+    """the course the vehicle commands now (None: none yet): a tack it has begun toward it is finished"""
 
     @property
     def speed_m_s(self) -> float:
