@@ -31,7 +31,6 @@ from autopilot.control.heading import (
 )
 from autopilot.control.sail_law import sail_reference_rad
 from autopilot.estimation import Estimate, update_attitude, update_gps, update_wind
-from autopilot.fence_guard import guarded_course
 from autopilot.guidance import GuidanceState, guide
 from autopilot.mission import (
     POSITIONLESS_COMMANDS,
@@ -42,14 +41,17 @@ from autopilot.mission import (
     fence_from_items,
     validate_mission,
 )
-from autopilot.params import ArmingCheck, FenceAction, GcsLossAction, ParameterTable, Planner
+from autopilot.params import ArmingCheck, FenceAction, GcsLossAction, ParameterTable, Planner, VehicleParams
 from autopilot.planner.problem import (
     CircleObstacle,
     Obstacle,
     Plan,
     PlanRequest,
     WallObstacle,
+    capsule_table,
+    clearance_along,
 )
+from autopilot.safety import Motion, SafetyLimits, safe_course
 from sailcommon.boat import BoatParams
 from sailcommon.gcslink import Mode
 from sailcommon.manoeuvres import COMMITTED_RAD, through_bow, wind_side
@@ -414,24 +416,11 @@ def step(
             course = plan.course_at(t - state.plan_t_s)
     else:
         planned = False
-    if not planned and state.fence_local is not None:
-        course, guarded = guarded_course(
-            position_xy_m=estimate.position_xy_m,
-            course_rad=course,
-            wind_toward_rad=wind_toward,
-            obstacles=fence_obstacles(state),
-            no_go_rad=vehicle.nav_no_go_rad,
-            margin_m=vehicle.fence_margin_m,
-            lookahead_m=max(vehicle.fence_margin_m, estimate.speed_m_s * vehicle.fence_lookahead_s),
-            held_course_rad=state.course_ref_rad if state.fence_guard_s is not None else None,
+    if state.fence_local is not None:
+        state, course, guard_events = _safety_layer(
+            state, course, planned=planned, t=t, wind_toward_rad=wind_toward, vehicle=vehicle
         )
-        if guarded:
-            if state.fence_guard_s is None:
-                events.append(Event(M.MAV_SEVERITY_WARNING, "Fence guard: steering clear of the fence"))
-            state = dataclasses.replace(state, fence_guard_s=t)
-        elif state.fence_guard_s is not None and t - state.fence_guard_s >= FENCE_GUARD_CLEAR_S:
-            events.append(Event(M.MAV_SEVERITY_INFO, "Fence guard: clear"))
-            state = dataclasses.replace(state, fence_guard_s=None)
+        events.extend(guard_events)
     state, manoeuvre = _announced_manoeuvre(state, course, estimate)
     if manoeuvre is not None:
         events.append(Event(M.MAV_SEVERITY_INFO, manoeuvre))
@@ -491,6 +480,53 @@ def step(
     )
 
 
+def _safety_layer(
+    state: VehicleState, course_rad: float, *, planned: bool, t: float, wind_toward_rad: float, vehicle: VehicleParams
+) -> tuple[VehicleState, float, list[Event]]:
+    """Every commanded course through the safety layer (autopilot.safety): a plan's with the planners'
+    tighter margin (SAFE_MARGIN_M), over what is left of its present interval while its path is clear, else
+    (a stale plan) over FENCE_LOOK_S; any other (the baseline's, GUIDED's) with FENCE_MARGIN over
+    FENCE_LOOK_S. -> (state, the course to steer, events)."""
+    assert state.fence_local is not None
+    estimate = state.estimate
+    margin_m, horizon_s = vehicle.fence_margin_m, vehicle.fence_lookahead_s
+    plan = state.plan if planned else None
+    if plan is not None:
+        margin_m = vehicle.safe_margin_m
+        # A plan is judged by its path (clear by SAFE_MARGIN_M from the boat on: not stale, not made for
+        # another fence), and its present course over what is left of its interval; its later courses are
+        # not replayed by the clock from where the boat is: a boat behind its plan would turn too early
+        # (measured: the layer took over a clear plan 10 m before the paper's obstacle and led it to 1.9 m).
+        elapsed = t - state.plan_t_s
+        index = int(np.clip(np.searchsorted(plan.t_s, elapsed, side="right") - 1, 0, len(plan.course_rad) - 1))
+        ahead = np.vstack([estimate.position_xy_m, plan.xy_m[index + 1 :]])
+        if clearance_along(ahead, fence_obstacles(state)) >= vehicle.safe_margin_m:
+            horizon_s = max(PLAN_CHECK_MIN_S, float(plan.t_s[index + 1]) - elapsed)
+    course, guarded = safe_course(
+        motion=Motion(  # the mean motion: in waves the instantaneous track swings with the orbital motion
+            position_xy_m=estimate.position_xy_m,
+            heading_rad=estimate.yaw_rad,
+            speed_m_s=math.hypot(*estimate.mean_velocity_xy_m_s),
+            leeway_rad=estimate.mean_leeway_rad,
+        ),
+        course_rad=course_rad,
+        table=_table_of(state.fence_local),
+        wind_from_rad=wind_toward_rad + math.pi,
+        no_go_rad=vehicle.nav_no_go_rad,
+        limits=SafetyLimits(margin_m=margin_m, horizon_s=horizon_s, turn_radius_m=vehicle.safe_turn_radius_m),
+        held_course_rad=state.course_ref_rad if state.fence_guard_s is not None else None,
+    )
+    events = []
+    if guarded:
+        if state.fence_guard_s is None:
+            events.append(Event(M.MAV_SEVERITY_WARNING, "Fence guard: steering clear of the fence"))
+        state = dataclasses.replace(state, fence_guard_s=t)
+    elif state.fence_guard_s is not None and t - state.fence_guard_s >= FENCE_GUARD_CLEAR_S:
+        events.append(Event(M.MAV_SEVERITY_INFO, "Fence guard: clear"))
+        state = dataclasses.replace(state, fence_guard_s=None)
+    return state, course, events
+
+
 def _announced_manoeuvre(state: VehicleState, course_rad: float, estimate: Estimate) -> tuple[VehicleState, str | None]:
     """ "Tack" or "Gybe" when the commanded course, whatever guidance made it, takes the other side of the
     wind (committed: COMMITTED_RAD off head to wind and dead downwind), as the results count the boat's."""
@@ -538,6 +574,8 @@ def previous_plan(state: VehicleState, goal_xy: tuple[float, float]) -> tuple[fl
 
 FENCE_GUARD_CLEAR_S = 10.0
 """the guard reports "clear" once it has not been needed for this long (noise would make it chatter)"""
+PLAN_CHECK_MIN_S = 3.0
+"""a plan's present course is checked at least this far ahead, however soon its interval ends"""
 INCLUSION_CIRCLE_SIDES = 16
 """an inclusion circle is kept by the walls of its inscribed polygon (conservative by 2 % of its radius)"""
 
@@ -547,6 +585,11 @@ def fence_obstacles(state: VehicleState) -> tuple[Obstacle, ...]:
     exclusion) as a wall, inclusion circles by the walls of their inscribed polygon. The boat starts on
     the allowed side of each wall and a plan never comes within the margin of one, so it stays there."""
     return () if state.fence_local is None else _obstacles_of(state.fence_local)
+
+
+@functools.lru_cache(maxsize=4)
+def _table_of(local: LocalFence) -> np.ndarray:
+    return capsule_table(_obstacles_of(local))
 
 
 @functools.lru_cache(maxsize=4)

@@ -49,6 +49,10 @@ class Estimate:
     apparent_wind_speed_m_s: float = 0.0
     true_wind_xy_m_s: tuple[float, float] | None = None
     """filtered true wind vector (blowing toward), None before the first wind reading"""
+    mean_velocity_xy_m_s: tuple[float, float] = (0.0, 0.0)
+    """velocity over ground low-passed over MEAN_MOTION_TAU_S: the track through a seaway's orbital motion"""
+    mean_heading_xy: tuple[float, float] = (0.0, 0.0)
+    """the heading's unit vector low-passed the same way (its angle: the heading through the yawing in waves)"""
     last_fix: GpsFix | None = None
 
     @property
@@ -69,6 +73,16 @@ class Estimate:
         return math.atan2(sway, surge) if (surge or sway) and self.speed_m_s > 0.05 else 0.0
 
     @property
+    def mean_leeway_rad(self) -> float:
+        """From the mean heading to the mean track (0 when the boat makes no way or has no heading yet)."""
+        vx, vy = self.mean_velocity_xy_m_s
+        if math.hypot(vx, vy) < 0.05 or self.mean_heading_xy == (0.0, 0.0):
+            return 0.0
+        return math.remainder(
+            math.atan2(vy, vx) - math.atan2(self.mean_heading_xy[1], self.mean_heading_xy[0]), 2 * math.pi
+        )
+
+    @property
     def true_wind_speed_m_s(self) -> float:
         return math.hypot(*self.true_wind_xy_m_s) if self.true_wind_xy_m_s else 0.0
 
@@ -84,14 +98,29 @@ def update_gps(estimate: Estimate, fix: GpsFix) -> Estimate:
     origin = estimate.origin or LocalFrame(fix.lat_deg, fix.lon_deg, fix.alt_m)
     east, north, _ = origin.to_local(fix.lat_deg, fix.lon_deg, fix.alt_m)
     ve, vn, _ = velocity_enu_from_ned(fix.north_m_s, fix.east_m_s, fix.down_m_s)
+    t_s = fix.time_usec * 1e-6
     return dataclasses.replace(
         estimate,
         origin=origin,
-        gps_time_s=fix.time_usec * 1e-6,
+        gps_time_s=t_s,
         position_xy_m=(east, north),
         velocity_xy_m_s=(ve, vn),
+        mean_velocity_xy_m_s=_low_pass(estimate.mean_velocity_xy_m_s, (ve, vn), estimate.gps_time_s, t_s),
         last_fix=fix,
     )
+
+
+MEAN_MOTION_TAU_S = 4.0
+"""about a wave period (3.6 s for 20 m waves): the mean motion the safety layer predicts from"""
+
+
+def _low_pass(
+    old: tuple[float, float], new: tuple[float, float], old_time_s: float | None, time_s: float
+) -> tuple[float, float]:
+    if old_time_s is None:
+        return new
+    alpha = 1.0 - math.exp(-min(max(0.0, time_s - old_time_s), 60.0) / MEAN_MOTION_TAU_S)
+    return (old[0] + alpha * (new[0] - old[0]), old[1] + alpha * (new[1] - old[1]))
 
 
 def update_attitude(estimate: Estimate, attitude: Attitude) -> Estimate:
@@ -100,9 +129,12 @@ def update_attitude(estimate: Estimate, attitude: Attitude) -> Estimate:
         return estimate
     roll, pitch, yaw = attitude_flu_from_frd(attitude.roll_rad, attitude.pitch_rad, attitude.yaw_ned_rad)
     _, _, yaw_rate = rates_flu_from_frd(attitude.roll_rate_rad_s, attitude.pitch_rate_rad_s, attitude.yaw_rate_rad_s)
+    t_s = attitude.time_usec * 1e-6
+    heading_xy = (math.cos(yaw), math.sin(yaw))
     return dataclasses.replace(
         estimate,
-        attitude_time_s=attitude.time_usec * 1e-6,
+        attitude_time_s=t_s,
+        mean_heading_xy=_low_pass(estimate.mean_heading_xy, heading_xy, estimate.attitude_time_s, t_s),
         roll_rad=roll,
         pitch_rad=pitch,
         yaw_rad=yaw,

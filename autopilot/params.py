@@ -96,16 +96,30 @@ class VehicleParams:
     fence_margin_m: float = param(
         5.0,
         unit="m",
-        doc="the baseline guidance keeps this far from fence walls and exclusions (the planners keep their own margin)",
+        doc="the safety layer keeps the baseline guidance's course (no plan) this far from fence walls and exclusions",
         ge=0,
         le=50,
     )
     fence_lookahead_s: float = param(
         15.0,
         unit="s",
-        doc="the baseline guidance looks this far ahead (at the present speed) for a fence on its course",
+        doc="the safety layer predicts the boat's path this far ahead for every commanded course",
         gt=0,
         le=120,
+    )
+    safe_margin_m: float = param(
+        1.0,
+        unit="m",
+        doc="the safety layer keeps a planned course this far from fence walls and exclusions (plans keep 2 m)",
+        ge=0,
+        le=50,
+    )
+    safe_turn_radius_m: float = param(
+        8.0,
+        unit="m",
+        doc="the turning circle the safety layer predicts (the reference boat: 2.5-4 m at best, 7-17 m typical)",
+        ge=1,
+        le=100,
     )
     nav_planner: float = param(
         2,
@@ -162,6 +176,8 @@ _NAMES: dict[str, tuple[str, str]] = {
     "FENCE_ACTION": ("vehicle", "fence_action"),
     "FENCE_MARGIN": ("vehicle", "fence_margin_m"),
     "FENCE_LOOK_S": ("vehicle", "fence_lookahead_s"),
+    "SAFE_MARGIN_M": ("vehicle", "safe_margin_m"),
+    "SAFE_TURN_R_M": ("vehicle", "safe_turn_radius_m"),
     "NAV_PLANNER": ("vehicle", "nav_planner"),
     "NAV_REPLAN_S": ("vehicle", "nav_replan_s"),
     "ARMING_CHECK": ("vehicle", "arming_check"),

@@ -141,12 +141,13 @@ def main() -> int:
     parser.add_argument("--planners", nargs="+", default=None, choices=["polar", "paper", "baseline"])
     parser.add_argument("--distances", nargs="+", type=float, default=[100.0, 250.0, 400.0], help="beats, m")
     parser.add_argument("--gusts", nargs="+", type=float, default=[0.0, 1.0], help="beats, gust intensity m/s")
+    parser.add_argument("--only", nargs="+", default=None, help="scenarios: only the files whose name has one of these")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     args = parser.parse_args()
     if args.suite == "scenarios":
         planners = args.planners or ["polar", "baseline", "paper"]
         files = sorted((ROOT / "scenarios" / "paper").glob("*.toml")) + sorted((ROOT / "scenarios").glob("*.toml"))
-        bases = [load_scenario(path) for path in files]
+        bases = [load_scenario(path) for path in files if not args.only or any(part in path.name for part in args.only)]
         seeds = args.seeds or 1
         cases = [
             base.with_changes(planner=planner, seed=base.environment.seed + i)

@@ -313,23 +313,6 @@ def test_fence_zones_become_planner_walls_and_circles():
     assert clearance_along(np.array([[25.0, 0.0], [25.0, 0.0]]), square_walls) == pytest.approx(5.0, abs=0.01)
 
 
-def test_the_fence_guard_turns_a_course_off_a_wall_and_stops_when_boxed_in():
-    from autopilot.fence_guard import guarded_course
-    from autopilot.planner.problem import WallObstacle
-
-    wall = (WallObstacle(10.0, -50.0, 10.0, 50.0),)
-    common = dict(position_xy_m=(0.0, 0.0), wind_toward_rad=math.pi / 2, no_go_rad=math.radians(45.0), margin_m=2.0)
-    assert guarded_course(course_rad=math.pi, obstacles=wall, lookahead_m=15.0, **common) == (math.pi, False)
-    course, guarded = guarded_course(course_rad=0.0, obstacles=wall, lookahead_m=15.0, **common)
-    assert guarded and 15.0 * math.cos(course) <= 8.0 + 1e-9  # the ray stops 2 m short of the wall
-    box = tuple(
-        WallObstacle(*a, *b)
-        for a, b in [((-3, -3), (3, -3)), ((3, -3), (3, 3)), ((3, 3), (-3, 3)), ((-3, 3), (-3, -3))]
-    )
-    course, guarded = guarded_course(course_rad=0.0, obstacles=box, lookahead_m=15.0, **common)
-    assert guarded and course == pytest.approx(-math.pi / 2)  # head to wind: the wind comes from the south
-
-
 def test_the_planned_mission_keeps_out_of_an_exclusion_polygon_and_inside_the_inclusion():
     block = [(15.0, 10.0), (30.0, 10.0), (30.0, 30.0), (15.0, 30.0)]  # across the straight line to (40, 40)
     field = [(-20.0, -20.0), (70.0, -20.0), (70.0, 70.0), (-20.0, 70.0)]

@@ -173,3 +173,12 @@ def test_a_warm_start_never_ends_on_a_loop_its_own_guess_beats(planner):
     plan = planner.plan(PlanRequest(**fields), t_s=case["t_s"], previous=(case["previous_t_s"], old))
     assert plan.success
     assert np.ptp(plan.course_rad) < D(10.0), np.degrees(plan.course_rad).round().tolist()
+
+
+def test_in_irons_the_plan_keeps_the_side_it_steers_for(planner):
+    """At rest in irons, the heading swung past head to wind (the wind from 90 deg, north) while the
+    vehicle steers for 45 deg: the plan keeps that side, not the side the heading happens to be on (before
+    issue 14 a slow boat was locked to its heading's side, and the plan flipped at every re-plan)."""
+    for yaw_deg in (95.0, 110.0):
+        plan = planner.plan(_upwind_request(yaw_deg=yaw_deg, course_ref_deg=45.0, speed=0.02))
+        assert plan.success and _first_side(plan) == -1, yaw_deg

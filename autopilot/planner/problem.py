@@ -108,8 +108,12 @@ class Plan:
     """(the solver's obstacle slots, its constraint multipliers): the polar planner warm-starts the next plan"""
 
     def course_at(self, elapsed_s: float) -> float:
-        index = int(np.clip(np.searchsorted(self.t_s, elapsed_s, side="right") - 1, 0, len(self.course_rad) - 1))
-        return float(self.course_rad[index])
+        return float(self.courses_at(np.array([elapsed_s]))[0])
+
+    def courses_at(self, elapsed_s: np.ndarray) -> np.ndarray:
+        """The course of the interval each time falls in (the first before the start, the last after the end)."""
+        index = np.clip(np.searchsorted(self.t_s, elapsed_s, side="right") - 1, 0, len(self.course_rad) - 1)
+        return self.course_rad[index]
 
 
 def clearance_along(xy_m: np.ndarray, obstacles: tuple[Obstacle, ...], *, samples_per_segment: int = 20) -> float:

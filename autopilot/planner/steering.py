@@ -1,8 +1,9 @@
 """The nearest sailable course that keeps clear of obstacles: a look-ahead along each candidate.
 
-Shared by the baseline guidance's fence guard (`autopilot.fence_guard`) and
-the polar planner's obstacle guesses (a roll-out steering for the goal with
-this rule gives a path around the obstacles, one per preferred side).
+The polar planner's obstacle guesses: a roll-out steering for the goal with
+this rule gives a path around the obstacles, one per preferred side. (The
+vehicle's safety layer, `autopilot.safety`, searches the same way on a
+predicted path that turns and drifts.)
 """
 
 from __future__ import annotations
