@@ -501,7 +501,7 @@ def _safety_layer(
         index = int(np.clip(np.searchsorted(plan.t_s, elapsed, side="right") - 1, 0, len(plan.course_rad) - 1))
         ahead = np.vstack([estimate.position_xy_m, plan.xy_m[index + 1 :]])
         if clearance_along(ahead, fence_obstacles(state)) >= vehicle.safe_margin_m:
-            horizon_s = max(PLAN_CHECK_MIN_S, float(plan.t_s[index + 1]) - elapsed)
+            horizon_s = max(PLAN_CHECK_MIN_S, float(plan.t_s[min(index + 1, len(plan.t_s) - 1)]) - elapsed)
     course, guarded = safe_course(
         motion=Motion(  # the mean motion: in waves the instantaneous track swings with the orbital motion
             position_xy_m=estimate.position_xy_m,
@@ -512,7 +512,8 @@ def _safety_layer(
         course_rad=course_rad,
         table=_table_of(state.fence_local),
         wind_from_rad=wind_toward_rad + math.pi,
-        no_go_rad=vehicle.nav_no_go_rad,
+        # No wind estimate yet: no no-go zone either (a made-up wind would rule out courses for nothing).
+        no_go_rad=vehicle.nav_no_go_rad if estimate.true_wind_xy_m_s is not None else 0.0,
         limits=SafetyLimits(margin_m=margin_m, horizon_s=horizon_s, turn_radius_m=vehicle.safe_turn_radius_m),
         held_course_rad=state.course_ref_rad if state.fence_guard_s is not None else None,
     )

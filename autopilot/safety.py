@@ -2,7 +2,7 @@
 checked against the fence before it reaches the heading controller.
 
 The check predicts the boat's path over the next `horizon_s`. The boat turns from its heading toward the
-commanded course (or, following a plan, toward each course of the plan in turn) at the rate its speed
+commanded course (or toward each course of a schedule in turn, when the caller gives one) at the rate its speed
 gives on a turning circle of `turn_radius_m`, a conservative figure: the reference boat turns on 2.5-4 m
 at best with full rudder, 7-17 m at the median of the frames its rudder is at the limit. It sails at its
 mean speed over ground, at least `min_speed_m_s`, keeping its mean leeway (the angle from heading to
@@ -25,16 +25,15 @@ import numpy as np
 
 from autopilot.planner.problem import clearances
 
-__all__ = ["Motion", "SafetyLimits", "predicted_paths", "safe_course"]
+__all__ = ["Motion", "SafetyLimits", "predicted_paths", "path_clearances", "safe_course"]
 
 SAMPLE_S = 0.5
 HOLD_MARGIN_M = 0.5
 """boxed in, the course held last stays while no other keeps more than this much farther off"""
 MIN_MARGIN_M = 0.5
 """the least margin the layer keeps, whatever the parameter: half the spacing of its samples at 2 m/s"""
-_OFFSETS_RAD = np.ravel(
-    np.column_stack([np.radians(np.arange(5.0, 181.0, 5.0)), -np.radians(np.arange(5.0, 181.0, 5.0))])
-)
+_STEPS_RAD = np.radians(np.arange(5.0, 180.0, 5.0))
+_OFFSETS_RAD = np.concatenate([np.ravel(np.column_stack([_STEPS_RAD, -_STEPS_RAD])), [math.pi]])
 
 
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
@@ -100,7 +99,8 @@ def safe_course(
     when guidance has them (a plan); else the commanded course is held over the horizon."""
     if not len(table):
         return course_rad, False
-    samples = max(1, int(round(limits.horizon_s / SAMPLE_S)))
+    horizon_s = limits.horizon_s if math.isfinite(limits.horizon_s) else 15.0
+    samples = max(1, int(round(min(horizon_s, 600.0) / SAMPLE_S)))
     now = float(np.min(clearances(np.asarray(motion.position_xy_m, dtype=float)[None, :], table)))
     # A wall's clearance is unsigned: a path across it is seen only as a sample near it, hence a floor.
     floor = min(max(limits.margin_m, MIN_MARGIN_M), now)
@@ -132,17 +132,28 @@ def safe_course(
     ok = np.flatnonzero(clearance[:-1].min(axis=1) >= floor)
     if len(ok):
         return math.remainder(float(candidates[ok[0]]), 2 * math.pi), True
-    # None keeps clear: the one that keeps clear longest (a crossed wall's clearance is only as small as the
-    # samples fall, so the least clearance does not rank paths that all cross), then the least close.
+    # None keeps clear: the one that keeps farthest off (beyond a wall counts as inside).
     least = clearance.min(axis=1)
     chosen = int(np.argmax(least))
-    if held_course_rad is not None:
+    held_sailable = held_course_rad is not None and (
+        abs(math.remainder(held_course_rad - wind_from_rad, 2 * math.pi)) >= no_go_rad
+    )
+    if held_course_rad is not None and held_sailable:
+        # (Head to wind, the last resort, keeps off only by stopping: not held for its own sake.)
         # Keep the course chosen last unless another keeps clearly farther off: choosing afresh on every
         # noisy frame in a seaway swung the command across the wind and back, and the boat went nowhere.
         held = float(along(np.full((1, samples), held_course_rad))[0].min())
         if held >= least[chosen] - HOLD_MARGIN_M:
             return held_course_rad, True
     return math.remainder(float(candidates[chosen]), 2 * math.pi), True
+
+
+def path_clearances(paths_xy_m: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """(C, K) the least signed clearance (signed_clearances, from each path's start) of each sample after the
+    start of each of C paths ((C, K + 1, 2))."""
+    count, nodes, _ = paths_xy_m.shape
+    points = paths_xy_m[:, 1:].reshape(-1, 2)
+    return signed_clearances(points, table, paths_xy_m[0, 0]).min(axis=1).reshape(count, nodes - 1)
 
 
 def signed_clearances(points_xy_m: np.ndarray, table: np.ndarray, origin_xy_m: np.ndarray) -> np.ndarray:

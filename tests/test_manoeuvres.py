@@ -101,7 +101,7 @@ def _first_side(plan) -> int:
 
 
 def test_a_tack_begun_is_finished(planner):
-    """Heading 60 deg (starboard of a north wind... clockwise of it) with the commanded course at 135 deg
+    """Heading 60 deg, clockwise of a wind from the north (90 deg), with the commanded course at 135 deg
     across the wind: a tack under way. Slowed by it, the boat would be locked to its heading's side (back
     into irons); the plan finishes the tack instead."""
     ahead = planner.plan(_upwind_request(yaw_deg=60.0, course_ref_deg=135.0, speed=0.2))
@@ -110,9 +110,10 @@ def test_a_tack_begun_is_finished(planner):
     kept = planner.plan(_upwind_request(yaw_deg=60.0, course_ref_deg=45.0, speed=0.2))
     assert kept.success and _first_side(kept) == -1
     # A gybe under way is not a tack: nothing is forced by it.
-    assert planner._tack_lock(
+    lock = planner._tack_lock(
         _upwind_request(yaw_deg=-60.0, course_ref_deg=-120.0, speed=0.7), D(90.0), lambda c: np.full_like(c, 0.7)
-    ) in (0.0, -1.0)
+    )
+    assert lock == 0.0
 
 
 @pytest.mark.parametrize("offset_m", [-25.0, 25.0])
@@ -182,3 +183,21 @@ def test_in_irons_the_plan_keeps_the_side_it_steers_for(planner):
     for yaw_deg in (95.0, 110.0):
         plan = planner.plan(_upwind_request(yaw_deg=yaw_deg, course_ref_deg=45.0, speed=0.02))
         assert plan.success and _first_side(plan) == -1, yaw_deg
+
+
+def test_the_mean_motion_is_a_first_order_low_pass_and_its_leeway_wraps():
+    from autopilot.estimation import MEAN_MOTION_TAU_S, _low_pass
+
+    # A step from rest to 1 m/s East, fed every 0.2 s: 1 - exp(-t / tau) of it after t.
+    value, time_s = (0.0, 0.0), 0.0
+    for _ in range(20):
+        value, time_s = _low_pass(value, (1.0, 0.0), time_s, time_s + 0.2), time_s + 0.2
+    assert value[0] == pytest.approx(1.0 - math.exp(-4.0 / MEAN_MOTION_TAU_S), rel=1e-9) and value[1] == 0.0
+    assert _low_pass((0.3, 0.1), (5.0, 5.0), None, 1.0) == (5.0, 5.0)  # the first reading is taken as it is
+    # Heading just under 180 deg, track just over it (-179 deg): the leeway is 2 deg, not -358.
+    heading, track = D(179.0), D(-179.0)
+    estimate = Estimate(
+        mean_velocity_xy_m_s=(math.cos(track), math.sin(track)), mean_heading_xy=(math.cos(heading), math.sin(heading))
+    )
+    assert estimate.mean_leeway_rad == pytest.approx(D(2.0))
+    assert Estimate(mean_heading_xy=(1.0, 0.0)).mean_leeway_rad == 0.0  # no way on: no leeway

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from autopilot.planner.problem import WallObstacle, capsule_table, clearances
-from autopilot.safety import SAMPLE_S, Motion, SafetyLimits, predicted_paths, safe_course
+from autopilot.safety import SAMPLE_S, Motion, SafetyLimits, path_clearances, predicted_paths, safe_course
 
 D = math.radians
 WIND_FROM_SOUTH = D(-90.0)  # ENU: where the wind comes from
@@ -127,7 +127,7 @@ def test_a_boat_set_sideways_onto_a_wall_is_steered_off():
     assert guarded and math.cos(course) < math.cos(D(90.0))  # turned toward the West
 
 
-def test_boxed_in_the_course_that_keeps_clear_longest_is_taken():
+def test_boxed_in_the_course_that_keeps_farthest_off_is_taken():
     box = capsule_table(
         tuple(
             WallObstacle(*a, *b)
@@ -140,13 +140,14 @@ def test_boxed_in_the_course_that_keeps_clear_longest_is_taken():
     )
     assert guarded
 
-    def breach_s(course_rad: float) -> float:
-        clearance = clearances(paths(here, [math.degrees(course_rad)])[0][1:], box).min(axis=1)
-        return float(np.argmax(clearance < LIMITS.margin_m)) * SAMPLE_S
+    def least_s(course_rad: float) -> float:
+        return float(path_clearances(paths(here, [math.degrees(course_rad)]), box).min())
 
-    # Nothing keeps 2 m for 15 s from the middle of a 12 m box at 0.7 m/s on an 8 m turning circle.
-    candidates = np.radians(np.arange(-180.0, 180.0, 5.0))
-    assert breach_s(course) == max(breach_s(c) for c in candidates) >= breach_s(0.0)
+    # Nothing keeps 2 m for 15 s from the middle of a 12 m box at 0.7 m/s on an 8 m turning circle: the
+    # course taken keeps farthest off of all (head to wind among them).
+    candidates = [*np.radians(np.arange(-180.0, 180.0, 5.0)), WIND_FROM_SOUTH]
+    assert max(least_s(c) for c in candidates) < LIMITS.margin_m
+    assert least_s(course) == pytest.approx(max(least_s(c) for c in candidates)) and least_s(course) > least_s(0.0)
 
 
 @settings(max_examples=150, deadline=None)
@@ -168,8 +169,11 @@ def test_any_situation_gives_a_finite_course_and_a_clear_one_when_the_layer_says
         motion=m, course_rad=course, table=wall, wind_from_rad=wind, no_go_rad=NO_GO, limits=LIMITS
     )
     assert math.isfinite(result)
-    if not guarded:
-        assert result == course
+    now = float(np.min(clearances(np.array([[x, y]]), wall)))
+    floor = min(max(LIMITS.margin_m, 0.5), now)
+    path = predicted_paths(m, np.full((1, 30), result), wind_from_rad=wind, no_go_rad=NO_GO, limits=LIMITS)
+    if not guarded:  # the course stood: its path keeps the margin (or, already closer, comes no closer)
+        assert result == course and float(path_clearances(path, wall).min()) >= floor - 1e-9
 
 
 # -- in the vehicle: every commanded course, a plan's too -----------------------------------
@@ -217,5 +221,24 @@ def test_a_stale_plan_into_an_obstacle_is_overridden():
 def test_a_clear_plan_round_the_obstacle_stands():
     """A plan that passes north of the circle with more than its margin: the layer leaves it alone."""
     state, _ = _vehicle_with_plan([45.0, 0.0, -45.0], [(0, 0), (10, 10), (30, 10), (40, 0)], obstacle_east_m=12.0)
-    assert state.fence_guard_s != pytest.approx(3.2)  # not steering now
+    assert state.fence_guard_s is None or state.fence_guard_s < 3.15  # not steering now (3.2 s)
     assert state.course_ref_rad == pytest.approx(D(45.0))
+
+
+def test_a_path_beyond_a_wall_counts_as_inside_one_round_its_end_does_not():
+    wall = capsule_table((WallObstacle(10.0, -5.0, 10.0, 5.0),))
+    across = np.array([[[0.0, 0.0], [9.9, 0.0], [10.1, 0.0], [20.0, 0.0]]])
+    around = np.array([[[0.0, 0.0], [10.0, 8.0], [20.0, 8.0]]])  # past the wall's end
+    assert path_clearances(across, wall).min() < 0 < path_clearances(around, wall).min()
+
+
+def test_head_to_wind_chosen_last_is_not_held_for_its_own_sake():
+    """Head to wind (the last resort) keeps off only by stopping: chosen last, it is not kept as the held
+    course when a sailable one would be taken afresh, or the boat would lie in irons."""
+    wall = capsule_table((WallObstacle(7.0, -50.0, 7.0, 50.0),))
+    here = motion(speed=0.5)
+    kwargs = dict(table=wall, wind_from_rad=WIND_FROM_SOUTH, no_go_rad=NO_GO, limits=LIMITS)
+    fresh, _ = safe_course(motion=here, course_rad=0.0, **kwargs)
+    held, _ = safe_course(motion=here, course_rad=0.0, held_course_rad=WIND_FROM_SOUTH, **kwargs)
+    assert abs(math.remainder(fresh - WIND_FROM_SOUTH, 2 * math.pi)) >= NO_GO  # a sailable course, afresh
+    assert held == pytest.approx(fresh)
