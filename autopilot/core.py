@@ -49,7 +49,7 @@ from autopilot.planner.problem import (
     PlanRequest,
     WallObstacle,
     capsule_table,
-    clearance_along,
+    clearance_along_table,
 )
 from autopilot.safety import Motion, SafetyLimits, safe_course
 from sailcommon.boat import BoatParams
@@ -498,9 +498,9 @@ def _safety_layer(
         # not replayed by the clock from where the boat is: a boat behind its plan would turn too early
         # (measured: the layer took over a clear plan 10 m before the paper's obstacle and led it to 1.9 m).
         elapsed = t - state.plan_t_s
-        index = int(np.clip(np.searchsorted(plan.t_s, elapsed, side="right") - 1, 0, len(plan.course_rad) - 1))
+        index = plan.interval_at(elapsed)
         ahead = np.vstack([estimate.position_xy_m, plan.xy_m[index + 1 :]])
-        if clearance_along(ahead, fence_obstacles(state)) >= vehicle.safe_margin_m:
+        if clearance_along_table(ahead, _table_of(state.fence_local)) >= vehicle.safe_margin_m:
             horizon_s = max(PLAN_CHECK_MIN_S, float(plan.t_s[min(index + 1, len(plan.t_s) - 1)]) - elapsed)
     course, guarded = safe_course(
         motion=Motion(  # the mean motion: in waves the instantaneous track swings with the orbital motion

@@ -102,16 +102,17 @@ def safe_course(
     horizon_s = limits.horizon_s if math.isfinite(limits.horizon_s) else 15.0
     samples = max(1, int(round(min(horizon_s, 600.0) / SAMPLE_S)))
     now = float(np.min(clearances(np.asarray(motion.position_xy_m, dtype=float)[None, :], table)))
-    # A wall's clearance is unsigned: a path across it is seen only as a sample near it, hence a floor.
-    floor = min(max(limits.margin_m, MIN_MARGIN_M), now)
-
-    here = np.asarray(motion.position_xy_m, dtype=float)
+    floor = min(max(limits.margin_m, MIN_MARGIN_M), now)  # already closer than the margin: come no closer
+    # Head to wind, the last resort, keeps off only by stopping: never held for its own sake (the boat would
+    # lie in irons while a sailable course would do).
+    held = held_course_rad
+    if held is not None and abs(math.remainder(held - wind_from_rad, 2 * math.pi)) < no_go_rad:
+        held = None
 
     def along(schedules: np.ndarray) -> np.ndarray:
         """(C, K) clearance at each predicted sample."""
         paths = predicted_paths(motion, schedules, wind_from_rad=wind_from_rad, no_go_rad=no_go_rad, limits=limits)
-        points = paths[:, 1:].reshape(-1, 2)
-        return signed_clearances(points, table, here).min(axis=1).reshape(paths.shape[0], -1)
+        return path_clearances(paths, table)
 
     def closest(schedules: np.ndarray) -> np.ndarray:
         return along(schedules).min(axis=1)
@@ -123,8 +124,8 @@ def safe_course(
         commanded = np.concatenate([given, np.full(samples - len(given), given[-1])])
     if closest(commanded[None, :])[0] >= floor:
         return course_rad, False
-    if held_course_rad is not None and closest(np.full((1, samples), held_course_rad))[0] >= floor:
-        return held_course_rad, True
+    if held is not None and closest(np.full((1, samples), held))[0] >= floor:
+        return held, True
     candidates = course_rad + _OFFSETS_RAD
     sailable = np.abs(np.remainder(candidates - wind_from_rad + math.pi, 2 * math.pi) - math.pi) >= no_go_rad
     candidates = np.concatenate([candidates[sailable], [wind_from_rad]])
@@ -135,16 +136,10 @@ def safe_course(
     # None keeps clear: the one that keeps farthest off (beyond a wall counts as inside).
     least = clearance.min(axis=1)
     chosen = int(np.argmax(least))
-    held_sailable = held_course_rad is not None and (
-        abs(math.remainder(held_course_rad - wind_from_rad, 2 * math.pi)) >= no_go_rad
-    )
-    if held_course_rad is not None and held_sailable:
-        # (Head to wind, the last resort, keeps off only by stopping: not held for its own sake.)
-        # Keep the course chosen last unless another keeps clearly farther off: choosing afresh on every
-        # noisy frame in a seaway swung the command across the wind and back, and the boat went nowhere.
-        held = float(along(np.full((1, samples), held_course_rad))[0].min())
-        if held >= least[chosen] - HOLD_MARGIN_M:
-            return held_course_rad, True
+    # Keep the course chosen last unless another keeps clearly farther off: choosing afresh on every noisy
+    # frame in a seaway swung the command across the wind and back, and the boat went nowhere.
+    if held is not None and float(along(np.full((1, samples), held))[0].min()) >= least[chosen] - HOLD_MARGIN_M:
+        return held, True
     return math.remainder(float(candidates[chosen]), 2 * math.pi), True
 
 
@@ -160,7 +155,8 @@ def signed_clearances(points_xy_m: np.ndarray, table: np.ndarray, origin_xy_m: n
     """(P, M) distance from each point to each capsule's edge, negative inside a capsule and on the far
     side of a wall (radius 0) from `origin_xy_m`, the boat's side, where the point lies along the wall: so a
     path that crosses a fence wall ranks below one that only comes near it (planner.problem.clearances
-    keeps a wall's distance unsigned)."""
+    keeps a wall's distance unsigned). A boat already on the wrong side of a wall is steered away from it
+    by this too (left as it is: the fence breach's RTL then fights the layer)."""
     distance = clearances(points_xy_m, table)
     a, b = table[None, :, 0:2], table[None, :, 2:4]
     along = b - a

@@ -17,6 +17,7 @@ __all__ = [
     "capsule_table",
     "clearances",
     "clearance_along",
+    "clearance_along_table",
     "padded_obstacles",
     "constraint_violation",
 ]
@@ -107,23 +108,30 @@ class Plan:
     duals: tuple[int, np.ndarray] | None = None
     """(the solver's obstacle slots, its constraint multipliers): the polar planner warm-starts the next plan"""
 
-    def course_at(self, elapsed_s: float) -> float:
-        return float(self.courses_at(np.array([elapsed_s]))[0])
+    def interval_at(self, elapsed_s: float) -> int:
+        """The interval the time falls in (the first before the start, the last after the end)."""
+        return int(np.clip(np.searchsorted(self.t_s, elapsed_s, side="right") - 1, 0, len(self.course_rad) - 1))
 
-    def courses_at(self, elapsed_s: np.ndarray) -> np.ndarray:
-        """The course of the interval each time falls in (the first before the start, the last after the end)."""
-        index = np.clip(np.searchsorted(self.t_s, elapsed_s, side="right") - 1, 0, len(self.course_rad) - 1)
-        return self.course_rad[index]
+    def course_at(self, elapsed_s: float) -> float:
+        return float(self.course_rad[self.interval_at(elapsed_s)])
 
 
 def clearance_along(xy_m: np.ndarray, obstacles: tuple[Obstacle, ...], *, samples_per_segment: int = 20) -> float:
     """The smallest distance from the continuous polyline to any obstacle edge (negative inside)."""
     if not obstacles:
         return math.inf
+    return clearance_along_table(xy_m, capsule_table(obstacles), samples_per_segment=samples_per_segment)
+
+
+def clearance_along_table(xy_m: np.ndarray, table: np.ndarray, *, samples_per_segment: int = 20) -> float:
+    """clearance_along for obstacles already as capsules (capsule_table): a caller that asks every frame
+    builds the table once."""
+    if not len(table):
+        return math.inf
     fractions = np.linspace(0.0, 1.0, samples_per_segment, endpoint=False)
     points = xy_m[:-1, None, :] * (1 - fractions[None, :, None]) + xy_m[1:, None, :] * fractions[None, :, None]
     points = np.concatenate([points.reshape(-1, 2), xy_m[-1:]])
-    return float(np.min(clearances(points, capsule_table(obstacles))))
+    return float(np.min(clearances(points, table)))
 
 
 def padded_obstacles(obstacles: tuple[Obstacle, ...], capacity: int) -> np.ndarray:
