@@ -18,7 +18,6 @@ memory the physics has beyond the 14 states: `advance` takes and returns it,
 
 from __future__ import annotations
 
-import array
 import dataclasses
 import math
 import os
@@ -31,6 +30,7 @@ import casadi as ca
 import numpy as np
 
 from sailcommon.boat import BoatParams, reference_boat_params
+from sailcommon.casadi_buffers import CasadiBuffers
 from sitl.dormand_prince import ERROR_EXPONENT, build_step_function
 from sitl.dynamics import STATE_NAMES, STATE_SIZE, symbolic_derivatives
 
@@ -135,26 +135,6 @@ def _compile(function: ca.Function, backend: Backend, directory: str) -> tuple[c
     return compiled, "jit"
 
 
-class _Buffers:
-    """Preallocated arguments and results of one CasADi Function, called without conversions.
-
-    The memory is `array.array`, whose items read back as Python floats (a
-    numpy scalar read costs several times more on this hot path); `arg_arrays`
-    and `result_arrays` are numpy views of the same memory for vector copies.
-    """
-
-    def __init__(self, function: ca.Function) -> None:
-        self.args = [array.array("d", bytes(8 * function.nnz_in(i))) for i in range(function.n_in())]
-        self.results = [array.array("d", bytes(8 * function.nnz_out(i))) for i in range(function.n_out())]
-        self.arg_arrays = [np.frombuffer(a, dtype=float) for a in self.args]
-        self.result_arrays = [np.frombuffer(a, dtype=float) for a in self.results]
-        self._buffer, self.call = function.buffer()
-        for i, memory in enumerate(self.args):
-            self._buffer.set_arg(i, memoryview(memory))  # type: ignore[call-arg]  # stub gap: SWIG takes size from the buffer
-        for i, memory in enumerate(self.results):
-            self._buffer.set_res(i, memoryview(memory))  # type: ignore[call-arg]  # (as set_arg)
-
-
 class BoatModel:
     """The reference sailboat (or the boat of `params`) as pure functions of their inputs."""
 
@@ -179,8 +159,8 @@ class BoatModel:
         finally:
             # The libraries are loaded by now; POSIX lets us unlink them.
             shutil.rmtree(jit_directory, ignore_errors=True)
-        self._derivative = _Buffers(derivative_function)
-        self._step = _Buffers(step_function)
+        self._derivative = CasadiBuffers(derivative_function)
+        self._step = CasadiBuffers(step_function)
         self._step.args[6][0] = self.rtol
         self._step.args[6][1] = self.atol
         self._hysteresis_rad = self.params.gybe_hysteresis_rad

@@ -13,6 +13,7 @@ from autopilot.core import VehicleState, _announced_manoeuvre
 from autopilot.estimation import Estimate
 from autopilot.params import VehicleParams
 from autopilot.planner.polar_planner import PolarPlanner
+from autopilot.planner.polar_setup import _tack_lock
 from autopilot.planner.problem import PlanRequest
 from autopilot.polar import reference_polar
 from runner.metrics import count_tacks, summarise
@@ -110,9 +111,7 @@ def test_a_tack_begun_is_finished(planner):
     kept = planner.plan(_upwind_request(yaw_deg=60.0, course_ref_deg=45.0, speed=0.2))
     assert kept.success and _first_side(kept) == -1
     # A gybe under way is not a tack: nothing is forced by it.
-    lock = planner._tack_lock(
-        _upwind_request(yaw_deg=-60.0, course_ref_deg=-120.0, speed=0.7), D(90.0), lambda c: np.full_like(c, 0.7)
-    )
+    lock = _tack_lock(_upwind_request(yaw_deg=-60.0, course_ref_deg=-120.0, speed=0.7), D(90.0), 0.7, 0.6)
     assert lock == 0.0
 
 

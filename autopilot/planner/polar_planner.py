@@ -30,47 +30,35 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from autopilot.planner.polar_setup import (
+    BEAT_MARGIN_RAD,
+    DEAD_RUN_FIT_DEG,
+    CostWeights,
+    SpeedModel,
+    beating,
+    polar_function,
+    polar_setup,
+)
 from autopilot.planner.problem import (
     Plan,
     PlanRequest,
-    capsule_table,
     clearances,
     constraint_violation,
 )
 from autopilot.planner.steering import clear_course
-from sailcommon.manoeuvres import through_bow, wind_side
 from sailcommon.polar import Polar
 
-__all__ = ["PolarPlannerParams", "PolarPlanner"]
+__all__ = ["PolarPlannerParams", "PolarPlanner", "DEAD_RUN_FIT_DEG"]
+
+_polar_function = polar_function  # the tests reach it by this name
 
 SLOT_CAPACITIES = (0, 2)
 """solvers are built for this many obstacle slots per stage: each stage is kept clear of the obstacles
 nearest to it (chosen per plan from the guess, checked against all of them after the solve)"""
-_CURVE_COS = np.cos(np.radians(np.arange(180.0, -0.25, -0.5)))  # ascending cos(TWA), 0.5 deg apart
-BEAT_MARGIN_RAD = math.radians(3.0)
-"""a goal this close outside the no-go zone is still beaten to (close-hauled courses, tack patterns)"""
-POLAR_SPEED_CEILING_FACTOR = 1.2  # the boat may beat its polar a little (gusts, surfing)
 
 
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
-class PolarPlannerParams:
-    horizon_s: float = 60.0
-    """the longest horizon; it shrinks to about 1.3 x the time the goal needs at the best VMG"""
-    min_horizon_s: float = 10.0
-    steps: int = 30
-    margin_m: float = 2.0
-    soft_margin_m: float = 6.0
-    w_distance: float = 1.0
-    w_terminal: float = 1.0
-    w_turn: float = 30.0
-    """per rad^2 of course change between intervals: a tack (~1.5 rad) costs what ~10 s of sailing does"""
-    w_first_turn: float = 20.0
-    w_next_leg: float = 1.0
-    """the turn at the goal onto the next leg, as a fraction of w_turn (when the horizon reaches the goal)"""
-    w_soft_obstacle: float = 5.0
-    tack_speed_fraction: float = 0.6
-    """below this fraction of the polar speed the boat may not tack in the first `tack_lock_s` (it would stall in irons)"""
-    tack_lock_s: float = 10.0
+class PolarPlannerParams(CostWeights):
     max_iterations: int = 100
     feasibility_tolerance: float = 1e-4
     """a solve stopped by the iteration bound is used when its constraints hold to this"""
@@ -88,47 +76,12 @@ class PolarPlannerParams:
     ~0.2 m past a wall's end)"""
 
 
-def _polar_function(polar: Polar) -> ca.Function:
-    """speed(cos_twa, tws) as a cubic B-spline over the table, each wind speed's column first smoothed in
-    angle (see _even_smoothed)."""
-    cos_grid = np.cos(polar.twa_rad)[::-1]  # ascending: 180 deg .. 0 deg
-    speeds = _even_smoothed(polar)[::-1, :]  # rows follow cos_grid
-    tws_grid = np.concatenate([[0.0], polar.tws_m_s])  # calm: no speed
-    table = np.concatenate([np.zeros((speeds.shape[0], 1)), speeds], axis=1)
-    values = table.ravel(order="F")  # first grid dimension fastest
-    return ca.interpolant("polar", "bspline", [cos_grid.tolist(), tws_grid.tolist()], values.tolist())
-
-
-DEAD_RUN_FIT_DEG = 145.0
-"""from this true wind angle to 180 deg the table is replaced by an even fit (see _even_smoothed)"""
-
-
-def _even_smoothed(polar: Polar) -> np.ndarray:
-    """The speed table with its dead-run end (DEAD_RUN_FIT_DEG to 180 deg) replaced, per wind speed, by a
-    least-squares fit in (TWA - 180 deg)^2: even about the dead run, as a polar is. Why: the planner's spline
-    runs in cos(TWA), which crowds the 5 deg grid there (cos(175 deg) - cos(180 deg) = 0.004), so a measured
-    dip of 3 mm/s at the dead run became a steep wiggle and downwind plans took 176 IPOPT iterations
-    instead of 4. The fit stays within 8 mm/s of the shipped table. (The other crowded end, near 0 deg,
-    lies in the no-go zone, which plans never enter.)"""
-    degrees = np.degrees(polar.twa_rad)
-    end = degrees >= DEAD_RUN_FIT_DEG
-    u = (degrees[end] - 180.0) ** 2
-    basis = np.column_stack([np.ones_like(u), u, u**2])
-    table = polar.speed_m_s.copy()
-    coefficients, *_ = np.linalg.lstsq(basis, table[end], rcond=None)
-    table[end] = basis @ coefficients
-    return np.maximum(table, 0.0)
-
-
 class PolarPlanner:
     def __init__(self, polar: Polar, params: PolarPlannerParams | None = None) -> None:
         self.params = params or PolarPlannerParams()
         self.polar = polar
-        self._speed_of = _polar_function(polar)
-        self._tws_max = float(polar.tws_m_s[-1]) * (1.0 - 1e-9)  # the spline's support ends at the last column
-        # One call evaluates the spline along a fine TWA grid at this plan's wind speed; guesses and
-        # roll-outs then interpolate that curve (a CasADi call per point costs ~20 us, hundreds per plan).
-        self._speed_along = self._speed_of.map(_CURVE_COS.size)
+        self.model = SpeedModel(polar)
+        self._speed_of = self.model.spline
         self._solvers: dict[int, _Solvers] = {}
         self._solver_for(0)
 
@@ -248,13 +201,6 @@ class PolarPlanner:
 
     # -- guesses ---------------------------------------------------------------------------------
 
-    def _speed_curve(self, wind_from: float, tws: float) -> Callable[[np.ndarray | float], np.ndarray]:
-        """Boat speed as a function of course (scalar or array) for this wind, from one spline evaluation."""
-        curve = np.maximum(
-            np.array(self._speed_along(np.vstack([_CURVE_COS, np.full(_CURVE_COS.size, tws)]))).ravel(), 0.0
-        )
-        return lambda course: np.interp(np.cos(np.asarray(course) - wind_from), _CURVE_COS, curve)
-
     @staticmethod
     def _rollout(request: PlanRequest, courses: np.ndarray, speed: Callable, dt: float) -> np.ndarray:
         start = np.array([request.x_m, request.y_m])
@@ -272,7 +218,7 @@ class PolarPlanner:
         bearing = math.atan2(goal[1] - request.y_m, goal[0] - request.x_m)
         unwrap = lambda angle: request.yaw_rad + math.remainder(angle - request.yaw_rad, 2 * math.pi)  # noqa: E731
         close = request.no_go_rad + BEAT_MARGIN_RAD
-        if not self._beating(request, wind_from):
+        if not beating(request, wind_from):
             guesses = [np.full(n, unwrap(bearing))]
             for side in (1, -1) if len(table) else ():  # the straight line may cross one: around either side
                 steered = np.array([unwrap(c) for c in self._steered(request, table, wind_from, speed, dt, side)])
@@ -298,12 +244,6 @@ class PolarPlanner:
                 position = position + step_of(course)
             guesses.append(np.array(courses))
         return guesses, True
-
-    @staticmethod
-    def _beating(request: PlanRequest, wind_from: float) -> bool:
-        """Whether the goal lies upwind (within the no-go zone and BEAT_MARGIN_RAD of the wind): a beat."""
-        bearing = math.atan2(request.goal_xy_m[1] - request.y_m, request.goal_xy_m[0] - request.x_m)
-        return abs(math.remainder(bearing - wind_from, 2 * math.pi)) < request.no_go_rad + BEAT_MARGIN_RAD
 
     def _steered(
         self, request: PlanRequest, table: np.ndarray, wind_from: float, speed: Callable, dt: float, side: int
@@ -350,45 +290,12 @@ class PolarPlanner:
         answer then depends on the machine's speed, so lockstep runs pass None: iteration bounds only)."""
         p = self.params
         start = time.perf_counter()  # the whole answer is timed: guesses and roll-outs too, not only the solves
-        wind_from = math.atan2(request.wind_xy_m_s[1], request.wind_xy_m_s[0]) + math.pi
-        # Beyond the table's strongest wind the spline is zero: plan with its last column (what is known).
-        tws = min(math.hypot(*request.wind_xy_m_s), self._tws_max)
-        speed = self._speed_curve(wind_from, tws)
-        bearing = math.atan2(request.goal_xy_m[1] - request.y_m, request.goal_xy_m[0] - request.x_m)
-        offsets = np.radians(np.arange(-90, 91, 5))
-        sailable = (
-            np.abs(np.remainder(bearing + offsets - wind_from + math.pi, 2 * math.pi) - math.pi) >= request.no_go_rad
-        )
-        vmg = float(np.max((speed(bearing + offsets) * np.cos(offsets))[sailable]))
-        distance = math.hypot(request.goal_xy_m[0] - request.x_m, request.goal_xy_m[1] - request.y_m)
-        horizon = min(p.horizon_s, max(p.min_horizon_s, 1.3 * distance / max(vmg, 0.05)))
-        beat_cos = 0.0
-        if self._beating(request, wind_from) and horizon >= p.horizon_s:
-            # Beating to a goal beyond the horizon, time to go is the windward distance over the best windward
-            # VMG (see distance_equivalent). (A horizon that reaches the goal ends there anyway.)
-            off_wind = np.radians(np.arange(math.degrees(request.no_go_rad), 90.25, 0.5))
-            windward = speed(wind_from + off_wind) * np.cos(off_wind)
-            pointing = int(np.argmax(windward))
-            if windward[pointing] > 0.0:
-                vmg, beat_cos = float(windward[pointing]), float(math.cos(off_wind[pointing]))
-        dt = horizon / p.steps
-        # Only obstacles the boat can reach within the horizon constrain this plan (fewer, faster solves).
-        reach = horizon * float(np.max(POLAR_SPEED_CEILING_FACTOR * self.polar.speed_m_s)) + p.soft_margin_m
-        table = capsule_table(request.obstacles)
-        table = table[clearances([[request.x_m, request.y_m]], table)[0] < reach]
+        setup = polar_setup(request, self.model, p)
+        wind_from, dt, table, speed = setup.wind_from_rad, setup.dt_s, setup.table, setup.speed
         capacity, solvers = self._solver_for(len(table))
         solvers = solvers.for_no_go(request.no_go_rad)
-        lock = self._tack_lock(request, wind_from, speed)
-        parameters = np.concatenate(
-            [
-                [request.x_m, request.y_m, request.yaw_rad],
-                [wind_from, tws],
-                request.goal_xy_m,
-                self._next_leg(request, wind_from, reaches_goal=horizon < p.horizon_s),
-                [vmg, beat_cos, dt, lock, math.ceil(p.tack_lock_s / dt)],
-            ]
-        )
-        candidates, beating = self._guesses(request, wind_from, speed, dt, table)
+        parameters = setup.parameters(request)
+        candidates, is_beat = self._guesses(request, wind_from, speed, dt, table)
         warm: np.ndarray | None = None
         warm_duals = None
         if previous is not None and previous[1].success:
@@ -405,7 +312,7 @@ class PolarPlanner:
         best, best_is_warm, solves = None, False, 0
         guesses = ([warm] if warm is not None else []) + candidates
         x0s = [self._initial(request, courses, speed, dt) for courses in guesses]
-        if beating:
+        if is_beat:
             # Every tack pattern is a basin of its own (no local solver moves a course across the no-go
             # zone). Solve the warm plan, or else the most promising pattern, then only those whose guess
             # already costs less than the best solution so far.
@@ -421,7 +328,7 @@ class PolarPlanner:
             if rank > 0 and budget_s is not None and time.perf_counter() - start > budget_s:
                 break  # at least one guess is always solved
             if (
-                beating
+                is_beat
                 and best is not None
                 and guess_costs[index] >= best[0] * (1.0 - (p.switch_gain if best_is_warm else 0.0))
             ):
@@ -439,7 +346,7 @@ class PolarPlanner:
             if ok and (best is None or value < best[0]):
                 best = (value, solution, status, duals)
                 best_is_warm = courses is warm
-            if beating or not ok:
+            if is_beat or not ok:
                 continue  # a failure: try the next guess
             if courses is not warm or _same_side(courses, candidates[0], wind_from):
                 break  # off the wind, the first success settles it (the warm plan, unless the direct course
@@ -466,32 +373,6 @@ class PolarPlanner:
             solves=solves,
             duals=(capacity, best[3]),
         )
-
-    def _tack_lock(self, request: PlanRequest, wind_from: float, speed: Callable) -> float:
-        """The side of the wind the plan's first `tack_lock_s` must keep (+1/-1), or 0: free.
-
-        A tack the vehicle has begun (its commanded course across the wind from its heading, the short way
-        through head to wind) is finished: a re-plan that turned back would leave the boat in irons, and its
-        announced tack undone. Without way on, a new tack would end in irons too: the boat keeps its side."""
-        heading_side = 1 if math.sin(request.yaw_rad - wind_from) >= 0 else -1
-        if request.course_ref_rad is not None:
-            course_side = wind_side(request.course_ref_rad, wind_from)
-            if course_side not in (0, heading_side) and through_bow(request.yaw_rad, request.course_ref_rad, wind_from):
-                return float(course_side)
-        slow = request.speed_m_s < self.params.tack_speed_fraction * float(speed(request.yaw_rad))
-        return float(heading_side) if slow else 0.0
-
-    def _next_leg(self, request: PlanRequest, wind_from: float, *, reaches_goal: bool) -> tuple[float, float]:
-        """(course onto the next leg, weight 1 or 0). A next leg inside the no-go zone starts close-hauled on
-        the tack nearer its bearing."""
-        if request.next_goal_xy_m is None or not reaches_goal:
-            return 0.0, 0.0
-        (gx, gy), (nx, ny) = request.goal_xy_m, request.next_goal_xy_m
-        bearing = math.atan2(ny - gy, nx - gx)
-        twa = math.remainder(bearing - wind_from, 2 * math.pi)
-        if abs(twa) < request.no_go_rad:
-            bearing = wind_from + math.copysign(request.no_go_rad, twa)
-        return bearing, 1.0  # no unwrapping needed: the cost is periodic in it
 
     def _initial(self, request: PlanRequest, courses: np.ndarray, speed: Callable, dt: float) -> np.ndarray:
         return np.concatenate([courses, self._rollout(request, courses, speed, dt).T.ravel(order="F")])

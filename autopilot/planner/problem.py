@@ -18,6 +18,8 @@ __all__ = [
     "clearances",
     "clearance_along",
     "clearance_along_table",
+    "path_clearance",
+    "path_clearances",
     "padded_obstacles",
     "constraint_violation",
 ]
@@ -149,3 +151,46 @@ def padded_obstacles(obstacles: tuple[Obstacle, ...], capacity: int) -> np.ndarr
 def constraint_violation(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
     """The largest amount by which any constraint is outside its bounds (0 when all hold)."""
     return float(np.max(np.concatenate([[0.0], lower - values, values - upper])))
+
+
+def path_clearances(xy_m: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """(..., N, M) the exact distance from each segment of each polyline (..., N + 1, 2) to each capsule's
+    edge: minus the radius where a segment crosses the capsule's axis, negative inside. Exact, not sampled:
+    the distance between two segments that do not cross is the least of the four end-to-segment distances
+    (a circle's axis is a point: one)."""
+    p0, p1 = xy_m[..., :-1, None, :], xy_m[..., 1:, None, :]
+    a, b, radius = table[:, 0:2], table[:, 2:4], table[:, 4]
+    result = _to_segment(a, p0, p1)
+    walls = np.flatnonzero(np.any(table[:, 0:2] != table[:, 2:4], axis=1))
+    if len(walls):
+        a, b = a[walls], b[walls]
+        ends = np.minimum.reduce(
+            [result[..., walls], _to_segment(b, p0, p1), _to_segment(p0, a, b), _to_segment(p1, a, b)]
+        )
+        crossing = (_orientation(p0, p1, a) * _orientation(p0, p1, b) < 0) & (
+            _orientation(a, b, p0) * _orientation(a, b, p1) < 0
+        )
+        result[..., walls] = np.where(crossing, 0.0, ends)
+    return result - radius
+
+
+def _to_segment(point: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    ax, ay = end[..., 0] - start[..., 0], end[..., 1] - start[..., 1]
+    px, py = point[..., 0] - start[..., 0], point[..., 1] - start[..., 1]
+    t = np.clip((px * ax + py * ay) / np.maximum(ax * ax + ay * ay, 1e-12), 0.0, 1.0)
+    return np.sqrt((px - t * ax) ** 2 + (py - t * ay) ** 2)
+
+
+def _orientation(o: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    return np.sign(
+        (q[..., 0] - o[..., 0]) * (r[..., 1] - o[..., 1]) - (q[..., 1] - o[..., 1]) * (r[..., 0] - o[..., 0])
+    )
+
+
+def path_clearance(xy_m: np.ndarray, table: np.ndarray) -> np.ndarray | float:
+    """The smallest exact distance from each polyline (..., N + 1, 2) to any capsule's edge (inf without
+    capsules): a float for one polyline, an array for several."""
+    if not len(table):
+        return math.inf if xy_m.ndim == 2 else np.full(xy_m.shape[:-2], math.inf)
+    least = np.min(path_clearances(xy_m, table), axis=(-2, -1))
+    return float(least) if xy_m.ndim == 2 else least

@@ -1,0 +1,296 @@
+"""The bounded polar planner: a valid plan every time, within a bound, then made better while time allows.
+
+1. Search (`candidates`): hundreds of course sequences of a few straight legs, tacks and sides of the
+   obstacles, with the shifted previous plan among them; the cheapest whose path is clear (the exact
+   distance from every segment to every obstacle, not samples) is the answer from here on. Their costs
+   without obstacles bound their costs with them from below, so only the few that could win are checked.
+2. Improve inside that shape: projected Newton steps on the courses (positions follow from them), the
+   cost's gradient and Hessian from CasADi, each course boxed to its side of the no-go zone (a tack stays a
+   tack, no course enters the zone). A step is kept only when the path stays clear and the cost falls, so
+   every iterate is a valid plan; it stops at an iteration cap or the deadline, whichever is first.
+
+The cost is the IPOPT planner's (`course_cost`), so the two compare. Time comes from the caller: with no
+budget only the iteration caps bound the work (a lockstep run gives the same plan every time); with one
+the improvement stops when the caller's clock says so.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from autopilot.planner.candidates import Density, candidate_courses, unwrapped
+from autopilot.planner.course_cost import CourseCost, rollout, stage_slots
+from autopilot.planner.polar_setup import CostWeights, PolarSetup, SpeedModel, polar_setup
+from autopilot.planner.problem import Plan, PlanRequest, clearances, path_clearance
+from sailcommon.polar import Polar
+
+__all__ = ["BoundedPlannerParams", "BoundedPlanner"]
+
+
+@dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
+class BoundedPlannerParams(CostWeights):
+    clearance_slack_m: float = 0.25
+    """a path is valid when it keeps margin_m less this from every obstacle (the IPOPT planner's rule)"""
+    first_iterations: int = 20
+    """Newton steps for a first plan (no previous one)"""
+    replan_iterations: int = 4
+    """Newton steps for a re-plan: it starts from the last plan, so over the re-plans of a leg the steps add
+    up (as a real-time iteration scheme's do)"""
+    other_shape_iterations: int = 8
+    """Newton steps for the best candidate of another shape (the other tack, the other side)"""
+    switch_gain: float = 0.1
+    """re-planning, another shape replaces the last plan's only when it costs this fraction less"""
+    chunk: int = 16
+    """candidates checked for clearance at a time, cheapest bound first"""
+    first_chunk: int = 4
+    """the first time, this many (the last plan, shifted, is usually the cheapest and clear)"""
+    max_step_rad: float = 0.5
+    """the largest change of any course in one Newton step"""
+    tolerance: float = 1e-4
+    """the Newton steps stop when the decrease the next one promises is below this fraction of the cost"""
+    chunks_for_another_shape: int = 3
+    """chunks checked, once a clear candidate is found, for the best of another shape"""
+
+
+class BoundedPlanner:
+    def __init__(self, polar: Polar, params: BoundedPlannerParams | None = None) -> None:
+        self.params = params or BoundedPlannerParams()
+        self.polar = polar
+        self.model = SpeedModel(polar)
+        self.cost = CourseCost(self.params)
+
+    def build_all(self) -> None:
+        """Nothing to build beyond the constructor (the IPOPT planner's interface, for the vehicle)."""
+
+    def plan(
+        self,
+        request: PlanRequest,
+        *,
+        t_s: float = 0.0,
+        previous: tuple[float, Plan] | None = None,
+        budget_s: float | None = None,
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> Plan:
+        """The best plan from here; `previous` = (its start time, the plan) is shifted to t_s and kept unless
+        another shape is clearly better. budget_s: the improvement stops once the clock has run this long
+        (None: iteration caps only, so the answer depends on nothing but the arguments)."""
+        p = self.params
+        started = clock()
+        setup = polar_setup(request, self.model, p)
+        floor = self._floor(request, setup.table)
+        warm = _shifted(previous, t_s, request, p.steps)
+        shapes: list[tuple[np.ndarray, bool, float]] = []
+        checked = 0
+        for density in ("coarse", "fine", "wide") if warm is not None else ("fine", "wide"):
+            shapes, count = self._search(request, setup, warm, floor, density=density)
+            checked += count
+            if shapes:
+                break
+        if not shapes:
+            return self._fallback(request, setup, warm, started, clock, checked)
+        caps = (p.replan_iterations if warm is not None else p.first_iterations, p.other_shape_iterations)
+        best: tuple[float, np.ndarray, str] | None = None
+        for (courses, is_warm, candidate_cost), cap in zip(shapes, caps, strict=False):
+            if best is not None:
+                if budget_s is not None and clock() - started > budget_s:
+                    break
+                if warm is not None and candidate_cost >= best[0]:
+                    break  # re-planning, another shape is improved only when it already wins as it is
+            improved, value, status = self._improve(request, setup, courses, floor, cap, budget_s, started, clock)
+            ranked = value * (1.0 - p.switch_gain) if is_warm else value
+            if best is None or ranked < best[0]:
+                best = (ranked, improved, status)
+        assert best is not None
+        courses = best[1]
+        return Plan(
+            t_s=np.arange(p.steps + 1) * setup.dt_s,
+            xy_m=rollout(request, setup, courses),
+            course_rad=courses,
+            success=floor > 0.0 or not len(setup.table),
+            status=best[2],
+            solve_s=clock() - started,
+            solves=len(shapes),
+        )
+
+    def _floor(self, request: PlanRequest, table: np.ndarray) -> float:
+        """The clearance a valid path keeps: the margin, or, when the boat is already nearer, a little less
+        than it has now (a path that closes no obstacle)."""
+        p = self.params
+        if not len(table):
+            return -math.inf
+        now = float(np.min(clearances([[request.x_m, request.y_m]], table)))
+        return min(p.margin_m - p.clearance_slack_m, now - 0.05)
+
+    def _search(
+        self, request: PlanRequest, setup: PolarSetup, warm: np.ndarray | None, floor: float, *, density: Density
+    ) -> tuple[list[tuple[np.ndarray, bool, float]], int]:
+        """The cheapest clear candidate, and the cheapest clear one of another shape when there is one
+        (each with whether it is the last plan, and its cost as ranked); and how many were checked."""
+        p = self.params
+        courses = candidate_courses(request, setup, density=density)
+        if warm is not None:
+            courses = np.concatenate([warm[None, :], courses])
+        bound = self.cost.costs(request, setup, courses, obstacles=False)
+        if warm is not None:
+            bound[0] *= 1.0 - p.switch_gain
+        order = np.argsort(bound, kind="stable")
+        found: list[tuple[float, int]] = []  # (ranked cost, index), clear ones
+        checked = 0
+        since_found = 0
+        begin, size = 0, p.first_chunk
+        while begin < len(order):
+            if found:
+                since_found += 1
+                more = p.chunks_for_another_shape if warm is None else 0  # re-planning, B&B for the best alone
+                if since_found > more and bound[order[begin]] > found[0][0]:
+                    break
+            if len(found) >= 2 and bound[order[begin]] > found[1][0]:
+                break  # nothing further can beat the two kept
+            if len(found) == 1 and bound[order[begin]] > 1.5 * found[0][0]:
+                break
+            chunk = order[begin : begin + size]
+            begin, size = begin + size, p.chunk
+            checked += len(chunk)
+            paths = rollout(request, setup, courses[chunk])
+            if len(setup.table):
+                clear = path_clearance(paths, setup.table) >= floor
+                chunk, paths = chunk[clear], paths[clear]
+            if not len(chunk):
+                continue
+            values = self.cost.costs(request, setup, courses[chunk], paths=paths)
+            if warm is not None:
+                values = np.where(chunk == 0, values * (1.0 - p.switch_gain), values)
+            for value, index in zip(values, chunk, strict=True):
+                found.append((float(value), int(index)))
+            found.sort()
+            found = [found[0], *[f for f in found[1:] if _other_shape(courses[f[1]], courses[found[0][1]])][:1]]
+        shapes = [(courses[index], warm is not None and index == 0, value) for value, index in found]
+        return shapes, checked
+
+    def _improve(
+        self,
+        request: PlanRequest,
+        setup: PolarSetup,
+        courses: np.ndarray,
+        floor: float,
+        iterations: int,
+        budget_s: float | None,
+        started: float,
+        clock: Callable[[], float],
+    ) -> tuple[np.ndarray, float, str]:
+        """Projected Newton steps in the shape's box; every iterate keeps the path clear."""
+        p = self.params
+        table = setup.table
+        low, high = _box(courses, setup, request.no_go_rad, p.steps)
+        theta = np.clip(courses, low, high)
+        xy = rollout(request, setup, theta)
+        slots = stage_slots(xy, table)
+        value = float(self.cost.costs(request, setup, theta[None, :], paths=xy, slots=slots)[0])
+        status = "iteration cap"
+        for _ in range(iterations):
+            if budget_s is not None and clock() - started > budget_s:
+                status = "deadline"
+                break
+            gradient, hessian = self.cost.derivatives(request, setup, theta, xy, slots)
+            held = ((theta <= low + 1e-9) & (gradient > 0)) | ((theta >= high - 1e-9) & (gradient < 0))
+            free = ~held
+            step = np.zeros_like(theta)
+            if np.any(free):
+                eigenvalues, vectors = np.linalg.eigh(hessian[np.ix_(free, free)])
+                # a saddle's negative curvature is a direction of descent too: |lambda|, bounded below
+                eigenvalues = np.maximum(np.abs(eigenvalues), 1e-3 * max(1.0, float(np.max(np.abs(eigenvalues)))))
+                step[free] = -vectors @ ((vectors.T @ gradient[free]) / eigenvalues)
+            largest = float(np.max(np.abs(step)))
+            if largest > p.max_step_rad:
+                step *= p.max_step_rad / largest
+            slope = float(gradient @ step)
+            if -slope < p.tolerance * (1.0 + abs(value)) or largest < 1e-7:
+                status = "converged"
+                break
+            fraction, taken = 1.0, None
+            for _ in range(8):
+                trial = np.clip(theta + fraction * step, low, high)
+                path = rollout(request, setup, trial)
+                if not len(table) or path_clearance(path, table) >= floor:
+                    trial_slots = stage_slots(path, table)
+                    trial_value = float(
+                        self.cost.costs(request, setup, trial[None, :], paths=path, slots=trial_slots)[0]
+                    )
+                    if trial_value < value + 1e-4 * fraction * slope:
+                        taken = (trial, path, trial_slots, trial_value)
+                        break
+                fraction *= 0.5
+            if taken is None:
+                status = "converged"
+                break
+            theta, xy, slots, value = taken
+        return theta, value, status
+
+    def _fallback(
+        self,
+        request: PlanRequest,
+        setup: PolarSetup,
+        warm: np.ndarray | None,
+        started: float,
+        clock: Callable[[], float],
+        checked: int,
+    ) -> Plan:
+        """No candidate keeps the floor (the boat inside an obstacle, or boxed in): the one that keeps
+        farthest off, marked unsuccessful so the vehicle falls back on its own rules."""
+        courses = candidate_courses(request, setup, density="wide")
+        if warm is not None:
+            courses = np.concatenate([warm[None, :], courses])
+        paths = rollout(request, setup, courses)
+        farthest = int(np.argmax(path_clearance(paths, setup.table)))
+        return Plan(
+            t_s=np.arange(self.params.steps + 1) * setup.dt_s,
+            xy_m=paths[farthest],
+            course_rad=courses[farthest],
+            success=False,
+            status=f"no clear path among {checked} candidates",
+            solve_s=clock() - started,
+            solves=0,
+        )
+
+
+def _shifted(previous: tuple[float, Plan] | None, t_s: float, request: PlanRequest, steps: int) -> np.ndarray | None:
+    """The previous plan's courses from now on (its last one held to the end), unwrapped about the heading."""
+    if previous is None or not previous[1].success or len(previous[1].course_rad) != steps:
+        return None
+    then, old = previous
+    interval = float(old.t_s[1] - old.t_s[0])
+    shift = int(round((t_s - then) / interval)) if interval > 0 and math.isfinite(t_s - then) else -1
+    if not 0 <= shift < steps:
+        return None
+    courses = np.concatenate([old.course_rad[shift:], np.full(shift, old.course_rad[-1])])
+    return unwrapped(courses[None, :], request.yaw_rad)[0]
+
+
+def _box(courses: np.ndarray, setup: PolarSetup, no_go_rad: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each course's bounds: the stretch between two no-go zones it lies in (a course inside one is moved to
+    its nearer edge first), and for the tack lock's intervals the locked side's half of it."""
+    wind = setup.wind_from_rad
+    window = 2 * math.pi - 2 * no_go_rad
+    turns = np.floor((courses - wind - no_go_rad) / (2 * math.pi))
+    low = wind + no_go_rad + 2 * math.pi * turns
+    high = low + window
+    beyond = courses > high  # inside the no-go zone after this window: the next window's start may be nearer
+    nearer_next = beyond & (courses - high > low + 2 * math.pi - courses)
+    low, high = np.where(nearer_next, low + 2 * math.pi, low), np.where(nearer_next, high + 2 * math.pi, high)
+    if setup.tack_lock:
+        locked = np.arange(steps) < setup.lock_steps
+        middle = low + window / 2  # dead downwind: where the two sides meet
+        low = np.where(locked & (setup.tack_lock < 0), middle, low)
+        high = np.where(locked & (setup.tack_lock > 0), middle, high)
+    return low, high
+
+
+def _other_shape(a: np.ndarray, b: np.ndarray) -> bool:
+    """Different enough that the Newton steps from one would not reach the other: the first courses on
+    different sides of 30 deg apart somewhere, or tacking in a different number of places."""
+    return bool(np.max(np.abs(a - b)) > math.radians(30.0))

@@ -1,0 +1,158 @@
+"""The bounded planner's search over path shapes: course sequences made of a few straight legs, built for
+hundreds at once in numpy.
+
+Each candidate sails one or two chosen legs (a course for a time) and then a tail that fetches the goal:
+straight to it when it is sailable, else the tack it is on to the layline and the other tack to the goal.
+Short tacks (legs of equal length, alternating) cover a beat up a channel. One candidate sails both sides
+of every obstacle and every tack pattern the planner can reach from it; the search keeps the cheapest
+whose path is clear, and the Newton steps (`bounded`) only improve it.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+
+from autopilot.planner.polar_setup import PolarSetup
+from autopilot.planner.problem import PlanRequest
+
+__all__ = ["candidate_courses", "close_hauled_rad", "unwrapped"]
+
+Density = Literal["coarse", "fine", "wide"]
+"""coarse: ~100 candidates, for a re-plan (the last plan is among them, so they only have to show a much
+better shape); fine: ~330, for a first plan; wide: thousands, when no fine one is clear"""
+_OFFSETS_DEG = {"coarse": np.arange(-90.0, 90.1, 15.0), "fine": np.arange(-90.0, 90.1, 7.5)}
+_DURATIONS = {"coarse": np.array([2, 4, 8, 13, 20]), "fine": np.array([1, 2, 3, 4, 6, 8, 10, 13, 16, 20, 25])}
+"""first-leg lengths, in intervals"""
+_WIDE_OFFSETS_DEG = np.array([-90.0, -60.0, -45.0, -30.0, -15.0, 15.0, 30.0, 45.0, 60.0, 90.0])
+_WIDE_FIRST = np.array([2, 4, 7, 11, 16])
+_WIDE_SECOND = np.array([2, 4, 7, 11])
+_ZIGZAG = {"coarse": np.array([3, 6]), "fine": np.array([2, 3, 4, 6, 8])}
+"""short-tack leg lengths, in intervals"""
+
+
+def close_hauled_rad(setup: PolarSetup, no_go_rad: float) -> float:
+    """The angle off the wind of the best speed to windward, outside the no-go zone."""
+    off_wind = np.radians(np.arange(math.degrees(no_go_rad) + 0.5, 90.25, 0.5))
+    windward = setup.speed(setup.wind_from_rad + off_wind) * np.cos(off_wind)
+    return float(off_wind[int(np.argmax(windward))])
+
+
+def unwrapped(courses: np.ndarray, heading_rad: float) -> np.ndarray:
+    """(C, N) courses as continuous angles: the first within pi of the heading, each turn the short way."""
+    first = heading_rad + np.remainder(courses[:, :1] - heading_rad + math.pi, 2 * math.pi) - math.pi
+    turns = np.remainder(np.diff(courses, axis=1) + math.pi, 2 * math.pi) - math.pi
+    return np.concatenate([first, first + np.cumsum(turns, axis=1)], axis=1)
+
+
+def candidate_courses(request: PlanRequest, setup: PolarSetup, *, density: Density) -> np.ndarray:
+    """(C, N) candidate courses, unwrapped about the heading, none inside the no-go zone, none against the
+    tack lock. coarse and fine: one leg then the tail, and short tacks; wide: every pair of legs from a
+    coarser set, then the tail."""
+    n, dt = len_steps(setup), setup.dt_s
+    wind, close = setup.wind_from_rad, close_hauled_rad(setup, request.no_go_rad)
+    bearing = math.atan2(request.goal_xy_m[1] - request.y_m, request.goal_xy_m[0] - request.x_m)
+    tacks = np.array([wind + close, wind - close])
+    if density == "wide":
+        seconds = _sailable(
+            np.concatenate([bearing + np.radians(_WIDE_OFFSETS_DEG), tacks]), wind, request.no_go_rad, close
+        )
+        a, b, ta, tb = np.meshgrid(seconds, seconds, _WIDE_FIRST * dt, _WIDE_SECOND * dt, indexing="ij")
+        legs = np.stack([a.ravel(), b.ravel()], axis=1)
+        durations = np.stack([ta.ravel(), tb.ravel()], axis=1)
+        courses = _from_legs(request, setup, legs, durations, close)
+    else:
+        offsets, lengths, zigzag = _OFFSETS_DEG[density], _DURATIONS[density], _ZIGZAG[density]
+        firsts = np.concatenate([bearing + np.radians(offsets), tacks, [request.yaw_rad]])
+        if request.course_ref_rad is not None:
+            firsts = np.append(firsts, request.course_ref_rad)
+        firsts = _sailable(firsts, wind, request.no_go_rad, close)
+        # The tail alone starts on either tack: a leg of no time on it.
+        legs = np.concatenate([tacks, np.repeat(firsts, lengths.size)])[:, None]
+        durations = np.concatenate([np.zeros(2), np.tile(lengths * dt, firsts.size)])[:, None]
+        width = int(math.ceil(n / zigzag.min()))
+        zigzag_legs, zigzag_durations = [], []
+        for length in zigzag:
+            count = int(math.ceil(n / length))
+            for side in (1.0, -1.0):
+                zigzag_legs.append(wind + side * close * np.where(np.arange(width) % 2 == 0, 1.0, -1.0))
+                zigzag_durations.append(np.where(np.arange(width) < count, length * dt, 0.0))
+        zigzags = _from_legs(request, setup, np.array(zigzag_legs), np.array(zigzag_durations), close)
+        courses = np.concatenate([_from_legs(request, setup, legs, durations, close), zigzags])
+    courses = unwrapped(courses, request.yaw_rad)
+    if setup.tack_lock:
+        locked = min(setup.lock_steps, n)
+        keeps = np.all(setup.tack_lock * np.sin(courses[:, :locked] - wind) >= 0.0, axis=1)
+        courses = courses[keeps]
+    return courses
+
+
+def len_steps(setup: PolarSetup) -> int:
+    return int(round(setup.horizon_s / setup.dt_s))
+
+
+def _sailable(courses: np.ndarray, wind: float, no_go_rad: float, close: float) -> np.ndarray:
+    """The courses with those inside the no-go zone moved to close-hauled on their side, once each."""
+    twa = np.remainder(courses - wind + math.pi, 2 * math.pi) - math.pi
+    inside = np.abs(twa) < no_go_rad
+    moved = np.where(inside, wind + np.where(twa >= 0, close, -close), courses)
+    return np.unique(np.round(np.remainder(moved, 2 * math.pi), 9))
+
+
+def _from_legs(
+    request: PlanRequest, setup: PolarSetup, leg_courses: np.ndarray, leg_durations_s: np.ndarray, close: float
+) -> np.ndarray:
+    """(C, N) courses: the legs (C, L) sailed in turn, then the tail to the goal from where they end; the
+    tail's first tack (beating) is the last leg's side."""
+    n, dt = len_steps(setup), setup.dt_s
+    speed = setup.speed(leg_courses)
+    moved = speed * leg_durations_s
+    end = np.array([request.x_m, request.y_m]) + np.stack(
+        [np.sum(moved * np.cos(leg_courses), axis=1), np.sum(moved * np.sin(leg_courses), axis=1)], axis=1
+    )
+    side = np.where(np.sin(leg_courses[:, -1] - setup.wind_from_rad) >= 0, 1.0, -1.0)
+    tail_courses, tail_durations = _tail(request, setup, end, side, close)
+    courses = np.concatenate([leg_courses, tail_courses], axis=1)
+    ends = np.cumsum(np.concatenate([leg_durations_s, tail_durations], axis=1), axis=1)
+    middles = (np.arange(n) + 0.5) * dt
+    index = np.minimum(np.sum(middles[None, :, None] > ends[:, None, :], axis=2), courses.shape[1] - 1)
+    return np.take_along_axis(courses, index, axis=1)
+
+
+def _tail(
+    request: PlanRequest, setup: PolarSetup, start_xy_m: np.ndarray, side: np.ndarray, close: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(C, 2) courses and durations that fetch the goal from each start: straight when its bearing is
+    sailable; else close-hauled on `side` to the layline, then the other tack (the other tack first when
+    the start is beyond that layline). The second leg is held after the goal (the horizon ends there)."""
+    wind = setup.wind_from_rad
+    offset = np.asarray(request.goal_xy_m) - start_xy_m
+    bearing = np.arctan2(offset[:, 1], offset[:, 0])
+    straight = np.abs(np.remainder(bearing - wind + math.pi, 2 * math.pi) - math.pi) >= request.no_go_rad
+    first, second = wind + side * close, wind - side * close
+    along_first, along_second = _legs_to(offset, first, second)
+    beyond = along_first < 0  # past this tack's layline: the other tack first
+    first, second = np.where(beyond, second, first), np.where(beyond, first, second)
+    along_first, along_second = np.where(beyond, along_second, along_first), np.where(beyond, along_first, along_second)
+    along_first, along_second = np.maximum(along_first, 0.0), np.maximum(along_second, 0.0)
+    distance = np.hypot(offset[:, 0], offset[:, 1])
+    courses = np.where(straight[:, None], np.stack([bearing, bearing], axis=1), np.stack([first, second], axis=1))
+    lengths = np.where(
+        straight[:, None], np.stack([distance, distance], axis=1), np.stack([along_first, along_second], axis=1)
+    )
+    durations = lengths / np.maximum(setup.speed(courses), 0.05)
+    durations[:, 1] = 1e6  # held to the horizon's end
+    return courses, durations
+
+
+def _legs_to(offset: np.ndarray, first: np.ndarray, second: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lengths a, b with a u(first) + b u(second) = offset (Cramer's rule; the two tacks are never parallel)."""
+    u1 = np.stack([np.cos(first), np.sin(first)], axis=1)
+    u2 = np.stack([np.cos(second), np.sin(second)], axis=1)
+    det = u1[:, 0] * u2[:, 1] - u1[:, 1] * u2[:, 0]
+    det = np.where(np.abs(det) < 1e-9, 1e-9, det)
+    a = (offset[:, 0] * u2[:, 1] - offset[:, 1] * u2[:, 0]) / det
+    b = (u1[:, 0] * offset[:, 1] - u1[:, 1] * offset[:, 0]) / det
+    return a, b
