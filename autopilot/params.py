@@ -34,6 +34,9 @@ class Planner:
     BASELINE = 0
     PAPER = 1
     POLAR = 2
+    """the bounded polar planner (issue 15)"""
+    POLAR_IPOPT = 3
+    """the multi-start IPOPT polar planner it replaced, for comparison"""
 
 
 class ArmingCheck:
@@ -124,9 +127,12 @@ class VehicleParams:
     nav_planner: float = param(
         2,
         unit="enum",
-        doc="guidance: 0 baseline (line of sight with tacking), 1 the seed paper's planner, 2 the polar planner",
+        doc=(
+            "guidance: 0 baseline (line of sight with tacking), 1 the seed paper's planner, 2 the polar planner "
+            "(bounded: a valid plan within milliseconds), 3 the multi-start IPOPT polar planner (for comparison)"
+        ),
         ge=0,
-        le=2,
+        le=3,
         integer=True,
     )
     nav_replan_s: float = param(5.0, unit="s", doc="planner: time between re-plans (sensor time)", gt=0, le=120)

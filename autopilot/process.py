@@ -28,9 +28,8 @@ from autopilot.mission import ItemError, StoredPlans, fence_from_items
 from autopilot.mission_protocol import MissionProtocol
 from autopilot.outgoing import Outgoing
 from autopilot.param_protocol import PARAM_MESSAGES, handle_param
-from autopilot.params import ParameterTable, Planner
-from autopilot.planner.paper import PaperPlanner
-from autopilot.planner.polar_planner import PolarPlanner
+from autopilot.params import ParameterTable
+from autopilot.planner import PLANNER_NAMES, build_planner
 from autopilot.polar import Polar
 from autopilot.recording import RECORDING_APPLICATION_ID, VehicleRecording
 from autopilot.signing import SigningStore, handle_setup_signing, store_path
@@ -144,11 +143,10 @@ class Autopilot:
         if config.rerun:
             from sailcommon.recording import Recorder  # rerun starts a thread or two: only when asked
 
-            planner = {Planner.BASELINE: "baseline", Planner.PAPER: "paper", Planner.POLAR: "polar"}
             properties = {
                 "system_id": config.system_id,
                 "lockstep": config.synchronous_planning,
-                "planner": planner.get(int(table.vehicle.nav_planner), "?"),
+                "planner": PLANNER_NAMES.get(int(table.vehicle.nav_planner), "?"),
             }
             self.recording = VehicleRecording(
                 Recorder(
@@ -273,10 +271,8 @@ class Autopilot:
 
     def _planner(self):
         kind = int(self.params.vehicle.nav_planner)
-        if kind == Planner.BASELINE:
-            return None
-        if kind not in self._planners:  # built on first use: a second or two of CasADi set-up
-            self._planners[kind] = PaperPlanner() if kind == Planner.PAPER else PolarPlanner(self._polar)
+        if kind not in self._planners:  # built on first use: up to a second or two of CasADi set-up
+            self._planners[kind] = build_planner(kind, self._polar)
         return self._planners[kind]
 
     def _plan(self, request, t_s: float) -> None:

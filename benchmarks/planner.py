@@ -1,13 +1,20 @@
-"""Planner solve times on a fixed, seeded problem set: the paper's planner, the paper's own
-solving method, and the polar planner (first plan and receding-horizon re-plans).
+"""Planner solve times, validity and plan quality on a fixed, seeded problem set: the paper's planner,
+the paper's own solving method, the multi-start IPOPT polar planner and the bounded polar planner (first
+plan and receding-horizon re-plans), all in one run.
 
     python benchmarks/planner.py [--random 200] [--seed 7]
 
 Problems: the five situations of the seed paper (start at rest-ish at the
 origin) plus random ones: wind 3-8 m/s from anywhere, goal 30-120 m away,
 0-10 circular obstacles of 2-8 m radius between start and goal. The
-receding-horizon figure is a second solve 5 s later from where the first
-plan put the boat, warm-started from the first plan, as the autopilot uses it.
+receding-horizon figure is a second solve 5 s later from where a first
+plan put the boat (the IPOPT planner's when it has one), each planner
+warm-started from its own first plan, as the autopilot uses them.
+
+Valid: the planner says success, and its path (the positions it returns, segment by segment, exactly)
+touches no obstacle and no course lies inside the no-go zone (NAV_NOGO_RAD, to 1e-3 rad). Cost: the
+bounded planner's plan over the IPOPT planner's, both by the same cost (`course_cost`, the IPOPT NLP's
+objective in course space), where both are valid.
 """
 
 from __future__ import annotations
@@ -20,9 +27,11 @@ import sys
 import numpy as np
 
 from autopilot.params import VehicleParams
+from autopilot.planner.bounded import BoundedPlanner
 from autopilot.planner.paper import PaperPlanner, solve_as_the_paper_did
 from autopilot.planner.polar_planner import PolarPlanner
-from autopilot.planner.problem import CircleObstacle, PlanRequest
+from autopilot.planner.polar_setup import polar_setup
+from autopilot.planner.problem import CircleObstacle, Plan, PlanRequest, capsule_table, path_clearance
 from autopilot.polar import reference_polar
 from sailcommon.frames import wind_vector_toward_enu
 
@@ -84,12 +93,44 @@ def problems(count: int, seed: int) -> list[PlanRequest]:
     return result
 
 
+def valid(plan: Plan, request: PlanRequest) -> bool:
+    """Success, no obstacle touched along the continuous path, no course inside the no-go zone."""
+    if not plan.success or not np.all(np.isfinite(plan.xy_m)) or not np.all(np.isfinite(plan.course_rad)):
+        return False
+    wind_from = math.atan2(request.wind_xy_m_s[1], request.wind_xy_m_s[0]) + math.pi
+    twa = np.abs(np.remainder(plan.course_rad - wind_from + math.pi, 2 * math.pi) - math.pi)
+    clear = not request.obstacles or path_clearance(plan.xy_m, capsule_table(request.obstacles)) > 0.0
+    return bool(clear and np.all(twa >= request.no_go_rad - 1e-3))
+
+
+def replan_request(case: PlanRequest, first: Plan) -> PlanRequest:
+    index = int(np.searchsorted(first.t_s, 5.0))
+    x, y = first.xy_m[min(index, len(first.xy_m) - 1)]
+    return PlanRequest(
+        no_go_rad=NO_GO_RAD,
+        x_m=float(x),
+        y_m=float(y),
+        yaw_rad=first.course_at(5.0),
+        surge_m_s=case.surge_m_s,
+        sway_m_s=0.0,
+        wind_xy_m_s=case.wind_xy_m_s,
+        goal_xy_m=case.goal_xy_m,
+        obstacles=case.obstacles,
+    )
+
+
 def row(name: str, times: list[float], successes: list[bool]) -> str:
     ms = np.array(times) * 1e3
     return (
-        f"{name:<34} {np.median(ms):8.1f} {np.percentile(ms, 95):8.1f} {ms.max():8.1f} "
+        f"{name:<38} {np.median(ms):8.1f} {np.percentile(ms, 95):8.1f} {ms.max():8.1f} "
         f"{100 * np.mean(successes):7.1f}% {len(times):6d}"
     )
+
+
+def ratio_line(name: str, ratios: list[float]) -> str:
+    r = np.array(ratios)
+    q = np.percentile(r, [0, 5, 25, 50, 75, 95, 100])
+    return f"{name:<22} " + " ".join(f"{v:6.3f}" for v in q) + f"  {100 * np.mean(r <= 1.05):5.1f}% {len(r):5d}"
 
 
 def main() -> None:
@@ -98,51 +139,67 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=7)
     args = parser.parse_args()
     cases = problems(args.random, args.seed)
-    paper, polar = PaperPlanner(), PolarPlanner(reference_polar())
+    paper, polar, bounded = PaperPlanner(), PolarPlanner(reference_polar()), BoundedPlanner(reference_polar())
     polar.build_all()  # before timing (a real vehicle builds them at start)
-    results = {key: ([], []) for key in ("paper_own", "paper", "polar_first", "polar_replan", "polar_budget")}
+    keys = ("paper_own", "paper", "polar_first", "polar_replan", "bounded_first", "bounded_replan", "bounded_budget")
+    results: dict[str, tuple[list[float], list[bool]]] = {key: ([], []) for key in keys}
+    ratios: dict[str, list[float]] = {"first plan": [], "re-plan": []}
+
+    def record(key: str, plan: Plan, request: PlanRequest) -> bool:
+        ok = valid(plan, request)
+        results[key][0].append(plan.solve_s)
+        results[key][1].append(ok)
+        return ok
+
+    def compare(name: str, request: PlanRequest, mine: Plan, theirs: Plan) -> None:
+        setup = polar_setup(request, bounded.model, bounded.params)
+        costs = bounded.cost.costs(request, setup, np.stack([mine.course_rad, theirs.course_rad]))
+        ratios[name].append(float(costs[0] / costs[1]))
+
     for case in cases:
-        own = solve_as_the_paper_did(case)
-        results["paper_own"][0].append(own.solve_s)
-        results["paper_own"][1].append(own.success)
-        mine = paper.plan(case)
-        results["paper"][0].append(mine.solve_s)
-        results["paper"][1].append(mine.success)
+        record("paper_own", solve_as_the_paper_did(case), case)
+        record("paper", paper.plan(case), case)
         first = polar.plan(case, t_s=0.0)
-        results["polar_first"][0].append(first.solve_s)
-        results["polar_first"][1].append(first.success)
-        if first.success:
-            index = int(np.searchsorted(first.t_s, 5.0))
-            x, y = first.xy_m[min(index, len(first.xy_m) - 1)]
-            later = PlanRequest(
-                no_go_rad=NO_GO_RAD,
-                x_m=float(x),
-                y_m=float(y),
-                yaw_rad=first.course_at(5.0),
-                surge_m_s=case.surge_m_s,
-                sway_m_s=0.0,
-                wind_xy_m_s=case.wind_xy_m_s,
-                goal_xy_m=case.goal_xy_m,
-                obstacles=case.obstacles,
-            )
-            again = polar.plan(later, t_s=5.0, previous=(0.0, first))
-            results["polar_replan"][0].append(again.solve_s)
-            results["polar_replan"][1].append(again.success)
-            budgeted = polar.plan(later, t_s=5.0, previous=(0.0, first), budget_s=0.02)
-            results["polar_budget"][0].append(budgeted.solve_s)
-            results["polar_budget"][1].append(budgeted.success)
+        first_ok = record("polar_first", first, case)
+        mine = bounded.plan(case, t_s=0.0)
+        mine_ok = record("bounded_first", mine, case)
+        if first_ok and mine_ok:
+            compare("first plan", case, mine, first)
+        later = replan_request(case, first if first.success else mine)
+        again = polar.plan(later, t_s=5.0, previous=(0.0, first))
+        again_ok = record("polar_replan", again, later)
+        mine_again = bounded.plan(later, t_s=5.0, previous=(0.0, mine))
+        mine_again_ok = record("bounded_replan", mine_again, later)
+        record("bounded_budget", bounded.plan(later, t_s=5.0, previous=(0.0, mine), budget_s=0.005), later)
+        if again_ok and mine_again_ok:
+            compare("re-plan", later, mine_again, again)
     print(
         f"machine: {platform.machine()}, Python {sys.version.split()[0]}, one core; {len(cases)} problems "
-        f"(paper's 5 + {args.random} random, seed {args.seed}); every problem answered (a plan or the fallback)"
+        f"(paper's 5 + {args.random} random, seed {args.seed}); valid = success, no obstacle touched, no course "
+        "in the no-go zone"
     )
-    print(f"{'method':<34} {'median':>8} {'p95':>8} {'max':>8} {'success':>8} {'count':>6}   [ms]")
+    print(f"{'method':<38} {'median':>8} {'p95':>8} {'max':>8} {'valid':>8} {'count':>6}   [ms]")
     print(row("paper's own (Opti, cold, IPOPT)", *results["paper_own"]))
     print(row("paper formulation, built once", *results["paper"]))
-    print(row("polar, first plan (multi-start)", *results["polar_first"]))
-    print(row("polar, receding-horizon re-plan", *results["polar_replan"]))
-    print(row("polar, re-plan, 20 ms guess budget", *results["polar_budget"]))
-    ratio = np.median(results["paper_own"][0]) / np.median(results["polar_replan"][0])
-    print(f"median speed-up of the polar re-plan over the paper's own method: {ratio:.0f}x")
+    print(row("polar IPOPT, first plan (multi-start)", *results["polar_first"]))
+    print(row("polar IPOPT, re-plan", *results["polar_replan"]))
+    print(row("bounded, first plan", *results["bounded_first"]))
+    print(row("bounded, re-plan", *results["bounded_replan"]))
+    print(row("bounded, re-plan, 5 ms budget", *results["bounded_budget"]))
+    own = np.median(results["paper_own"][0])
+    print(
+        f"median speed-up over the paper's own method: polar IPOPT re-plan "
+        f"{own / np.median(results['polar_replan'][0]):.0f}x, bounded re-plan "
+        f"{own / np.median(results['bounded_replan'][0]):.0f}x, bounded first plan "
+        f"{own / np.median(results['bounded_first'][0]):.0f}x"
+    )
+    print("cost, bounded / polar IPOPT (both valid): quantiles and the share within 5 %")
+    print(
+        f"{'':<22} {'min':>6} {'p5':>6} {'p25':>6} {'median':>6} {'p75':>6} {'p95':>6} {'max':>6}  {'<=1.05':>6} {'count':>5}"
+    )
+    for name, values in ratios.items():
+        if values:
+            print(ratio_line(name, values))
 
 
 if __name__ == "__main__":

@@ -32,6 +32,8 @@ _CONVENTIONS = (
 
 def register(commands: Any) -> None:
     """Add `scenario` to the groundstation command's sub-commands."""
+    from runner.scenario import PLANNERS
+
     scenario = commands.add_parser(
         "scenario",
         help="run a scenario end to end (sitl + autopilot + this ground station) and report",
@@ -48,7 +50,7 @@ def register(commands: Any) -> None:
         "2 for a bad file or option. " + _CONVENTIONS,
     )
     run.add_argument("file", type=Path, metavar="FILE", help="the scenario (.toml)")
-    run.add_argument("--planner", choices=("polar", "paper", "baseline"), help="override the scenario's planner")
+    run.add_argument("--planner", choices=PLANNERS, help="override the scenario's planner")
     run.add_argument("--seed", type=number("seed", minimum=0, integer=True), help="override the scenario's seed")
     run.add_argument("--json", metavar="OUT", help="write the result as JSON to OUT ('-': stdout, nothing else)")
     run.add_argument("--report", type=Path, metavar="DIR", help="write DIR/NAME.json, DIR/NAME.png (and the recording)")

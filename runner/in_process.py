@@ -17,9 +17,8 @@ import numpy as np
 from autopilot import core, telemetry
 from autopilot.control.heading import design_heading_gains
 from autopilot.core import Mode, StepOutput, VehicleState
-from autopilot.params import ParameterTable, Planner
-from autopilot.planner.paper import PaperPlanner
-from autopilot.planner.polar_planner import PolarPlanner
+from autopilot.params import ParameterTable
+from autopilot.planner import build_planner
 from autopilot.polar import reference_polar
 from autopilot.sim_io import FrameAssembler, actuator_command
 from runner.record import RunRecord, planned_path
@@ -63,10 +62,8 @@ class PlannerCache:
         self._planners: dict[int, object] = {}
 
     def get(self, kind: int):
-        if kind == Planner.BASELINE:
-            return None
         if kind not in self._planners:
-            self._planners[kind] = PaperPlanner() if kind == Planner.PAPER else PolarPlanner(reference_polar())
+            self._planners[kind] = build_planner(kind, reference_polar())
         return self._planners[kind]
 
 

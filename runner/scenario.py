@@ -15,7 +15,7 @@ the tables that say in which world it is sailed and what counts as a pass:
     yaw_deg = 0.0              # counter-clockwise from East, like the paper
     [run]
     max_sim_time_s = 600
-    planner = "polar"          # optional: polar, paper or baseline
+    planner = "polar"          # optional: polar, paper, baseline or polar-ipopt
     [params]                   # optional: vehicle parameters by their MAVLink names
     NAV_ACCEPT_M = 5.0
     [pass]                     # optional: what the run must show to pass
@@ -48,7 +48,7 @@ from sitl.run_cli import MAX_GUST_SIGMA_M_S, parse_shift, parse_waves, parse_win
 
 __all__ = ["ScenarioError", "Scenario", "load_scenario", "parse_scenario", "PLANNERS", "DEFAULT_HOME"]
 
-PLANNERS = ("polar", "paper", "baseline")
+PLANNERS = ("polar", "paper", "baseline", "polar-ipopt")
 DEFAULT_HOME = LocalFrame(47.2667, 8.6667, 0.0)  # sitl's default home
 _TOP_KEYS = ("name", "description", "environment", "start", "run", "params", "pass")
 _PASS_KEYS = ("reached", "min_clearance_m", "max_time_to_target_s", "max_tacks")

@@ -20,6 +20,7 @@ PLANNER_PARAMETERS: dict[str, tuple[tuple[str, float], ...]] = {
     # The paper's planner as the paper ran it: its 50 s horizon, re-planned every 50 s.
     "paper": (("NAV_PLANNER", 1.0), ("NAV_REPLAN_S", 50.0)),
     "polar": (("NAV_PLANNER", 2.0),),
+    "polar-ipopt": (("NAV_PLANNER", 3.0),),
 }
 
 

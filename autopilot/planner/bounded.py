@@ -27,6 +27,7 @@ from autopilot.planner.candidates import Density, candidate_courses, unwrapped
 from autopilot.planner.course_cost import CourseCost, rollout, stage_slots
 from autopilot.planner.polar_setup import CostWeights, PolarSetup, SpeedModel, polar_setup
 from autopilot.planner.problem import Plan, PlanRequest, clearances, path_clearance
+from autopilot.planner.step_qp import StepQP
 from sailcommon.polar import Polar
 
 __all__ = ["BoundedPlannerParams", "BoundedPlanner"]
@@ -51,6 +52,10 @@ class BoundedPlannerParams(CostWeights):
     """the first time, this many (the last plan, shifted, is usually the cheapest and clear)"""
     max_step_rad: float = 0.5
     """the largest change of any course in one Newton step"""
+    step_clearance_m: float = 0.1
+    """a step's linearised clearances aim this far beyond the valid path's floor (the exact check follows)"""
+    step_band_m: float = 3.0
+    """clearances within this of that aim constrain a step (farther ones cannot be reached by it)"""
     tolerance: float = 1e-4
     """the Newton steps stop when the decrease the next one promises is below this fraction of the cost"""
     chunks_for_another_shape: int = 3
@@ -63,6 +68,7 @@ class BoundedPlanner:
         self.polar = polar
         self.model = SpeedModel(polar)
         self.cost = CourseCost(self.params)
+        self._qp = StepQP(self.params.steps, 2 * self.params.steps)
 
     def build_all(self) -> None:
         """Nothing to build beyond the constructor (the IPOPT planner's interface, for the vehicle)."""
@@ -83,7 +89,7 @@ class BoundedPlanner:
         started = clock()
         setup = polar_setup(request, self.model, p)
         floor = self._floor(request, setup.table)
-        warm = _shifted(previous, t_s, request, p.steps)
+        warm = _shifted(previous, t_s, request, setup.dt_s, p.steps)
         shapes: list[tuple[np.ndarray, bool, float]] = []
         checked = 0
         for density in ("coarse", "fine", "wide") if warm is not None else ("fine", "wide"):
@@ -183,31 +189,33 @@ class BoundedPlanner:
         started: float,
         clock: Callable[[], float],
     ) -> tuple[np.ndarray, float, str]:
-        """Projected Newton steps in the shape's box; every iterate keeps the path clear."""
+        """Newton steps (each a QP: the courses' box, the clearances near an obstacle linearised) inside the
+        shape; a step is kept when the path stays clear and the cost falls, so every iterate is valid."""
         p = self.params
         table = setup.table
         low, high = _box(courses, setup, request.no_go_rad, p.steps)
         theta = np.clip(courses, low, high)
         xy = rollout(request, setup, theta)
-        slots = stage_slots(xy, table)
-        value = float(self.cost.costs(request, setup, theta[None, :], paths=xy, slots=slots)[0])
+        value = float(self.cost.costs(request, setup, theta[None, :], paths=xy[None])[0])
         status = "iteration cap"
         for _ in range(iterations):
             if budget_s is not None and clock() - started > budget_s:
                 status = "deadline"
                 break
-            gradient, hessian = self.cost.derivatives(request, setup, theta, xy, slots)
-            held = ((theta <= low + 1e-9) & (gradient > 0)) | ((theta >= high - 1e-9) & (gradient < 0))
-            free = ~held
-            step = np.zeros_like(theta)
-            if np.any(free):
-                eigenvalues, vectors = np.linalg.eigh(hessian[np.ix_(free, free)])
-                # a saddle's negative curvature is a direction of descent too: |lambda|, bounded below
-                eigenvalues = np.maximum(np.abs(eigenvalues), 1e-3 * max(1.0, float(np.max(np.abs(eigenvalues)))))
-                step[free] = -vectors @ ((vectors.T @ gradient[free]) / eigenvalues)
+            gradient, hessian, moves = self.cost.derivatives(request, setup, theta, xy, stage_slots(xy, table))
+            rows, row_lower = _clearance_rows(xy, table, moves, floor + p.step_clearance_m, p.step_band_m)
+            step = self._qp.step(
+                hessian,
+                gradient,
+                np.maximum(low - theta, -p.max_step_rad),
+                np.minimum(high - theta, p.max_step_rad),
+                rows,
+                row_lower,
+            )
+            if step is None:
+                status = "no step"
+                break
             largest = float(np.max(np.abs(step)))
-            if largest > p.max_step_rad:
-                step *= p.max_step_rad / largest
             slope = float(gradient @ step)
             if -slope < p.tolerance * (1.0 + abs(value)) or largest < 1e-7:
                 status = "converged"
@@ -217,18 +225,15 @@ class BoundedPlanner:
                 trial = np.clip(theta + fraction * step, low, high)
                 path = rollout(request, setup, trial)
                 if not len(table) or path_clearance(path, table) >= floor:
-                    trial_slots = stage_slots(path, table)
-                    trial_value = float(
-                        self.cost.costs(request, setup, trial[None, :], paths=path, slots=trial_slots)[0]
-                    )
+                    trial_value = float(self.cost.costs(request, setup, trial[None, :], paths=path[None])[0])
                     if trial_value < value + 1e-4 * fraction * slope:
-                        taken = (trial, path, trial_slots, trial_value)
+                        taken = (trial, path, trial_value)
                         break
                 fraction *= 0.5
             if taken is None:
                 status = "converged"
                 break
-            theta, xy, slots, value = taken
+            theta, xy, value = taken
         return theta, value, status
 
     def _fallback(
@@ -258,17 +263,56 @@ class BoundedPlanner:
         )
 
 
-def _shifted(previous: tuple[float, Plan] | None, t_s: float, request: PlanRequest, steps: int) -> np.ndarray | None:
-    """The previous plan's courses from now on (its last one held to the end), unwrapped about the heading."""
-    if previous is None or not previous[1].success or len(previous[1].course_rad) != steps:
+def _clearance_rows(
+    xy_m: np.ndarray, table: np.ndarray, moves: np.ndarray, target_m: float, band_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The step QP's rows: each stage's midpoint and end node (2N), its clearance from the nearest capsule
+    linearised in the courses (the outward normal times the point's Jacobian), bounded below so that a
+    clearance short of target_m does not shrink and one above it stops there; inactive (-inf) beyond band_m."""
+    steps = len(xy_m) - 1
+    rows = np.zeros((2 * steps, steps))
+    lower = np.full(2 * steps, -np.inf)
+    if not len(table):
+        return rows, lower
+    points = np.concatenate([0.5 * (xy_m[:-1] + xy_m[1:]), xy_m[1:]])
+    near = clearances(points, table)
+    nearest = np.argmin(near, axis=1)
+    clearance = near[np.arange(len(points)), nearest]
+    active = np.flatnonzero(clearance < target_m + band_m)
+    if not len(active):
+        return rows, lower
+    capsule = table[nearest[active]]
+    a, b = capsule[:, 0:2], capsule[:, 2:4]
+    along = b - a
+    t = np.clip(np.sum((points[active] - a) * along, axis=1) / np.maximum(np.sum(along**2, axis=1), 1e-12), 0, 1)
+    offset = points[active] - a - t[:, None] * along
+    length = np.hypot(offset[:, 0], offset[:, 1])
+    normal = offset / np.maximum(length, 1e-9)[:, None]
+    # d(node k)/d(courses): rows 2(k-1), 2(k-1)+1 of moves (k = 1..N); a midpoint: the mean of its two ends
+    node = moves.reshape((steps, 2, steps))
+    previous = np.concatenate([np.zeros((1, 2, steps)), node[:-1]])
+    jacobian = np.concatenate([0.5 * (previous + node), node])[active]  # (active, 2, N)
+    rows[active] = np.einsum("ad,adn->an", normal, jacobian)
+    lower[active] = np.minimum(target_m - clearance[active], 0.0)
+    lower[active[length < 1e-9]] = -np.inf  # on the axis itself: no direction to keep
+    return rows, lower
+
+
+def _shifted(
+    previous: tuple[float, Plan] | None, t_s: float, request: PlanRequest, dt_s: float, steps: int
+) -> np.ndarray | None:
+    """The previous plan's courses from now on, at this plan's intervals (the horizon shrinks toward the
+    goal, so they differ from the last plan's): each the course the last plan held at its middle (its last
+    one after its end), unwrapped about the heading. None when there is none to follow."""
+    if previous is None or not previous[1].success:
         return None
     then, old = previous
-    interval = float(old.t_s[1] - old.t_s[0])
-    shift = int(round((t_s - then) / interval)) if interval > 0 and math.isfinite(t_s - then) else -1
-    if not 0 <= shift < steps:
+    elapsed = t_s - then
+    if not (math.isfinite(elapsed) and 0.0 <= elapsed < float(old.t_s[-1])):
         return None
-    courses = np.concatenate([old.course_rad[shift:], np.full(shift, old.course_rad[-1])])
-    return unwrapped(courses[None, :], request.yaw_rad)[0]
+    middles = elapsed + (np.arange(steps) + 0.5) * dt_s
+    index = np.clip(np.searchsorted(old.t_s, middles, side="right") - 1, 0, len(old.course_rad) - 1)
+    return unwrapped(old.course_rad[index][None, :], request.yaw_rad)[0]
 
 
 def _box(courses: np.ndarray, setup: PolarSetup, no_go_rad: float, steps: int) -> tuple[np.ndarray, np.ndarray]:

@@ -88,11 +88,10 @@ class CourseCost:
         *,
         obstacles: bool = True,
         paths: np.ndarray | None = None,
-        slots: np.ndarray | None = None,
     ) -> np.ndarray:
         """The cost of each row of (C, N) courses (C,). obstacles=False leaves out the soft obstacle
-        penalty: a lower bound of the cost, for a search that checks obstacles only where it must. paths
-        and slots: their roll-outs (C, N + 1, 2) and stage slots when the caller has them already."""
+        penalty: a lower bound of the cost, for a search that checks obstacles only where it must. paths:
+        their roll-outs (C, N + 1, 2) when the caller has them already."""
         p = self.weights
         courses = np.atleast_2d(np.asarray(courses, dtype=float))
         xy = rollout(request, setup, courses) if paths is None else paths.reshape((len(courses), -1, 2))
@@ -104,25 +103,28 @@ class CourseCost:
         next_course, counts = setup.next_leg
         total += counts * p.w_next_leg * p.w_turn * 2.0 * (1.0 - np.cos(courses[:, -1] - next_course))
         if obstacles and len(setup.table):
-            if slots is None:
-                slots = stage_slots(xy, setup.table)
-            total += self._soft_penalty(xy, slots.reshape((len(courses), -1, SLOTS_PER_STAGE, 5)))
+            total += self._soft_penalty(xy, setup.table)
         return total
 
-    def _soft_penalty(self, xy_m: np.ndarray, slots: np.ndarray) -> np.ndarray:
+    def _soft_penalty(self, xy_m: np.ndarray, table: np.ndarray) -> np.ndarray:
         """(C,) for paths (C, N + 1, 2): the soft margin's penalty at each stage's midpoint and end node,
-        from the stage's slots (C, N, K, 5)."""
+        from the stage's slots (the capsules stage_slots picks, found here from the same clearances)."""
         p = self.weights
-        total = np.zeros(xy_m.shape[0])
-        for points in (0.5 * (xy_m[:, :-1] + xy_m[:, 1:]), xy_m[:, 1:]):
-            distance = _axis_distance(points[:, :, None, :], slots)
-            total += np.sum(np.maximum(0.0, slots[..., 4] + p.soft_margin_m - distance) ** 2, axis=(1, 2))
-        return p.w_soft_obstacle * total
+        count, steps = xy_m.shape[0], xy_m.shape[1] - 1
+        points = np.concatenate([0.5 * (xy_m[:, :-1] + xy_m[:, 1:]), xy_m[:, 1:]], axis=1)
+        near = clearances(points.reshape((-1, 2)), table).reshape((count, 2 * steps, len(table)))
+        middle, end = near[:, :steps], near[:, steps:]
+        if len(table) > SLOTS_PER_STAGE:
+            chosen = np.argsort(np.minimum(middle, end), axis=-1)[..., :SLOTS_PER_STAGE]
+            middle, end = np.take_along_axis(middle, chosen, -1), np.take_along_axis(end, chosen, -1)
+        short = np.maximum(0.0, p.soft_margin_m - middle) ** 2 + np.maximum(0.0, p.soft_margin_m - end) ** 2
+        return p.w_soft_obstacle * np.sum(short, axis=(1, 2))
 
     def derivatives(
         self, request: PlanRequest, setup: PolarSetup, courses: np.ndarray, xy_m: np.ndarray, slots: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """(gradient, Hessian) of the cost at the courses, given their roll-out and stage slots.
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(gradient, Hessian) of the cost at the courses, given their roll-out and stage slots, and the
+        positions' Jacobian (2N, N): rows x and y of positions 1..N in turn, a column per course.
 
         By the chain rule through the positions, so that CasADi differentiates only terms of one or two
         positions each (a sparse Hessian: ~0.1 ms) instead of the courses' dense coupling (~1 ms): position
@@ -164,16 +166,7 @@ class CourseCost:
         weight = counts * p.w_next_leg * p.w_turn * 2.0
         gradient[-1] += weight * math.sin(courses[-1] - next_course)
         hessian[-1, -1] += weight * math.cos(courses[-1] - next_course)
-        return gradient, hessian
-
-
-def _axis_distance(points: np.ndarray, slots: np.ndarray) -> np.ndarray:
-    """Distance from points (..., N, 1, 2) to each of their stage's slot segments (..., N, K, 5): (..., N, K)."""
-    a, b = slots[..., 0:2], slots[..., 2:4]
-    along = b - a
-    t = np.clip(np.sum((points - a) * along, axis=-1) / (np.sum(along**2, axis=-1) + 1e-9), 0.0, 1.0)
-    offset = points - a - t[..., None] * along
-    return np.sqrt(np.sum(offset**2, axis=-1) + _DISTANCE_EPS)
+        return gradient, hessian, moves
 
 
 def _distance_equivalent(points: np.ndarray, goal_xy_m: tuple[float, float], setup: PolarSetup) -> np.ndarray:

@@ -1,0 +1,72 @@
+"""One step of the bounded planner's improvement: a small QP on the change of the courses.
+
+    minimise    1/2 d' H d + g' d
+    subject to  lower <= d <= upper          (each course in its box, no step over max_step_rad)
+                c_i + J_i d >= target         (the clearances near an obstacle, linearised)
+
+DAQP (a dual active-set solver for small dense QPs, in the casadi wheel) through preallocated buffers:
+~0.1 ms for 30 courses and 60 clearance rows. Without the clearance rows a Newton step walks into the
+obstacle it is pressed against (measured: a re-plan lying along a margin spent its whole iteration cap on
+steps the clearance check refused); with them the step slides along it, as IPOPT's does.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from sailcommon.casadi_buffers import CasadiBuffers
+
+__all__ = ["StepQP"]
+
+_FEASIBILITY_M = 1e-6  # a step that breaks a row by more than this is no answer (an infeasible QP)
+
+
+class StepQP:
+    def __init__(self, variables: int, rows: int) -> None:
+        solver = ca.conic(
+            "bounded_planner_step",
+            "daqp",
+            {"h": ca.Sparsity.dense(variables, variables), "a": ca.Sparsity.dense(rows, variables)},
+        )
+        self._call = CasadiBuffers(solver)
+        self.variables, self.rows = variables, rows
+
+    def step(
+        self,
+        hessian: np.ndarray,
+        gradient: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        rows: np.ndarray,
+        row_lower: np.ndarray,
+    ) -> np.ndarray | None:
+        """The step d (None when the QP has none, e.g. its rows contradict its bounds). hessian is made
+        positive definite first: each eigenvalue's magnitude, bounded below (a saddle's negative
+        curvature is a direction of descent too). Rows with row_lower = -inf are inactive."""
+        try:
+            np.linalg.cholesky(hessian)
+            convex = hessian
+        except np.linalg.LinAlgError:
+            eigenvalues, vectors = np.linalg.eigh(hessian)
+            eigenvalues = np.maximum(np.abs(eigenvalues), 1e-3 * max(1.0, float(np.max(np.abs(eigenvalues)))))
+            convex = (vectors * eigenvalues) @ vectors.T
+        arguments = self._call.arg_arrays
+        arguments[0][:] = convex.ravel(order="F")
+        arguments[1][:] = gradient
+        arguments[2][:] = rows.ravel(order="F")
+        arguments[3][:] = np.maximum(row_lower, -1e20)
+        arguments[4][:] = 1e20
+        arguments[5][:] = lower
+        arguments[6][:] = upper
+        for unused in (7, 8, 9):
+            arguments[unused][:] = 0.0
+        self._call.call()
+        step = self._call.result_arrays[0].copy()
+        if not np.all(np.isfinite(step)):
+            return None
+        if np.any(step < lower - _FEASIBILITY_M) or np.any(step > upper + _FEASIBILITY_M):
+            return None
+        if np.any(rows @ step < row_lower - _FEASIBILITY_M):
+            return None
+        return step
