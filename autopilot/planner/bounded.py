@@ -24,26 +24,34 @@ from collections.abc import Callable
 import numpy as np
 
 from autopilot.planner.candidates import Density, candidate_courses, unwrapped
-from autopilot.planner.course_cost import CourseCost, rollout, stage_slots
+from autopilot.planner.course_cost import CourseCost, rollout, stage_clearances, stage_slots
 from autopilot.planner.polar_setup import CostWeights, PolarSetup, SpeedModel, polar_setup
-from autopilot.planner.problem import Plan, PlanRequest, clearances, path_clearance
+from autopilot.planner.problem import (
+    Plan,
+    PlanRequest,
+    capsule_table,
+    clearances,
+    path_clearance,
+    path_clearances,
+)
 from autopilot.planner.step_qp import StepQP
 from sailcommon.polar import Polar
 
 __all__ = ["BoundedPlannerParams", "BoundedPlanner"]
 
+_SHAPE_NEAR_M = 10.0
+"""an obstacle a path passes within this of counts in its shape (which side of it)"""
+
 
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
 class BoundedPlannerParams(CostWeights):
-    clearance_slack_m: float = 0.25
-    """a path is valid when it keeps margin_m less this from every obstacle (the IPOPT planner's rule)"""
-    first_iterations: int = 20
+    first_iterations: int = 12
     """Newton steps for a first plan (no previous one)"""
     replan_iterations: int = 4
     """Newton steps for a re-plan: it starts from the last plan, so over the re-plans of a leg the steps add
     up (as a real-time iteration scheme's do)"""
-    other_shape_iterations: int = 8
-    """Newton steps for the best candidate of another shape (the other tack, the other side)"""
+    other_shape_iterations: int = 6
+    """Newton steps for the best candidate of each further shape (the other tack, the other side)"""
     switch_gain: float = 0.1
     """re-planning, another shape replaces the last plan's only when it costs this fraction less"""
     chunk: int = 16
@@ -58,8 +66,8 @@ class BoundedPlannerParams(CostWeights):
     """clearances within this of that aim constrain a step (farther ones cannot be reached by it)"""
     tolerance: float = 1e-4
     """the Newton steps stop when the decrease the next one promises is below this fraction of the cost"""
-    chunks_for_another_shape: int = 3
-    """chunks checked, once a clear candidate is found, for the best of another shape"""
+    shapes: int = 3
+    """a first plan improves the best candidate of this many of the cheapest shapes"""
 
 
 class BoundedPlanner:
@@ -87,9 +95,14 @@ class BoundedPlanner:
         (None: iteration caps only, so the answer depends on nothing but the arguments)."""
         p = self.params
         started = clock()
+        unfit = _not_finite(request)
+        if unfit:
+            return _refusal(request, f"request not finite: {unfit}", p.steps, clock() - started)
         setup = polar_setup(request, self.model, p)
         floor = self._floor(request, setup.table)
         warm = _shifted(previous, t_s, request, setup.dt_s, p.steps)
+        if warm is not None:  # the wind may have moved: what is checked must be what is improved
+            warm = np.clip(warm, *_box(warm, setup, request.no_go_rad, p.steps))
         shapes: list[tuple[np.ndarray, bool, float]] = []
         checked = 0
         for density in ("coarse", "fine", "wide") if warm is not None else ("fine", "wide"):
@@ -99,9 +112,10 @@ class BoundedPlanner:
                 break
         if not shapes:
             return self._fallback(request, setup, warm, started, clock, checked)
-        caps = (p.replan_iterations if warm is not None else p.first_iterations, p.other_shape_iterations)
+        caps = [p.replan_iterations if warm is not None else p.first_iterations]
+        caps += [p.other_shape_iterations] * (len(shapes) - 1)
         best: tuple[float, np.ndarray, str] | None = None
-        for (courses, is_warm, candidate_cost), cap in zip(shapes, caps, strict=False):
+        for (courses, is_warm, candidate_cost), cap in zip(shapes, caps, strict=True):
             if best is not None:
                 if budget_s is not None and clock() - started > budget_s:
                     break
@@ -113,12 +127,15 @@ class BoundedPlanner:
                 best = (ranked, improved, status)
         assert best is not None
         courses = best[1]
+        xy = rollout(request, setup, courses)
+        # Every iterate was checked; this checks the checking (a plan is never called valid untested).
+        clear = bool(not len(setup.table) or path_clearance(xy, setup.table) >= floor)
         return Plan(
             t_s=np.arange(p.steps + 1) * setup.dt_s,
-            xy_m=rollout(request, setup, courses),
+            xy_m=xy,
             course_rad=courses,
-            success=floor > 0.0 or not len(setup.table),
-            status=best[2],
+            success=clear and (floor > 0.0 or not len(setup.table)),
+            status=best[2] if clear else "internal error: the plan kept is not clear",
             solve_s=clock() - started,
             solves=len(shapes),
         )
@@ -130,35 +147,53 @@ class BoundedPlanner:
         if not len(table):
             return -math.inf
         now = float(np.min(clearances([[request.x_m, request.y_m]], table)))
-        return min(p.margin_m - p.clearance_slack_m, now - 0.05)
+        return min(p.margin_m, now - 0.05)
 
     def _search(
         self, request: PlanRequest, setup: PolarSetup, warm: np.ndarray | None, floor: float, *, density: Density
     ) -> tuple[list[tuple[np.ndarray, bool, float]], int]:
-        """The cheapest clear candidate, and the cheapest clear one of another shape when there is one
-        (each with whether it is the last plan, and its cost as ranked); and how many were checked."""
+        """The candidates to improve, best first, each with whether it is the last plan and its cost as
+        ranked; and how many candidates were checked for clearance.
+
+        Re-planning: the cheapest clear candidate alone (the last plan, unless another is switch_gain
+        cheaper), found cheapest bound first. A first plan: the cheapest clear candidate of each of the
+        `shapes` cheapest shapes (which side of each obstacle, which tacks): the Newton steps cannot move a
+        path from one shape into another, and the best shape as sketched is not always the best improved
+        (the paper's channel: round the north of it as sketched, through it once improved)."""
         p = self.params
-        courses = candidate_courses(request, setup, density=density)
+        courses = candidate_courses(request, setup, density=density, margin_m=p.margin_m)
         if warm is not None:
             courses = np.concatenate([warm[None, :], courses])
         bound = self.cost.costs(request, setup, courses, obstacles=False)
         if warm is not None:
             bound[0] *= 1.0 - p.switch_gain
+            return self._cheapest(request, setup, courses, bound, floor)
+        paths = rollout(request, setup, courses)
+        if len(setup.table):
+            segments = path_clearances(paths, setup.table)  # (C, N, M)
+            clear = np.flatnonzero(np.min(segments, axis=(1, 2)) >= floor)
+        else:
+            segments, clear = None, np.arange(len(courses))
+        if not len(clear):
+            return [], len(courses)
+        values = self.cost.costs(request, setup, courses[clear], paths=paths[clear])
+        keys = _shape_keys(courses[clear], paths[clear], None if segments is None else segments[clear], setup)
+        best: dict[tuple[int, ...], int] = {}
+        for rank in np.argsort(values, kind="stable"):
+            best.setdefault(keys[rank], int(rank))
+        chosen = sorted(best.values(), key=lambda rank: values[rank])[: p.shapes]
+        return [(courses[clear[rank]], False, float(values[rank])) for rank in chosen], len(courses)
+
+    def _cheapest(
+        self, request: PlanRequest, setup: PolarSetup, courses: np.ndarray, bound: np.ndarray, floor: float
+    ) -> tuple[list[tuple[np.ndarray, bool, float]], int]:
+        """Branch and bound: clearance and the full cost for the candidates of least bound, a chunk at a
+        time, until the next bound exceeds the best clear cost found (row 0 is the last plan)."""
+        p = self.params
         order = np.argsort(bound, kind="stable")
-        found: list[tuple[float, int]] = []  # (ranked cost, index), clear ones
-        checked = 0
-        since_found = 0
-        begin, size = 0, p.first_chunk
-        while begin < len(order):
-            if found:
-                since_found += 1
-                more = p.chunks_for_another_shape if warm is None else 0  # re-planning, B&B for the best alone
-                if since_found > more and bound[order[begin]] > found[0][0]:
-                    break
-            if len(found) >= 2 and bound[order[begin]] > found[1][0]:
-                break  # nothing further can beat the two kept
-            if len(found) == 1 and bound[order[begin]] > 1.5 * found[0][0]:
-                break
+        best: tuple[float, int] | None = None
+        checked, begin, size = 0, 0, p.first_chunk
+        while begin < len(order) and (best is None or bound[order[begin]] <= best[0]):
             chunk = order[begin : begin + size]
             begin, size = begin + size, p.chunk
             checked += len(chunk)
@@ -169,14 +204,13 @@ class BoundedPlanner:
             if not len(chunk):
                 continue
             values = self.cost.costs(request, setup, courses[chunk], paths=paths)
-            if warm is not None:
-                values = np.where(chunk == 0, values * (1.0 - p.switch_gain), values)
-            for value, index in zip(values, chunk, strict=True):
-                found.append((float(value), int(index)))
-            found.sort()
-            found = [found[0], *[f for f in found[1:] if _other_shape(courses[f[1]], courses[found[0][1]])][:1]]
-        shapes = [(courses[index], warm is not None and index == 0, value) for value, index in found]
-        return shapes, checked
+            values = np.where(chunk == 0, values * (1.0 - p.switch_gain), values)
+            least = int(np.argmin(values))
+            if best is None or values[least] < best[0]:
+                best = (float(values[least]), int(chunk[least]))
+        if best is None:
+            return [], checked
+        return [(courses[best[1]], best[1] == 0, best[0])], checked
 
     def _improve(
         self,
@@ -196,14 +230,16 @@ class BoundedPlanner:
         low, high = _box(courses, setup, request.no_go_rad, p.steps)
         theta = np.clip(courses, low, high)
         xy = rollout(request, setup, theta)
-        value = float(self.cost.costs(request, setup, theta[None, :], paths=xy[None])[0])
+        near = stage_clearances(xy, table) if len(table) else None
+        value = float(self.cost.costs(request, setup, theta[None, :], paths=xy[None], near=_batch(near))[0])
         status = "iteration cap"
         for _ in range(iterations):
             if budget_s is not None and clock() - started > budget_s:
                 status = "deadline"
                 break
-            gradient, hessian, moves = self.cost.derivatives(request, setup, theta, xy, stage_slots(xy, table))
-            rows, row_lower = _clearance_rows(xy, table, moves, floor + p.step_clearance_m, p.step_band_m)
+            slots = stage_slots(xy, table, near)
+            gradient, hessian, moves = self.cost.derivatives(request, setup, theta, xy, slots)
+            rows, row_lower = _clearance_rows(xy, table, near, moves, floor + p.step_clearance_m, p.step_band_m)
             step = self._qp.step(
                 hessian,
                 gradient,
@@ -225,15 +261,18 @@ class BoundedPlanner:
                 trial = np.clip(theta + fraction * step, low, high)
                 path = rollout(request, setup, trial)
                 if not len(table) or path_clearance(path, table) >= floor:
-                    trial_value = float(self.cost.costs(request, setup, trial[None, :], paths=path[None])[0])
+                    trial_near = stage_clearances(path, table) if len(table) else None
+                    trial_value = float(
+                        self.cost.costs(request, setup, trial[None, :], paths=path[None], near=_batch(trial_near))[0]
+                    )
                     if trial_value < value + 1e-4 * fraction * slope:
-                        taken = (trial, path, trial_value)
+                        taken = (trial, path, trial_near, trial_value)
                         break
                 fraction *= 0.5
             if taken is None:
                 status = "converged"
                 break
-            theta, xy, value = taken
+            theta, xy, near, value = taken
         return theta, value, status
 
     def _fallback(
@@ -247,7 +286,7 @@ class BoundedPlanner:
     ) -> Plan:
         """No candidate keeps the floor (the boat inside an obstacle, or boxed in): the one that keeps
         farthest off, marked unsuccessful so the vehicle falls back on its own rules."""
-        courses = candidate_courses(request, setup, density="wide")
+        courses = candidate_courses(request, setup, density="wide", margin_m=self.params.margin_m)
         if warm is not None:
             courses = np.concatenate([warm[None, :], courses])
         paths = rollout(request, setup, courses)
@@ -263,8 +302,48 @@ class BoundedPlanner:
         )
 
 
+def _not_finite(request: PlanRequest) -> str:
+    """The first field of the request that is not a finite number ('' when all are)."""
+    fields: list[tuple[str, object]] = [
+        ("x_m", request.x_m),
+        ("y_m", request.y_m),
+        ("yaw_rad", request.yaw_rad),
+        ("surge_m_s", request.surge_m_s),
+        ("sway_m_s", request.sway_m_s),
+        ("wind_xy_m_s", request.wind_xy_m_s),
+        ("goal_xy_m", request.goal_xy_m),
+        ("no_go_rad", request.no_go_rad),
+        ("next_goal_xy_m", request.next_goal_xy_m or ()),
+        ("course_ref_rad", () if request.course_ref_rad is None else request.course_ref_rad),
+        ("obstacles", capsule_table(request.obstacles)),
+    ]
+    for name, value in fields:
+        if not np.all(np.isfinite(np.asarray(value, dtype=float))):
+            return name
+    return ""
+
+
+def _refusal(request: PlanRequest, status: str, steps: int, solve_s: float) -> Plan:
+    """An unsuccessful plan that is still finite: hold the heading from the start (where they are numbers)."""
+    start = np.nan_to_num(np.array([request.x_m, request.y_m], dtype=float), nan=0.0, posinf=0.0, neginf=0.0)
+    heading = request.yaw_rad if math.isfinite(request.yaw_rad) else 0.0
+    return Plan(
+        t_s=np.arange(steps + 1, dtype=float),
+        xy_m=np.tile(start, (steps + 1, 1)),
+        course_rad=np.full(steps, heading),
+        success=False,
+        status=status,
+        solve_s=solve_s,
+        solves=0,
+    )
+
+
+def _batch(near: np.ndarray | None) -> np.ndarray | None:
+    return None if near is None else near[None]
+
+
 def _clearance_rows(
-    xy_m: np.ndarray, table: np.ndarray, moves: np.ndarray, target_m: float, band_m: float
+    xy_m: np.ndarray, table: np.ndarray, near: np.ndarray | None, moves: np.ndarray, target_m: float, band_m: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """The step QP's rows: each stage's midpoint and end node (2N), its clearance from the nearest capsule
     linearised in the courses (the outward normal times the point's Jacobian), bounded below so that a
@@ -272,10 +351,9 @@ def _clearance_rows(
     steps = len(xy_m) - 1
     rows = np.zeros((2 * steps, steps))
     lower = np.full(2 * steps, -np.inf)
-    if not len(table):
+    if near is None:
         return rows, lower
     points = np.concatenate([0.5 * (xy_m[:-1] + xy_m[1:]), xy_m[1:]])
-    near = clearances(points, table)
     nearest = np.argmin(near, axis=1)
     clearance = near[np.arange(len(points)), nearest]
     active = np.flatnonzero(clearance < target_m + band_m)
@@ -334,7 +412,22 @@ def _box(courses: np.ndarray, setup: PolarSetup, no_go_rad: float, steps: int) -
     return low, high
 
 
-def _other_shape(a: np.ndarray, b: np.ndarray) -> bool:
-    """Different enough that the Newton steps from one would not reach the other: the first courses on
-    different sides of 30 deg apart somewhere, or tacking in a different number of places."""
-    return bool(np.max(np.abs(a - b)) > math.radians(30.0))
+def _shape_keys(
+    courses: np.ndarray, paths: np.ndarray, segments: np.ndarray | None, setup: PolarSetup
+) -> list[tuple[int, ...]]:
+    """A key per candidate that is the same for paths one could be bent into the other without crossing
+    an obstacle or the no-go zone: its first side of the wind and how often it changes side (tacks and
+    gybes), and for each obstacle it passes within _SHAPE_NEAR_M of, the side it leaves it on."""
+    sides = np.sin(courses - setup.wind_from_rad) >= 0
+    changes = np.sum(sides[:, 1:] != sides[:, :-1], axis=1)
+    columns = [sides[:, 0].astype(int), changes]
+    if segments is not None:
+        nearest = np.argmin(segments, axis=1)  # (C, M): each obstacle's nearest segment
+        start = np.take_along_axis(paths[:, :-1], nearest[..., None], axis=1)
+        direction = np.take_along_axis(paths[:, 1:], nearest[..., None], axis=1) - start
+        table = setup.table
+        centre = 0.5 * (table[None, :, 0:2] + table[None, :, 2:4]) - start
+        cross = direction[..., 0] * centre[..., 1] - direction[..., 1] * centre[..., 0]
+        near = np.min(segments, axis=1) < _SHAPE_NEAR_M
+        columns.append(np.where(near, np.sign(cross), 0).astype(int))
+    return [tuple(int(v) for v in row) for row in np.column_stack(columns)]

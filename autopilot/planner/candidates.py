@@ -21,14 +21,16 @@ from autopilot.planner.problem import PlanRequest
 __all__ = ["candidate_courses", "close_hauled_rad", "unwrapped"]
 
 Density = Literal["coarse", "fine", "wide"]
-"""coarse: ~100 candidates, for a re-plan (the last plan is among them, so they only have to show a much
+"""coarse: ~50 candidates, for a re-plan (the last plan is among them, so they only have to show a much
 better shape); fine: ~330, for a first plan; wide: thousands, when no fine one is clear"""
-_OFFSETS_DEG = {"coarse": np.arange(-90.0, 90.1, 15.0), "fine": np.arange(-90.0, 90.1, 7.5)}
-_DURATIONS = {"coarse": np.array([2, 4, 8, 13, 20]), "fine": np.array([1, 2, 3, 4, 6, 8, 10, 13, 16, 20, 25])}
+_OFFSETS_DEG = {"coarse": np.arange(-90.0, 90.1, 22.5), "fine": np.arange(-90.0, 90.1, 7.5)}
+_DURATIONS = {"coarse": np.array([3, 8, 16]), "fine": np.array([1, 2, 3, 4, 6, 8, 10, 13, 16, 20, 25])}
 """first-leg lengths, in intervals"""
 _WIDE_OFFSETS_DEG = np.array([-90.0, -60.0, -45.0, -30.0, -15.0, 15.0, 30.0, 45.0, 60.0, 90.0])
 _WIDE_FIRST = np.array([2, 4, 7, 11, 16])
 _WIDE_SECOND = np.array([2, 4, 7, 11])
+_TANGENT_EXTRA_M = 0.3
+"""a tangent first leg passes this much outside the margin (its interval courses round the leg's corners)"""
 _ZIGZAG = {"coarse": np.array([3, 6]), "fine": np.array([2, 3, 4, 6, 8])}
 """short-tack leg lengths, in intervals"""
 
@@ -47,10 +49,12 @@ def unwrapped(courses: np.ndarray, heading_rad: float) -> np.ndarray:
     return np.concatenate([first, first + np.cumsum(turns, axis=1)], axis=1)
 
 
-def candidate_courses(request: PlanRequest, setup: PolarSetup, *, density: Density) -> np.ndarray:
+def candidate_courses(request: PlanRequest, setup: PolarSetup, *, density: Density, margin_m: float) -> np.ndarray:
     """(C, N) candidate courses, unwrapped about the heading, none inside the no-go zone, none against the
-    tack lock. coarse and fine: one leg then the tail, and short tacks; wide: every pair of legs from a
-    coarser set, then the tail."""
+    tack lock. coarse and fine: one leg then the tail, and short tacks when beating; wide: every pair of legs from a
+    coarser set, then the tail. The first legs include the tangents to each obstacle (grown by margin_m),
+    on either side: a gap two margins wide between two of them is threaded by one (no grid of angles is
+    that fine)."""
     n, dt = len_steps(setup), setup.dt_s
     wind, close = setup.wind_from_rad, close_hauled_rad(setup, request.no_go_rad)
     bearing = math.atan2(request.goal_xy_m[1] - request.y_m, request.goal_xy_m[0] - request.x_m)
@@ -65,28 +69,41 @@ def candidate_courses(request: PlanRequest, setup: PolarSetup, *, density: Densi
         courses = _from_legs(request, setup, legs, durations, close)
     else:
         offsets, lengths, zigzag = _OFFSETS_DEG[density], _DURATIONS[density], _ZIGZAG[density]
-        firsts = np.concatenate([bearing + np.radians(offsets), tacks, [request.yaw_rad]])
+        tangents = _tangents(request, setup.table, margin_m)
+        firsts = np.concatenate([bearing + np.radians(offsets), tacks, [request.yaw_rad], tangents])
         if request.course_ref_rad is not None:
             firsts = np.append(firsts, request.course_ref_rad)
         firsts = _sailable(firsts, wind, request.no_go_rad, close)
         # The tail alone starts on either tack: a leg of no time on it.
         legs = np.concatenate([tacks, np.repeat(firsts, lengths.size)])[:, None]
         durations = np.concatenate([np.zeros(2), np.tile(lengths * dt, firsts.size)])[:, None]
-        width = int(math.ceil(n / zigzag.min()))
-        zigzag_legs, zigzag_durations = [], []
-        for length in zigzag:
-            count = int(math.ceil(n / length))
-            for side in (1.0, -1.0):
-                zigzag_legs.append(wind + side * close * np.where(np.arange(width) % 2 == 0, 1.0, -1.0))
-                zigzag_durations.append(np.where(np.arange(width) < count, length * dt, 0.0))
-        zigzags = _from_legs(request, setup, np.array(zigzag_legs), np.array(zigzag_durations), close)
-        courses = np.concatenate([_from_legs(request, setup, legs, durations, close), zigzags])
+        courses = _from_legs(request, setup, legs, durations, close)
+        if setup.beating:
+            # Short tacks over the whole horizon (so no tail): legs of `length` intervals, either tack first.
+            board = (np.arange(n)[None, :] // zigzag[:, None]) % 2 == 0  # (lengths, N): on the first tack
+            first_tack = np.where(board, 1.0, -1.0)
+            courses = np.concatenate([courses, wind + close * first_tack, wind - close * first_tack])
     courses = unwrapped(courses, request.yaw_rad)
     if setup.tack_lock:
         locked = min(setup.lock_steps, n)
         keeps = np.all(setup.tack_lock * np.sin(courses[:, :locked] - wind) >= 0.0, axis=1)
         courses = courses[keeps]
     return courses
+
+
+def _tangents(request: PlanRequest, table: np.ndarray, margin_m: float) -> np.ndarray:
+    """The courses from the start that touch, on either side, each capsule's end circles grown by the
+    margin and a little more (a circle has one; none for a circle the start is inside)."""
+    if not len(table):
+        return np.zeros(0)
+    centres = np.concatenate([table[:, 0:2], table[:, 2:4]])
+    radii = np.concatenate([table[:, 4], table[:, 4]]) + margin_m + _TANGENT_EXTRA_M
+    offset = centres - np.array([request.x_m, request.y_m])
+    distance = np.hypot(offset[:, 0], offset[:, 1])
+    outside = distance > radii
+    towards = np.arctan2(offset[outside, 1], offset[outside, 0])
+    half = np.arcsin(radii[outside] / distance[outside])
+    return np.concatenate([towards + half, towards - half])
 
 
 def len_steps(setup: PolarSetup) -> int:

@@ -20,7 +20,7 @@ from autopilot.planner.polar_setup import CostWeights, PolarSetup, along_curve
 from autopilot.planner.problem import PlanRequest, clearances
 from sailcommon.casadi_buffers import CasadiBuffers
 
-__all__ = ["SLOTS_PER_STAGE", "CourseCost", "rollout", "stage_slots"]
+__all__ = ["SLOTS_PER_STAGE", "CourseCost", "rollout", "stage_clearances", "stage_slots"]
 
 SLOTS_PER_STAGE = 2
 """each stage's soft obstacle penalty counts the capsules nearest it (as the IPOPT planner's slots do)"""
@@ -46,14 +46,21 @@ def rollout(request: PlanRequest, setup: PolarSetup, courses: np.ndarray) -> np.
     return np.concatenate([start, start + np.cumsum(steps, axis=-2)], axis=-2)
 
 
-def stage_slots(xy_m: np.ndarray, table: np.ndarray) -> np.ndarray:
+def stage_clearances(xy_m: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """(..., 2N, M) for paths (..., N + 1, 2): the clearance of each stage's midpoint (the first N) and
+    end node (the next N) from each capsule. The soft penalty, the slots and the step's clearance rows
+    all read these, so the bounded planner computes them once a path."""
+    points = np.concatenate([0.5 * (xy_m[..., :-1, :] + xy_m[..., 1:, :]), xy_m[..., 1:, :]], axis=-2)
+    return clearances(points.reshape((-1, 2)), table).reshape((*points.shape[:-1], len(table)))
+
+
+def stage_slots(xy_m: np.ndarray, table: np.ndarray, near: np.ndarray | None = None) -> np.ndarray:
     """(..., N, SLOTS_PER_STAGE, 5) the capsules nearest each stage's midpoint or end node, for paths
-    (..., N + 1, 2) (far slots when there are fewer capsules)."""
+    (..., N + 1, 2) (far slots when there are fewer capsules); near: their stage_clearances if known."""
     steps = xy_m.shape[-2] - 1
     chosen = np.broadcast_to(_FAR_SLOT, (*xy_m.shape[:-2], steps, SLOTS_PER_STAGE, 5)).copy()
     if len(table):
-        points = np.concatenate([0.5 * (xy_m[..., :-1, :] + xy_m[..., 1:, :]), xy_m[..., 1:, :]], axis=-2)
-        near = clearances(points.reshape((-1, 2)), table).reshape((*points.shape[:-1], len(table)))
+        near = stage_clearances(xy_m, table) if near is None else near
         nearest = np.minimum(near[..., :steps, :], near[..., steps:, :])  # (..., steps, M)
         order = np.argsort(nearest, axis=-1)[..., :SLOTS_PER_STAGE]
         chosen[..., : order.shape[-1], :] = table[order]
@@ -88,10 +95,11 @@ class CourseCost:
         *,
         obstacles: bool = True,
         paths: np.ndarray | None = None,
+        near: np.ndarray | None = None,
     ) -> np.ndarray:
         """The cost of each row of (C, N) courses (C,). obstacles=False leaves out the soft obstacle
-        penalty: a lower bound of the cost, for a search that checks obstacles only where it must. paths:
-        their roll-outs (C, N + 1, 2) when the caller has them already."""
+        penalty: a lower bound of the cost, for a search that checks obstacles only where it must. paths
+        and near: their roll-outs (C, N + 1, 2) and stage_clearances when the caller has them already."""
         p = self.weights
         courses = np.atleast_2d(np.asarray(courses, dtype=float))
         xy = rollout(request, setup, courses) if paths is None else paths.reshape((len(courses), -1, 2))
@@ -103,18 +111,17 @@ class CourseCost:
         next_course, counts = setup.next_leg
         total += counts * p.w_next_leg * p.w_turn * 2.0 * (1.0 - np.cos(courses[:, -1] - next_course))
         if obstacles and len(setup.table):
-            total += self._soft_penalty(xy, setup.table)
+            near = stage_clearances(xy, setup.table) if near is None else near
+            total += self._soft_penalty(near.reshape((len(courses), -1, len(setup.table))))
         return total
 
-    def _soft_penalty(self, xy_m: np.ndarray, table: np.ndarray) -> np.ndarray:
-        """(C,) for paths (C, N + 1, 2): the soft margin's penalty at each stage's midpoint and end node,
-        from the stage's slots (the capsules stage_slots picks, found here from the same clearances)."""
+    def _soft_penalty(self, near: np.ndarray) -> np.ndarray:
+        """(C,) from paths' stage_clearances (C, 2N, M): the soft margin's penalty at each stage's midpoint
+        and end node, from the stage's slots (the capsules stage_slots picks)."""
         p = self.weights
-        count, steps = xy_m.shape[0], xy_m.shape[1] - 1
-        points = np.concatenate([0.5 * (xy_m[:, :-1] + xy_m[:, 1:]), xy_m[:, 1:]], axis=1)
-        near = clearances(points.reshape((-1, 2)), table).reshape((count, 2 * steps, len(table)))
+        steps = near.shape[1] // 2
         middle, end = near[:, :steps], near[:, steps:]
-        if len(table) > SLOTS_PER_STAGE:
+        if near.shape[2] > SLOTS_PER_STAGE:
             chosen = np.argsort(np.minimum(middle, end), axis=-1)[..., :SLOTS_PER_STAGE]
             middle, end = np.take_along_axis(middle, chosen, -1), np.take_along_axis(end, chosen, -1)
         short = np.maximum(0.0, p.soft_margin_m - middle) ** 2 + np.maximum(0.0, p.soft_margin_m - end) ** 2

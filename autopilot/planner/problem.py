@@ -62,13 +62,14 @@ def capsule_table(obstacles: tuple[Obstacle, ...]) -> np.ndarray:
 
 def clearances(points_xy_m: npt.ArrayLike, table: np.ndarray) -> np.ndarray:
     """(P, M) distance from each point to each capsule's edge (negative inside)."""
-    points = np.asarray(points_xy_m, dtype=float).reshape((-1, 1, 2))
-    a, b, radius = table[None, :, 0:2], table[None, :, 2:4], table[None, :, 4]
-    along = b - a
-    length2 = np.sum(along**2, axis=-1)
-    t = np.clip(np.sum((points - a) * along, axis=-1) / np.maximum(length2, 1e-12), 0.0, 1.0)
-    nearest = a + t[..., None] * along
-    return np.hypot(*(points - nearest).transpose(2, 0, 1)) - radius
+    points = np.asarray(points_xy_m, dtype=float).reshape((-1, 2))
+    px, py = points[:, 0:1], points[:, 1:2]
+    qx, qy = px - table[:, 0], py - table[:, 1]
+    dx, dy = table[:, 2] - table[:, 0], table[:, 3] - table[:, 1]
+    if np.any(dx) or np.any(dy):  # some walls: the nearest point of each segment
+        t = np.clip((qx * dx + qy * dy) / np.maximum(dx * dx + dy * dy, 1e-12), 0.0, 1.0)
+        qx, qy = qx - t * dx, qy - t * dy
+    return np.sqrt(qx * qx + qy * qy) - table[:, 4]
 
 
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
