@@ -7,14 +7,15 @@ plan and receding-horizon re-plans), all in one run.
 Problems: the five situations of the seed paper (start at rest-ish at the
 origin) plus random ones: wind 3-8 m/s from anywhere, goal 30-120 m away,
 0-10 circular obstacles of 2-8 m radius between start and goal. The
-receding-horizon figure is a second solve 5 s later from where a first
-plan put the boat (the IPOPT planner's when it has one), each planner
-warm-started from its own first plan, as the autopilot uses them.
+receding-horizon figure is a second solve 5 s later from where each
+planner's own first plan put the boat, warm-started from it, as the
+autopilot uses them (the IPOPT planner re-plans only after a first plan).
 
 Valid: the planner says success, and its path (the positions it returns, segment by segment, exactly)
 touches no obstacle and no course lies inside the no-go zone (NAV_NOGO_RAD, to 1e-3 rad). Cost: the
 bounded planner's plan over the IPOPT planner's, both by the same cost (`course_cost`, the IPOPT NLP's
-objective in course space), where both are valid.
+objective in course space), where both are valid; for re-plans, the bounded planner is given the IPOPT
+planner's request and first plan to start from, so both answer the same question.
 """
 
 from __future__ import annotations
@@ -165,14 +166,18 @@ def main() -> None:
         mine_ok = record("bounded_first", mine, case)
         if first_ok and mine_ok:
             compare("first plan", case, mine, first)
-        later = replan_request(case, first if first.success else mine)
-        again = polar.plan(later, t_s=5.0, previous=(0.0, first))
-        again_ok = record("polar_replan", again, later)
-        mine_again = bounded.plan(later, t_s=5.0, previous=(0.0, mine))
-        mine_again_ok = record("bounded_replan", mine_again, later)
-        record("bounded_budget", bounded.plan(later, t_s=5.0, previous=(0.0, mine), budget_s=0.005), later)
-        if again_ok and mine_again_ok:
-            compare("re-plan", later, mine_again, again)
+        # Each re-plans from where its own first plan put the boat, warm-started from it (as in the vehicle).
+        own = replan_request(case, mine)
+        record("bounded_replan", bounded.plan(own, t_s=5.0, previous=(0.0, mine)), own)
+        record("bounded_budget", bounded.plan(own, t_s=5.0, previous=(0.0, mine), budget_s=0.005), own)
+        if first.success:
+            later = replan_request(case, first)
+            again = polar.plan(later, t_s=5.0, previous=(0.0, first))
+            if record("polar_replan", again, later):
+                # The quality of a re-plan: the same request and the same plan to start from as IPOPT's.
+                same = bounded.plan(later, t_s=5.0, previous=(0.0, first))
+                if valid(same, later):
+                    compare("re-plan", later, same, again)
     print(
         f"machine: {platform.machine()}, Python {sys.version.split()[0]}, one core; {len(cases)} problems "
         f"(paper's 5 + {args.random} random, seed {args.seed}); valid = success, no obstacle touched, no course "

@@ -45,8 +45,12 @@ class StepQP:
         positive definite first: each eigenvalue's magnitude, bounded below (a saddle's negative
         curvature is a direction of descent too). Rows with row_lower = -inf are inactive."""
         try:
-            np.linalg.cholesky(hessian)
+            factor = np.linalg.cholesky(hessian)
             convex = hessian
+            # The unconstrained minimiser, when it keeps every bound and row, is the QP's answer: no solve.
+            newton = -np.linalg.solve(factor.T, np.linalg.solve(factor, gradient))
+            if _keeps(newton, lower, upper, rows, row_lower):
+                return newton
         except np.linalg.LinAlgError:
             eigenvalues, vectors = np.linalg.eigh(hessian)
             eigenvalues = np.maximum(np.abs(eigenvalues), 1e-3 * max(1.0, float(np.max(np.abs(eigenvalues)))))
@@ -63,10 +67,13 @@ class StepQP:
             arguments[unused][:] = 0.0
         self._call.call()
         step = self._call.result_arrays[0].copy()
-        if not np.all(np.isfinite(step)):
-            return None
-        if np.any(step < lower - _FEASIBILITY_M) or np.any(step > upper + _FEASIBILITY_M):
-            return None
-        if np.any(rows @ step < row_lower - _FEASIBILITY_M):
-            return None
-        return step
+        return step if np.all(np.isfinite(step)) and _keeps(step, lower, upper, rows, row_lower) else None
+
+
+def _keeps(step: np.ndarray, lower: np.ndarray, upper: np.ndarray, rows: np.ndarray, row_lower: np.ndarray) -> bool:
+    """Whether a step keeps the bounds and the rows (to _FEASIBILITY_M)."""
+    return bool(
+        np.all(step >= lower - _FEASIBILITY_M)
+        and np.all(step <= upper + _FEASIBILITY_M)
+        and np.all(rows @ step >= row_lower - _FEASIBILITY_M)
+    )
