@@ -19,14 +19,14 @@ from runner.in_process import PlannerCache, run_in_process
 from runner.metrics import summarise, without_wall_clock
 from runner.processes import run_processes
 from runner.results import scenario_files
-from runner.scenario import load_scenario
+from runner.scenario import PLANNERS, load_scenario
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("files", nargs="*", type=Path)
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--planner", default="polar", choices=("polar", "paper", "baseline"))
+    parser.add_argument("--planner", default="polar", choices=PLANNERS)
     args = parser.parse_args()
     root = Path(__file__).resolve().parents[1]
     files = args.files or scenario_files(root / "scenarios")[:5]

@@ -27,7 +27,7 @@ from pathlib import Path
 
 from runner.in_process import PlannerCache, run_in_process
 from runner.metrics import summarise
-from runner.scenario import Scenario, load_scenario, parse_scenario
+from runner.scenario import PLANNERS, Scenario, load_scenario, parse_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 _CACHE: PlannerCache | None = None
@@ -138,7 +138,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("suite", choices=["scenarios", "beats"])
     parser.add_argument("--seeds", type=int, default=None, help="seeds per case (scenarios: 1, beats: 5)")
-    parser.add_argument("--planners", nargs="+", default=None, choices=["polar", "paper", "baseline"])
+    parser.add_argument("--planners", nargs="+", default=None, choices=list(PLANNERS))
     parser.add_argument("--distances", nargs="+", type=float, default=[100.0, 250.0, 400.0], help="beats, m")
     parser.add_argument("--gusts", nargs="+", type=float, default=[0.0, 1.0], help="beats, gust intensity m/s")
     parser.add_argument("--only", nargs="+", default=None, help="scenarios: only the files whose name has one of these")

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_planners import request as planner_request
 
 from autopilot.params import VehicleParams
 from autopilot.planner.bounded import BoundedPlanner
@@ -30,7 +31,6 @@ from autopilot.planner.problem import (
     path_clearances,
 )
 from autopilot.polar import reference_polar
-from sailcommon.frames import wind_vector_toward_enu
 
 NO_GO_RAD = VehicleParams().nav_no_go_rad
 POLAR = reference_polar()
@@ -41,20 +41,8 @@ def planner():
     return BoundedPlanner(POLAR)
 
 
-def case(
-    *, start=(0.0, 0.0), yaw_deg=0.0, speed=0.6, wind_deg=45.0, tws=5.0, goal=(100.0, 40.0), obstacles=()
-) -> PlanRequest:
-    return PlanRequest(
-        no_go_rad=NO_GO_RAD,
-        x_m=start[0],
-        y_m=start[1],
-        yaw_rad=math.radians(yaw_deg),
-        surge_m_s=speed,
-        sway_m_s=0.0,
-        wind_xy_m_s=wind_vector_toward_enu(tws, math.radians(wind_deg)),
-        goal_xy_m=goal,
-        obstacles=tuple(obstacles),
-    )
+def case(*, speed=0.6, **fields) -> PlanRequest:
+    return planner_request(speed=speed, **fields)
 
 
 PAPER_FIVE = [

@@ -52,7 +52,10 @@ def paper_planner():
     return PaperPlanner()
 
 
-def request(*, start=(0.0, 0.0), yaw_deg=0.0, speed=0.7, wind_deg=45.0, goal=(100.0, 40.0), obstacles=()):
+def request(
+    *, start=(0.0, 0.0), yaw_deg=0.0, speed=0.7, wind_deg=45.0, tws=5.0, goal=(100.0, 40.0), obstacles=()
+) -> PlanRequest:
+    """A plan request: wind in m/s @ degrees it blows toward, ENU (as the seed paper gives it)."""
     return PlanRequest(
         no_go_rad=NO_GO_RAD,
         x_m=start[0],
@@ -60,7 +63,7 @@ def request(*, start=(0.0, 0.0), yaw_deg=0.0, speed=0.7, wind_deg=45.0, goal=(10
         yaw_rad=math.radians(yaw_deg),
         surge_m_s=speed,
         sway_m_s=0.0,
-        wind_xy_m_s=wind_toward(wind_deg),
+        wind_xy_m_s=wind_toward(wind_deg, tws),
         goal_xy_m=goal,
         obstacles=tuple(obstacles),
     )

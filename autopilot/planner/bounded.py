@@ -78,9 +78,6 @@ class BoundedPlanner:
         self.cost = CourseCost(self.params)
         self._qp = StepQP(self.params.steps, 2 * self.params.steps)
 
-    def build_all(self) -> None:
-        """Nothing to build beyond the constructor (the IPOPT planner's interface, for the vehicle)."""
-
     def plan(
         self,
         request: PlanRequest,
