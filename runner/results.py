@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import json
+import math
 import os
 import platform
 import statistics
@@ -105,12 +106,13 @@ def render(scenarios: list[Scenario], results: list[dict[str, Any]], *, seeds: i
         f"`scenarios/` with each planner over {seeds} seeds, in the in-process backend, which gives the same "
         "result as the processes (`tests/test_scenarios.py`). Cells: the median over the seeds and, in brackets, "
         "the range. Times are simulated seconds from the release at the start; solve times are wall-clock "
-        "milliseconds of one core, two runs at a time. Planners: `polar` (the wind-aware polar planner, the "
-        "default), `paper` (the seed paper's planner as the paper ran it: 50 s horizon, re-planned every 50 s) "
-        "and `baseline` (line-of-sight guidance with tacking, no planner).",
+        "milliseconds of one core, two runs at a time. Planners: `polar` (the bounded polar planner, the "
+        "default), `paper` (the seed paper's planner as the paper ran it: 50 s horizon, re-planned every 50 s), "
+        "`baseline` (line-of-sight guidance with tacking, no planner) and `polar-ipopt` (the multi-start IPOPT "
+        "polar planner the bounded one replaced, for comparison).",
         "",
         f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
-        f"{len(results)} runs in {wall_s:.0f} s of wall time.",
+        f"{len(results)} runs" + (f" in {wall_s:.0f} s of wall time." if math.isfinite(wall_s) else "."),
         "",
     ]
     for scenario in scenarios:
@@ -123,7 +125,7 @@ def render(scenarios: list[Scenario], results: list[dict[str, Any]], *, seeds: i
         lines.append("")
         stem = Path(scenario.source).stem
         figures = " ".join(f"![{scenario.name}: {planner}](results/{stem}-{planner}.png)" for planner in PLANNERS)
-        lines += [f"Seed {scenario.environment.seed}, left to right: polar, paper, baseline.", "", figures, ""]
+        lines += [f"Seed {scenario.environment.seed}, left to right: {', '.join(PLANNERS)}.", "", figures, ""]
     return "\n".join(lines)
 
 
@@ -133,11 +135,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=2, help="runs at a time (default 2)")
     parser.add_argument("--scenarios", type=Path, default=Path("scenarios"), help="the scenario folder")
     parser.add_argument("--out", type=Path, default=Path("docs"), help="where results.md and results/ go")
+    parser.add_argument(
+        "--render-only",
+        action="store_true",
+        help="write results.md again from the last run's results/results.json, without running anything",
+    )
+    parser.add_argument("--wall-s", type=float, default=math.nan, help="with --render-only: the run's wall time")
     args = parser.parse_args(argv)
     files = scenario_files(args.scenarios)
     scenarios = [load_scenario(path) for path in files]
     figures = args.out / "results"
     figures.mkdir(parents=True, exist_ok=True)
+    if args.render_only:
+        results = json.loads((figures / "results.json").read_text())
+        _write(args.out, render(scenarios, results, seeds=args.seeds, wall_s=args.wall_s))
+        return 0
     jobs = []
     for scenario in scenarios:
         base_seed = scenario.environment.seed
@@ -158,14 +170,18 @@ def main(argv: list[str] | None = None) -> int:
             )
     wall_s = time.perf_counter() - start
     (figures / "results.json").write_text(json.dumps(results, indent=1) + "\n")
-    text = render(scenarios, results, seeds=args.seeds, wall_s=wall_s)
-    target = args.out / "results.md"
+    _write(args.out, render(scenarios, results, seeds=args.seeds, wall_s=wall_s))
+    print(f"wrote {args.out / 'results.md'} and {figures}/ ({len(results)} runs, {wall_s:.0f} s)", file=sys.stderr)
+    return 0
+
+
+def _write(out: Path, text: str) -> None:
+    """results.md: the generated part, then the discussion below the marker kept as it was."""
+    target = out / "results.md"
     kept = ""
     if target.exists() and MARKER in target.read_text():
         kept = target.read_text().split(MARKER, 1)[1]
     target.write_text(text + "\n" + MARKER + (kept or "\n\n## Discussion\n\n(to be written)\n"))
-    print(f"wrote {target} and {figures}/ ({len(results)} runs, {wall_s:.0f} s)", file=sys.stderr)
-    return 0
 
 
 if __name__ == "__main__":

@@ -220,11 +220,72 @@ def test_a_request_that_is_not_finite_is_refused_not_answered(planner, field, va
     assert np.all(np.isfinite(plan.course_rad)) and np.all(np.isfinite(plan.xy_m))
 
 
-def test_a_huge_goal_and_no_wind_still_give_a_plan(planner):
-    far = planner.plan(case(goal=(1e9, -1e9)))
+def test_a_far_goal_and_no_wind_still_give_a_plan_and_absurd_distances_are_refused(planner):
+    far = planner.plan(case(goal=(1e6, -1e6)))
     assert far.success and np.all(np.isfinite(far.xy_m))
     calm = planner.plan(case(tws=0.0))
     assert np.all(np.isfinite(calm.course_rad))
+    # Beyond 1e7 m a squared distance overflows and a NaN clearance dropped the wall: a plan went through it.
+    wall = planner.plan(case(goal=(0.0, 100.0), obstacles=(WallObstacle(-1e200, 30.0, 1e200, 30.0),)))
+    assert not wall.success and "beyond" in wall.status
+    assert "beyond" in planner.plan(case(goal=(1e9, 0.0))).status
+
+
+def test_a_slow_boat_a_few_metres_from_a_goal_across_the_wind_gets_a_plan(planner):
+    """The tack lock over a horizon of 10 s: every candidate changed side within it and all were dropped
+    (an exception in the vehicle; a hostile review found it in 11 of 250 random worlds). Now the locked
+    intervals are held on the boat's side."""
+    request = dataclasses.replace(
+        case(speed=0.05, goal=(-6.0, 0.0)), wind_xy_m_s=(0.0, -5.0), yaw_rad=0.0, surge_m_s=0.05
+    )
+    plan = planner.plan(request)
+    assert_valid(plan, request, planner)
+    setup = polar_setup(request, planner.model, planner.params)
+    assert setup.tack_lock != 0.0 and setup.lock_steps >= planner.params.steps - 2
+    # A tack under way with the goal on the side it is leaving: finished all the same.
+    under_way = dataclasses.replace(
+        case(speed=0.9, goal=(5.0, 0.0)),
+        wind_xy_m_s=(0.0, -5.0),
+        yaw_rad=math.radians(80.0),
+        course_ref_rad=math.radians(100.0),
+    )
+    assert_valid(planner.plan(under_way), under_way, planner)
+
+
+@pytest.mark.parametrize("no_go_deg", [0.0, 60.0, 89.8, 89.99])
+def test_any_no_go_angle_the_parameter_allows_gives_an_answer(planner, no_go_deg):
+    request = dataclasses.replace(case(wind_deg=-90.0, goal=(10.0, 80.0)), no_go_rad=math.radians(no_go_deg))
+    plan = planner.plan(request)
+    assert np.all(np.isfinite(plan.course_rad))
+    if plan.success:
+        assert_valid(plan, request, planner)
+
+
+def test_a_boat_inside_a_huge_circle_or_a_broken_previous_plan_ends_nothing(planner):
+    inside = planner.plan(case(obstacles=(CircleObstacle(0.0, 0.0, 1e6),)))
+    assert not inside.success and np.all(np.isfinite(inside.course_rad))
+    request = PAPER_FIVE[3]
+    first = planner.plan(request)
+    broken = dataclasses.replace(first, course_rad=np.full_like(first.course_rad, math.nan))
+    again = planner.plan(request, t_s=1.0, previous=(0.0, broken))
+    assert_valid(again, request, planner)
+    assert_valid(planner.plan(request, t_s=math.nan, previous=(0.0, first)), request, planner)
+
+
+@pytest.mark.parametrize("turns", [1e7, 1e15])
+def test_a_heading_of_many_turns_keeps_out_of_the_no_go_zone(planner, turns):
+    """Unwrapped about a heading of 1e15 rad a plan had lost its digits (TWA 2.4 deg inside the zone). It
+    is planned about the heading within one turn and handed back about the caller's: to the resolution of
+    a float that large (1e15 rad: 0.125 rad; 1e7: 2e-9)."""
+    heading = 2 * math.pi * math.floor(turns / (2 * math.pi)) + 0.3
+    request = dataclasses.replace(case(wind_deg=-90.0, goal=(10.0, 80.0)), yaw_rad=heading)
+    plan = planner.plan(request)
+    assert plan.success
+    within_a_turn = dataclasses.replace(request, yaw_rad=0.3)
+    resolution = np.spacing(heading)
+    np.testing.assert_allclose(
+        plan.course_rad - (heading - 0.3), planner.plan(within_a_turn).course_rad, atol=resolution
+    )
 
 
 def test_the_tack_lock_is_kept(planner):

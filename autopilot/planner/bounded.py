@@ -71,6 +71,10 @@ class BoundedPlannerParams(CostWeights):
 
 
 class BoundedPlanner:
+    """Built once (CasADi functions, the speed curves); holds no run state, so a plan is a function of its
+    arguments. Not re-entrant: the derivatives and the QP call through buffers of their own, so one plan at
+    a time per instance (the vehicle plans on one worker thread)."""
+
     def __init__(self, polar: Polar, params: BoundedPlannerParams | None = None) -> None:
         self.params = params or BoundedPlannerParams()
         self.polar = polar
@@ -92,9 +96,19 @@ class BoundedPlanner:
         (None: iteration caps only, so the answer depends on nothing but the arguments)."""
         p = self.params
         started = clock()
-        unfit = _not_finite(request)
+        unfit = _unfit(request)
         if unfit:
-            return _refusal(request, f"request not finite: {unfit}", p.steps, clock() - started)
+            return _refusal(request, f"request refused: {unfit}", p.steps, clock() - started)
+        # Planned about a heading within one turn (a heading of 1e15 rad unwrapped about itself has no digits
+        # left); the courses are handed back about the caller's own heading (its cost is theirs then).
+        turns = request.yaw_rad - math.remainder(request.yaw_rad, 2 * math.pi)
+        request = dataclasses.replace(
+            request,
+            yaw_rad=math.remainder(request.yaw_rad, 2 * math.pi),
+            course_ref_rad=None
+            if request.course_ref_rad is None
+            else math.remainder(request.course_ref_rad, 2 * math.pi),
+        )
         setup = polar_setup(request, self.model, p)
         floor = self._floor(request, setup.table)
         warm = _shifted(previous, t_s, request, setup.dt_s, p.steps)
@@ -126,11 +140,13 @@ class BoundedPlanner:
         courses = best[1]
         xy = rollout(request, setup, courses)
         # Every iterate was checked; this checks the checking (a plan is never called valid untested).
+        twa = setup.twa(courses)
         clear = bool(not len(setup.table) or path_clearance(xy, setup.table) >= floor)
+        clear = clear and bool(np.all(twa >= request.no_go_rad - 1e-9)) and bool(np.all(np.isfinite(xy)))
         return Plan(
             t_s=np.arange(p.steps + 1) * setup.dt_s,
             xy_m=xy,
-            course_rad=courses,
+            course_rad=courses + turns,
             success=clear and (floor > 0.0 or not len(setup.table)),
             status=best[2] if clear else "internal error: the plan kept is not clear",
             solve_s=clock() - started,
@@ -166,15 +182,17 @@ class BoundedPlanner:
             bound[0] *= 1.0 - p.switch_gain
             return self._cheapest(request, setup, courses, bound, floor)
         paths = rollout(request, setup, courses)
+        nearest = least = None
         if len(setup.table):
-            segments = path_clearances(paths, setup.table)  # (C, N, M)
-            clear = np.flatnonzero(np.min(segments, axis=(1, 2)) >= floor)
+            nearest, least = _obstacle_passes(paths, setup.table)  # (C, M) each
+            clear = np.flatnonzero(np.min(least, axis=1) >= floor)
+            nearest, least = nearest[clear], least[clear]
         else:
-            segments, clear = None, np.arange(len(courses))
+            clear = np.arange(len(courses))
         if not len(clear):
             return [], len(courses)
         values = self.cost.costs(request, setup, courses[clear], paths=paths[clear])
-        keys = _shape_keys(courses[clear], paths[clear], None if segments is None else segments[clear], setup)
+        keys = _shape_keys(courses[clear], paths[clear], nearest, least, setup)
         best: dict[tuple[int, ...], int] = {}
         for rank in np.argsort(values, kind="stable"):
             best.setdefault(keys[rank], int(rank))
@@ -286,8 +304,10 @@ class BoundedPlanner:
         courses = candidate_courses(request, setup, density="wide", margin_m=self.params.margin_m)
         if warm is not None:
             courses = np.concatenate([warm[None, :], courses])
+        if not len(courses) or not len(setup.table):
+            return _refusal(request, f"no clear path among {checked} candidates", self.params.steps, clock() - started)
         paths = rollout(request, setup, courses)
-        farthest = int(np.argmax(path_clearance(paths, setup.table)))
+        farthest = int(np.argmax(np.min(_obstacle_passes(paths, setup.table)[1], axis=1)))
         return Plan(
             t_s=np.arange(self.params.steps + 1) * setup.dt_s,
             xy_m=paths[farthest],
@@ -299,8 +319,14 @@ class BoundedPlanner:
         )
 
 
-def _not_finite(request: PlanRequest) -> str:
-    """The first field of the request that is not a finite number ('' when all are)."""
+_FARTHEST_M = 1e7
+"""positions beyond this from the origin are refused (10,000 km: squared, farther ones overflow and a
+clearance became NaN, which dropped the obstacle)"""
+
+
+def _unfit(request: PlanRequest) -> str:
+    """What is wrong with the request ('' when nothing): a field that is not a finite number, a position
+    beyond _FARTHEST_M, a no-go zone outside [0, 90) deg."""
     fields: list[tuple[str, object]] = [
         ("x_m", request.x_m),
         ("y_m", request.y_m),
@@ -316,7 +342,13 @@ def _not_finite(request: PlanRequest) -> str:
     ]
     for name, value in fields:
         if not np.all(np.isfinite(np.asarray(value, dtype=float))):
-            return name
+            return f"{name} not finite"
+    positions = ("x_m", "y_m", "goal_xy_m", "next_goal_xy_m", "obstacles")
+    for name, value in fields:
+        if name in positions and np.any(np.abs(np.asarray(value, dtype=float)) > _FARTHEST_M):
+            return f"{name} beyond {_FARTHEST_M:.0e} m"
+    if not 0.0 <= request.no_go_rad < math.pi / 2:
+        return "no_go_rad outside [0, 90) deg"
     return ""
 
 
@@ -382,6 +414,8 @@ def _shifted(
     if previous is None or not previous[1].success:
         return None
     then, old = previous
+    if not (np.all(np.isfinite(old.course_rad)) and np.all(np.isfinite(old.t_s)) and len(old.t_s) >= 2):
+        return None  # nothing to follow
     elapsed = t_s - then
     if not (math.isfinite(elapsed) and 0.0 <= elapsed < float(old.t_s[-1])):
         return None
@@ -409,8 +443,21 @@ def _box(courses: np.ndarray, setup: PolarSetup, no_go_rad: float, steps: int) -
     return low, high
 
 
+def _obstacle_passes(paths: np.ndarray, table: np.ndarray, chunk: int = 256) -> tuple[np.ndarray, np.ndarray]:
+    """For paths (C, N + 1, 2): each obstacle's nearest segment and its exact clearance from it, (C, M)
+    each, a chunk of paths at a time (all the segment distances at once took gigabytes for a fence of
+    hundreds of walls)."""
+    nearest = np.zeros((len(paths), len(table)), dtype=int)
+    least = np.zeros((len(paths), len(table)))
+    for begin in range(0, len(paths), chunk):
+        segments = path_clearances(paths[begin : begin + chunk], table)  # (c, N, M)
+        nearest[begin : begin + chunk] = np.argmin(segments, axis=1)
+        least[begin : begin + chunk] = np.min(segments, axis=1)
+    return nearest, least
+
+
 def _shape_keys(
-    courses: np.ndarray, paths: np.ndarray, segments: np.ndarray | None, setup: PolarSetup
+    courses: np.ndarray, paths: np.ndarray, nearest: np.ndarray | None, least: np.ndarray | None, setup: PolarSetup
 ) -> list[tuple[int, ...]]:
     """A key per candidate that is the same for paths one could be bent into the other without crossing
     an obstacle or the no-go zone: its first side of the wind and how often it changes side (tacks and
@@ -418,13 +465,12 @@ def _shape_keys(
     sides = np.sin(courses - setup.wind_from_rad) >= 0
     changes = np.sum(sides[:, 1:] != sides[:, :-1], axis=1)
     columns = [sides[:, 0].astype(int), changes]
-    if segments is not None:
-        nearest = np.argmin(segments, axis=1)  # (C, M): each obstacle's nearest segment
+    if nearest is not None and least is not None:
         start = np.take_along_axis(paths[:, :-1], nearest[..., None], axis=1)
         direction = np.take_along_axis(paths[:, 1:], nearest[..., None], axis=1) - start
         table = setup.table
         centre = 0.5 * (table[None, :, 0:2] + table[None, :, 2:4]) - start
         cross = direction[..., 0] * centre[..., 1] - direction[..., 1] * centre[..., 0]
-        near = np.min(segments, axis=1) < _SHAPE_NEAR_M
+        near = least < _SHAPE_NEAR_M
         columns.append(np.where(near, np.sign(cross), 0).astype(int))
     return [tuple(int(v) for v in row) for row in np.column_stack(columns)]

@@ -18,7 +18,7 @@ import numpy as np
 from autopilot.planner.polar_setup import PolarSetup
 from autopilot.planner.problem import PlanRequest
 
-__all__ = ["candidate_courses", "close_hauled_rad", "unwrapped"]
+__all__ = ["candidate_courses", "unwrapped"]
 
 Density = Literal["coarse", "fine", "wide"]
 """coarse: ~50 candidates, for a re-plan (the last plan is among them, so they only have to show a much
@@ -29,17 +29,12 @@ _DURATIONS = {"coarse": np.array([3, 8, 16]), "fine": np.array([1, 2, 3, 4, 6, 8
 _WIDE_OFFSETS_DEG = np.array([-90.0, -60.0, -45.0, -30.0, -15.0, 15.0, 30.0, 45.0, 60.0, 90.0])
 _WIDE_FIRST = np.array([2, 4, 7, 11, 16])
 _WIDE_SECOND = np.array([2, 4, 7, 11])
+_TANGENT_ENDS = 12
+"""tangents are drawn to this many nearest obstacle ends (a circle has one end, a wall two)"""
 _TANGENT_EXTRA_M = 0.3
 """a tangent first leg passes this much outside the margin (its interval courses round the leg's corners)"""
 _ZIGZAG = {"coarse": np.array([3, 6]), "fine": np.array([2, 3, 4, 6, 8])}
 """short-tack leg lengths, in intervals"""
-
-
-def close_hauled_rad(setup: PolarSetup, no_go_rad: float) -> float:
-    """The angle off the wind of the best speed to windward, outside the no-go zone."""
-    off_wind = np.radians(np.arange(math.degrees(no_go_rad) + 0.5, 90.25, 0.5))
-    windward = setup.speed(setup.wind_from_rad + off_wind) * np.cos(off_wind)
-    return float(off_wind[int(np.argmax(windward))])
 
 
 def unwrapped(courses: np.ndarray, heading_rad: float) -> np.ndarray:
@@ -55,8 +50,8 @@ def candidate_courses(request: PlanRequest, setup: PolarSetup, *, density: Densi
     coarser set, then the tail. The first legs include the tangents to each obstacle (grown by margin_m),
     on either side: a gap two margins wide between two of them is threaded by one (no grid of angles is
     that fine)."""
-    n, dt = len_steps(setup), setup.dt_s
-    wind, close = setup.wind_from_rad, close_hauled_rad(setup, request.no_go_rad)
+    n, dt = setup.steps, setup.dt_s
+    wind, close = setup.wind_from_rad, setup.close_hauled_rad
     bearing = math.atan2(request.goal_xy_m[1] - request.y_m, request.goal_xy_m[0] - request.x_m)
     tacks = np.array([wind + close, wind - close])
     if density == "wide":
@@ -85,9 +80,14 @@ def candidate_courses(request: PlanRequest, setup: PolarSetup, *, density: Densi
             courses = np.concatenate([courses, wind + close * first_tack, wind - close * first_tack])
     courses = unwrapped(courses, request.yaw_rad)
     if setup.tack_lock:
+        # Held to the locked side over the lock: a course on the other side becomes close-hauled on this
+        # one (so there is always a candidate: dropping them left none for a goal a few metres across the
+        # wind from a slow boat).
         locked = min(setup.lock_steps, n)
-        keeps = np.all(setup.tack_lock * np.sin(courses[:, :locked] - wind) >= 0.0, axis=1)
-        courses = courses[keeps]
+        head = courses[:, :locked]
+        held = wind + setup.tack_lock * close
+        head[setup.tack_lock * np.sin(head - wind) < 0.0] = held
+        courses = unwrapped(courses, request.yaw_rad)
     return courses
 
 
@@ -101,13 +101,11 @@ def _tangents(request: PlanRequest, table: np.ndarray, margin_m: float) -> np.nd
     offset = centres - np.array([request.x_m, request.y_m])
     distance = np.hypot(offset[:, 0], offset[:, 1])
     outside = distance > radii
+    # the nearest only: a fence of hundreds of walls would otherwise multiply the search (and memory)
+    outside &= np.argsort(np.argsort(np.where(outside, distance - radii, np.inf))) < _TANGENT_ENDS
     towards = np.arctan2(offset[outside, 1], offset[outside, 0])
     half = np.arcsin(radii[outside] / distance[outside])
     return np.concatenate([towards + half, towards - half])
-
-
-def len_steps(setup: PolarSetup) -> int:
-    return int(round(setup.horizon_s / setup.dt_s))
 
 
 def _sailable(courses: np.ndarray, wind: float, no_go_rad: float, close: float) -> np.ndarray:
@@ -123,7 +121,7 @@ def _from_legs(
 ) -> np.ndarray:
     """(C, N) courses: the legs (C, L) sailed in turn, then the tail to the goal from where they end; the
     tail's first tack (beating) is the last leg's side."""
-    n, dt = len_steps(setup), setup.dt_s
+    n, dt = setup.steps, setup.dt_s
     speed = setup.speed(leg_courses)
     moved = speed * leg_durations_s
     end = np.array([request.x_m, request.y_m]) + np.stack(
@@ -142,18 +140,15 @@ def _tail(
     request: PlanRequest, setup: PolarSetup, start_xy_m: np.ndarray, side: np.ndarray, close: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """(C, 2) courses and durations that fetch the goal from each start: straight when its bearing is
-    sailable; else close-hauled on `side` to the layline, then the other tack (the other tack first when
-    the start is beyond that layline). The second leg is held after the goal (the horizon ends there)."""
+    sailable; else close-hauled on `side` to the layline, then the other tack (the goal lies in the no-go
+    zone, between the laylines, so both legs are >= 0). The second leg is held after the goal."""
     wind = setup.wind_from_rad
     offset = np.asarray(request.goal_xy_m) - start_xy_m
     bearing = np.arctan2(offset[:, 1], offset[:, 0])
     straight = np.abs(np.remainder(bearing - wind + math.pi, 2 * math.pi) - math.pi) >= request.no_go_rad
     first, second = wind + side * close, wind - side * close
     along_first, along_second = _legs_to(offset, first, second)
-    beyond = along_first < 0  # past this tack's layline: the other tack first
-    first, second = np.where(beyond, second, first), np.where(beyond, first, second)
-    along_first, along_second = np.where(beyond, along_second, along_first), np.where(beyond, along_first, along_second)
-    along_first, along_second = np.maximum(along_first, 0.0), np.maximum(along_second, 0.0)
+    along_first, along_second = np.maximum(along_first, 0.0), np.maximum(along_second, 0.0)  # rounding on a layline
     distance = np.hypot(offset[:, 0], offset[:, 1])
     courses = np.where(straight[:, None], np.stack([bearing, bearing], axis=1), np.stack([first, second], axis=1))
     lengths = np.where(

@@ -127,8 +127,11 @@ class PolarSetup:
     """where the true wind comes from, ENU"""
     tws_m_s: float
     """the true wind speed the plan uses (at most the polar's strongest)"""
+    steps: int
     speed_curve: np.ndarray
     """boat speed at CURVE_TWA_RAD"""
+    close_hauled_rad: float
+    """the angle off the wind of the best speed to windward, outside the no-go zone"""
     speed_slope: np.ndarray
     """its derivative in the true wind angle (central differences), for Newton steps"""
     speed_curvature: np.ndarray
@@ -197,19 +200,18 @@ def polar_setup(request: PlanRequest, model: SpeedModel, weights: CostWeights) -
     bearing = math.atan2(request.goal_xy_m[1] - request.y_m, request.goal_xy_m[0] - request.x_m)
     offsets = np.radians(np.arange(-90, 91, 5))
     sailable = np.abs(np.remainder(bearing + offsets - wind_from + math.pi, 2 * math.pi) - math.pi) >= request.no_go_rad
+    if not np.any(sailable):  # a no-go zone of 90 deg or more (NAV_NOGO_RAD stays below): what is left
+        sailable[:] = True
     vmg = float(np.max((speed(bearing + offsets) * np.cos(offsets))[sailable]))
     distance = math.hypot(request.goal_xy_m[0] - request.x_m, request.goal_xy_m[1] - request.y_m)
     horizon = min(p.horizon_s, max(p.min_horizon_s, 1.3 * distance / max(vmg, 0.05)))
     beat_cos = 0.0
     is_beat = beating(request, wind_from)
-    if is_beat and horizon >= p.horizon_s:
+    close, windward = _best_windward(speed, wind_from, request.no_go_rad)
+    if is_beat and horizon >= p.horizon_s and windward > 0.0:
         # Beating to a goal beyond the horizon, time to go is the windward distance over the best windward
         # VMG (see the cost's distance_equivalent). (A horizon that reaches the goal ends there anyway.)
-        off_wind = np.radians(np.arange(math.degrees(request.no_go_rad), 90.25, 0.5))
-        windward = speed(wind_from + off_wind) * np.cos(off_wind)
-        pointing = int(np.argmax(windward))
-        if windward[pointing] > 0.0:
-            vmg, beat_cos = float(windward[pointing]), float(math.cos(off_wind[pointing]))
+        vmg, beat_cos = windward, math.cos(close)
     dt = horizon / p.steps
     # Only obstacles the boat can reach within the horizon constrain this plan (fewer, faster solves).
     reach = horizon * model.top_speed_m_s + p.soft_margin_m
@@ -219,7 +221,9 @@ def polar_setup(request: PlanRequest, model: SpeedModel, weights: CostWeights) -
     return PolarSetup(
         wind_from_rad=wind_from,
         tws_m_s=tws,
+        steps=p.steps,
         speed_curve=curve,
+        close_hauled_rad=close,
         speed_slope=(slope := np.gradient(curve, CURVE_STEP_RAD)),
         speed_curvature=np.gradient(slope, CURVE_STEP_RAD),
         vmg_m_s=vmg,
@@ -232,6 +236,16 @@ def polar_setup(request: PlanRequest, model: SpeedModel, weights: CostWeights) -
         lock_steps=math.ceil(p.tack_lock_s / dt),
         next_leg=_next_leg(request, wind_from, reaches_goal=horizon < p.horizon_s),
     )
+
+
+def _best_windward(speed, wind_from: float, no_go_rad: float) -> tuple[float, float]:
+    """(angle off the wind, speed made good to windward) of the best course to windward outside the no-go
+    zone, 0.5 deg apart from its edge to the beam (just the beam for a zone of 90 deg or more)."""
+    edge = min(math.degrees(no_go_rad), 90.0)
+    off_wind = np.radians(np.arange(edge, 90.25, 0.5))
+    windward = speed(wind_from + off_wind) * np.cos(off_wind)
+    pointing = int(np.argmax(windward))
+    return float(off_wind[pointing]), float(windward[pointing])
 
 
 def _tack_lock(request: PlanRequest, wind_from: float, polar_speed_m_s: float, fraction: float) -> float:

@@ -28,6 +28,7 @@ class StepQP:
             "bounded_planner_step",
             "daqp",
             {"h": ca.Sparsity.dense(variables, variables), "a": ca.Sparsity.dense(rows, variables)},
+            {"error_on_fail": False},
         )
         self._call = CasadiBuffers(solver)
         self.variables, self.rows = variables, rows
@@ -44,6 +45,8 @@ class StepQP:
         """The step d (None when the QP has none, e.g. its rows contradict its bounds). hessian is made
         positive definite first: each eigenvalue's magnitude, bounded below (a saddle's negative
         curvature is a direction of descent too). Rows with row_lower = -inf are inactive."""
+        if not (np.all(np.isfinite(hessian)) and np.all(np.isfinite(gradient)) and np.all(lower <= upper)):
+            return None
         try:
             factor = np.linalg.cholesky(hessian)
             convex = hessian
@@ -65,7 +68,10 @@ class StepQP:
         arguments[6][:] = upper
         for unused in (7, 8, 9):
             arguments[unused][:] = 0.0
-        self._call.call()
+        try:
+            self._call.call()
+        except RuntimeError:  # DAQP gave up (contradictory rows): no step
+            return None
         step = self._call.result_arrays[0].copy()
         return step if np.all(np.isfinite(step)) and _keeps(step, lower, upper, rows, row_lower) else None
 
