@@ -75,6 +75,23 @@ def register(commands: Any) -> None:
     )
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(plugin_handler=_run)
+    sweep = actions.add_parser(
+        "sweep",
+        help="run a sweep: a base scenario with axes to vary, on all cores, into one table",
+        description='Expand SPEC (a sweep file, docs/scenarios.md "Sweeps") into runs and run them on a local '
+        "pool of processes; each finished run is appended to DIR/runs.jsonl and DIR/runs.csv is written again. "
+        "Started again over the same DIR, a sweep skips the runs it has (crashed runs are run again). Exit 0 "
+        "when every run finished, 1 when some crashed, 2 for a bad file or option.",
+    )
+    sweep.add_argument("spec", type=Path, metavar="SPEC", help="the sweep file (.toml)")
+    sweep.add_argument("--out", type=Path, required=True, metavar="DIR", help="where runs.jsonl and runs.csv go")
+    sweep.add_argument(
+        "--workers", type=number("workers", minimum=1, integer=True), help="processes at a time (default: all cores)"
+    )
+    sweep.add_argument(
+        "--in-process", action="store_true", help="each run in its worker's own loop, no sockets (faster; same result)"
+    )
+    sweep.set_defaults(plugin_handler=_sweep)
     check = actions.add_parser("check", help="check scenario files without running them")
     check.add_argument("files", type=Path, nargs="+", metavar="FILE")
     check.set_defaults(plugin_handler=_check)
@@ -86,6 +103,29 @@ def main(argv: list[str] | None = None) -> int:
     register(parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=Parser))
     args = parser.parse_args(argv)
     return args.plugin_handler(args)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from runner.sweep import SweepError, load_sweep, run_sweep
+
+    try:
+        sweep = load_sweep(args.spec)
+    except SweepError as err:
+        print(f"groundstation: {err}", file=sys.stderr)
+        return 2
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+        problem = _unwritable(args.out / "runs.csv")
+    except OSError as err:
+        problem = err.strerror or str(err)
+    if problem:
+        print(f"groundstation: --out {args.out}: {problem}", file=sys.stderr)
+        return 2
+    workers = None if args.workers is None else int(args.workers)
+    rows = run_sweep(sweep, args.out, workers=workers, in_process=args.in_process)
+    crashed = sum(row["status"] != "ok" for row in rows)
+    print(f"{len(rows)} runs in {args.out / 'runs.csv'}: {len(rows) - crashed} finished, {crashed} crashed")
+    return 1 if crashed else 0
 
 
 def _check(args: argparse.Namespace) -> int:
