@@ -91,6 +91,9 @@ def register(commands: Any) -> None:
     sweep.add_argument(
         "--in-process", action="store_true", help="each run in its worker's own loop, no sockets (faster; same result)"
     )
+    sweep.add_argument(
+        "--only", action="append", default=[], metavar="RUN_ID", help="run (again) just this run of the sweep"
+    )
     sweep.set_defaults(plugin_handler=_sweep)
     check = actions.add_parser("check", help="check scenario files without running them")
     check.add_argument("files", type=Path, nargs="+", metavar="FILE")
@@ -121,10 +124,17 @@ def _sweep(args: argparse.Namespace) -> int:
     if problem:
         print(f"groundstation: --out {args.out}: {problem}", file=sys.stderr)
         return 2
+    from runner.sweep_report import write_report
+
     workers = None if args.workers is None else int(args.workers)
-    rows = run_sweep(sweep, args.out, workers=workers, in_process=args.in_process)
+    try:
+        rows = run_sweep(sweep, args.out, workers=workers, in_process=args.in_process, only=args.only)
+    except SweepError as err:
+        print(f"groundstation: {err}", file=sys.stderr)
+        return 2
+    report = write_report(rows, args.out, spec=str(args.spec))
     crashed = sum(row["status"] != "ok" for row in rows)
-    print(f"{len(rows)} runs in {args.out / 'runs.csv'}: {len(rows) - crashed} finished, {crashed} crashed")
+    print(f"{len(rows)} runs in {args.out / 'runs.csv'}: {len(rows) - crashed} finished, {crashed} crashed; {report}")
     return 1 if crashed else 0
 
 

@@ -230,7 +230,7 @@ def _task(job: tuple[Callable[[Scenario, bool], dict[str, Any]], SweepRun, bool]
     """In a worker: the run's row; a run that raises is a row too, with its reason."""
     task, run, in_process = job
     started = time.perf_counter()
-    row: dict[str, Any] = {"run_id": run.run_id, **dict(run.values)}
+    row: dict[str, Any] = {"run_id": run.run_id, **dict(run.values), "target_twa_deg": _target_twa_deg(run.scenario)}
     try:
         row |= {"status": "ok", "reason": ""} | task(run.scenario, in_process)
     except Exception as err:  # a crashed run is recorded and the sweep goes on
@@ -241,25 +241,42 @@ def _task(job: tuple[Callable[[Scenario, bool], dict[str, Any]], SweepRun, bool]
     return row
 
 
+def _target_twa_deg(scenario: Scenario) -> float | None:
+    """The true wind angle of the target from the start: 0 dead upwind, 180 dead downwind."""
+    if not scenario.waypoints_xy_m:
+        return None
+    (x, y), (gx, gy) = scenario.start_xy_m, scenario.waypoints_xy_m[-1]
+    _, toward_deg = _wind(scenario.environment.wind)
+    bearing = math.atan2(gy - y, gx - x)
+    return round(abs(math.degrees(math.remainder(bearing - math.radians(toward_deg + 180.0), 2 * math.pi))), 3)
+
+
 def run_sweep(
     sweep: Sweep,
     out: Path,
     *,
     workers: int | None = None,
     in_process: bool = False,
+    only: Iterable[str] = (),
     task: Callable[[Scenario, bool], dict[str, Any]] = run_one,
     report: Callable[[str], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Every run of the sweep not yet in out/runs.jsonl, on a local pool of `workers` processes (all cores
-    by default); the rows of all runs, those found and those made. task: what one run is (tests give
-    their own)."""
+    """Every run of the sweep not yet in out/runs.jsonl (of those named in `only`, if any, run again
+    whether there or not), on a local pool of `workers` processes (all cores by default); the rows of all
+    runs, those found and those made. task: what one run is (tests give their own)."""
     out.mkdir(parents=True, exist_ok=True)
     store = out / "runs.jsonl"
-    rows = _read_rows(store)
-    done = {row["run_id"] for row in rows}
-    todo = [run for run in sweep.runs if run.run_id not in done]
+    chosen = set(only)
+    unknown = chosen - {run.run_id for run in sweep.runs}
+    if unknown:
+        raise SweepError(f"{sweep.source}: no run {sorted(unknown)[0]!r} in this sweep")
+    known = {run.run_id for run in sweep.runs}
+    found = {row["run_id"]: row for row in _read_rows(store) if row["run_id"] in known}  # the last of each
+    done = {run_id for run_id, row in found.items() if row.get("status") == "ok"}  # crashed ones run again
+    todo = [run for run in sweep.runs if (run.run_id in chosen if chosen else run.run_id not in done)]
+    rows = [row for run_id, row in found.items() if run_id not in {run.run_id for run in todo}]
     say = report or (lambda line: print(line, file=sys.stderr, flush=True))
-    say(f"{len(sweep.runs)} runs: {len(done & {r.run_id for r in sweep.runs})} already in {store}, {len(todo)} to run")
+    say(f"{len(sweep.runs)} runs: {len(done)} already in {store}, {len(todo)} to run")
     count = max(1, workers or os.cpu_count() or 1)
     started, failed = time.perf_counter(), 0
     with concurrent.futures.ProcessPoolExecutor(max_workers=count) as pool:
@@ -288,9 +305,9 @@ def _read_rows(store: Path) -> list[dict[str, Any]]:
             row = json.loads(line)
         except json.JSONDecodeError:
             continue
-        if isinstance(row, dict) and "run_id" in row and row.get("status") == "ok":
+        if isinstance(row, dict) and "run_id" in row:
             rows.append(row)
-    return rows  # crashed runs are run again when the sweep is
+    return rows
 
 
 def _write_csv(path: Path, rows: Iterable[dict[str, Any]], sweep: Sweep) -> None:

@@ -158,3 +158,23 @@ def test_a_real_sweep_in_process_gives_the_single_runs_result(tmp_path):
     assert row["status"] == "ok" and row["reached"]
     kept = without_wall_clock(alone)
     assert {key: row[key] for key in kept} == json.loads(json.dumps(kept))
+
+
+def test_only_reruns_the_runs_named_and_the_report_lists_the_worst(tmp_path):
+    from runner.sweep_report import write_report
+
+    sweep = parse('planner = ["polar", "baseline"]\nseed = [1, 13]\nwind_direction_offset_deg = [0, 90]')
+    rows = run_sweep(sweep, tmp_path, workers=2, task=fake_run, report=lambda _: None)
+    # The target at (100, 40), bearing 21.8 deg; the wind from 225 deg, or from 315 with the offset.
+    assert sorted({row["target_twa_deg"] for row in rows}) == pytest.approx([66.8, 156.8], abs=0.05)
+    lines: list[str] = []
+    target = sweep.runs[0].run_id
+    again = run_sweep(sweep, tmp_path, workers=1, only=[target], task=fake_run, report=lines.append)
+    assert "1 to run" in lines[0] and len(again) == len(rows)
+    with pytest.raises(SweepError, match="no run"):
+        run_sweep(sweep, tmp_path, only=["seed=99"], task=fake_run, report=lambda _: None)
+    report = write_report(again, tmp_path, spec="sweep.toml").read_text()
+    assert "| polar | 4 | 2 (50 %) | 2 |" in report and "| baseline | 4 | 2 (50 %) | 2 |" in report
+    worst = report.split("## The worst runs")[1]
+    assert worst.index("crashed") < worst.index("| ok |") and "seed 13 is unlucky" in worst
+    assert (tmp_path / "sweep-success.png").stat().st_size > 1000
