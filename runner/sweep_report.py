@@ -134,6 +134,7 @@ def _by_angle(rows, planners, path: Path, ylabel: str, measure) -> Path | None:
     axes.set_xlim(0, 180)
     axes.grid(alpha=0.3)
     axes.legend()
+    figure.tight_layout()
     FigureCanvasAgg(figure).print_png(str(path))
     return path
 
