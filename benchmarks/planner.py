@@ -34,6 +34,7 @@ from autopilot.planner.polar_planner import PolarPlanner
 from autopilot.planner.polar_setup import polar_setup
 from autopilot.planner.problem import CircleObstacle, Plan, PlanRequest, capsule_table, path_clearance
 from autopilot.polar import reference_polar
+from sailcommon.angles import wrap_pi_array
 from sailcommon.frames import wind_vector_toward_enu
 
 NO_GO_RAD = VehicleParams().nav_no_go_rad  # the vehicle's NAV_NOGO_RAD
@@ -99,7 +100,7 @@ def valid(plan: Plan, request: PlanRequest) -> bool:
     if not plan.success or not np.all(np.isfinite(plan.xy_m)) or not np.all(np.isfinite(plan.course_rad)):
         return False
     wind_from = math.atan2(request.wind_xy_m_s[1], request.wind_xy_m_s[0]) + math.pi
-    twa = np.abs(np.remainder(plan.course_rad - wind_from + math.pi, 2 * math.pi) - math.pi)
+    twa = np.abs(wrap_pi_array(plan.course_rad - wind_from))
     clear = not request.obstacles or path_clearance(plan.xy_m, capsule_table(request.obstacles)) > 0.0
     return bool(clear and np.all(twa >= request.no_go_rad - 1e-3))
 

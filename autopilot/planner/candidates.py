@@ -17,6 +17,7 @@ import numpy as np
 
 from autopilot.planner.polar_setup import PolarSetup
 from autopilot.planner.problem import PlanRequest
+from sailcommon.angles import wrap_pi_array
 
 __all__ = ["candidate_courses", "unwrapped"]
 
@@ -39,8 +40,8 @@ _ZIGZAG = {"coarse": np.array([3, 6]), "fine": np.array([2, 3, 4, 6, 8])}
 
 def unwrapped(courses: np.ndarray, heading_rad: float) -> np.ndarray:
     """(C, N) courses as continuous angles: the first within pi of the heading, each turn the short way."""
-    first = heading_rad + np.remainder(courses[:, :1] - heading_rad + math.pi, 2 * math.pi) - math.pi
-    turns = np.remainder(np.diff(courses, axis=1) + math.pi, 2 * math.pi) - math.pi
+    first = heading_rad + wrap_pi_array(courses[:, :1] - heading_rad)
+    turns = wrap_pi_array(np.diff(courses, axis=1))
     return np.concatenate([first, first + np.cumsum(turns, axis=1)], axis=1)
 
 
@@ -110,7 +111,7 @@ def _tangents(request: PlanRequest, table: np.ndarray, margin_m: float) -> np.nd
 
 def _sailable(courses: np.ndarray, wind: float, no_go_rad: float, close: float) -> np.ndarray:
     """The courses with those inside the no-go zone moved to close-hauled on their side, once each."""
-    twa = np.remainder(courses - wind + math.pi, 2 * math.pi) - math.pi
+    twa = wrap_pi_array(courses - wind)
     inside = np.abs(twa) < no_go_rad
     moved = np.where(inside, wind + np.where(twa >= 0, close, -close), courses)
     return np.unique(np.round(np.remainder(moved, 2 * math.pi), 9))
@@ -145,7 +146,7 @@ def _tail(
     wind = setup.wind_from_rad
     offset = np.asarray(request.goal_xy_m) - start_xy_m
     bearing = np.arctan2(offset[:, 1], offset[:, 0])
-    straight = np.abs(np.remainder(bearing - wind + math.pi, 2 * math.pi) - math.pi) >= request.no_go_rad
+    straight = np.abs(wrap_pi_array(bearing - wind)) >= request.no_go_rad
     first, second = wind + side * close, wind - side * close
     along_first, along_second = _legs_to(offset, first, second)
     along_first, along_second = np.maximum(along_first, 0.0), np.maximum(along_second, 0.0)  # rounding on a layline

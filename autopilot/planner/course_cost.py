@@ -18,6 +18,7 @@ import numpy as np
 
 from autopilot.planner.polar_setup import CostWeights, PolarSetup, along_curve
 from autopilot.planner.problem import PlanRequest, clearances
+from sailcommon.angles import wrap_pi_array
 from sailcommon.casadi_buffers import CasadiBuffers
 
 __all__ = ["SLOTS_PER_STAGE", "CourseCost", "rollout", "stage_clearances", "stage_slots"]
@@ -150,7 +151,7 @@ class CourseCost:
         position_hessian[self._hessian_entries] = call.result_arrays[1]
         # Each step's first and second derivatives in its course, from the speed curve's (central
         # differences along it); the speed is even in the true wind angle.
-        twa = np.remainder(courses - setup.wind_from_rad + math.pi, 2 * math.pi) - math.pi
+        twa = wrap_pi_array(courses - setup.wind_from_rad)
         speed = along_curve(setup.speed_curve, np.abs(twa))
         slope = np.sign(twa) * along_curve(setup.speed_slope, np.abs(twa))
         curvature = along_curve(setup.speed_curvature, np.abs(twa))

@@ -14,6 +14,7 @@ import casadi as ca
 import numpy as np
 
 from autopilot.planner.problem import PlanRequest, capsule_table, clearances
+from sailcommon.angles import wrap_pi_array
 from sailcommon.manoeuvres import through_bow, wind_side
 from sailcommon.polar import Polar
 
@@ -157,7 +158,7 @@ class PolarSetup:
 
     def twa(self, course_rad: np.ndarray | float) -> np.ndarray:
         """|true wind angle| of a course (any shape), 0..pi."""
-        return np.abs(np.remainder(np.asarray(course_rad) - self.wind_from_rad + math.pi, 2 * math.pi) - math.pi)
+        return np.abs(wrap_pi_array(np.asarray(course_rad) - self.wind_from_rad))
 
     def parameters(self, request: PlanRequest) -> np.ndarray:
         """The values the cost is a function of, besides the courses and obstacles (see course_cost)."""
@@ -195,11 +196,11 @@ def polar_setup(request: PlanRequest, model: SpeedModel, weights: CostWeights) -
     curve = model.curve(tws)
 
     def speed(course):
-        return along_curve(curve, np.abs(np.remainder(np.asarray(course) - wind_from + math.pi, 2 * math.pi) - math.pi))
+        return along_curve(curve, np.abs(wrap_pi_array(np.asarray(course) - wind_from)))
 
     bearing = math.atan2(request.goal_xy_m[1] - request.y_m, request.goal_xy_m[0] - request.x_m)
     offsets = np.radians(np.arange(-90, 91, 5))
-    sailable = np.abs(np.remainder(bearing + offsets - wind_from + math.pi, 2 * math.pi) - math.pi) >= request.no_go_rad
+    sailable = np.abs(wrap_pi_array(bearing + offsets - wind_from)) >= request.no_go_rad
     if not np.any(sailable):  # a no-go zone of 90 deg or more (NAV_NOGO_RAD stays below): what is left
         sailable[:] = True
     vmg = float(np.max((speed(bearing + offsets) * np.cos(offsets))[sailable]))
