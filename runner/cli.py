@@ -79,14 +79,24 @@ def register(commands: Any) -> None:
         "sweep",
         help="run a sweep: a base scenario with axes to vary, on all cores, into one table",
         description='Expand SPEC (a sweep file, docs/scenarios.md "Sweeps") into runs and run them on a local '
-        "pool of processes; each finished run is appended to DIR/runs.jsonl and DIR/runs.csv is written again. "
-        "Started again over the same DIR, a sweep skips the runs it has (crashed runs are run again). Exit 0 "
-        "when every run finished, 1 when some crashed, 2 for a bad file or option.",
+        "pool of processes, or on Ray when given an address (--address, or RAY_ADDRESS set); each finished run "
+        "is appended to DIR/runs.jsonl, and DIR/runs.csv and DIR/runs.parquet are written again. Started again "
+        "over the same DIR, a sweep skips the runs it has (crashed runs are run again). Exit 0 when every run "
+        "finished, 1 when some crashed, 2 for a bad file or option.",
     )
     sweep.add_argument("spec", type=Path, metavar="SPEC", help="the sweep file (.toml)")
-    sweep.add_argument("--out", type=Path, required=True, metavar="DIR", help="where runs.jsonl and runs.csv go")
+    sweep.add_argument("--out", type=Path, required=True, metavar="DIR", help="where the table and report go")
     sweep.add_argument(
-        "--workers", type=number("workers", minimum=1, integer=True), help="processes at a time (default: all cores)"
+        "--workers",
+        type=number("workers", minimum=1, integer=True),
+        help="runs at a time (default: all cores; on Ray, as many as the cluster takes)",
+    )
+    sweep.add_argument(
+        "--address",
+        metavar="ADDR",
+        help="run on Ray (pip install 'sailsitl[cluster]'): auto (the cluster this machine is part of), HOST:PORT "
+        "(a head node), ray://HOST:PORT (Ray client), or local (a private instance for this sweep). Default: "
+        "RAY_ADDRESS if set, else the local pool",
     )
     sweep.add_argument(
         "--in-process", action="store_true", help="each run in its worker's own loop, no sockets (faster; same result)"
@@ -124,17 +134,33 @@ def _sweep(args: argparse.Namespace) -> int:
     if problem:
         print(f"groundstation: --out {args.out}: {problem}", file=sys.stderr)
         return 2
+    from runner.sweep_progress import progress_for_stderr
+    from runner.sweep_ray import ray_address
     from runner.sweep_report import write_report
 
     workers = None if args.workers is None else int(args.workers)
+    address = ray_address(args.address, os.environ)
+    if address == "":
+        print("groundstation: --address: empty (give auto, HOST:PORT, ray://HOST:PORT or local)", file=sys.stderr)
+        return 2
     try:
-        rows = run_sweep(sweep, args.out, workers=workers, in_process=args.in_process, only=args.only)
+        rows = run_sweep(
+            sweep,
+            args.out,
+            workers=workers,
+            in_process=args.in_process,
+            only=args.only,
+            address=address,
+            progress=progress_for_stderr(),
+        )
     except SweepError as err:
         print(f"groundstation: {err}", file=sys.stderr)
         return 2
     report = write_report(rows, args.out, spec=str(args.spec))
     crashed = sum(row["status"] != "ok" for row in rows)
-    print(f"{len(rows)} runs in {args.out / 'runs.csv'}: {len(rows) - crashed} finished, {crashed} crashed; {report}")
+    print(
+        f"{len(rows)} runs in {args.out / 'runs.csv'} and runs.parquet: {len(rows) - crashed} finished, {crashed} crashed; {report}"
+    )
     return 1 if crashed else 0
 
 

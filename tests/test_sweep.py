@@ -178,3 +178,89 @@ def test_only_reruns_the_runs_named_and_the_report_lists_the_worst(tmp_path):
     worst = report.split("## The worst runs")[1]
     assert worst.index("crashed") < worst.index("| ok |") and "seed 13 is unlucky" in worst
     assert (tmp_path / "sweep-success.png").stat().st_size > 1000
+
+
+def test_obstacle_and_wave_axes_edit_the_base_scenario_and_are_checked_as_it_is():
+    base = "paper/channel.toml"
+    text = (
+        f'[base]\nscenario = "{base}"\n[axes]\n"obstacles[1].radius_m" = [6, 9]\n"obstacles[0].x_m" = [55, 65]\n'
+        "wave_amplitude_m = [0.0, 0.25]\n"
+    )
+    sweep = parse_sweep(text, source="t.toml", directory=SCENARIOS)
+    assert len(sweep.runs) == 8
+    run = next(
+        r
+        for r in sweep.runs
+        if dict(r.values) == {"obstacles[1].radius_m": 9, "obstacles[0].x_m": 65, "wave_amplitude_m": 0.25}
+    )
+    circles = sorted(item.param1 for item in run.scenario.plan.fence)
+    assert circles == [9.0, 10.0]  # obstacle 1's radius, obstacle 0's kept
+    east = sorted(run.scenario.home.to_local(i.x * 1e-7, i.y * 1e-7, 0.0)[0] for i in run.scenario.plan.fence)
+    assert east == pytest.approx([60.0, 65.0], abs=0.01)
+    assert run.scenario.environment.waves == "0.25@45:20"  # the base's direction and length
+    calm = next(r for r in sweep.runs if dict(r.values)["wave_amplitude_m"] == 0.0)
+    assert calm.scenario.environment.waves is None
+    assert run.scenario.source == sweep.base.source
+    # A base without waves gets them with the wind, at sitl's default length.
+    windy = parse("wave_amplitude_m = [0.5]")
+    assert windy.runs[0].scenario.environment.waves == "0.5@45:50"
+
+
+@pytest.mark.parametrize(
+    "axes, says",
+    [
+        ('"obstacles[2].radius_m" = [5]', "has 2 \\[\\[obstacles\\]\\]"),
+        ('"obstacles[0].z_m" = [5]', "not an axis"),
+        ('"obstacles[0].radius_m" = [0]', "must be positive"),
+        ('"obstacles[0].x_m" = [100]\n"obstacles[0].y_m" = [40]', "would refuse this plan"),  # over the target
+        ("wave_amplitude_m = [3.0]", "waves up to"),
+    ],
+)
+def test_a_bad_obstacle_or_wave_axis_is_refused_with_the_axis(axes, says):
+    text = f'[base]\nscenario = "paper/channel.toml"\n[axes]\n{axes}\n'
+    with pytest.raises(SweepError, match=says):
+        parse_sweep(text, source="t.toml", directory=SCENARIOS)
+
+
+def test_the_parquet_table_has_the_csv_rows_typed_by_column(tmp_path):
+    import pyarrow.parquet as pq
+
+    sweep = parse("wind_speed_m_s = [4.0, 6.0]\nseed = [1, 13]")
+    run_sweep(sweep, tmp_path, workers=1, task=fake_run, report=lambda _: None)
+    table = pq.read_table(tmp_path / "runs.parquet")
+    with (tmp_path / "runs.csv").open() as handle:
+        header = next(csv.reader(handle))
+    assert table.column_names == header
+    types = {field.name: str(field.type) for field in table.schema}
+    assert types["wind_speed_m_s"] == "double" and types["seed"] == "int64" and types["reached"] == "bool"
+    assert types["nested"] == "string"  # JSON, as in the CSV
+    rows = {row["run_id"]: row for row in table.to_pylist()}
+    crashed = rows["wind_speed_m_s=6.0,seed=13"]
+    assert crashed["status"] == "crashed" and crashed["reached"] is None and crashed["wind"] is None
+    assert json.loads(rows["wind_speed_m_s=4.0,seed=1"]["nested"]) == {"a": 1}
+
+
+def test_a_dead_worker_is_a_crashed_row_and_the_sweep_goes_on(tmp_path):
+    sweep = parse("seed = [1, 14]")
+    rows = run_sweep(sweep, tmp_path, workers=1, task=killing_run, report=lambda _: None)
+    by_seed = {row["seed"]: row for row in rows}
+    assert by_seed[14]["status"] == "crashed" and "the worker died" in by_seed[14]["reason"]
+    assert len(rows) == 2 and len((tmp_path / "runs.jsonl").read_text().splitlines()) == 2
+
+
+def killing_run(scenario: Scenario, in_process: bool) -> dict:
+    import os
+
+    if scenario.environment.seed == 14:
+        os._exit(3)
+    return {"reached": True}
+
+
+def test_a_run_that_kills_its_worker_breaks_no_other_run(tmp_path):
+    """On the local pool a dead worker breaks the pool, and every run in it: those are run again alone,
+    and only the one that kills its own worker again is a crashed row."""
+    sweep = parse("seed = [1, 2, 14, 3, 4, 5]")
+    rows = run_sweep(sweep, tmp_path, workers=2, task=killing_run, report=lambda _: None)
+    by_seed = {row["seed"]: row for row in rows}
+    assert by_seed[14]["status"] == "crashed" and "the worker died" in by_seed[14]["reason"]
+    assert all(by_seed[seed]["status"] == "ok" for seed in (1, 2, 3, 4, 5)), rows

@@ -1,0 +1,265 @@
+"""Sweep files: a base scenario and axes to vary, expanded into runs (the full product or a seeded sample).
+
+    [base]
+    scenario = "../paper/channel.toml"        # relative to this file
+    [axes]                                     # the full product of these
+    wind_speed_m_s = [4.0, 5.0, 6.0]
+    wind_direction_offset_deg = [-20, 0, 20]   # added to the base wind direction
+    gusts = [0.0, 0.5]                         # gust sigma, m/s
+    wave_amplitude_m = [0.0, 0.25, 0.5]        # the base's waves (or waves with the wind), this high
+    seed = [1, 2]
+    planner = ["polar", "paper", "baseline"]
+    start_heading_deg = [0, 90]                # ENU, counter-clockwise from East
+    "obstacles[0].radius_m" = [8, 10, 12]      # any [[obstacles]] entry's x_m, y_m or radius_m
+    "params.NAV_REPLAN_S" = [5, 10]            # any vehicle parameter
+    [params]                                   # optional: vehicle parameters, fixed
+    NAV_REPLAN_S = 5
+    [sample]                                   # optional: a seeded random sample of the product instead
+    n = 100
+    seed = 0
+
+Every run's scenario is checked as a scenario file is (an obstacle moved onto a waypoint is a bad sweep,
+named by its axis and run, not a failed run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import dataclasses
+import itertools
+import math
+import random
+import re
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from groundstation.formats.local_toml import PlanFileError, TableReader
+from runner.scenario import PLANNERS, Scenario, ScenarioError, load_scenario, parse_scenario
+from sailcommon.params import ParamsError
+
+__all__ = ["AXES", "SweepError", "Sweep", "SweepRun", "load_sweep", "parse_sweep", "wind_text_parts"]
+
+AXES = (
+    "wind_speed_m_s",
+    "wind_direction_offset_deg",
+    "gusts",
+    "wave_amplitude_m",
+    "seed",
+    "planner",
+    "start_heading_deg",
+)
+"""the axes a sweep may vary, besides "params.NAME" for any vehicle parameter and "obstacles[N].FIELD\""""
+_PARAM_AXIS = "params."
+_OBSTACLE_AXIS = re.compile(r"obstacles\[(\d+)\]\.(x_m|y_m|radius_m)")
+_TOP_KEYS = ("base", "axes", "params", "sample")
+_MAX_RUNS = 100_000
+_DEFAULT_WAVELENGTH_M = 50.0
+"""sitl's own, for waves added to a base scenario that has none"""
+
+
+class SweepError(ValueError):
+    """A sweep file that cannot be run: the message names the file and the key."""
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class SweepRun:
+    run_id: str
+    """the axes' values, the run's name in the table and for resuming"""
+    values: tuple[tuple[str, Any], ...]
+    scenario: Scenario
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class Sweep:
+    source: str
+    base: Scenario
+    axes: tuple[tuple[str, tuple[Any, ...]], ...]
+    runs: tuple[SweepRun, ...]
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class _Base:
+    """What a run is made from: the base scenario (fixed [params] applied), and its file's text and
+    tables for the axes that edit the file (obstacles)."""
+
+    scenario: Scenario
+    data: dict[str, Any]
+    fixed: tuple[tuple[str, Any], ...]
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        raise SweepError(f"{path}: cannot read the sweep file: {err}") from None
+    return parse_sweep(text, source=str(path), directory=path.parent)
+
+
+def parse_sweep(text: str, *, source: str, directory: Path) -> Sweep:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise SweepError(f"{source}: not TOML: {err}") from None
+    read = TableReader(source)
+    try:
+        read.keys(data, "", _TOP_KEYS, required=("base", "axes"))
+        base = _base(read, data, directory)
+        axes = _axes(read, read.table(data["axes"], "axes"), base)
+        product = list(itertools.product(*(values for _, values in axes)))
+        if "sample" in data:
+            sample = read.table(data["sample"], "sample")
+            read.keys(sample, "sample", ("n", "seed"), required=("n",))
+            n = int(read.number(sample, "n", "sample", positive=True, limit=_MAX_RUNS))
+            rng = random.Random(int(read.number(sample, "seed", "sample", default=0.0, limit=2**32)))
+            product = rng.sample(product, n) if n < len(product) else product
+        if len(product) > _MAX_RUNS:
+            raise read.fail("axes", f"{len(product)} runs: more than {_MAX_RUNS}; sample them ([sample] n)")
+        names = [name for name, _ in axes]
+        runs = tuple(_run(base, tuple(zip(names, combination, strict=True)), read) for combination in product)
+    except PlanFileError as err:
+        raise SweepError(str(err)) from None
+    return Sweep(source=source, base=base.scenario, axes=axes, runs=runs)
+
+
+def _base(read: TableReader, data: dict[str, Any], directory: Path) -> _Base:
+    base_table = read.table(data["base"], "base")
+    read.keys(base_table, "base", ("scenario",), required=("scenario",))
+    scenario_path = base_table["scenario"]
+    if not isinstance(scenario_path, str):
+        raise read.fail("base.scenario", f"must be a path (a string), got {scenario_path!r}")
+    try:
+        scenario = load_scenario(directory / scenario_path)
+        scenario_data = tomllib.loads((directory / scenario_path).read_text(encoding="utf-8"))
+    except ScenarioError as err:
+        raise read.fail("base.scenario", str(err)) from None
+    fixed = tuple(read.table(data.get("params", {}), "params").items())
+    if fixed:
+        scenario = _with_params(scenario, fixed, read, "params")
+    return _Base(scenario=scenario, data=scenario_data, fixed=fixed)
+
+
+def _axes(read: TableReader, table: dict[str, Any], base: _Base) -> tuple[tuple[str, tuple[Any, ...]], ...]:
+    axes = []
+    obstacles = base.data.get("obstacles", [])
+    for name, values in table.items():
+        key = f"axes.{name}"
+        obstacle = _OBSTACLE_AXIS.fullmatch(name)
+        if name not in AXES and not name.startswith(_PARAM_AXIS) and not obstacle:
+            raise read.fail(
+                key,
+                f"not an axis (known: {', '.join(AXES)}, params.NAME for a vehicle parameter, "
+                "obstacles[N].x_m, .y_m or .radius_m)",
+            )
+        if obstacle and int(obstacle[1]) >= len(obstacles):
+            raise read.fail(key, f"the base scenario has {len(obstacles)} [[obstacles]] (numbered from 0)")
+        if not isinstance(values, list) or not values:
+            raise read.fail(key, f"must be a non-empty list of values, got {values!r}")
+        if len(set(map(repr, values))) != len(values):
+            raise read.fail(key, "has a value twice")
+        if name == "planner":
+            bad = [v for v in values if v not in PLANNERS]
+            if bad:
+                raise read.fail(key, f"{bad[0]!r} is not a planner ({', '.join(PLANNERS)})")
+        else:
+            for value in values:
+                if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                    raise read.fail(key, f"values must be finite numbers, got {value!r}")
+        if name == "seed" and any(not float(v).is_integer() or not 0 <= v < 2**32 for v in values):
+            raise read.fail(key, "seeds must be whole numbers 0 to 2**32-1")
+        axes.append((name, tuple(values)))
+    return tuple(axes)
+
+
+def _run(base: _Base, values: tuple[tuple[str, Any], ...], read: TableReader) -> SweepRun:
+    run_id = ",".join(f"{name}={value}" for name, value in values) or "base"
+    scenario = _with_file_edits(base, [(name, value) for name, value in values if _OBSTACLE_AXIS.fullmatch(name)], read)
+    environment = scenario.environment
+    for name, value in values:
+        key = f"axes.{name}"
+        if name == "wind_speed_m_s" or name == "wind_direction_offset_deg":
+            speed, direction = wind_text_parts(environment.wind)
+            if name == "wind_speed_m_s":
+                if not 0.0 <= value <= 25.0:
+                    raise read.fail(key, f"wind speeds must be 0-25 m/s, got {value!r}")
+                speed = float(value)
+            else:
+                direction += float(value)
+            environment = dataclasses.replace(environment, wind=f"{speed:g}@{direction:g}")
+        elif name == "gusts":
+            if not 0.0 <= value <= 5.0:
+                raise read.fail(key, f"gust sigmas must be 0-5 m/s, got {value!r}")
+            environment = dataclasses.replace(environment, gusts_m_s=float(value))
+        elif name == "wave_amplitude_m":
+            environment = dataclasses.replace(environment, waves=_waves(base.scenario, float(value), read, key))
+        elif name == "seed":
+            environment = dataclasses.replace(environment, seed=int(value))
+        elif name == "planner":
+            scenario = scenario.with_changes(planner=value)
+        elif name == "start_heading_deg":
+            scenario = dataclasses.replace(scenario, start_yaw_rad=math.radians(float(value)))
+        elif name.startswith(_PARAM_AXIS):
+            scenario = _with_params(scenario, ((name[len(_PARAM_AXIS) :], value),), read, key)
+    scenario = dataclasses.replace(scenario, environment=environment)
+    return SweepRun(run_id=run_id, values=values, scenario=scenario)
+
+
+def _with_file_edits(base: _Base, edits: list[tuple[str, Any]], read: TableReader) -> Scenario:
+    """The base scenario with these obstacle fields changed in its file and the file read again: every
+    check a scenario file gets (an obstacle over a waypoint, a radius of 0) applies to the edited one."""
+    if not edits:
+        return base.scenario
+    data = copy.deepcopy(base.data)
+    for name, value in edits:
+        found = _OBSTACLE_AXIS.fullmatch(name)
+        assert found is not None
+        data["obstacles"][int(found[1])][found[2]] = float(value)
+    described = ", ".join(f"{name} = {value}" for name, value in edits)
+    try:
+        scenario = parse_scenario(tomli_w.dumps(data), source=f"{base.scenario.source} with {described}")
+    except ScenarioError as err:
+        raise read.fail(f"axes.{edits[0][0]}", str(err)) from None
+    scenario = dataclasses.replace(scenario, source=base.scenario.source)
+    return _with_params(scenario, base.fixed, read, "params") if base.fixed else scenario
+
+
+def _waves(base: Scenario, amplitude_m: float, read: TableReader, key: str) -> str | None:
+    """The base scenario's waves at this amplitude (0: none); a base without waves gets them with the wind,
+    sitl's default length."""
+    from sitl.run_cli import parse_waves
+
+    if amplitude_m == 0.0:
+        return None
+    if base.environment.waves:
+        _, _, rest = base.environment.waves.partition("@")
+        direction, _, length = rest.partition(":")
+    else:
+        direction, length = f"{wind_text_parts(base.environment.wind)[1]:g}", f"{_DEFAULT_WAVELENGTH_M:g}"
+    text = f"{amplitude_m:g}@{direction}" + (f":{length}" if length else "")
+    try:
+        parse_waves(text)
+    except argparse.ArgumentTypeError as err:  # sitl's limits on what the model integrates
+        raise read.fail(key, str(err)) from None
+    return text
+
+
+def wind_text_parts(text: str) -> tuple[float, float]:
+    """A scenario's 'SPEED@DIR' -> (m/s, degrees toward, counter-clockwise from East, as the scenario writes it)."""
+    speed, _, direction = text.partition("@")
+    return float(speed), float(direction)
+
+
+def _with_params(scenario: Scenario, pairs: tuple[tuple[str, Any], ...], read: TableReader, key: str) -> Scenario:
+    """The scenario with these vehicle parameters set after its own (checked as a scenario's are)."""
+    from runner.scenario import _params
+
+    try:
+        checked = _params(read, dict(pairs))
+    except (PlanFileError, ParamsError) as err:
+        raise read.fail(key, str(err)) from None
+    kept = tuple((name, value) for name, value in scenario.params if name not in dict(checked))
+    return dataclasses.replace(scenario, params=kept + checked)
