@@ -1,15 +1,19 @@
-"""Sweep throughput: runs per minute of the local pool, in-process and through the processes, and the
-scaling from one worker to all cores (issue 16's goal: >= 0.9 x linear while runs are CPU-bound).
+"""Sweep throughput: runs per minute of each backend, and the scaling from one worker to all cores
+(issue 16's goal: >= 0.9 x linear while runs are CPU-bound).
 
-    python benchmarks/sweep.py [--runs 8] [--workers N]
+    python benchmarks/sweep.py [--runs 16] [--workers N] [--scenario paper/with_wind.toml] [--no-ray]
 
-The runs: the paper's experiment A (100 m with the wind) with the polar planner, seeds 1..runs, each
-sweep into a fresh folder (nothing resumed). Wall time from the first submission to the last row.
+The runs: one scenario (default the paper's experiment A, 100 m with the wind) with the polar planner,
+seeds 1..runs, each sweep into a fresh folder (nothing resumed). Wall time from the call to the last row,
+start-up included (the pool's, or Ray's: a private `--address local` instance, started and stopped by
+the sweep). The machine's own ceiling is measured beside it: the same pure-Python loop in 1 and in N
+processes at once, since a CPU-bound run on all cores can scale no better than that.
 """
 
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import os
 import platform
 import sys
@@ -22,14 +26,16 @@ from runner.sweep import parse_sweep, run_sweep
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
 
-def measure(runs: int, workers: int, in_process: bool) -> float:
+def measure(scenario: str, runs: int, workers: int, *, in_process: bool, address: str | None = None) -> float:
     """Runs per minute."""
     seeds = ", ".join(str(seed) for seed in range(1, runs + 1))
-    text = f'[base]\nscenario = "paper/with_wind.toml"\n[axes]\nseed = [{seeds}]\nplanner = ["polar"]\n'
+    text = f'[base]\nscenario = "{scenario}"\n[axes]\nseed = [{seeds}]\nplanner = ["polar"]\n'
     sweep = parse_sweep(text, source="benchmark", directory=SCENARIOS)
     with tempfile.TemporaryDirectory(prefix="sweep-benchmark-") as out:
         started = time.perf_counter()
-        rows = run_sweep(sweep, Path(out), workers=workers, in_process=in_process, report=lambda _: None)
+        rows = run_sweep(
+            sweep, Path(out), workers=workers, in_process=in_process, address=address, report=lambda _: None
+        )
         elapsed = time.perf_counter() - started
     crashed = [row["reason"] for row in rows if row["status"] != "ok"]
     if crashed:
@@ -37,27 +43,49 @@ def measure(runs: int, workers: int, in_process: bool) -> float:
     return 60.0 * len(rows) / elapsed
 
 
+def _spin(_: int) -> float:
+    started = time.perf_counter()
+    total = 0
+    for i in range(6_000_000):
+        total += i * i % 7
+    return time.perf_counter() - started
+
+
+def machine_ceiling(workers: int) -> float:
+    """The time of one spin alone over that of N spins at once, on N processes: the fraction of linear
+    scaling that any CPU-bound pool can get on this machine."""
+    with concurrent.futures.ProcessPoolExecutor(max_workers=workers) as pool:
+        list(pool.map(_spin, range(workers)))  # warm: the workers exist
+        alone = min(pool.submit(_spin, 0).result() for _ in range(2))
+        together = [max(pool.map(_spin, range(workers))) for _ in range(2)]
+    return alone / min(together)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--runs", type=int, default=8, help="runs per measurement")
+    parser.add_argument("--runs", type=int, default=16, help="runs per measurement")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="the pool's size (default: all cores)")
+    parser.add_argument("--scenario", default="paper/with_wind.toml", help="under scenarios/")
+    parser.add_argument("--no-ray", action="store_true", help="skip the Ray backend")
     args = parser.parse_args()
     print(
-        f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {sys.version.split()[0]}; {args.runs} runs each"
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {sys.version.split()[0]}; "
+        f"{args.runs} runs of {args.scenario} each"
     )
-    one = measure(args.runs, 1, in_process=True)
-    many = measure(args.runs, args.workers, in_process=True)
-    processes = measure(args.runs, args.workers, in_process=False)
-    processes_one = measure(args.runs, 1, in_process=False)
-    print(f"{'backend':<14} {'workers':>7} {'runs/min':>9}")
-    print(f"{'in-process':<14} {1:>7} {one:>9.1f}")
-    print(f"{'in-process':<14} {args.workers:>7} {many:>9.1f}")
-    print(f"{'processes':<14} {1:>7} {processes_one:>9.1f}")
-    print(f"{'processes':<14} {args.workers:>7} {processes:>9.1f}")
-    print(
-        f"scaling, 1 -> {args.workers} workers: in-process x{many / one:.2f} ({many / one / args.workers:.2f} of linear), "
-        f"processes x{processes / processes_one:.2f} ({processes / processes_one / args.workers:.2f} of linear)"
-    )
+    ceiling = machine_ceiling(args.workers)
+    table = []
+    for name, in_process, address in (
+        ("in-process", True, None),
+        ("processes", False, None),
+        *(() if args.no_ray else (("ray local, in-process", True, "local"),)),
+    ):
+        one = measure(args.scenario, args.runs, 1, in_process=in_process, address=address)
+        many = measure(args.scenario, args.runs, args.workers, in_process=in_process, address=address)
+        table.append((name, one, many))
+    print(f"{'backend':<22} {'1 worker':>9} {f'{args.workers} workers':>10} {'scaling':>8} {'of linear':>9}")
+    for name, one, many in table:
+        print(f"{name:<22} {one:>9.1f} {many:>10.1f} {many / one:>7.2f}x {many / one / args.workers:>9.2f}")
+    print(f"runs/min. The machine's own ceiling, {args.workers} spinning processes: {ceiling:.2f} of linear")
 
 
 if __name__ == "__main__":

@@ -128,7 +128,8 @@ def _sweep(args: argparse.Namespace) -> int:
         return 2
     try:
         args.out.mkdir(parents=True, exist_ok=True)
-        problem = _unwritable(args.out / "runs.csv")
+        problems = (_unwritable(args.out / name) for name in ("runs.jsonl", "runs.csv", "runs.parquet", "report.md"))
+        problem = next(filter(None, problems), None)
     except OSError as err:
         problem = err.strerror or str(err)
     if problem:
@@ -143,6 +144,9 @@ def _sweep(args: argparse.Namespace) -> int:
     if address == "":
         print("groundstation: --address: empty (give auto, HOST:PORT, ray://HOST:PORT or local)", file=sys.stderr)
         return 2
+    # SIGTERM as Ctrl-C: the workers (and their sitl and autopilot) are stopped, the table kept.
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
     try:
         rows = run_sweep(
             sweep,
@@ -156,6 +160,13 @@ def _sweep(args: argparse.Namespace) -> int:
     except SweepError as err:
         print(f"groundstation: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(
+            f"groundstation: sweep interrupted; the finished runs are in {args.out / 'runs.jsonl'}: "
+            "the same command again goes on from there",
+            file=sys.stderr,
+        )
+        return 130
     report = write_report(rows, args.out, spec=str(args.spec))
     crashed = sum(row["status"] != "ok" for row in rows)
     print(
@@ -303,7 +314,7 @@ def _port(text: str) -> int:
 def _unwritable(path: Path) -> str | None:
     """Why `path` cannot be written, or None: found before the run, not after it."""
     if path.is_dir():
-        return "is a folder, not a file"
+        return f"{path} is a folder, not a file"
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         return f"its folder {folder} does not exist"

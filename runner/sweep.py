@@ -11,8 +11,8 @@ DIR skips the runs it has.
 
 from __future__ import annotations
 
+import collections
 import concurrent.futures
-import itertools
 import math
 import os
 import time
@@ -27,13 +27,13 @@ from typing import Any
 from runner.scenario import Scenario
 from runner.sweep_progress import LineProgress, Progress
 from runner.sweep_spec import Sweep, SweepError, SweepRun, load_sweep, parse_sweep, wind_text_parts
-from runner.sweep_table import append_row, read_rows, write_tables
+from runner.sweep_table import append_row, end_torn_line, read_rows, write_tables
 
 __all__ = ["SweepError", "Sweep", "SweepRun", "load_sweep", "parse_sweep", "run_sweep", "run_one"]
 
 _TABLE_EVERY_S = 2.0
-"""runs.csv and runs.parquet are written again at most this often while runs stream in (and at the end);
-runs.jsonl gets every row at once"""
+"""runs.csv and runs.parquet are written again at most this often while runs stream in (and at the end), and
+less often when writing them takes long (a big table); runs.jsonl gets every row at once"""
 _UNLIMITED = 1 << 30
 
 
@@ -73,7 +73,7 @@ def _task(job: tuple[Callable[[Scenario, bool], dict[str, Any]], SweepRun, bool]
     row = _row_start(run)
     try:
         row |= {"status": "ok", "reason": ""} | task(run.scenario, in_process)
-    except Exception as err:  # a crashed run is recorded and the sweep goes on
+    except (Exception, SystemExit) as err:  # a crashed run is recorded and the sweep goes on (argparse exits)
         last = traceback.extract_tb(err.__traceback__)[-1:] if err.__traceback__ else []
         where = f" at {Path(last[0].filename).name}:{last[0].lineno}" if last else ""
         row |= {"status": "crashed", "reason": f"{type(err).__name__}: {err}{where}"}
@@ -82,7 +82,16 @@ def _task(job: tuple[Callable[[Scenario, bool], dict[str, Any]], SweepRun, bool]
 
 
 def _row_start(run: SweepRun) -> dict[str, Any]:
-    return {"run_id": run.run_id, **dict(run.values), "target_twa_deg": _target_twa_deg(run.scenario)}
+    """What every row has, a crashed run's too: its name, its axes, its planner and seed."""
+    scenario = run.scenario
+    return {
+        "run_id": run.run_id,
+        "scenario_sha": run.fingerprint,
+        "planner": scenario.planner,
+        "seed": scenario.environment.seed,
+        **dict(run.values),
+        "target_twa_deg": _target_twa_deg(scenario),
+    }
 
 
 def _target_twa_deg(scenario: Scenario) -> float | None:
@@ -121,25 +130,36 @@ def run_sweep(
     unknown = chosen - known
     if unknown:
         raise SweepError(f"{sweep.source}: no run {sorted(unknown)[0]!r} in this sweep")
+    end_torn_line(store)
+    fingerprints = {run.run_id: run.fingerprint for run in sweep.runs}
     found = {row["run_id"]: row for row in read_rows(store) if row["run_id"] in known}  # the last of each
-    done = {run_id for run_id, row in found.items() if row.get("status") == "ok"}  # crashed ones run again
+    stale = {run_id for run_id, row in found.items() if row.get("scenario_sha") != fingerprints[run_id]}
+    # Crashed runs run again, and those of a scenario changed since (the base, [params]).
+    done = {run_id for run_id, row in found.items() if row.get("status") == "ok" and run_id not in stale}
     todo = [run for run in sweep.runs if (run.run_id in chosen if chosen else run.run_id not in done)]
     todo_ids = {run.run_id for run in todo}
     rows = [row for run_id, row in found.items() if run_id not in todo_ids]
     axes = [name for name, _ in sweep.axes]
     shown = progress or LineProgress(report)
     backend = f"Ray at {address}" if address else f"{workers or os.cpu_count() or 1} local workers"
-    shown.start(total=len(sweep.runs), found=len(done), todo=len(todo), store=store, backend=backend)
-    started, failed, written = time.perf_counter(), 0, 0.0
+    shown.start(
+        total=len(sweep.runs),
+        found=len(done),
+        stale=len(stale & {run_id for run_id, row in found.items() if row.get("status") == "ok"}),
+        todo=len(todo),
+        store=store,
+        backend=backend,
+    )
+    started, failed, written_at, writing_s = time.perf_counter(), 0, -math.inf, 0.0
     try:
         for finished, row in enumerate(_stream(todo, task, in_process, workers, address), 1):
             failed += row["status"] != "ok"
             rows.append(row)
             append_row(store, row)
             now = time.perf_counter()
-            if now - written >= _TABLE_EVERY_S:
+            if now - written_at >= max(_TABLE_EVERY_S, 10.0 * writing_s):  # a big table: at most a tenth of the time
                 write_tables(out, rows, axes)
-                written = now
+                written_at, writing_s = time.perf_counter(), time.perf_counter() - now
             left_s = (now - started) / finished * (len(todo) - finished)
             shown.update(finished=finished, failed=failed, left_s=left_s, row=row)
     finally:
@@ -150,26 +170,60 @@ def run_sweep(
 
 class _LocalPool:
     """The local process pool. A run that kills its worker (a native crash, the out-of-memory killer)
-    breaks the whole pool: the runs then in flight are run again one by one, each in a worker of its own,
-    so that only the one that kills its worker again is recorded as crashed, and the sweep goes on."""
+    breaks the whole pool: the runs then in it are run again each in a worker of its own (as many at once
+    as the pool has workers), so that only the one that kills its own worker is recorded as crashed, and
+    the sweep goes on in a new pool."""
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
-        self._pool = concurrent.futures.ProcessPoolExecutor(max_workers=workers)
+        self._pool = self._new(workers)
+
+    @staticmethod
+    def _new(workers: int) -> concurrent.futures.ProcessPoolExecutor:
+        return concurrent.futures.ProcessPoolExecutor(max_workers=workers, initializer=_worker_start)
 
     def submit(self, job: Any) -> Future[dict[str, Any]]:
         return self._pool.submit(_task, job)
 
-    def alone(self, job: Any) -> dict[str, Any]:
-        with concurrent.futures.ProcessPoolExecutor(max_workers=1) as pool:
-            return pool.submit(_task, job).result()
+    def each_alone(self, runs: list[SweepRun], job: Callable[[SweepRun], Any]) -> Iterator[dict[str, Any]]:
+        """The runs' rows, each run in a one-worker pool of its own."""
+
+        def alone(run: SweepRun) -> dict[str, Any]:
+            with self._new(1) as pool:
+                try:
+                    return pool.submit(_task, job(run)).result()
+                except BrokenProcessPool as err:
+                    return _worker_died(run, err)
+
+        with concurrent.futures.ThreadPoolExecutor(max_workers=self.workers) as threads:
+            futures = [threads.submit(alone, run) for run in runs]
+            yield from (future.result() for future in concurrent.futures.as_completed(futures))
 
     def renew(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
-        self._pool = concurrent.futures.ProcessPoolExecutor(max_workers=self.workers)
+        self.terminate()
+        self._pool = self._new(self.workers)
 
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def terminate(self) -> None:
+        """Now: the queued runs cancelled, the running ones' workers stopped (their children die with them)."""
+        processes = list((getattr(self._pool, "_processes", None) or {}).values())  # no public way before 3.14
+        self._pool.shutdown(wait=False, cancel_futures=True)  # (which forgets the processes: taken before)
+        for process in processes:
+            process.terminate()
+
+
+def _worker_start() -> None:
+    """In each local worker: die with the sweep (a SIGTERM or kill -9 of it must not leave workers, nor the
+    sitl and autopilot they started, running)."""
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG (Linux)
+    except (OSError, AttributeError):
+        pass
 
 
 @contextmanager
@@ -179,8 +233,10 @@ def _backend(address: str | None, workers: int | None) -> Iterator[tuple[Callabl
         pool = _LocalPool(max(1, workers or os.cpu_count() or 1))
         try:
             yield pool.submit, pool, 2 * pool.workers  # a few queued, so a broken pool has few to run again
-        finally:
-            pool.close()
+        except BaseException:  # Ctrl-C, SIGTERM, the consumer gone: stop now, not after the queue
+            pool.terminate()
+            raise
+        pool.close()
     else:
         from runner.sweep_ray import RayError, ray_submitter
 
@@ -200,38 +256,47 @@ def _stream(
 ) -> Iterator[dict[str, Any]]:
     """Rows as runs finish. A run whose worker died is a crashed row like one that raised (on Ray once
     Ray's own retries are spent; on the local pool once it has killed a worker of its own)."""
-    waiting = iter(todo)
+    pending = collections.deque(todo)
     flying: dict[Future[dict[str, Any]], SweepRun] = {}
+
+    def job(run: SweepRun) -> tuple[Any, ...]:
+        return (task, run, in_process)
+
     with _backend(address, workers) as (submit, pool, window):
 
-        def launch(count: int) -> None:
-            for run in itertools.islice(waiting, count):
-                flying[submit((task, run, in_process))] = run
-
-        launch(window)
-        while flying:
-            finished, _ = concurrent.futures.wait(flying, return_when=concurrent.futures.FIRST_COMPLETED)
-            broken = []
-            for future in finished:
-                run = flying.pop(future)
+        def launch(count: int) -> bool:
+            """Up to `count` more runs in flight; False if the pool broke under a submit."""
+            while pending and count > 0:
                 try:
-                    yield future.result()
+                    future = submit(job(pending[0]))
                 except BrokenProcessPool:
-                    broken.append(run)
-                except Exception as err:  # the worker, not the run: Ray's WorkerCrashedError
-                    yield _worker_died(run, err)
-            if broken and pool is not None:
+                    return False
+                flying[future] = pending.popleft()
+                count -= 1
+            return True
+
+        intact = launch(window)
+        while flying or not intact:
+            broken, finished = [], 0
+            if flying:
+                done, _ = concurrent.futures.wait(flying, return_when=concurrent.futures.FIRST_COMPLETED)
+                for future in done:
+                    run = flying.pop(future)
+                    finished += 1
+                    try:
+                        yield future.result()
+                    except BrokenProcessPool:
+                        broken.append(run)
+                    except Exception as err:  # the worker, not the run: Ray's WorkerCrashedError
+                        yield _worker_died(run, err)
+            if (broken or not intact) and pool is not None:
                 broken += flying.values()  # the pool is gone: whatever was in it is lost
                 flying.clear()
                 pool.renew()
-                for run in broken:
-                    try:
-                        yield pool.alone((task, run, in_process))
-                    except BrokenProcessPool as err:
-                        yield _worker_died(run, err)
-                launch(window)
+                yield from pool.each_alone(broken, job)
+                intact = launch(window)
             else:
-                launch(len(finished))
+                intact = launch(finished)
 
 
 def _worker_died(run: SweepRun, err: BaseException) -> dict[str, Any]:

@@ -11,7 +11,7 @@ __all__ = ["BarProgress", "LineProgress", "Progress", "progress_for_stderr"]
 
 
 class Progress(Protocol):
-    def start(self, *, total: int, found: int, todo: int, store: Path, backend: str) -> None: ...
+    def start(self, *, total: int, found: int, stale: int, todo: int, store: Path, backend: str) -> None: ...
 
     def update(self, *, finished: int, failed: int, left_s: float, row: dict[str, Any]) -> None: ...
 
@@ -25,9 +25,9 @@ class LineProgress:
         self._say = say or (lambda line: print(line, file=sys.stderr, flush=True))
         self._todo = 0
 
-    def start(self, *, total: int, found: int, todo: int, store: Path, backend: str) -> None:
+    def start(self, *, total: int, found: int, stale: int, todo: int, store: Path, backend: str) -> None:
         self._todo = todo
-        self._say(f"{total} runs: {found} already in {store}, {todo} to run ({backend})")
+        self._say(starting_line(total=total, found=found, stale=stale, todo=todo, store=store, backend=backend))
 
     def update(self, *, finished: int, failed: int, left_s: float, row: dict[str, Any]) -> None:
         self._say(f"[{finished}/{self._todo}] {failed} failed, {left_s:.0f} s left: {row['run_id']} {row['status']}")
@@ -57,18 +57,31 @@ class BarProgress:
         )
         self._task: Any = None
 
-    def start(self, *, total: int, found: int, todo: int, store: Path, backend: str) -> None:
-        self._console.print(f"{total} runs: {found} already in {store}, {todo} to run ({backend})")
+    def start(self, *, total: int, found: int, stale: int, todo: int, store: Path, backend: str) -> None:
+        line = starting_line(total=total, found=found, stale=stale, todo=todo, store=store, backend=backend)
+        self._console.print(escape_markup(line))
         self._bar.start()
         self._task = self._bar.add_task("sweep", total=todo, failed=0, last="")
 
     def update(self, *, finished: int, failed: int, left_s: float, row: dict[str, Any]) -> None:
         if row["status"] != "ok":
-            self._bar.console.print(f"[red]crashed[/red] {row['run_id']}: {row['reason']}")
-        self._bar.update(self._task, completed=finished, failed=failed, last=row["run_id"])
+            said = f"{escape_markup(str(row['run_id']))}: {escape_markup(str(row['reason']))}"  # '[/tmp]' is markup
+            self._bar.console.print(f"[red]crashed[/red] {said}")
+        self._bar.update(self._task, completed=finished, failed=failed, last=escape_markup(str(row["run_id"])))
 
     def close(self) -> None:
         self._bar.stop()
+
+
+def starting_line(*, total: int, found: int, stale: int, todo: int, store: Path, backend: str) -> str:
+    changed = f" ({stale} of them of a scenario changed since: run again)" if stale else ""
+    return f"{total} runs: {found} already in {store}, {todo} to run{changed} ({backend})"
+
+
+def escape_markup(text: str) -> str:
+    from rich.markup import escape
+
+    return escape(text)
 
 
 def progress_for_stderr() -> Progress:

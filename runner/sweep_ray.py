@@ -64,8 +64,10 @@ def init_arguments(address: str, *, workers: int | None) -> dict[str, Any]:
 def _check_reachable(address: str) -> None:
     """A HOST:PORT nothing answers at is said at once (Ray itself waits two minutes for it)."""
     host, colon, port = address.rpartition(":")
-    if not colon or "://" in address or not port.isdigit():
+    if not colon or "://" in address:
         return  # auto, local, ray://: Ray's own checks
+    if not (port.isascii() and port.isdecimal() and 0 < int(port) < 65536):
+        raise RayError(f"--address {address}: the port must be a number 1-65535, got {port!r}")
     try:
         socket.create_connection((host.strip("[]"), int(port)), timeout=_REACH_TIMEOUT_S).close()
     except OSError as err:

@@ -27,21 +27,34 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
-import itertools
+import hashlib
+import json
 import math
 import random
 import re
 import tomllib
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import tomli_w
 
+from groundstation.formats import read_text_file
 from groundstation.formats.local_toml import PlanFileError, TableReader
-from runner.scenario import PLANNERS, Scenario, ScenarioError, load_scenario, parse_scenario
+from runner.scenario import PLANNERS, Environment, Scenario, ScenarioError, parse_scenario
 from sailcommon.params import ParamsError
+from sitl.run_cli import MAX_GUST_SIGMA_M_S, parse_shift, parse_waves, parse_wind
 
-__all__ = ["AXES", "SweepError", "Sweep", "SweepRun", "load_sweep", "parse_sweep", "wind_text_parts"]
+__all__ = [
+    "AXES",
+    "SweepError",
+    "Sweep",
+    "SweepRun",
+    "load_sweep",
+    "parse_sweep",
+    "scenario_fingerprint",
+    "wind_text_parts",
+]
 
 AXES = (
     "wind_speed_m_s",
@@ -54,9 +67,11 @@ AXES = (
 )
 """the axes a sweep may vary, besides "params.NAME" for any vehicle parameter and "obstacles[N].FIELD\""""
 _PARAM_AXIS = "params."
-_OBSTACLE_AXIS = re.compile(r"obstacles\[(\d+)\]\.(x_m|y_m|radius_m)")
+_OBSTACLE_AXIS = re.compile(r"obstacles\[(0|[1-9][0-9]*)\]\.(x_m|y_m|radius_m)", re.ASCII)
 _TOP_KEYS = ("base", "axes", "params", "sample")
 _MAX_RUNS = 100_000
+_MAX_HEADING_DEG = 1e4
+"""as a scenario file's start.yaw_deg"""
 _DEFAULT_WAVELENGTH_M = 50.0
 """sitl's own, for waves added to a base scenario that has none"""
 
@@ -71,6 +86,29 @@ class SweepRun:
     """the axes' values, the run's name in the table and for resuming"""
     values: tuple[tuple[str, Any], ...]
     scenario: Scenario
+
+    @property
+    def fingerprint(self) -> str:
+        """What the run is, whatever its name: a row resumed must be of this scenario, not of one with the
+        same axes' values whose base or [params] have changed since."""
+        return scenario_fingerprint(self.scenario)
+
+
+def scenario_fingerprint(scenario: Scenario) -> str:
+    """16 hex digits of SHA-256 over everything that makes a run (not the file's name, nor the text)."""
+    plan = scenario.plan
+    content = {
+        "environment": dataclasses.asdict(scenario.environment),
+        "start": [*scenario.start_xy_m, scenario.start_yaw_rad],
+        "max_sim_time_s": scenario.max_sim_time_s,
+        "planner": scenario.planner,
+        "params": [list(pair) for pair in scenario.params],
+        "passing": dataclasses.asdict(scenario.passing),
+        "plan": [[dataclasses.asdict(item) for item in items] for items in (plan.mission, plan.fence, plan.rally)],
+        "home": dataclasses.asdict(scenario.home),
+    }
+    text = json.dumps(content, sort_keys=True, default=float)  # numpy scalars as plain numbers
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -94,9 +132,9 @@ class _Base:
 def load_sweep(path: str | Path) -> Sweep:
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as err:
-        raise SweepError(f"{path}: cannot read the sweep file: {err}") from None
+        text = read_text_file(path, what="a sweep file")
+    except PlanFileError as err:
+        raise SweepError(str(err)) from None
     return parse_sweep(text, source=str(path), directory=path.parent)
 
 
@@ -110,15 +148,7 @@ def parse_sweep(text: str, *, source: str, directory: Path) -> Sweep:
         read.keys(data, "", _TOP_KEYS, required=("base", "axes"))
         base = _base(read, data, directory)
         axes = _axes(read, read.table(data["axes"], "axes"), base)
-        product = list(itertools.product(*(values for _, values in axes)))
-        if "sample" in data:
-            sample = read.table(data["sample"], "sample")
-            read.keys(sample, "sample", ("n", "seed"), required=("n",))
-            n = int(read.number(sample, "n", "sample", positive=True, limit=_MAX_RUNS))
-            rng = random.Random(int(read.number(sample, "seed", "sample", default=0.0, limit=2**32)))
-            product = rng.sample(product, n) if n < len(product) else product
-        if len(product) > _MAX_RUNS:
-            raise read.fail("axes", f"{len(product)} runs: more than {_MAX_RUNS}; sample them ([sample] n)")
+        product = _combinations(read, data, [values for _, values in axes])
         names = [name for name, _ in axes]
         runs = tuple(_run(base, tuple(zip(names, combination, strict=True)), read) for combination in product)
     except PlanFileError as err:
@@ -132,15 +162,45 @@ def _base(read: TableReader, data: dict[str, Any], directory: Path) -> _Base:
     scenario_path = base_table["scenario"]
     if not isinstance(scenario_path, str):
         raise read.fail("base.scenario", f"must be a path (a string), got {scenario_path!r}")
+    path = directory / scenario_path
     try:
-        scenario = load_scenario(directory / scenario_path)
-        scenario_data = tomllib.loads((directory / scenario_path).read_text(encoding="utf-8"))
-    except ScenarioError as err:
+        text = read_text_file(path, what="a scenario")
+        scenario = parse_scenario(text, source=str(path))
+    except (PlanFileError, ScenarioError) as err:
         raise read.fail("base.scenario", str(err)) from None
+    scenario_data = tomllib.loads(text)  # it parsed as a scenario: it is TOML
     fixed = tuple(read.table(data.get("params", {}), "params").items())
     if fixed:
         scenario = _with_params(scenario, fixed, read, "params")
     return _Base(scenario=scenario, data=scenario_data, fixed=fixed)
+
+
+def _combinations(read: TableReader, data: dict[str, Any], axes: list[tuple[Any, ...]]) -> list[tuple[Any, ...]]:
+    """The full product of the axes (the last varying fastest), or a seeded sample of it, never more than
+    _MAX_RUNS, and never the whole product in memory to sample from it."""
+    total = math.prod(len(values) for values in axes)
+    indices: Iterable[int] = range(total)
+    if "sample" in data:
+        sample = read.table(data["sample"], "sample")
+        read.keys(sample, "sample", ("n", "seed"), required=("n",))
+        n = read.number(sample, "n", "sample", positive=True, limit=_MAX_RUNS)
+        seed = read.number(sample, "seed", "sample", default=0.0, minimum=0.0, limit=2**32)
+        if not n.is_integer() or not seed.is_integer():
+            raise read.fail("sample", f"n and seed must be whole numbers, got n = {n:g}, seed = {seed:g}")
+        if n < total:  # random.sample picks indices alike from a range and from the list of the product
+            indices = random.Random(int(seed)).sample(range(total), int(n))
+    elif total > _MAX_RUNS:
+        raise read.fail("axes", f"{total} runs: more than {_MAX_RUNS}; sample them ([sample] n)")
+    return [_combination(axes, index) for index in indices]
+
+
+def _combination(axes: list[tuple[Any, ...]], index: int) -> tuple[Any, ...]:
+    """The index-th element of itertools.product(*axes)."""
+    chosen = []
+    for values in reversed(axes):
+        index, digit = divmod(index, len(values))
+        chosen.append(values[digit])
+    return tuple(reversed(chosen))
 
 
 def _axes(read: TableReader, table: dict[str, Any], base: _Base) -> tuple[tuple[str, tuple[Any, ...]], ...]:
@@ -159,8 +219,8 @@ def _axes(read: TableReader, table: dict[str, Any], base: _Base) -> tuple[tuple[
             raise read.fail(key, f"the base scenario has {len(obstacles)} [[obstacles]] (numbered from 0)")
         if not isinstance(values, list) or not values:
             raise read.fail(key, f"must be a non-empty list of values, got {values!r}")
-        if len(set(map(repr, values))) != len(values):
-            raise read.fail(key, "has a value twice")
+        if len({float(v) if _is_number(v) else repr(v) for v in values}) != len(values):
+            raise read.fail(key, "has a value twice")  # by value: 1 and 1.0, 0.0 and -0.0 are one
         if name == "planner":
             bad = [v for v in values if v not in PLANNERS]
             if bad:
@@ -175,24 +235,19 @@ def _axes(read: TableReader, table: dict[str, Any], base: _Base) -> tuple[tuple[
     return tuple(axes)
 
 
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def _run(base: _Base, values: tuple[tuple[str, Any], ...], read: TableReader) -> SweepRun:
     run_id = ",".join(f"{name}={value}" for name, value in values) or "base"
     scenario = _with_file_edits(base, [(name, value) for name, value in values if _OBSTACLE_AXIS.fullmatch(name)], read)
     environment = scenario.environment
     for name, value in values:
         key = f"axes.{name}"
-        if name == "wind_speed_m_s" or name == "wind_direction_offset_deg":
-            speed, direction = wind_text_parts(environment.wind)
-            if name == "wind_speed_m_s":
-                if not 0.0 <= value <= 25.0:
-                    raise read.fail(key, f"wind speeds must be 0-25 m/s, got {value!r}")
-                speed = float(value)
-            else:
-                direction += float(value)
-            environment = dataclasses.replace(environment, wind=f"{speed:g}@{direction:g}")
-        elif name == "gusts":
-            if not 0.0 <= value <= 5.0:
-                raise read.fail(key, f"gust sigmas must be 0-5 m/s, got {value!r}")
+        if name == "gusts":
+            if not 0.0 <= value <= MAX_GUST_SIGMA_M_S:
+                raise read.fail(key, f"gust sigmas must be 0-{MAX_GUST_SIGMA_M_S:g} m/s, got {value!r}")
             environment = dataclasses.replace(environment, gusts_m_s=float(value))
         elif name == "wave_amplitude_m":
             environment = dataclasses.replace(environment, waves=_waves(base.scenario, float(value), read, key))
@@ -201,11 +256,44 @@ def _run(base: _Base, values: tuple[tuple[str, Any], ...], read: TableReader) ->
         elif name == "planner":
             scenario = scenario.with_changes(planner=value)
         elif name == "start_heading_deg":
+            if abs(value) > _MAX_HEADING_DEG:
+                raise read.fail(key, f"headings must be within +-{_MAX_HEADING_DEG:g} deg, got {value!r}")
             scenario = dataclasses.replace(scenario, start_yaw_rad=math.radians(float(value)))
         elif name.startswith(_PARAM_AXIS):
             scenario = _with_params(scenario, ((name[len(_PARAM_AXIS) :], value),), read, key)
+    given = dict(values)
+    if "wind_speed_m_s" in given or "wind_direction_offset_deg" in given:
+        environment = _wind(environment, given.get("wind_speed_m_s"), given.get("wind_direction_offset_deg", 0.0), read)
     scenario = dataclasses.replace(scenario, environment=environment)
     return SweepRun(run_id=run_id, values=values, scenario=scenario)
+
+
+def _wind(environment: Environment, speed_m_s: float | None, offset_deg: float, read: TableReader) -> Environment:
+    """The wind at this speed (None: the base's) and turned by this offset, and its shifts with it: each
+    turned by the offset, and scaled by the new speed over the base's, so the weather keeps its shape.
+    Checked with sitl's own parsers (what the model integrates)."""
+    base_speed, base_direction = wind_text_parts(environment.wind)
+    speed = base_speed if speed_m_s is None else float(speed_m_s)
+    scale = speed / base_speed if base_speed > 0 else 1.0
+    key = "axes.wind_speed_m_s" if speed_m_s is not None else "axes.wind_direction_offset_deg"
+    wind = f"{_text(speed)}@{_text(base_direction + offset_deg)}"
+    shifts = []
+    for shift in environment.shifts:
+        at, shift_speed, rest = shift.split("@", 2)
+        direction, colon, ramp = rest.partition(":")
+        shifts.append(f"{at}@{_text(float(shift_speed) * scale)}@{_text(float(direction) + offset_deg)}{colon}{ramp}")
+    try:
+        parse_wind(wind)
+        for shift in shifts:
+            parse_shift(shift)
+    except argparse.ArgumentTypeError as err:
+        raise read.fail(key, str(err)) from None
+    return dataclasses.replace(environment, wind=wind, shifts=tuple(shifts))
+
+
+def _text(value: float) -> str:
+    """A number as sitl's options read it, to 12 digits (':g' keeps 6: 4.1234561 and 4.1234562 would be one wind)."""
+    return format(value, ".12g")
 
 
 def _with_file_edits(base: _Base, edits: list[tuple[str, Any]], read: TableReader) -> Scenario:
@@ -230,16 +318,14 @@ def _with_file_edits(base: _Base, edits: list[tuple[str, Any]], read: TableReade
 def _waves(base: Scenario, amplitude_m: float, read: TableReader, key: str) -> str | None:
     """The base scenario's waves at this amplitude (0: none); a base without waves gets them with the wind,
     sitl's default length."""
-    from sitl.run_cli import parse_waves
-
     if amplitude_m == 0.0:
         return None
     if base.environment.waves:
         _, _, rest = base.environment.waves.partition("@")
         direction, _, length = rest.partition(":")
     else:
-        direction, length = f"{wind_text_parts(base.environment.wind)[1]:g}", f"{_DEFAULT_WAVELENGTH_M:g}"
-    text = f"{amplitude_m:g}@{direction}" + (f":{length}" if length else "")
+        direction, length = _text(wind_text_parts(base.environment.wind)[1]), _text(_DEFAULT_WAVELENGTH_M)
+    text = f"{_text(amplitude_m)}@{direction}" + (f":{length}" if length else "")
     try:
         parse_waves(text)
     except argparse.ArgumentTypeError as err:  # sitl's limits on what the model integrates

@@ -14,7 +14,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["append_row", "columns", "read_rows", "write_tables"]
+__all__ = ["append_row", "columns", "end_torn_line", "read_rows", "write_tables"]
 
 
 def read_rows(store: Path) -> list[dict[str, Any]]:
@@ -27,9 +27,20 @@ def read_rows(store: Path) -> list[dict[str, Any]]:
             row = json.loads(line)
         except json.JSONDecodeError:
             continue
-        if isinstance(row, dict) and "run_id" in row:
+        if isinstance(row, dict) and isinstance(row.get("run_id"), str):
             rows.append(row)
     return rows
+
+
+def end_torn_line(store: Path) -> None:
+    """A log whose last line was cut short (an interrupted write) gets its newline, so that the next row
+    starts a line of its own instead of being glued to the torn one and lost with it."""
+    if not store.exists() or store.stat().st_size == 0:
+        return
+    with store.open("rb+") as handle:
+        handle.seek(-1, 2)
+        if handle.read(1) != b"\n":
+            handle.write(b"\n")
 
 
 def append_row(store: Path, row: dict[str, Any]) -> None:

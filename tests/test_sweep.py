@@ -1,5 +1,6 @@
 """Sweeps: the file, its expansion into runs, a small sweep on the local pool, resuming, crashed runs."""
 
+import contextlib
 import csv
 import json
 import math
@@ -69,7 +70,14 @@ def test_a_sample_is_seeded_and_a_subset():
         ("wind_speeds = [4]", "", "not an axis"),
         ("wind_speed_m_s = []", "", "non-empty list"),
         ("wind_speed_m_s = [4, 4]", "", "twice"),
-        ("wind_speed_m_s = [30]", "", "0-25 m/s"),
+        ("wind_speed_m_s = [30]", "", "0-20 m/s"),
+        ("wind_direction_offset_deg = [4000]", "", "wind direction"),
+        ("start_heading_deg = [1e300]", "", "headings must be within"),
+        ("seed = [1, 1.0]", "", "twice"),
+        ("gusts = [0.0, -0.0]", "", "twice"),
+        ("seed = [1]", "[sample]\nn = 1.5\n", "whole numbers"),
+        ("seed = [1]", "[sample]\nn = 1\nseed = -3\n", "must be >= 0"),
+        ('"obstacles[00].x_m" = [1]', "", "not an axis"),
         ('planner = ["fastest"]', "", "not a planner"),
         ("seed = [1.5]", "", "whole numbers"),
         ('gusts = ["high"]', "", "finite numbers"),
@@ -264,3 +272,136 @@ def test_a_run_that_kills_its_worker_breaks_no_other_run(tmp_path):
     by_seed = {row["seed"]: row for row in rows}
     assert by_seed[14]["status"] == "crashed" and "the worker died" in by_seed[14]["reason"]
     assert all(by_seed[seed]["status"] == "ok" for seed in (1, 2, 3, 4, 5)), rows
+
+
+def test_every_row_has_its_planner_and_seed_even_when_neither_is_an_axis_or_it_crashed(tmp_path):
+    sweep = parse("wind_speed_m_s = [4.0, 6.0]", "[params]\nNAV_ACCEPT_M = 6\n")
+    rows = run_sweep(sweep, tmp_path, workers=1, task=lambda_free_crash, report=lambda _: None)
+    assert all(row["status"] == "crashed" for row in rows)
+    assert {(row["planner"], row["seed"]) for row in rows} == {("polar", 1)}  # the base scenario's
+
+
+def lambda_free_crash(scenario: Scenario, in_process: bool) -> dict:
+    raise ValueError("always")
+
+
+def test_the_wind_axes_turn_and_scale_the_bases_wind_shifts_with_the_wind():
+    text = '[base]\nscenario = "wind_shift.toml"\n[axes]\nwind_speed_m_s = [2.5]\nwind_direction_offset_deg = [30]\n'
+    run = parse_sweep(text, source="t.toml", directory=SCENARIOS).runs[0]
+    assert run.scenario.environment.wind == "2.5@-60"
+    assert run.scenario.environment.shifts == ("60@2.5@-130:20",)  # 5 m/s of a 5 m/s wind halved; turned 30 deg
+
+
+def test_a_sample_of_a_huge_product_is_drawn_without_building_it():
+    hundred = ", ".join(str(v) for v in range(100))
+    accept = ", ".join(str(2 + v / 10) for v in range(100))
+    axes = (
+        f"seed = [{hundred}]\nstart_heading_deg = [{hundred}]\nwind_direction_offset_deg = [{hundred}]\n"
+        f'"params.NAV_ACCEPT_M" = [{accept}]'
+    )  # 10**8 runs
+    sweep = parse(axes, "[sample]\nn = 5\n")
+    assert len(sweep.runs) == 5 and len({run.run_id for run in sweep.runs}) == 5
+    with pytest.raises(SweepError, match="100000000 runs: more than 100000"):
+        parse(axes)
+
+
+def test_the_sample_is_the_same_as_sampling_the_listed_product():
+    """The channel sweep's 200 runs were drawn from the list of the product: drawing indices draws the same."""
+    import itertools
+    import random
+
+    sweep = parse(
+        "seed = [1, 2, 3, 4]\nwind_direction_offset_deg = [-30, 0, 30]\ngusts = [0.0, 1.0]",
+        "[sample]\nn = 7\nseed = 5\n",
+    )
+    listed = random.Random(5).sample(list(itertools.product([1, 2, 3, 4], [-30, 0, 30], [0.0, 1.0])), 7)
+    assert [tuple(v for _, v in run.values) for run in sweep.runs] == listed
+
+
+def test_a_torn_last_line_does_not_swallow_the_next_row(tmp_path):
+    sweep = parse("seed = [1, 2]")
+    run_sweep(sweep, tmp_path, workers=1, task=fake_run, only=[sweep.runs[0].run_id], report=lambda _: None)
+    with (tmp_path / "runs.jsonl").open("a") as handle:
+        handle.write('{"run_id": "seed=2", "sta')
+    lines: list[str] = []
+    run_sweep(sweep, tmp_path, workers=1, task=fake_run, report=lines.append)
+    assert "1 already in" in lines[0] and "1 to run" in lines[0]
+    lines.clear()
+    run_sweep(sweep, tmp_path, workers=1, task=fake_run, report=lines.append)
+    assert "2 already in" in lines[0] and "0 to run" in lines[0]  # seed=2's row was kept, not glued to the torn line
+
+
+def test_rows_of_a_changed_scenario_are_run_again_not_reused(tmp_path):
+    before = parse("seed = [1, 2]", "[params]\nNAV_REPLAN_S = 5\n")
+    run_sweep(before, tmp_path, workers=1, task=fake_run, report=lambda _: None)
+    after = parse("seed = [1, 2]", "[params]\nNAV_REPLAN_S = 10\n")  # the same run ids, another vehicle
+    lines: list[str] = []
+    run_sweep(after, tmp_path, workers=1, task=fake_run, report=lines.append)
+    assert "0 already in" in lines[0] and "2 to run (2 of them of a scenario changed since" in lines[0]
+
+
+def test_a_run_that_exits_is_a_crashed_row_and_a_reason_with_markup_shows(tmp_path, capsys):
+    from runner.sweep_progress import BarProgress
+
+    sweep = parse("seed = [1, 13]")
+    rows = run_sweep(sweep, tmp_path, workers=1, task=exiting_run, report=lambda _: None)
+    assert {row["seed"]: row["status"] for row in rows} == {1: "ok", 13: "crashed"}
+    bar = BarProgress()
+    bar.start(total=1, found=0, stale=0, todo=1, store=tmp_path / "runs.jsonl", backend="test")
+    bar.update(
+        finished=1, failed=1, left_s=0.0, row={"run_id": "seed=[/x]", "status": "crashed", "reason": "[/tmp] gone"}
+    )
+    bar.close()
+    assert "[/tmp] gone" in capsys.readouterr().err
+
+
+def exiting_run(scenario: Scenario, in_process: bool) -> dict:
+    if scenario.environment.seed == 13:
+        raise SystemExit(2)  # what argparse does with a bad value
+    return {"reached": True}
+
+
+def test_sigterm_stops_the_sweep_its_workers_and_their_children_and_keeps_the_table(tmp_path):
+    """Through the processes: each worker runs a sitl and an autopilot. SIGTERM to the command (as Ctrl-C)
+    ends it with 130 at once, every process it started gone (the whole session is checked), and the rows
+    finished so far kept for the next start."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    spec = tmp_path / "sweep.toml"
+    spec.write_text(
+        f'[base]\nscenario = "{SCENARIOS / "paper" / "with_wind.toml"}"\n[axes]\nseed = [1, 2, 3, 4, 5, 6]\n'
+    )
+    out = tmp_path / "out"
+    groundstation = Path(sys.executable).with_name("groundstation")
+    process = subprocess.Popen(
+        [str(groundstation), "scenario", "sweep", str(spec), "--out", str(out), "--workers", "2"],
+        start_new_session=True,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 90
+        while not (out / "runs.jsonl").exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert (out / "runs.jsonl").exists()
+        time.sleep(1.0)  # the next runs under way, their sitl and autopilot running
+        process.send_signal(signal.SIGTERM)
+        stopped = time.monotonic()
+        assert process.wait(timeout=20) == 130
+        assert time.monotonic() - stopped < 10
+        time.sleep(0.5)
+        with pytest.raises(ProcessLookupError):  # nothing of the session is left
+            os.killpg(process.pid, 0)
+        assert "the same command again goes on from there" in process.stderr.read()
+        kept = (out / "runs.jsonl").read_text().splitlines()
+        assert 1 <= len(kept) < 6 and all(json.loads(line)["status"] == "ok" for line in kept)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+        with contextlib.suppress(ProcessLookupError):  # whatever the test left
+            os.killpg(process.pid, signal.SIGKILL)
