@@ -1,7 +1,7 @@
 """Sweep throughput: runs per minute of each backend, and the scaling from one worker to all cores
 (issue 16's goal: >= 0.9 x linear while runs are CPU-bound).
 
-    python benchmarks/sweep.py [--runs 16] [--workers N] [--scenario paper/with_wind.toml] [--no-ray]
+    python benchmarks/sweep.py [--runs 12] [--repeat 3] [--workers N] [--scenario paper/with_wind.toml] [--no-ray]
 
 The runs: one scenario (default the paper's experiment A, 100 m with the wind) with the polar planner,
 seeds 1..runs, each sweep into a fresh folder (nothing resumed). Wall time from the call to the last row,
@@ -16,6 +16,7 @@ import argparse
 import concurrent.futures
 import os
 import platform
+import statistics
 import sys
 import tempfile
 import time
@@ -63,29 +64,38 @@ def machine_ceiling(workers: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--runs", type=int, default=16, help="runs per measurement")
+    parser.add_argument("--runs", type=int, default=12, help="runs per measurement")
+    parser.add_argument("--repeat", type=int, default=3, help="measurements of each, interleaved")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="the pool's size (default: all cores)")
     parser.add_argument("--scenario", default="paper/with_wind.toml", help="under scenarios/")
     parser.add_argument("--no-ray", action="store_true", help="skip the Ray backend")
     args = parser.parse_args()
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {sys.version.split()[0]}; "
-        f"{args.runs} runs of {args.scenario} each"
+        f"{args.runs} runs of {args.scenario} each, {args.repeat} times, interleaved"
     )
-    ceiling = machine_ceiling(args.workers)
-    table = []
-    for name, in_process, address in (
-        ("in-process", True, None),
-        ("processes", False, None),
-        *(() if args.no_ray else (("ray local, in-process", True, "local"),)),
-    ):
-        one = measure(args.scenario, args.runs, 1, in_process=in_process, address=address)
-        many = measure(args.scenario, args.runs, args.workers, in_process=in_process, address=address)
-        table.append((name, one, many))
-    print(f"{'backend':<22} {'1 worker':>9} {f'{args.workers} workers':>10} {'scaling':>8} {'of linear':>9}")
-    for name, one, many in table:
-        print(f"{name:<22} {one:>9.1f} {many:>10.1f} {many / one:>7.2f}x {many / one / args.workers:>9.2f}")
-    print(f"runs/min. The machine's own ceiling, {args.workers} spinning processes: {ceiling:.2f} of linear")
+    backends = [("in-process", True, None), ("processes", False, None)]
+    if not args.no_ray:
+        backends.append(("ray local, in-process", True, "local"))
+    measured: dict[str, tuple[list[float], list[float]]] = {name: ([], []) for name, _, _ in backends}
+    ceilings = []
+    for _ in range(args.repeat):  # interleaved: a slow spell of the machine falls on every backend alike
+        ceilings.append(machine_ceiling(args.workers))
+        for name, in_process, address in backends:
+            one, many = measured[name]
+            one.append(measure(args.scenario, args.runs, 1, in_process=in_process, address=address))
+            many.append(measure(args.scenario, args.runs, args.workers, in_process=in_process, address=address))
+    print(f"{'backend':<22} {'1 worker':>9} {f'{args.workers} workers':>10} {'of linear, median (range)':>27}")
+    for name, (one, many) in measured.items():
+        ratios = [m / o / args.workers for o, m in zip(one, many, strict=True)]
+        print(
+            f"{name:<22} {statistics.median(one):>9.1f} {statistics.median(many):>10.1f} "
+            f"{statistics.median(ratios):>10.2f} ({min(ratios):.2f}-{max(ratios):.2f})"
+        )
+    print(
+        f"runs/min, medians. The machine's own ceiling, {args.workers} processes spinning at once: "
+        f"{statistics.median(ceilings):.2f} of linear ({min(ceilings):.2f}-{max(ceilings):.2f})"
+    )
 
 
 if __name__ == "__main__":

@@ -138,6 +138,7 @@ def _sweep(args: argparse.Namespace) -> int:
     from runner.sweep_progress import progress_for_stderr
     from runner.sweep_ray import ray_address
     from runner.sweep_report import write_report
+    from runner.sweep_spec import replay_text
 
     workers = None if args.workers is None else int(args.workers)
     address = ray_address(args.address, os.environ)
@@ -167,7 +168,8 @@ def _sweep(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 130
-    report = write_report(rows, args.out, spec=str(args.spec))
+    runs = {run.run_id: run for run in sweep.runs}
+    report = write_report(rows, args.out, spec=str(args.spec), replay=lambda run_id: replay_text(sweep, runs[run_id]))
     crashed = sum(row["status"] != "ok" for row in rows)
     print(
         f"{len(rows)} runs in {args.out / 'runs.csv'} and runs.parquet: {len(rows) - crashed} finished, {crashed} crashed; {report}"

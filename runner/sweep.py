@@ -17,7 +17,7 @@ import math
 import os
 import time
 import traceback
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Generator, Iterable, Iterator
 from concurrent.futures import Future
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
@@ -69,6 +69,7 @@ def _planners() -> Any:
 def _task(job: tuple[Callable[[Scenario, bool], dict[str, Any]], SweepRun, bool]) -> dict[str, Any]:
     """In a worker: the run's row; a run that raises is a row too, with its reason."""
     task, run, in_process = job
+    _one_thread_per_run()
     started = time.perf_counter()
     row = _row_start(run)
     try:
@@ -79,6 +80,24 @@ def _task(job: tuple[Callable[[Scenario, bool], dict[str, Any]], SweepRun, bool]
         row |= {"status": "crashed", "reason": f"{type(err).__name__}: {err}{where}"}
     row["wall_s"] = round(time.perf_counter() - started, 3)
     return row
+
+
+_THREAD_LIMITS: Any = None
+_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def _one_thread_per_run() -> None:
+    """A worker is one run on one core: BLAS pools of their own would compete with the other workers (numpy's
+    and scipy's OpenBLAS each start a thread a core, which spin). Measured (benchmarks/sweep.py, paper A,
+    in-process, 2 workers): 0.81-0.97 of linear scaling with them, 1.03-1.07 without. This worker's own
+    pools are limited now (threadpoolctl); the sitl and autopilot it starts read the variables."""
+    global _THREAD_LIMITS
+    if _THREAD_LIMITS is None:
+        for name in _THREAD_VARIABLES:
+            os.environ.setdefault(name, "1")
+        from threadpoolctl import threadpool_limits
+
+        _THREAD_LIMITS = threadpool_limits(limits=1)  # kept: the limits hold while it lives
 
 
 def _row_start(run: SweepRun) -> dict[str, Any]:
@@ -151,8 +170,9 @@ def run_sweep(
         backend=backend,
     )
     started, failed, written_at, writing_s = time.perf_counter(), 0, -math.inf, 0.0
+    stream = _stream(todo, task, in_process, workers, address)
     try:
-        for finished, row in enumerate(_stream(todo, task, in_process, workers, address), 1):
+        for finished, row in enumerate(stream, 1):
             failed += row["status"] != "ok"
             rows.append(row)
             append_row(store, row)
@@ -163,6 +183,9 @@ def run_sweep(
             left_s = (now - started) / finished * (len(todo) - finished)
             shown.update(finished=finished, failed=failed, left_s=left_s, row=row)
     finally:
+        # An interrupt may come between rows, outside the stream: closing it stops the workers now, not
+        # whenever the stream would be collected.
+        stream.close()
         write_tables(out, rows, axes)  # what has finished, even when interrupted
         shown.close()
     return rows
@@ -253,7 +276,7 @@ def _stream(
     in_process: bool,
     workers: int | None,
     address: str | None,
-) -> Iterator[dict[str, Any]]:
+) -> Generator[dict[str, Any], None, None]:
     """Rows as runs finish. A run whose worker died is a crashed row like one that raised (on Ray once
     Ray's own retries are spent; on the local pool once it has killed a worker of its own)."""
     pending = collections.deque(todo)

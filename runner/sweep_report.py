@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import statistics
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -23,8 +23,12 @@ TWA_BIN_DEG = 15.0
 _WORST = 12
 
 
-def write_report(rows: Sequence[dict[str, Any]], out: Path, *, spec: str) -> Path:
-    """out/report.md and out/sweep-*.png for these rows; spec: the sweep file, for the replay commands."""
+def write_report(
+    rows: Sequence[dict[str, Any]], out: Path, *, spec: str, replay: Callable[[str], str | None] | None = None
+) -> Path:
+    """out/report.md and out/sweep-*.png for these rows; spec: the sweep file, for the replay commands.
+    replay: a run id's scenario file text (runner.sweep_spec.replay_text): each worst run is written to
+    out/replay/SCENARIO_SHA.toml, for `groundstation scenario run`."""
     planners = sorted({str(row.get("planner")) for row in rows})
     figures = [
         _by_angle(rows, planners, out / "sweep-success.png", "reached the target, %", _success),
@@ -56,22 +60,35 @@ def write_report(rows: Sequence[dict[str, Any]], out: Path, *, spec: str) -> Pat
     lines += [
         "## The worst runs",
         "",
-        "Crashed first, then not reached, then the closest approach, then the slowest. Replay one with "
-        f"`groundstation scenario sweep {spec} --out DIR --only RUN_ID` (the same scenario, the same seed).",
+        "Crashed first, then not reached, then the closest approach, then the slowest. Each is a scenario file "
+        "of its own (the base with the run's values): `groundstation scenario run FILE` replays it (add "
+        "`--report DIR --rerun` to watch it), or `groundstation scenario sweep "
+        f"{spec} --out DIR --only RUN_ID` runs it again in the sweep (the same scenario, the same seed).",
         "",
-        "| run | planner | seed | status | reached | time, s | closest, m | reason |",
-        "|---|---|---|---|---|---|---|---|",
+        "| run | planner | seed | status | reached | time, s | closest, m | replay | reason |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for row in sorted(rows, key=_badness)[:_WORST]:
         reason = str(row.get("reason") or row.get("error") or "; ".join(row.get("failures") or []))
         lines.append(
             f"| `{row['run_id']}` | {row.get('planner')} | {row.get('seed')} | {row.get('status')} | "
             f"{row.get('reached')} | {_number(row.get('time_to_target_s'))} | {_number(_clearance(row))} | "
-            f"{reason.replace('|', '/')[:160]} |"
+            f"{_replay_command(row, out, replay)} | {reason.replace('|', '/')[:160]} |"
         )
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
+
+
+def _replay_command(row: dict[str, Any], out: Path, replay: Callable[[str], str | None] | None) -> str:
+    text = replay(str(row["run_id"])) if replay is not None else None
+    if text is None or not isinstance(row.get("scenario_sha"), str):
+        return "–"
+    path = out / "replay" / f"{row['scenario_sha']}.toml"
+    path.parent.mkdir(exist_ok=True)
+    path.write_text(text, encoding="utf-8")
+    in_process = " --in-process" if row.get("backend") == "in-process" else ""
+    return f"`groundstation scenario run {path}{in_process}`"
 
 
 def _success(rows: list[dict[str, Any]]) -> float | None:

@@ -52,6 +52,7 @@ __all__ = [
     "SweepRun",
     "load_sweep",
     "parse_sweep",
+    "replay_text",
     "scenario_fingerprint",
     "wind_text_parts",
 ]
@@ -117,6 +118,8 @@ class Sweep:
     base: Scenario
     axes: tuple[tuple[str, tuple[Any, ...]], ...]
     runs: tuple[SweepRun, ...]
+    base_data: dict[str, Any] = dataclasses.field(default_factory=dict, compare=False, repr=False)
+    """the base scenario file's tables, for writing a run out as a scenario file of its own"""
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -153,7 +156,7 @@ def parse_sweep(text: str, *, source: str, directory: Path) -> Sweep:
         runs = tuple(_run(base, tuple(zip(names, combination, strict=True)), read) for combination in product)
     except PlanFileError as err:
         raise SweepError(str(err)) from None
-    return Sweep(source=source, base=base.scenario, axes=axes, runs=runs)
+    return Sweep(source=source, base=base.scenario, axes=axes, runs=runs, base_data=base.data)
 
 
 def _base(read: TableReader, data: dict[str, Any], directory: Path) -> _Base:
@@ -331,6 +334,31 @@ def _waves(base: Scenario, amplitude_m: float, read: TableReader, key: str) -> s
     except argparse.ArgumentTypeError as err:  # sitl's limits on what the model integrates
         raise read.fail(key, str(err)) from None
     return text
+
+
+def replay_text(sweep: Sweep, run: SweepRun) -> str:
+    """The run as a scenario file of its own (the base's, with the axes' values and every parameter
+    written in), so `groundstation scenario run FILE` replays it: the same scenario, fingerprint and all."""
+    data = copy.deepcopy(sweep.base_data)
+    scenario = run.scenario
+    given = dict(run.values)
+    for name, value in run.values:
+        found = _OBSTACLE_AXIS.fullmatch(name)
+        if found:
+            data["obstacles"][int(found[1])][found[2]] = float(value)
+    environment = data.setdefault("environment", {})
+    environment.update(wind=scenario.environment.wind, gusts=scenario.environment.gusts_m_s)
+    environment.update(seed=scenario.environment.seed, shifts=list(scenario.environment.shifts))
+    environment.pop("waves", None)
+    if scenario.environment.waves:
+        environment["waves"] = scenario.environment.waves
+    if "start_heading_deg" in given:
+        data.setdefault("start", {})["yaw_deg"] = float(given["start_heading_deg"])
+    data.setdefault("run", {})["planner"] = scenario.planner
+    data["params"] = dict(scenario.params)
+    data["name"] = f"{scenario.name} ({run.run_id})"
+    data["description"] = f"Run {run.run_id} of the sweep {sweep.source}. " + str(data.get("description", ""))
+    return tomli_w.dumps(data)
 
 
 def wind_text_parts(text: str) -> tuple[float, float]:

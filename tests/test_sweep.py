@@ -405,3 +405,45 @@ def test_sigterm_stops_the_sweep_its_workers_and_their_children_and_keeps_the_ta
             process.wait()
         with contextlib.suppress(ProcessLookupError):  # whatever the test left
             os.killpg(process.pid, signal.SIGKILL)
+
+
+@pytest.mark.parametrize(
+    "base, axes, extra",
+    [
+        (
+            "paper/channel.toml",
+            "wind_speed_m_s = [4.5]\nwind_direction_offset_deg = [-20]\ngusts = [0.5]\nwave_amplitude_m = [0.0, 0.3]\n"
+            'seed = [3]\nplanner = ["baseline"]\nstart_heading_deg = [33.3]\n"obstacles[1].radius_m" = [7]\n'
+            '"params.NAV_REPLAN_S" = [7]',
+            "[params]\nNAV_ACCEPT_M = 6\n",
+        ),
+        ("wind_shift.toml", "wind_direction_offset_deg = [10]\nwind_speed_m_s = [6.0]", ""),
+        ("paper/with_wind.toml", "seed = [2]", ""),
+    ],
+)
+def test_a_run_written_out_as_a_scenario_file_is_the_same_scenario(base, axes, extra):
+    """The oracle: the replay file, read as any scenario file, has the run's own fingerprint."""
+    from runner.scenario import parse_scenario
+    from runner.sweep_spec import replay_text, scenario_fingerprint
+
+    sweep = parse_sweep(f'[base]\nscenario = "{base}"\n[axes]\n{axes}\n{extra}', source="t.toml", directory=SCENARIOS)
+    for run in sweep.runs:
+        again = parse_scenario(replay_text(sweep, run), source="replay.toml")
+        assert scenario_fingerprint(again) == run.fingerprint, run.run_id
+        assert run.run_id in again.name
+
+
+def test_the_reports_worst_runs_are_written_out_to_replay_with_scenario_run(tmp_path):
+    from runner.scenario import load_scenario
+    from runner.sweep_report import write_report
+    from runner.sweep_spec import replay_text
+
+    sweep = parse("seed = [1, 13]\nwind_speed_m_s = [4.0]")
+    rows = run_sweep(sweep, tmp_path, workers=1, task=fake_run, report=lambda _: None)
+    runs = {run.run_id: run for run in sweep.runs}
+    report = write_report(rows, tmp_path, spec="s.toml", replay=lambda run_id: replay_text(sweep, runs[run_id]))
+    text = report.read_text()
+    files = sorted((tmp_path / "replay").glob("*.toml"))
+    assert len(files) == 2 and all(f"groundstation scenario run {path}" in text for path in files)
+    replayed = {load_scenario(path).environment.seed for path in files}
+    assert replayed == {1, 13}
