@@ -32,6 +32,7 @@ __all__ = ["LOCAL", "PACKAGES", "RayError", "init_arguments", "ray_address", "ra
 LOCAL = "local"
 """--address local: a private Ray instance on this machine, for this sweep only"""
 _REACH_TIMEOUT_S = 5.0
+_RETRIES = 1
 PACKAGES = ("sailcommon", "sitl", "autopilot", "groundstation", "runner")
 """what a run imports of ours: shipped to a cluster's workers"""
 
@@ -103,9 +104,10 @@ def ray_submitter(
     except Exception as err:  # ConnectionError, AuthenticationError, ValueError for a bad address
         raise RayError(f"--address {address}: Ray would not start or connect: {type(err).__name__}: {err}") from None
     try:
-        # A run is pure, so a run lost with its worker or node may run again (Ray retries those, not
-        # runs that raised: those are rows with their reason).
-        remote = ray.remote(num_cpus=1)(job)
+        # A run is pure, so a run lost with its worker or node may run again, once: a node lost is
+        # covered, and a run that kills its worker itself is not run four times (Ray's default retries
+        # 3). Runs that raised are not retried: those are rows with their reason.
+        remote = ray.remote(num_cpus=1, max_retries=_RETRIES)(job)
         yield lambda argument: remote.remote(argument).future()
     finally:
         ray.shutdown()

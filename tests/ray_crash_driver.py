@@ -16,19 +16,18 @@ SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
 
 def flaky(scenario: Scenario, in_process: bool) -> dict:
-    """seed 13 raises; seed 14 kills its worker process (Ray retries a lost worker's task, then gives
-    up); the others give their wind as their 'metrics'."""
-    seed = scenario.environment.seed
-    if seed == 13:
-        raise RuntimeError("seed 13 is unlucky")
-    if seed == 14:
+    """Seed 13 raises in a 4 m/s wind and kills its worker process in a 6 m/s one (Ray runs a lost
+    worker's task once more, then gives up); the others give their wind as their 'metrics'."""
+    if scenario.environment.seed == 13:
+        if scenario.environment.wind.startswith("4@"):
+            raise RuntimeError("seed 13 is unlucky")
         os._exit(3)
     return {"reached": True, "wind": scenario.environment.wind, "pid": os.getpid()}
 
 
 def main() -> int:
     address, out = sys.argv[1], Path(sys.argv[2])
-    text = '[base]\nscenario = "paper/with_wind.toml"\n[axes]\nwind_speed_m_s = [4.0, 6.0]\nseed = [1, 13, 14]\n'
+    text = '[base]\nscenario = "paper/with_wind.toml"\n[axes]\nwind_speed_m_s = [4.0, 6.0]\nseed = [1, 13]\n'
     sweep = parse_sweep(text, source="crash.toml", directory=SCENARIOS)
     first: list[str] = []
     rows = run_sweep(sweep, out, address=address, task=flaky, report=first.append)

@@ -102,9 +102,11 @@ def test_the_paper_experiments_pass_through_the_processes_with_the_polar_planner
 
 
 def test_a_seeded_run_repeats_exactly_and_both_backends_agree(tmp_path):
+    from concurrent.futures import ThreadPoolExecutor
+
     scenario = parse_scenario(GUSTY, source="gusty.toml")
-    first = summarise(scenario, run_processes(scenario))
-    second = summarise(scenario, run_processes(scenario))
+    with ThreadPoolExecutor(max_workers=2) as pool:  # side by side: each on its own free ports, in lockstep
+        first, second = (summarise(scenario, record) for record in pool.map(run_processes, [scenario, scenario]))
     in_process = summarise(scenario, run_in_process(scenario))
     assert first["error"] is None and first["replans"] > 0 and first["min_clearance_m"] is not None
     assert without_wall_clock(first) == without_wall_clock(second)

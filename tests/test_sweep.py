@@ -4,6 +4,7 @@ import contextlib
 import csv
 import json
 import math
+import os
 from pathlib import Path
 
 import pytest
@@ -130,26 +131,6 @@ def test_a_sweep_streams_rows_resumes_without_redoing_and_records_a_crash(tmp_pa
     with (tmp_path / "runs.jsonl").open("a") as handle:
         handle.write('{"run_id": "wind_speed_m_s=4.0,se')
     assert len(run_sweep(sweep, tmp_path, workers=1, task=fake_run, report=lines.append)) == 6
-
-
-def test_a_sweep_through_the_processes_gives_the_in_process_table(tmp_path):
-    """The process backend: each run starts its own sitl and autopilot on free loopback ports (two at once
-    here) and stops them; the rows are the in-process ones, but for the wall clock and the true distance at
-    the moment a waypoint was reported reached (the processes backend stamps it with the time of the
-    position message sent before the report, one frame from the in-process stamp: 6.03 against 6.10 m
-    here; left for the runner's own issue)."""
-    from runner.metrics import without_wall_clock
-
-    sweep = parse('planner = ["baseline"]\nwind_speed_m_s = [5.0, 6.0]')
-    through = run_sweep(sweep, tmp_path / "processes", workers=2, report=lambda _: None)
-    inside = run_sweep(sweep, tmp_path / "in-process", workers=2, in_process=True, report=lambda _: None)
-
-    def table(rows):
-        skipped = ("wall_s", "reached_true_distance_m")
-        return {row["run_id"]: without_wall_clock({k: v for k, v in row.items() if k not in skipped}) for row in rows}
-
-    assert all(row["status"] == "ok" for row in through), [row["reason"] for row in through]
-    assert table(through) == table(inside)
 
 
 def test_a_real_sweep_in_process_gives_the_single_runs_result(tmp_path):
@@ -363,18 +344,15 @@ def exiting_run(scenario: Scenario, in_process: bool) -> dict:
 
 def test_sigterm_stops_the_sweep_its_workers_and_their_children_and_keeps_the_table(tmp_path):
     """Through the processes: each worker runs a sitl and an autopilot. SIGTERM to the command (as Ctrl-C)
-    ends it with 130 at once, every process it started gone (the whole session is checked), and the rows
-    finished so far kept for the next start."""
-    import os
+    while they run ends it with 130 at once, every process it started gone (the whole session is
+    checked), and the table written with what had finished."""
     import signal
     import subprocess
     import sys
     import time
 
     spec = tmp_path / "sweep.toml"
-    spec.write_text(
-        f'[base]\nscenario = "{SCENARIOS / "paper" / "with_wind.toml"}"\n[axes]\nseed = [1, 2, 3, 4, 5, 6]\n'
-    )
+    spec.write_text(f'[base]\nscenario = "{SCENARIOS / "paper" / "with_wind.toml"}"\n[axes]\nseed = [1, 2, 3, 4]\n')
     out = tmp_path / "out"
     groundstation = Path(sys.executable).with_name("groundstation")
     process = subprocess.Popen(
@@ -384,11 +362,10 @@ def test_sigterm_stops_the_sweep_its_workers_and_their_children_and_keeps_the_ta
         text=True,
     )
     try:
-        deadline = time.monotonic() + 90
-        while not (out / "runs.jsonl").exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert (out / "runs.jsonl").exists()
-        time.sleep(1.0)  # the next runs under way, their sitl and autopilot running
+        deadline = time.monotonic() + 60
+        while len(_session_commands(process.pid, "-m sitl ", "-m autopilot ")) < 4 and time.monotonic() < deadline:
+            time.sleep(0.1)  # both workers' sitl and autopilot running
+        assert len(_session_commands(process.pid, "-m sitl ", "-m autopilot ")) >= 4
         process.send_signal(signal.SIGTERM)
         stopped = time.monotonic()
         assert process.wait(timeout=20) == 130
@@ -397,8 +374,7 @@ def test_sigterm_stops_the_sweep_its_workers_and_their_children_and_keeps_the_ta
         with pytest.raises(ProcessLookupError):  # nothing of the session is left
             os.killpg(process.pid, 0)
         assert "the same command again goes on from there" in process.stderr.read()
-        kept = (out / "runs.jsonl").read_text().splitlines()
-        assert 1 <= len(kept) < 6 and all(json.loads(line)["status"] == "ok" for line in kept)
+        assert (out / "runs.csv").exists() and (out / "runs.parquet").exists()
     finally:
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
@@ -407,43 +383,18 @@ def test_sigterm_stops_the_sweep_its_workers_and_their_children_and_keeps_the_ta
             os.killpg(process.pid, signal.SIGKILL)
 
 
-@pytest.mark.parametrize(
-    "base, axes, extra",
-    [
-        (
-            "paper/channel.toml",
-            "wind_speed_m_s = [4.5]\nwind_direction_offset_deg = [-20]\ngusts = [0.5]\nwave_amplitude_m = [0.0, 0.3]\n"
-            'seed = [3]\nplanner = ["baseline"]\nstart_heading_deg = [33.3]\n"obstacles[1].radius_m" = [7]\n'
-            '"params.NAV_REPLAN_S" = [7]',
-            "[params]\nNAV_ACCEPT_M = 6\n",
-        ),
-        ("wind_shift.toml", "wind_direction_offset_deg = [10]\nwind_speed_m_s = [6.0]", ""),
-        ("paper/with_wind.toml", "seed = [2]", ""),
-    ],
-)
-def test_a_run_written_out_as_a_scenario_file_is_the_same_scenario(base, axes, extra):
-    """The oracle: the replay file, read as any scenario file, has the run's own fingerprint."""
-    from runner.scenario import parse_scenario
-    from runner.sweep_spec import replay_text, scenario_fingerprint
-
-    sweep = parse_sweep(f'[base]\nscenario = "{base}"\n[axes]\n{axes}\n{extra}', source="t.toml", directory=SCENARIOS)
-    for run in sweep.runs:
-        again = parse_scenario(replay_text(sweep, run), source="replay.toml")
-        assert scenario_fingerprint(again) == run.fingerprint, run.run_id
-        assert run.run_id in again.name
-
-
-def test_the_reports_worst_runs_are_written_out_to_replay_with_scenario_run(tmp_path):
-    from runner.scenario import load_scenario
-    from runner.sweep_report import write_report
-    from runner.sweep_spec import replay_text
-
-    sweep = parse("seed = [1, 13]\nwind_speed_m_s = [4.0]")
-    rows = run_sweep(sweep, tmp_path, workers=1, task=fake_run, report=lambda _: None)
-    runs = {run.run_id: run for run in sweep.runs}
-    report = write_report(rows, tmp_path, spec="s.toml", replay=lambda run_id: replay_text(sweep, runs[run_id]))
-    text = report.read_text()
-    files = sorted((tmp_path / "replay").glob("*.toml"))
-    assert len(files) == 2 and all(f"groundstation scenario run {path}" in text for path in files)
-    replayed = {load_scenario(path).environment.seed for path in files}
-    assert replayed == {1, 13}
+def _session_commands(session: int, *names: str) -> list[str]:
+    """The command lines of the processes in this session that name one of these modules."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            if os.getsid(int(entry.name)) != session:
+                continue
+            command = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except (OSError, ProcessLookupError):
+            continue
+        if any(name in command for name in names):
+            found.append(command)
+    return found

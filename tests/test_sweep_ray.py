@@ -100,16 +100,16 @@ def test_on_ray_crashed_runs_are_rows_with_their_reason_and_the_sweep_resumes(cl
     assert cluster_runs["codes"][1] == 0
     result = json.loads((cluster_runs["work"] / "crash" / "driver.json").read_text())
     first = {row["run_id"]: row for row in result["first"]}
-    assert len(first) == 6
-    raised = [row for row in first.values() if row.get("seed") == 13]
-    killed = [row for row in first.values() if row.get("seed") == 14]
-    assert all(row["status"] == "crashed" and "seed 13 is unlucky" in row["reason"] for row in raised)
-    assert all(row["status"] == "crashed" and "the worker died" in row["reason"] for row in killed), killed
+    assert len(first) == 4
+    raised = first["wind_speed_m_s=4.0,seed=13"]
+    killed = first["wind_speed_m_s=6.0,seed=13"]
+    assert raised["status"] == "crashed" and "seed 13 is unlucky" in raised["reason"]
+    assert killed["status"] == "crashed" and "the worker died" in killed["reason"], killed
     assert {row["wind"] for row in first.values() if row["status"] == "ok"} == {"4@45", "6@45"}
     assert "Ray at 127.0.0.1:" in result["first_lines"][0]
-    # Again over the same folder: the two finished runs are kept, the four crashed ones run again.
-    assert "2 already in" in result["again_lines"][0] and "4 to run" in result["again_lines"][0]
-    assert len(result["again"]) == 6
+    # Again over the same folder: the two finished runs are kept, the two crashed ones run again.
+    assert "2 already in" in result["again_lines"][0] and "2 to run" in result["again_lines"][0]
+    assert len(result["again"]) == 4
 
 
 def test_no_address_is_the_local_pool_and_local_is_a_private_instance_on_loopback():
