@@ -195,6 +195,9 @@ def summarise(scenario: Scenario, record: RunRecord) -> dict[str, Any]:
     return result
 
 
+_SAME_FRAME_S = 1e-6
+
+
 def _true_distances(scenario: Scenario, record: RunRecord, reached_times: dict[int, float]) -> list[float]:
     """For each waypoint the vehicle reported reached, in order: how far the boat truly was from it then
     (the vehicle judges on its GPS, which wanders about a metre)."""
@@ -206,7 +209,9 @@ def _true_distances(scenario: Scenario, record: RunRecord, reached_times: dict[i
     for seq in sorted(reached_times):
         if not 1 <= seq <= len(scenario.waypoints_xy_m):
             continue
-        row = int(np.clip(np.searchsorted(times, reached_times[seq]), 0, len(times) - 1))
+        # The frame of the report. Its time comes as whole milliseconds through the processes and as a sum
+        # of steps in-process (152.8 against 152.79999999999998), so it is matched within a microsecond.
+        row = int(np.clip(np.searchsorted(times, reached_times[seq] - _SAME_FRAME_S), 0, len(times) - 1))
         boat = (column(truth, "pos_x")[row], column(truth, "pos_y")[row])
         distances.append(round(float(math.dist(boat, scenario.waypoints_xy_m[seq - 1])), 2))
     return distances

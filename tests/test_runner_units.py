@@ -240,3 +240,21 @@ def test_the_run_ends_at_the_last_waypoint_whatever_follows_it():
     assert scenario.target_seq == 1 and len(scenario.plan.mission) == 3
     result = summarise(scenario, _record(reached_at=47.0))
     assert result["reached"] and result["waypoints_total"] == 1
+
+
+def test_the_true_distance_at_a_reached_report_is_the_same_for_both_backends_time_stamps():
+    """The processes backend stamps a report with whole milliseconds (152.8), the in-process one with the
+    frame's sum of steps (152.79999999999998): both name the same frame of the truth log."""
+    scenario = parse_scenario(BASE, source="unit.toml")
+    record = _record(reached_at=None)
+    frame = 470
+    accumulated = float(np.nextafter(47.0, 0.0) - 1e-14)  # the clock a sum of steps, a hair below 47.0
+    record.truth[frame, 0] = accumulated
+    distances = []
+    for stamp in (accumulated, round(accumulated, 3)):
+        record.reached = [(stamp, 1)]
+        record.end_s = stamp
+        distances.append(summarise(scenario, record)["reached_true_distance_m"])
+    assert distances[0] == distances[1]
+    expected = abs(50.0 - float(record.truth[frame, 2]))
+    assert distances[0] == [pytest.approx(expected, abs=0.02)]

@@ -76,8 +76,7 @@ def cluster_runs(tmp_path_factory):
 def _table(path: Path) -> dict[str, dict]:
     with path.open() as handle:
         rows = list(csv.DictReader(handle))
-    dropped = ("wall_s", "reached_true_distance_m")  # the latter: see test_sweep's processes test
-    return {row["run_id"]: without_wall_clock({k: v for k, v in row.items() if k not in dropped}) for row in rows}
+    return {row["run_id"]: without_wall_clock({k: v for k, v in row.items() if k != "wall_s"}) for row in rows}
 
 
 def test_the_same_sweep_on_a_ray_cluster_gives_the_local_pools_table(cluster_runs, tmp_path):
