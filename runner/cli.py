@@ -105,7 +105,7 @@ def register(commands: Any) -> None:
         "--only", action="append", default=[], metavar="RUN_ID", help="run (again) just this run of the sweep"
     )
     sweep.set_defaults(plugin_handler=_sweep)
-    check = actions.add_parser("check", help="check scenario files without running them")
+    check = actions.add_parser("check", help="check scenario and sweep files without running them")
     check.add_argument("files", type=Path, nargs="+", metavar="FILE")
     check.set_defaults(plugin_handler=_check)
 
@@ -183,6 +183,15 @@ def _check(args: argparse.Namespace) -> int:
     bad = 0
     for path in args.files:
         try:
+            if _is_sweep_file(path):
+                from runner.sweep import SweepError, load_sweep
+
+                try:
+                    sweep = load_sweep(path)
+                except SweepError as err:
+                    raise ScenarioError(str(err)) from None
+                print(f"{path}: ok: a sweep of {len(sweep.runs)} runs over {', '.join(n for n, _ in sweep.axes)}")
+                continue
             scenario = load_scenario(path)
         except ScenarioError as err:
             print(f"groundstation: {err}", file=sys.stderr)
@@ -193,6 +202,18 @@ def _check(args: argparse.Namespace) -> int:
             f"{path}: ok: {scenario.name!r}, {count} waypoint{'' if count == 1 else 's'}, wind {scenario.environment.wind}"
         )
     return 2 if bad else 0
+
+
+def _is_sweep_file(path: Path) -> bool:
+    """A sweep file has a [base] table, which no scenario file has (checked as TOML by the reader after)."""
+    import tomllib
+
+    from groundstation.formats import PlanFileError, read_text_file
+
+    try:
+        return "base" in tomllib.loads(read_text_file(path, what="a scenario or sweep file"))
+    except (PlanFileError, tomllib.TOMLDecodeError):
+        return False
 
 
 def _run(args: argparse.Namespace) -> int:

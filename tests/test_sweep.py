@@ -398,3 +398,18 @@ def _session_commands(session: int, *names: str) -> list[str]:
         if any(name in command for name in names):
             found.append(command)
     return found
+
+
+def test_scenario_check_checks_sweep_files_too(tmp_path):
+    import subprocess
+    import sys
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[base]\nscenario = "nowhere.toml"\n[axes]\nseed = [1]\n')
+    groundstation = Path(sys.executable).with_name("groundstation")
+    good = SCENARIOS / "sweeps" / "channel_gap.toml"
+    done = subprocess.run(
+        [str(groundstation), "scenario", "check", str(good), str(bad)], capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 2
+    assert "a sweep of 36 runs" in done.stdout and "base.scenario" in done.stderr
