@@ -157,7 +157,8 @@ def run_sweep(
     done = {run_id for run_id, row in found.items() if row.get("status") == "ok" and run_id not in stale}
     todo = [run for run in sweep.runs if (run.run_id in chosen if chosen else run.run_id not in done)]
     todo_ids = {run.run_id for run in todo}
-    rows = [row for run_id, row in found.items() if run_id not in todo_ids]
+    # The table is this sweep's: rows of a scenario changed since are left out (they stay in the log).
+    rows = [row for run_id, row in found.items() if run_id not in todo_ids and run_id not in stale]
     axes = [name for name, _ in sweep.axes]
     shown = progress or LineProgress(report)
     backend = f"Ray at {address}" if address else f"{workers or os.cpu_count() or 1} local workers"
@@ -200,6 +201,8 @@ class _LocalPool:
     def __init__(self, workers: int) -> None:
         self.workers = workers
         self._pool = self._new(workers)
+        self._alone: list[concurrent.futures.ProcessPoolExecutor] = []
+        """the one-worker pools of a recovery under way"""
 
     @staticmethod
     def _new(workers: int) -> concurrent.futures.ProcessPoolExecutor:
@@ -212,15 +215,25 @@ class _LocalPool:
         """The runs' rows, each run in a one-worker pool of its own."""
 
         def alone(run: SweepRun) -> dict[str, Any]:
-            with self._new(1) as pool:
-                try:
-                    return pool.submit(_task, job(run)).result()
-                except BrokenProcessPool as err:
-                    return _worker_died(run, err)
+            pool = self._new(1)
+            self._alone.append(pool)
+            try:
+                return pool.submit(_task, job(run)).result()
+            except BrokenProcessPool as err:
+                return _worker_died(run, err)
+            finally:
+                pool.shutdown(wait=True)
 
-        with concurrent.futures.ThreadPoolExecutor(max_workers=self.workers) as threads:
+        threads = concurrent.futures.ThreadPoolExecutor(max_workers=self.workers)
+        try:
             futures = [threads.submit(alone, run) for run in runs]
             yield from (future.result() for future in concurrent.futures.as_completed(futures))
+        except BaseException:  # interrupted: the one-worker pools stopped now, not waited for
+            threads.shutdown(wait=False, cancel_futures=True)
+            self.terminate()
+            raise
+        threads.shutdown(wait=True)
+        self._alone.clear()
 
     def renew(self) -> None:
         self.terminate()
@@ -231,18 +244,25 @@ class _LocalPool:
 
     def terminate(self) -> None:
         """Now: the queued runs cancelled, the running ones' workers stopped (their children die with them)."""
-        processes = list((getattr(self._pool, "_processes", None) or {}).values())  # no public way before 3.14
-        self._pool.shutdown(wait=False, cancel_futures=True)  # (which forgets the processes: taken before)
-        for process in processes:
-            process.terminate()
+        for pool in [self._pool, *self._alone]:
+            processes = list((getattr(pool, "_processes", None) or {}).values())  # no public way before 3.14
+            pool.shutdown(wait=False, cancel_futures=True)  # (which forgets the processes: taken before)
+            for process in processes:
+                process.terminate()
 
 
 def _worker_start() -> None:
     """In each local worker: die with the sweep (a SIGTERM or kill -9 of it must not leave workers, nor the
     sitl and autopilot they started, running)."""
+    import signal
+
+    # Forked from the command, a worker has its SIGINT/SIGTERM handler, which turns a SIGTERM into a
+    # KeyboardInterrupt that the pool's loop catches and goes on from, and then ignores SIGTERM: back to
+    # the defaults, and Ctrl-C (sent to the whole group) left to the command, which stops the workers.
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         import ctypes
-        import signal
 
         ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG (Linux)
     except (OSError, AttributeError):

@@ -71,6 +71,8 @@ _PARAM_AXIS = "params."
 _OBSTACLE_AXIS = re.compile(r"obstacles\[(0|[1-9][0-9]*)\]\.(x_m|y_m|radius_m)", re.ASCII)
 _TOP_KEYS = ("base", "axes", "params", "sample")
 _MAX_RUNS = 100_000
+_MAX_PRODUCT = 10**15
+"""the largest product a [sample] draws from (random.sample needs a C size)"""
 _MAX_HEADING_DEG = 1e4
 """as a scenario file's start.yaw_deg"""
 _DEFAULT_WAVELENGTH_M = 50.0
@@ -182,6 +184,8 @@ def _combinations(read: TableReader, data: dict[str, Any], axes: list[tuple[Any,
     """The full product of the axes (the last varying fastest), or a seeded sample of it, never more than
     _MAX_RUNS, and never the whole product in memory to sample from it."""
     total = math.prod(len(values) for values in axes)
+    if total > _MAX_PRODUCT:
+        raise read.fail("axes", f"{total} runs in the product: more than {_MAX_PRODUCT:.0e}, even to sample from")
     indices: Iterable[int] = range(total)
     if "sample" in data:
         sample = read.table(data["sample"], "sample")
@@ -222,16 +226,18 @@ def _axes(read: TableReader, table: dict[str, Any], base: _Base) -> tuple[tuple[
             raise read.fail(key, f"the base scenario has {len(obstacles)} [[obstacles]] (numbered from 0)")
         if not isinstance(values, list) or not values:
             raise read.fail(key, f"must be a non-empty list of values, got {values!r}")
-        if len({float(v) if _is_number(v) else repr(v) for v in values}) != len(values):
-            raise read.fail(key, "has a value twice")  # by value: 1 and 1.0, 0.0 and -0.0 are one
         if name == "planner":
             bad = [v for v in values if v not in PLANNERS]
             if bad:
                 raise read.fail(key, f"{bad[0]!r} is not a planner ({', '.join(PLANNERS)})")
         else:
             for value in values:
-                if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                if isinstance(value, bool) or not isinstance(value, (int, float)) or abs(value) > 1e300:
+                    raise read.fail(key, f"values must be finite numbers, got {str(value)[:40]!r}")
+                if not math.isfinite(value):
                     raise read.fail(key, f"values must be finite numbers, got {value!r}")
+        if len({float(v) if _is_number(v) else repr(v) for v in values}) != len(values):
+            raise read.fail(key, "has a value twice")  # by value: 1 and 1.0, 0.0 and -0.0 are one
         if name == "seed" and any(not float(v).is_integer() or not 0 <= v < 2**32 for v in values):
             raise read.fail(key, "seeds must be whole numbers 0 to 2**32-1")
         axes.append((name, tuple(values)))

@@ -369,8 +369,9 @@ def test_sigterm_stops_the_sweep_its_workers_and_their_children_and_keeps_the_ta
         process.send_signal(signal.SIGTERM)
         stopped = time.monotonic()
         assert process.wait(timeout=20) == 130
+        while _session_commands(process.pid, "") and time.monotonic() - stopped < 10:
+            time.sleep(0.1)  # the children die with their worker (PR_SET_PDEATHSIG), a second later
         assert time.monotonic() - stopped < 10
-        time.sleep(0.5)
         with pytest.raises(ProcessLookupError):  # nothing of the session is left
             os.killpg(process.pid, 0)
         assert "the same command again goes on from there" in process.stderr.read()
@@ -413,3 +414,65 @@ def test_scenario_check_checks_sweep_files_too(tmp_path):
     )
     assert done.returncode == 2
     assert "a sweep of 36 runs" in done.stdout and "base.scenario" in done.stderr
+
+
+@pytest.mark.parametrize("how", ["SIGTERM", "SIGKILL"])
+def test_the_workers_stop_with_the_sweep_however_it_is_stopped(tmp_path, how):
+    """The workers are forked from a command with its own SIGTERM handler: they must not inherit it (a
+    SIGTERM would become a KeyboardInterrupt their pool catches, and they would go on with the queue).
+    SIGTERM: the command ends at once with 130; kill -9: the workers die with it (PR_SET_PDEATHSIG)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    driver = Path(__file__).resolve().parent / "sweep_signal_driver.py"
+    process = subprocess.Popen([sys.executable, str(driver), str(tmp_path / "out")], start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while len(_session_commands(process.pid, "")) < 3 and time.monotonic() < deadline:
+            time.sleep(0.1)  # the command and its two workers, each in a run
+        time.sleep(1.0)
+        process.send_signal(getattr(signal, how))
+        stopped = time.monotonic()
+        code = process.wait(timeout=30)
+        assert code == (130 if how == "SIGTERM" else -signal.SIGKILL)
+        while _session_commands(process.pid, "") and time.monotonic() - stopped < 10:
+            time.sleep(0.1)
+        assert _session_commands(process.pid, "") == []  # no worker left, none going on with the queue
+        assert time.monotonic() - stopped < 10  # not after the 20 s runs
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, signal.SIGKILL)
+        if process.poll() is None:
+            process.wait()
+
+
+def test_with_only_the_rows_of_a_changed_scenario_leave_the_table(tmp_path):
+    run_sweep(parse("seed = [1, 2]", "[params]\nNAV_REPLAN_S = 5\n"), tmp_path, workers=1, task=fake_run, report=print)
+    after = parse("seed = [1, 2]", "[params]\nNAV_REPLAN_S = 10\n")
+    rows = run_sweep(after, tmp_path, workers=1, task=fake_run, only=["seed=1"], report=lambda _: None)
+    assert [row["run_id"] for row in rows] == ["seed=1"]  # seed=2's row was of the other vehicle
+    assert all(row["scenario_sha"] == after.runs[0].fingerprint for row in rows)
+
+
+@pytest.mark.parametrize(
+    "axes, says",
+    [
+        ("start_heading_deg = [" + "1" * 401 + "]", "finite numbers"),  # a TOML integer no float holds
+        (
+            "\n".join(f'"params.NAV_ACCEPT_M" = [{", ".join(str(2 + v / 1000) for v in range(1000))}]'[:0] for _ in [0])
+            + "\n".join(
+                f"{name} = [{', '.join(str(v) for v in range(1000))}]"
+                for name in ("seed", "start_heading_deg", "wind_direction_offset_deg")
+            )
+            + f'\n"params.NAV_ACCEPT_M" = [{", ".join(str(2 + v / 1000) for v in range(1000))}]'
+            + f'\n"params.NAV_REPLAN_S" = [{", ".join(str(1 + v / 10) for v in range(1000))}]'
+            + '\nplanner = ["polar", "paper", "baseline"]',
+            "even to sample from",
+        ),
+    ],
+)
+def test_numbers_and_products_too_big_are_refused_not_a_traceback(axes, says):
+    with pytest.raises(SweepError, match=says):
+        parse(axes, "[sample]\nn = 5\n")
