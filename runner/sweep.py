@@ -28,6 +28,7 @@ from runner.scenario import Scenario
 from runner.sweep_progress import LineProgress, Progress
 from runner.sweep_spec import Sweep, SweepError, SweepRun, load_sweep, parse_sweep, wind_text_parts
 from runner.sweep_table import append_row, end_torn_line, read_rows, write_tables
+from sailcommon.angles import wrap_pi
 
 __all__ = ["SweepError", "Sweep", "SweepRun", "load_sweep", "parse_sweep", "run_sweep", "run_one"]
 
@@ -120,7 +121,7 @@ def _target_twa_deg(scenario: Scenario) -> float | None:
     (x, y), (gx, gy) = scenario.start_xy_m, scenario.waypoints_xy_m[-1]
     _, toward_deg = wind_text_parts(scenario.environment.wind)
     bearing = math.atan2(gy - y, gx - x)
-    return round(abs(math.degrees(math.remainder(bearing - math.radians(toward_deg + 180.0), 2 * math.pi))), 3)
+    return round(abs(math.degrees(wrap_pi(bearing - math.radians(toward_deg + 180.0)))), 3)
 
 
 def run_sweep(
@@ -153,8 +154,8 @@ def run_sweep(
     fingerprints = {run.run_id: run.fingerprint for run in sweep.runs}
     found = {row["run_id"]: row for row in read_rows(store) if row["run_id"] in known}  # the last of each
     stale = {run_id for run_id, row in found.items() if row.get("scenario_sha") != fingerprints[run_id]}
-    # Crashed runs run again, and those of a scenario changed since (the base, [params]).
-    done = {run_id for run_id, row in found.items() if row.get("status") == "ok" and run_id not in stale}
+    succeeded = {run_id for run_id, row in found.items() if row.get("status") == "ok"}
+    done = succeeded - stale  # crashed runs run again, and those of a scenario changed since (the base, [params])
     todo = [run for run in sweep.runs if (run.run_id in chosen if chosen else run.run_id not in done)]
     todo_ids = {run.run_id for run in todo}
     # The table is this sweep's: rows of a scenario changed since are left out (they stay in the log).
@@ -165,7 +166,7 @@ def run_sweep(
     shown.start(
         total=len(sweep.runs),
         found=len(done),
-        stale=len(stale & {run_id for run_id, row in found.items() if row.get("status") == "ok"}),
+        stale=len(stale & succeeded),
         todo=len(todo),
         store=store,
         backend=backend,

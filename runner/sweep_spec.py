@@ -232,7 +232,7 @@ def _axes(read: TableReader, table: dict[str, Any], base: _Base) -> tuple[tuple[
                 raise read.fail(key, f"{bad[0]!r} is not a planner ({', '.join(PLANNERS)})")
         else:
             for value in values:
-                if isinstance(value, bool) or not isinstance(value, (int, float)) or abs(value) > 1e300:
+                if not _is_number(value) or abs(value) > 1e300:
                     raise read.fail(key, f"values must be finite numbers, got {str(value)[:40]!r}")
                 if not math.isfinite(value):
                     raise read.fail(key, f"values must be finite numbers, got {value!r}")
@@ -310,11 +310,7 @@ def _with_file_edits(base: _Base, edits: list[tuple[str, Any]], read: TableReade
     check a scenario file gets (an obstacle over a waypoint, a radius of 0) applies to the edited one."""
     if not edits:
         return base.scenario
-    data = copy.deepcopy(base.data)
-    for name, value in edits:
-        found = _OBSTACLE_AXIS.fullmatch(name)
-        assert found is not None
-        data["obstacles"][int(found[1])][found[2]] = float(value)
+    data = _with_obstacle_edits(base.data, edits)
     described = ", ".join(f"{name} = {value}" for name, value in edits)
     try:
         scenario = parse_scenario(tomli_w.dumps(data), source=f"{base.scenario.source} with {described}")
@@ -322,6 +318,16 @@ def _with_file_edits(base: _Base, edits: list[tuple[str, Any]], read: TableReade
         raise read.fail(f"axes.{edits[0][0]}", str(err)) from None
     scenario = dataclasses.replace(scenario, source=base.scenario.source)
     return _with_params(scenario, base.fixed, read, "params") if base.fixed else scenario
+
+
+def _with_obstacle_edits(data: dict[str, Any], values: Iterable[tuple[str, Any]]) -> dict[str, Any]:
+    """A copy of a scenario file's tables with the obstacle axes among these values written in."""
+    data = copy.deepcopy(data)
+    for name, value in values:
+        found = _OBSTACLE_AXIS.fullmatch(name)
+        if found:
+            data["obstacles"][int(found[1])][found[2]] = float(value)
+    return data
 
 
 def _waves(base: Scenario, amplitude_m: float, read: TableReader, key: str) -> str | None:
@@ -345,13 +351,9 @@ def _waves(base: Scenario, amplitude_m: float, read: TableReader, key: str) -> s
 def replay_text(sweep: Sweep, run: SweepRun) -> str:
     """The run as a scenario file of its own (the base's, with the axes' values and every parameter
     written in), so `groundstation scenario run FILE` replays it: the same scenario, fingerprint and all."""
-    data = copy.deepcopy(sweep.base_data)
+    data = _with_obstacle_edits(sweep.base_data, run.values)
     scenario = run.scenario
     given = dict(run.values)
-    for name, value in run.values:
-        found = _OBSTACLE_AXIS.fullmatch(name)
-        if found:
-            data["obstacles"][int(found[1])][found[2]] = float(value)
     environment = data.setdefault("environment", {})
     environment.update(wind=scenario.environment.wind, gusts=scenario.environment.gusts_m_s)
     environment.update(seed=scenario.environment.seed, shifts=list(scenario.environment.shifts))

@@ -461,8 +461,7 @@ def test_with_only_the_rows_of_a_changed_scenario_leave_the_table(tmp_path):
     [
         ("start_heading_deg = [" + "1" * 401 + "]", "finite numbers"),  # a TOML integer no float holds
         (
-            "\n".join(f'"params.NAV_ACCEPT_M" = [{", ".join(str(2 + v / 1000) for v in range(1000))}]'[:0] for _ in [0])
-            + "\n".join(
+            "\n".join(
                 f"{name} = [{', '.join(str(v) for v in range(1000))}]"
                 for name in ("seed", "start_heading_deg", "wind_direction_offset_deg")
             )
