@@ -22,7 +22,7 @@ from autopilot.control.heading import (
     update_heading,
 )
 from autopilot.control.params import ControlParams
-from autopilot.control.sail_law import sail_reference_rad
+from autopilot.control.sail_law import update_sheet
 from sitl.dynamics import FLOAT_OPS, apparent_wind
 from sitl.model import CALM_WATER, BoatModel, Wave
 
@@ -115,22 +115,21 @@ class ClosedLoop:
             gains=self.gains,
             params=self.control,
         )
-        sail_ref = loop.sail_ref_rad
-        next_sail = loop.next_sail_update_s
-        if loop.t_s >= next_sail - 1e-9:
-            _, _, awa, aws = apparent_wind(
-                FLOAT_OPS, yaw=x[5], vel_x=u, vel_y=v, wind_x=self.wind_xy_m_s[0], wind_y=self.wind_xy_m_s[1]
-            )
-            trim = sail_reference_rad(
-                apparent_wind_angle_rad=awa,
-                apparent_wind_speed_m_s=aws,
-                sail_stretching=self.model.params.sail_stretching,
-                params=self.control,
-                relief_rad=command.state.sail_relief_rad,
-            )
-            if math.isfinite(trim):
-                sail_ref = trim
-            next_sail = loop.t_s + self.control.sail_period_s
+        _, _, awa, aws = apparent_wind(
+            FLOAT_OPS, yaw=x[5], vel_x=u, vel_y=v, wind_x=self.wind_xy_m_s[0], wind_y=self.wind_xy_m_s[1]
+        )
+        sheet = update_sheet(
+            loop.sail_ref_rad,
+            loop.next_sail_update_s,
+            t_s=loop.t_s,
+            apparent_wind_angle_rad=awa,
+            apparent_wind_speed_m_s=aws,
+            heading_error_rad=command.heading_error_rad,
+            sail_stretching=self.model.params.sail_stretching,
+            params=self.control,
+            relief_rad=command.state.sail_relief_rad,
+        )
+        sail_ref, next_sail = sheet.sail_ref_rad, sheet.next_update_s
         result = self.model.advance(
             loop.t_s,
             x,

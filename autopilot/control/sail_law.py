@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from autopilot.control.params import ControlParams
 
-__all__ = ["sail_reference_rad"]
+__all__ = ["SheetCommand", "sail_reference_rad", "turn_sail_reference_rad", "update_sheet"]
 
 
 def sail_reference_rad(
@@ -49,5 +50,88 @@ def sail_reference_rad(
     return sail
 
 
+def turn_sail_reference_rad(
+    *,
+    apparent_wind_angle_rad: float,
+    apparent_wind_speed_m_s: float,
+    heading_error_rad: float,
+    sail_ref_rad: float,
+    sail_stretching: float,
+    params: ControlParams,
+    relief_rad: float = 0.0,
+) -> float | None:
+    """The sheet in a turn toward the wind's side of the course to come: the trim for that course, once the
+    boat is heeding (more than sail_turn_error_rad off it) and that trim is eased from the present one; else
+    None (the sail law's own cadence holds).
+
+    In a tack the apparent wind swings through the bow, and the sail law's trim at its 2 s update is the
+    sheet hard in; the winch (10 s time constant) then lags the new close-hauled trim, and the boat comes out
+    of the tack stalled. Set for the new course's apparent wind (the present one turned by the heading error,
+    as the wind stays put while the bow swings), the sail is drawing when the bow is through (measured,
+    benchmarks/helm.py: a calm tack from 45 deg settles in 16 s instead of 24). Only for courses within
+    90 deg of the wind: bearing away, the trim of the course to come is eased so far that the sail luffs,
+    the boat loses the speed its rudder needs, and the turn takes longer (13 s -> 20 s for 45 -> 150 deg).
+    """
+    if not abs(heading_error_rad) > params.sail_turn_error_rad:  # (NaN: no heading update this frame)
+        return None
+    awa = apparent_wind_angle_rad
+    coming = math.remainder(awa - heading_error_rad, math.tau)
+    if not (abs(awa) < abs(coming) <= math.pi / 2):
+        return None
+    trim = sail_reference_rad(
+        apparent_wind_angle_rad=coming,
+        apparent_wind_speed_m_s=apparent_wind_speed_m_s,
+        sail_stretching=sail_stretching,
+        params=params,
+        relief_rad=relief_rad,
+    )
+    return trim if math.isfinite(trim) and trim > sail_ref_rad else None
+
+
 def _sign(value: float) -> float:
     return 1.0 if value > 0 else (-1.0 if value < 0 else 0.0)
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class SheetCommand:
+    sail_ref_rad: float
+    next_update_s: float
+    """when the sail law trims next (every CTL_SAIL_PERIOD_S: the winch is slow)"""
+
+
+def update_sheet(
+    sail_ref_rad: float,
+    next_update_s: float,
+    *,
+    t_s: float,
+    apparent_wind_angle_rad: float,
+    apparent_wind_speed_m_s: float,
+    heading_error_rad: float,
+    sail_stretching: float,
+    params: ControlParams,
+    relief_rad: float = 0.0,
+) -> SheetCommand:
+    """The sheet for this frame: the sail law every sail_period_s, and a tack's new trim at once
+    (turn_sail_reference_rad). A non-finite trim keeps the previous one. The vehicle and the closed loop
+    both trim through this."""
+    turn = turn_sail_reference_rad(
+        apparent_wind_angle_rad=apparent_wind_angle_rad,
+        apparent_wind_speed_m_s=apparent_wind_speed_m_s,
+        heading_error_rad=heading_error_rad,
+        sail_ref_rad=sail_ref_rad,
+        sail_stretching=sail_stretching,
+        params=params,
+        relief_rad=relief_rad,
+    )
+    if turn is not None:
+        return SheetCommand(turn, t_s + params.sail_period_s)
+    if t_s < next_update_s - 1e-9:
+        return SheetCommand(sail_ref_rad, next_update_s)
+    trim = sail_reference_rad(
+        apparent_wind_angle_rad=apparent_wind_angle_rad,
+        apparent_wind_speed_m_s=apparent_wind_speed_m_s,
+        sail_stretching=sail_stretching,
+        params=params,
+        relief_rad=relief_rad,
+    )
+    return SheetCommand(trim if math.isfinite(trim) else sail_ref_rad, t_s + params.sail_period_s)
