@@ -86,6 +86,14 @@ class BoatParams:
         ge=0,
         lt=math.pi / 2,
     )
+    rudder_flow_sign: float = param(
+        unit="1",
+        doc="1: the rudder's force follows the sign of the flow over it, so it reverses going astern; "
+        "0 = the reference's, always as if the water came from ahead",
+        ge=0,
+        le=1,
+        integer=True,
+    )
     # Environment
     water_density_kg_m3: float = param(unit="kg/m^3", doc="water density rho_w", gt=0)
     air_density_kg_m3: float = param(unit="kg/m^3", doc="air density rho_a", gt=0)

@@ -51,6 +51,7 @@ FLOAT_OPS = SimpleNamespace(
     cos=math.cos,
     sqrt=math.sqrt,
     exp=math.exp,
+    tanh=math.tanh,
     atan=math.atan,
     atan2=math.atan2,
     fabs=math.fabs,
@@ -65,6 +66,7 @@ CASADI_OPS = SimpleNamespace(
     cos=ca.cos,
     sqrt=ca.sqrt,
     exp=ca.exp,
+    tanh=ca.tanh,
     atan=ca.atan,
     atan2=ca.atan2,
     fabs=ca.fabs,
@@ -75,6 +77,11 @@ CASADI_OPS = SimpleNamespace(
 )
 
 _SEPARATION_SCALE_RAD = 25.0 * math.pi / 180.0
+
+RUDDER_FLOW_SIGN_SCALE_M_S = 0.01
+"""With the boat's `rudder_flow_sign` on, the rudder's force is multiplied by tanh(u / this): the sign of the
+flow along the blade, smoothed over a centimetre a second so that the right-hand side stays smooth through
+u = 0 (docs/boat-model.md). tanh(u / 0.01) is exactly +-1.0 in doubles for |u| >= 0.2 m/s."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -211,6 +218,13 @@ def boat_derivatives(
     pressure_rudder = rho_w / 2.0 * speed * speed
     rudder_x = -(4.0 * pi / p.rudder_stretching) * rudder * rudder * pressure_rudder * p.rudder_area_m2
     rudder_y = 2.0 * pi * pressure_rudder * p.rudder_area_m2 * rudder
+    if p.rudder_flow_sign:
+        # Our option (off in the reference boat): the water reaches the blade from astern when u < 0, so its
+        # angle of attack against that flow is -rudder and both the lift and the drag reverse (the mirror
+        # image of the flow from ahead). A smooth sign keeps the integrator's steps long through u = 0.
+        flow_sign = ops.tanh(u / RUDDER_FLOW_SIGN_SCALE_M_S)
+        rudder_x = flow_sign * rudder_x
+        rudder_y = flow_sign * rudder_y
 
     # Wave resistance.
     speed_ratio = speed / p.hull_speed_m_s

@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from sailcommon.boat import ParamsError, load_boat_params, reference_boat_params
+from sailcommon.boat import BoatParams, ParamsError, load_boat_params, reference_boat_params
 from sailcommon.cliutil import Parser, number, stop_on_signals
 from sailcommon.frames import LocalFrame, wind_from_compass, wind_vector_toward_enu
 from sitl.environment import WindParams, WindShift
@@ -193,6 +193,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="where the boat starts, metres East and North of home (default 0,0)",
     )
     world.add_argument("--boat", type=Path, help="boat parameter file (default: the reference boat)")
+    world.add_argument(
+        "--rudder-flow-sign",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="the rudder's force follows the sign of the flow over it, so it reverses when the boat goes "
+        "astern (a model option, docs/boat-model.md); --no-rudder-flow-sign: the reference's rudder, which "
+        "pushes as if the water came from ahead. Default: the boat file's rudder_flow_sign (the reference "
+        "boat: off)",
+    )
 
     clock = parser.add_argument_group("clock")
     clock.add_argument(
@@ -299,6 +308,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def boat_from_args(args: argparse.Namespace) -> BoatParams:
+    """The boat of --boat (default the reference boat), with --rudder-flow-sign / --no-rudder-flow-sign applied."""
+    boat = load_boat_params(args.boat) if args.boat else reference_boat_params()
+    if args.rudder_flow_sign is not None:
+        boat = boat.replace(rudder_flow_sign=1.0 if args.rudder_flow_sign else 0.0)
+    return boat
+
+
 def config_from_args(args: argparse.Namespace) -> SimConfig:
     speed, toward = args.wind
     direction_sigma_deg = args.gust_direction if args.gust_direction is not None else 5.0 * args.gusts
@@ -361,8 +378,7 @@ def run_simulator(argv: Sequence[str]) -> int:
         return 2
     try:
         config = config_from_args(args)
-        boat = load_boat_params(args.boat) if args.boat else reference_boat_params()
-        simulator = Simulator(config, model=BoatModel(boat))
+        simulator = Simulator(config, model=BoatModel(boat_from_args(args)))
     except (ParamsError, ValueError) as err:
         print(f"sitl: {err}", file=sys.stderr)
         return 2
