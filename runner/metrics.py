@@ -6,16 +6,19 @@ run gives the same result every time and on either backend."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
 import numpy as np
 
 from autopilot.mission import fence_from_items
-from runner.record import RunRecord, column
+from runner.record import PlannedPath, RunRecord, column
 from runner.scenario import Scenario
 from sailcommon.angles import wrap_pi
+from sailcommon.boat import reference_boat_params
 from sailcommon.manoeuvres import COMMITTED_RAD
+from sitl.run_cli import parse_waves
 
 __all__ = [
     "summarise",
@@ -25,6 +28,11 @@ __all__ = [
     "signed_clearances",
     "zones_of",
     "path_length_m",
+    "plans_in_force",
+    "plan_cross_track_m",
+    "plan_course_rad",
+    "course_over_ground_rad",
+    "course_window_s",
     "Zone",
 ]
 
@@ -180,6 +188,7 @@ def summarise(scenario: Scenario, record: RunRecord) -> dict[str, Any]:
         "gybes": gybes,
         "announced_gybes": _announced(record.texts, "Gybe", target),
         "path_length_m": round(path_length_m(xy), 3),
+        **_plan_following(scenario, record, running),
         "sim_time_s": round(max(0.0, end_s - record.release_s), 3),
         "wall_time_s": round(record.wall_time_s, 3),
         "replans": len(reports),
@@ -196,6 +205,153 @@ def summarise(scenario: Scenario, record: RunRecord) -> dict[str, Any]:
 
 
 _SAME_FRAME_S = 1e-6
+_FLAT_WATER_WINDOW_S = 1.0
+"""the course over ground in flat water: the true displacement over this long, centred on the frame"""
+
+
+def plans_in_force(record: RunRecord, times_s: np.ndarray) -> np.ndarray:
+    """(N,) for each frame time the index in record.plans of the plan the vehicle flew in that frame and
+    the record knows, -1 for none. As autopilot.core.step has it: a plan made in a frame (its t_s) steers
+    from the next frame on (the frame's course was commanded before the planner answered), and it is flown
+    until the frame of the next plan (included), the frame a waypoint is reached (excluded: the new leg's
+    guidance steers it and its plan comes in that frame) or the run's end, whichever comes first; and it
+    is known until its clock reaches the last point its message carried (_plan_clock): the plan's end
+    (the vehicle drops it then) or, with PLAN_POINTS points, maybe a corner beyond which it is not known
+    (the paper's planner turns every second of a 50 s plan; the polar planner's cover its 5 s re-plans)."""
+    times = np.asarray(times_s, dtype=float)
+    chosen = np.full(len(times), -1)
+    reached = sorted(t for t, _ in record.reached)
+    end_s = record.end_s if record.end_s is not None else record.release_s
+    for index, plan in enumerate(record.plans):
+        stop = end_s
+        if index + 1 < len(record.plans):
+            stop = min(stop, record.plans[index + 1].t_s)
+        clock = _plan_clock(plan)
+        if clock is not None:
+            stop = min(stop, plan.t_s + float(clock[-1]))
+        upper = times <= stop + _SAME_FRAME_S
+        leg_end = next((t for t in reached if t > plan.t_s + _SAME_FRAME_S), None)
+        if leg_end is not None:
+            upper &= times < leg_end - _SAME_FRAME_S
+        chosen[(times > plan.t_s + _SAME_FRAME_S) & upper] = index
+    return chosen
+
+
+def _plan_courses(plan: PlannedPath) -> np.ndarray:
+    """(K,) the course leaving each point of the plan."""
+    if plan.course_rad is not None:
+        return np.asarray(plan.course_rad, dtype=float)
+    xy = np.asarray(plan.xy_m, dtype=float).reshape(-1, 2)
+    if len(xy) < 2:
+        return np.zeros(len(xy))
+    legs = np.arctan2(*np.diff(xy, axis=0).T[::-1])
+    return np.append(legs, legs[-1])
+
+
+def _plan_clock(plan: PlannedPath) -> np.ndarray | None:
+    """(K,) when the plan's clock reaches each point, s after its start (each leg its length over the
+    plan's speed on it), or None when the plan's speeds are not known."""
+    if plan.speed_m_s is None:
+        return None
+    xy = np.asarray(plan.xy_m, dtype=float).reshape(-1, 2)
+    lengths = np.hypot(*np.diff(xy, axis=0).T) if len(xy) > 1 else np.zeros(0)
+    speeds = np.asarray(plan.speed_m_s, dtype=float)[: len(lengths)]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        legs = np.where(lengths > 0, lengths / np.maximum(speeds, 0.0), 0.0)
+    return np.concatenate([[0.0], np.cumsum(legs)])
+
+
+def plan_cross_track_m(plan: PlannedPath, points_xy_m: np.ndarray) -> np.ndarray:
+    """(N,) the distance from each point to the plan's path: the polyline from where the plan starts
+    through its points, and on from its last point along the course it holds there (a message carries
+    PLAN_POINTS points, autopilot.telemetry.plan_corners: a plan with more corners goes on past its last
+    one, and a boat ahead of a plan's clock at its end is still steered on the last course)."""
+    points = np.asarray(points_xy_m, dtype=float).reshape(-1, 2)
+    xy = np.asarray(plan.xy_m, dtype=float).reshape(-1, 2)
+    if not len(xy):
+        return np.full(len(points), math.inf)
+    last = float(_plan_courses(plan)[-1])
+    direction = np.array([math.cos(last), math.sin(last)])
+    best = np.full(len(points), math.inf)
+    for start, end in itertools.pairwise(xy):
+        edge = end - start
+        fraction = np.clip((points - start) @ edge / max(float(edge @ edge), 1e-12), 0.0, 1.0)
+        best = np.minimum(best, np.hypot(*(points - start - fraction[:, None] * edge).T))
+    along = np.maximum((points - xy[-1]) @ direction, 0.0)  # the ray on from the last point
+    return np.minimum(best, np.hypot(*(points - xy[-1] - along[:, None] * direction).T))
+
+
+def plan_course_rad(plan: PlannedPath, elapsed_s: np.ndarray) -> np.ndarray | None:
+    """(N,) the course the plan commands that long after its start, by the plan's clock as the vehicle
+    flies it (autopilot.core: Plan.course_at, not by where the boat is), or None when the plan's speeds
+    are not known. Past its last point it holds that point's course."""
+    clock = _plan_clock(plan)
+    if clock is None:
+        return None
+    leg = np.clip(np.searchsorted(clock, np.asarray(elapsed_s, dtype=float), side="right") - 1, 0, len(clock) - 1)
+    return _plan_courses(plan)[leg]
+
+
+def course_window_s(scenario: Scenario) -> float:
+    """How long a stretch of track the course over ground is measured over: one period of the scenario's
+    waves (deep water, as sitl.dynamics moves them), over which their orbital motion comes back to where it
+    was and so drops out; _FLAT_WATER_WINDOW_S in flat water (or when the period is shorter)."""
+    if scenario.environment.waves is None:
+        return _FLAT_WATER_WINDOW_S
+    wave = parse_waves(scenario.environment.waves)
+    if wave.amplitude_m <= 0:
+        return _FLAT_WATER_WINDOW_S
+    period = math.sqrt(2 * math.pi * wave.length_m / reference_boat_params().gravity_m_s2)
+    return max(_FLAT_WATER_WINDOW_S, period)
+
+
+def course_over_ground_rad(times_s: np.ndarray, xy_m: np.ndarray, window_s: float) -> np.ndarray:
+    """(N,) the direction of the true displacement over window_s centred on each frame (cut short at the
+    ends of the track); NaN where the window holds one frame or the boat did not move."""
+    times = np.asarray(times_s, dtype=float)
+    xy = np.asarray(xy_m, dtype=float).reshape(-1, 2)
+    if not len(times):
+        return np.zeros(0)
+    half = window_s / 2
+    low = np.searchsorted(times, times - half - _SAME_FRAME_S)
+    high = np.clip(np.searchsorted(times, times + half + _SAME_FRAME_S, side="right") - 1, 0, len(times) - 1)
+    step = xy[high] - xy[low]
+    moved = (high > low) & (np.hypot(*step.T) > 0)
+    return np.where(moved, np.arctan2(step[:, 1], step[:, 0]), math.nan)
+
+
+def _plan_following(scenario: Scenario, record: RunRecord, running: np.ndarray) -> dict[str, Any]:
+    """plan_tracking_m and course_error_deg (docs/scenarios.md), judged from the truth at every frame of
+    the run a plan was in force; None for a run without plans (the baseline)."""
+    result: dict[str, Any] = {"plan_tracking_m": None, "course_error_deg": None}
+    if not record.plans or not len(running):
+        return result
+    times = column(running, "t_s")
+    xy = np.stack([column(running, "pos_x"), column(running, "pos_y")], axis=1)
+    in_force = plans_in_force(record, times)
+    cog = course_over_ground_rad(times, xy, course_window_s(scenario))
+    distances, errors = [], []
+    for index in np.unique(in_force[in_force >= 0]):
+        plan, frames = record.plans[int(index)], in_force == index
+        distances.append(plan_cross_track_m(plan, xy[frames]))
+        course = plan_course_rad(plan, times[frames] - plan.t_s)
+        if course is not None:
+            error = np.abs(np.remainder(course - cog[frames] + math.pi, 2 * math.pi) - math.pi)
+            errors.append(error[np.isfinite(error)])
+    if distances:
+        tracking = np.concatenate(distances)
+        result["plan_tracking_m"] = {
+            "median": round(float(np.median(tracking)), 3),
+            "p95": round(float(np.percentile(tracking, 95)), 3),
+            "max": round(float(np.max(tracking)), 3),
+        }
+    course_errors = np.degrees(np.concatenate(errors)) if errors else np.zeros(0)
+    if len(course_errors):
+        result["course_error_deg"] = {
+            "median": round(float(np.median(course_errors)), 2),
+            "p95": round(float(np.percentile(course_errors, 95)), 2),
+        }
+    return result
 
 
 def _true_distances(scenario: Scenario, record: RunRecord, reached_times: dict[int, float]) -> list[float]:

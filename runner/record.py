@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import math
 from pathlib import Path
 
 import numpy as np
 
+from sailcommon.frames import yaw_enu_from_ned
 from sailcommon.gcslink import PlanReport
 from sailcommon.simlink import TRUTH_FIELDS
 
@@ -27,7 +29,14 @@ class PlannedPath:
     t_s: float
     """sensor time of the plan's start"""
     xy_m: np.ndarray
-    """(K, 2) the corners ahead, local metres East, North of the scenario's home"""
+    """(K, 2) where the plan starts (where the vehicle put itself when it asked), then the corners ahead and,
+    when the message had room (autopilot.telemetry.plan_corners: PLAN_POINTS points), the plan's end; local
+    metres East, North of the scenario's home"""
+    course_rad: np.ndarray | None = None
+    """(K,) the course the plan holds leaving each point (world frame, counter-clockwise from East); None:
+    the direction to the next point (the last point's: that of the last leg)"""
+    speed_m_s: np.ndarray | None = None
+    """(K,) the plan's speed over the leg leaving each point, which times its corners; None: not known"""
 
 
 @dataclasses.dataclass(slots=True, kw_only=True)
@@ -65,4 +74,6 @@ def planned_path(message, *, offset_xy_m: tuple[float, float]) -> PlannedPath:
     xy = np.array(
         [(message.pos_y[i] + offset_xy_m[0], message.pos_x[i] + offset_xy_m[1]) for i in range(count)], dtype=float
     ).reshape(-1, 2)
-    return PlannedPath(t_s=message.time_usec * 1e-6, xy_m=xy)
+    course = np.array([yaw_enu_from_ned(message.pos_yaw[i]) for i in range(count)])  # pos_yaw: compass rad
+    speed = np.array([math.hypot(message.vel_x[i], message.vel_y[i]) for i in range(count)])
+    return PlannedPath(t_s=message.time_usec * 1e-6, xy_m=xy, course_rad=course, speed_m_s=speed)

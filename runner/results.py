@@ -26,7 +26,7 @@ from typing import Any
 
 from runner.scenario import PLANNERS, Scenario, load_scenario
 
-__all__ = ["main", "scenario_files"]
+__all__ = ["main", "scenario_files", "render", "optimal_times"]
 
 MARKER = "<!-- discussion: kept when the tables are regenerated -->"
 _CACHE: Any = None
@@ -67,23 +67,29 @@ def _cell(values: list[float], digits: int = 1) -> str:
     return f"{median:.{digits}f} ({min(values):.{digits}f}–{max(values):.{digits}f})"
 
 
-def _row(runs: list[dict[str, Any]]) -> list[str]:
+def _row(runs: list[dict[str, Any]], optimal_s: float | None = None) -> list[str]:
+    """optimal_s: the scenario's optimal time (runner.optimal_route.optimal_time_s), or None."""
     reached = [r for r in runs if r["reached"]]
     times = [r["time_to_target_s"] for r in reached]
     clearance = [r["min_clearance_m"] for r in runs if r["min_clearance_m"] is not None]
     solves = [r["planner_solve_ms"]["median"] for r in runs if r["planner_solve_ms"]]
     worst = [r["planner_solve_ms"]["max"] for r in runs if r["planner_solve_ms"]]
     first = [r["first_plan_ms"] for r in runs if r["first_plan_ms"] is not None]
+    tracking = [r["plan_tracking_m"]["p95"] for r in runs if r.get("plan_tracking_m")]
+    course = [r["course_error_deg"]["p95"] for r in runs if r.get("course_error_deg")]
     fallbacks = sum(r["planner_fallbacks"] for r in runs)
     total = runs[0]["waypoints_total"]
     return [
         f"{len(reached)}/{len(runs)}",
         _cell([float(r["waypoints_reached"]) for r in runs], 0) + f" of {total}",
         _cell(times),
+        _times_optimal(times, optimal_s),
         _cell([r["final_distance_m"] for r in runs if not r["reached"]]),
         _cell(clearance, 2) if clearance else "–",
         _cell([float(r["tacks"]) for r in runs], 0),
         _cell([r["path_length_m"] for r in runs], 0),
+        _cell(tracking, 2) if tracking else "–",
+        _cell(course) if course else "–",
         _cell(solves) if solves else "–",
         _cell(worst, 0) if worst else "–",
         _cell(first, 0) if first else "–",
@@ -91,14 +97,38 @@ def _row(runs: list[dict[str, Any]]) -> list[str]:
     ]
 
 
+def _times_optimal(times: list[float], optimal_s: float | None) -> str:
+    """The median time to the target over the optimal time: 1.00 is as fast as the boat can go."""
+    if not times or optimal_s is None or not optimal_s > 0:
+        return "–"
+    return f"{statistics.median(times) / optimal_s:.2f}"
+
+
 _HEADER = (
-    "| planner | reached | waypoints | time to target, s | left to go, m (missed) | min clearance, m | tacks | path, m "
-    "| solve median, ms | solve max, ms | first plan, ms | fallbacks |\n"
-    "|---|---|---|---|---|---|---|---|---|---|---|---|"
+    "| planner | reached | waypoints | time to target, s | x optimal | left to go, m (missed) | min clearance, m "
+    "| tacks | path, m | plan tracking p95, m | course error p95, deg | solve median, ms | solve max, ms "
+    "| first plan, ms | fallbacks |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 )
 
 
-def render(scenarios: list[Scenario], results: list[dict[str, Any]], *, seeds: int, wall_s: float) -> str:
+def optimal_times(scenarios: list[Scenario]) -> dict[str, float | None]:
+    """Each scenario's optimal time (the same for every seed and planner), by its file: once a scenario."""
+    from runner.optimal_route import optimal_time_s
+
+    return {scenario.source: optimal_time_s(scenario) for scenario in scenarios}
+
+
+def render(
+    scenarios: list[Scenario],
+    results: list[dict[str, Any]],
+    *,
+    seeds: int,
+    wall_s: float,
+    optimal: dict[str, float | None] | None = None,
+) -> str:
+    """optimal: each scenario's optimal time by its file (optimal_times); none given, "x optimal" is "–"."""
+    optimal = optimal or {}
     lines = [
         "# Results",
         "",
@@ -109,7 +139,11 @@ def render(scenarios: list[Scenario], results: list[dict[str, Any]], *, seeds: i
         "milliseconds of one core, two runs at a time. Planners: `polar` (the bounded polar planner, the "
         "default), `paper` (the seed paper's planner as the paper ran it: 50 s horizon, re-planned every 50 s), "
         "`baseline` (line-of-sight guidance with tacking, no planner) and `polar-ipopt` (the multi-start IPOPT "
-        "polar planner the bounded one replaced, for comparison).",
+        "polar planner the bounded one replaced, for comparison). x optimal: the median time to the target "
+        "over the scenario's optimal time (`runner.optimal_route.optimal_time_s`; – when the wind is not "
+        "steady or no route exists). Plan tracking p95: each run's 95th percentile of the true "
+        "distance from the path of the plan in force; course error p95: of the plan's commanded course "
+        "against the true course over ground (docs/scenarios.md); – for the baseline, which has no plan.",
         "",
         f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
         f"{len(results)} runs" + (f" in {wall_s:.0f} s of wall time." if math.isfinite(wall_s) else "."),
@@ -121,7 +155,7 @@ def render(scenarios: list[Scenario], results: list[dict[str, Any]], *, seeds: i
         for planner in PLANNERS:
             chosen = [r for r in runs if r["planner"] == planner]
             if chosen:
-                lines.append(f"| {planner} | " + " | ".join(_row(chosen)) + " |")
+                lines.append(f"| {planner} | " + " | ".join(_row(chosen, optimal.get(scenario.source))) + " |")
         lines.append("")
         stem = Path(scenario.source).stem
         figures = " ".join(f"![{scenario.name}: {planner}](results/{stem}-{planner}.png)" for planner in PLANNERS)
@@ -148,7 +182,8 @@ def main(argv: list[str] | None = None) -> int:
     figures.mkdir(parents=True, exist_ok=True)
     if args.render_only:
         results = json.loads((figures / "results.json").read_text())
-        _write(args.out, render(scenarios, results, seeds=args.seeds, wall_s=args.wall_s))
+        text = render(scenarios, results, seeds=args.seeds, wall_s=args.wall_s, optimal=optimal_times(scenarios))
+        _write(args.out, text)
         return 0
     jobs = []
     for scenario in scenarios:
@@ -170,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
             )
     wall_s = time.perf_counter() - start
     (figures / "results.json").write_text(json.dumps(results, indent=1) + "\n")
-    _write(args.out, render(scenarios, results, seeds=args.seeds, wall_s=wall_s))
+    _write(args.out, render(scenarios, results, seeds=args.seeds, wall_s=wall_s, optimal=optimal_times(scenarios)))
     print(f"wrote {args.out / 'results.md'} and {figures}/ ({len(results)} runs, {wall_s:.0f} s)", file=sys.stderr)
     return 0
 

@@ -27,7 +27,7 @@ from typing import Any
 from runner.scenario import Scenario
 from runner.sweep_progress import LineProgress, Progress
 from runner.sweep_spec import Sweep, SweepError, SweepRun, load_sweep, parse_sweep, wind_text_parts
-from runner.sweep_table import append_row, end_torn_line, read_rows, write_tables
+from runner.sweep_table import append_row, end_torn_line, flat_statistics, read_rows, write_tables
 from sailcommon.angles import wrap_pi
 
 __all__ = ["SweepError", "Sweep", "SweepRun", "load_sweep", "parse_sweep", "run_sweep", "run_one"]
@@ -74,7 +74,8 @@ def _task(job: tuple[Callable[[Scenario, bool], dict[str, Any]], SweepRun, bool]
     started = time.perf_counter()
     row = _row_start(run)
     try:
-        row |= {"status": "ok", "reason": ""} | task(run.scenario, in_process)
+        result = task(run.scenario, in_process)
+        row |= {"status": "ok", "reason": ""} | result | flat_statistics(result)
     except (Exception, SystemExit) as err:  # a crashed run is recorded and the sweep goes on (argparse exits)
         last = traceback.extract_tb(err.__traceback__)[-1:] if err.__traceback__ else []
         where = f" at {Path(last[0].filename).name}:{last[0].lineno}" if last else ""

@@ -2,7 +2,8 @@
 
 Per planner: success and the median time to the target by the true wind angle of the target (the angle
 between the wind's "from" and the bearing from the start to the target), the distribution of the
-closest approach to an obstacle and of the solve times, and the worst runs, each with what replays it.
+closest approach to an obstacle and of the solve times, how closely the boat sailed its plans
+(plan_tracking_m, course_error_deg), and the worst runs, each with what replays it.
 """
 
 from __future__ import annotations
@@ -42,8 +43,9 @@ def write_report(
         f"{len(rows)} runs; {sum(r.get('status') != 'ok' for r in rows)} crashed. Medians with the range or the "
         "interquartile range in brackets; times are simulated seconds from the release.",
         "",
-        "| planner | runs | reached | crashed | time to target, s | closest approach, m | solve median, ms |",
-        "|---|---|---|---|---|---|---|",
+        "| planner | runs | reached | crashed | time to target, s | closest approach, m | solve median, ms "
+        "| plan tracking median, m | plan tracking p95, m | course error median, deg | course error p95, deg |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for planner in planners:
         mine = [r for r in rows if str(r.get("planner")) == planner]
@@ -52,9 +54,15 @@ def write_report(
         times = [r["time_to_target_s"] for r in reached if r.get("time_to_target_s") is not None]
         clearance = [c for r in ok if (c := _clearance(r)) is not None]
         solves = [s for r in ok if (s := _solve(r)) is not None]
+        following = [
+            _quartiles([v for r in ok if (v := _statistic(r, key, statistic)) is not None])
+            for key, statistic in _FOLLOWING
+        ]
         lines.append(
             f"| {planner} | {len(mine)} | {len(reached)} ({100 * len(reached) / max(1, len(mine)):.0f} %) | "
-            f"{len(mine) - len(ok)} | {_quartiles(times)} | {_median_min(clearance)} | {_quartiles(solves)} |"
+            f"{len(mine) - len(ok)} | {_quartiles(times)} | {_median_min(clearance)} | {_quartiles(solves)} | "
+            + " | ".join(following)
+            + " |"
         )
     lines += ["", *(f"![{path.stem}]({path.name})" for path in figures if path is not None), ""]
     lines += [
@@ -108,6 +116,22 @@ def _clearance(row: dict[str, Any]) -> float | None:
 def _solve(row: dict[str, Any]) -> float | None:
     stats = row.get("planner_solve_ms")
     return float(stats["median"]) if isinstance(stats, dict) and stats.get("median") is not None else None
+
+
+_FOLLOWING = (
+    ("plan_tracking_m", "median"),
+    ("plan_tracking_m", "p95"),
+    ("course_error_deg", "median"),
+    ("course_error_deg", "p95"),
+)
+"""the plan-following columns: each run's figure (runner.metrics.summarise), over the runs"""
+
+
+def _statistic(row: dict[str, Any], key: str, statistic: str) -> float | None:
+    """One figure of a result's statistics table (plan_tracking_m's p95, ...), None when the run has none."""
+    table = row.get(key)
+    value = table.get(statistic) if isinstance(table, dict) else None
+    return float(value) if isinstance(value, (int, float)) else None
 
 
 def _badness(row: dict[str, Any]) -> tuple:

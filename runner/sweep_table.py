@@ -4,6 +4,8 @@ and DIR/runs.csv and DIR/runs.parquet written again from it (one row a run, the 
 Columns: run_id, the axes in the sweep file's order, status, reason, then every other key sorted. In the
 CSV nested values (lists, tables) are JSON; in Parquet a column is typed by what its rows hold (bool,
 int64, float64 or string; a column mixing kinds, or of nested values, is JSON text), a missing value null.
+The plan-following statistics are columns of their own as well (flat_statistics: plan_tracking_p95_m and
+the like), so a table filters and plots them without parsing JSON.
 """
 
 from __future__ import annotations
@@ -14,7 +16,23 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["append_row", "columns", "end_torn_line", "read_rows", "write_tables"]
+__all__ = ["append_row", "columns", "end_torn_line", "flat_statistics", "read_rows", "write_tables"]
+
+FLAT_STATISTICS = {"plan_tracking_m": ("median", "p95", "max"), "course_error_deg": ("median", "p95")}
+"""the result's tables (runner.metrics.summarise) whose figures a row also has as columns"""
+
+
+def flat_statistics(result: dict[str, Any]) -> dict[str, Any]:
+    """A result's FLAT_STATISTICS as columns: plan_tracking_m {"p95": 2.1} -> plan_tracking_p95_m 2.1 (null
+    when the run has none: the baseline has no plan); nothing for a result without the key."""
+    flat: dict[str, Any] = {}
+    for key, statistics in FLAT_STATISTICS.items():
+        if key not in result:
+            continue
+        name, unit = key.rsplit("_", 1)
+        table = result[key] if isinstance(result[key], dict) else {}
+        flat.update({f"{name}_{statistic}_{unit}": table.get(statistic) for statistic in statistics})
+    return flat
 
 
 def read_rows(store: Path) -> list[dict[str, Any]]:
