@@ -29,7 +29,7 @@ from autopilot.control.heading import (
     HeadingGains,
     update_heading,
 )
-from autopilot.control.sail_law import sail_reference_rad
+from autopilot.control.sail_law import update_sheet
 from autopilot.estimation import Estimate, update_attitude, update_gps, update_wind
 from autopilot.guidance import GuidanceState, guide
 from autopilot.mission import (
@@ -51,7 +51,7 @@ from autopilot.planner.problem import (
     capsule_table,
     clearance_along_table,
 )
-from autopilot.safety import Motion, SafetyLimits, safe_course
+from autopilot.safety import Guard, Motion, SafetyLimits, Zones, check_course
 from sailcommon.boat import BoatParams
 from sailcommon.gcslink import Mode
 from sailcommon.manoeuvres import COMMITTED_RAD, through_bow, wind_side
@@ -421,6 +421,11 @@ def step(
             state, course, planned=planned, t=t, wind_toward_rad=wind_toward, vehicle=vehicle
         )
         events.extend(guard_events)
+        if state.mode == Mode.HOLD:  # no safe course: the layer stopped short (HOLD's safe state from now)
+            return (
+                dataclasses.replace(state, course_ref_rad=None, target_xy=None, course_side=0),
+                StepOutput(rudder_rad=0.0, sail_rad=eased, events=tuple(events), reached_seq=tuple(reached)),
+            )
     state, manoeuvre = _announced_manoeuvre(state, course, estimate)
     if manoeuvre is not None:
         events.append(Event(M.MAV_SEVERITY_INFO, manoeuvre))
@@ -447,17 +452,18 @@ def step(
         )
     )
     sail, next_sail = state.sail_ref_rad, state.next_sail_update_s
-    if t >= next_sail - 1e-9 and estimate.wind_time_s is not None:
-        trim = sail_reference_rad(
+    if estimate.wind_time_s is not None:
+        sheet = update_sheet(
+            sail,
+            next_sail,
+            t_s=t,
             apparent_wind_angle_rad=estimate.apparent_wind_angle_rad,
             apparent_wind_speed_m_s=estimate.apparent_wind_speed_m_s,
             sail_stretching=boat.sail_stretching,
             params=control,
             relief_rad=command.state.sail_relief_rad,
         )
-        if math.isfinite(trim):
-            sail = trim
-        next_sail = t + control.sail_period_s
+        sail, next_sail = sheet.sail_ref_rad, sheet.next_update_s
     state = dataclasses.replace(
         state,
         controller=command.state,
@@ -486,7 +492,8 @@ def _safety_layer(
     """Every commanded course through the safety layer (autopilot.safety): a plan's with the planners'
     tighter margin (SAFE_MARGIN_M), over what is left of its present interval while its path is clear, else
     (a stale plan) over FENCE_LOOK_S; any other (the baseline's, GUIDED's) with FENCE_MARGIN over
-    FENCE_LOOK_S. -> (state, the course to steer, events)."""
+    FENCE_LOOK_S. -> (state, the course to steer, events). Where no safe course exists (or the layer cannot
+    judge one), the vehicle stops short and says so: the state comes back in HOLD."""
     assert state.fence_local is not None
     estimate = state.estimate
     margin_m, horizon_s = vehicle.fence_margin_m, vehicle.fence_lookahead_s
@@ -502,7 +509,7 @@ def _safety_layer(
         ahead = np.vstack([estimate.position_xy_m, plan.xy_m[index + 1 :]])
         if clearance_along_table(ahead, _table_of(state.fence_local)) >= vehicle.safe_margin_m:
             horizon_s = max(PLAN_CHECK_MIN_S, float(plan.t_s[min(index + 1, len(plan.t_s) - 1)]) - elapsed)
-    course, guarded = safe_course(
+    verdict = check_course(
         motion=Motion(  # the mean motion: in waves the instantaneous track swings with the orbital motion
             position_xy_m=estimate.position_xy_m,
             heading_rad=estimate.yaw_rad,
@@ -510,22 +517,38 @@ def _safety_layer(
             leeway_rad=estimate.mean_leeway_rad,
         ),
         course_rad=course_rad,
-        table=_table_of(state.fence_local),
+        zones=_zones_of(state.fence_local),
         wind_from_rad=wind_toward_rad + math.pi,
         # No wind estimate yet: no no-go zone either (a made-up wind would rule out courses for nothing).
         no_go_rad=vehicle.nav_no_go_rad if estimate.true_wind_xy_m_s is not None else 0.0,
         limits=SafetyLimits(margin_m=margin_m, horizon_s=horizon_s, turn_radius_m=vehicle.safe_turn_radius_m),
         held_course_rad=state.course_ref_rad if state.fence_guard_s is not None else None,
     )
-    events = []
-    if guarded:
+    course, events = verdict.course_rad, []
+    if verdict.guard in (Guard.NO_SAFE_COURSE, Guard.REFUSED):
+        why = "no safe course" if verdict.guard == Guard.NO_SAFE_COURSE else f"cannot judge ({verdict.reason})"
+        events.append(Event(M.MAV_SEVERITY_CRITICAL, f"Fence guard: {why}, holding"))
+        return dataclasses.replace(_enter_mode(state, Mode.HOLD), fence_guard_s=t), course, events
+    if verdict.changed:
         if state.fence_guard_s is None:
-            events.append(Event(M.MAV_SEVERITY_WARNING, "Fence guard: steering clear of the fence"))
+            text = _GUARD_TEXTS.get(verdict.guard, "steering clear of the fence")
+            events.append(Event(M.MAV_SEVERITY_WARNING, f"Fence guard: {text}"))
         state = dataclasses.replace(state, fence_guard_s=t)
     elif state.fence_guard_s is not None and t - state.fence_guard_s >= FENCE_GUARD_CLEAR_S:
         events.append(Event(M.MAV_SEVERITY_INFO, "Fence guard: clear"))
         state = dataclasses.replace(state, fence_guard_s=None)
     return state, course, events
+
+
+_GUARD_TEXTS = {
+    Guard.RETURNING: "beyond the fence, steering back",
+    Guard.UNAVOIDABLE: "no safe course (holding would drift onto the fence), steering the farthest off",
+}
+
+
+@functools.lru_cache(maxsize=4)
+def _zones_of(local: LocalFence) -> Zones:
+    return Zones.of(circles=local.circles, polygons=local.polygons)
 
 
 def _announced_manoeuvre(state: VehicleState, course_rad: float, estimate: Estimate) -> tuple[VehicleState, str | None]:

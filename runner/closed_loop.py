@@ -124,7 +124,6 @@ class ClosedLoop:
             t_s=loop.t_s,
             apparent_wind_angle_rad=awa,
             apparent_wind_speed_m_s=aws,
-            heading_error_rad=command.heading_error_rad,
             sail_stretching=self.model.params.sail_stretching,
             params=self.control,
             relief_rad=command.state.sail_relief_rad,

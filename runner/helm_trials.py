@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from autopilot.control.params import ControlParams
-from runner.closed_loop import ClosedLoop, Trajectory, start_state
+from runner.closed_loop import ClosedLoop, LoopState, Trajectory, start_state
 from runner.polar_tool import wind_for
 from sitl.model import CALM_WATER, BoatModel, Wave
 
@@ -75,6 +75,11 @@ def new_course_rad(from_twa_deg: float, to_twa_deg: float, *, other_side: bool) 
     return wind_from + to if other_side else wind_from - to
 
 
+def _start_sail_rad(twa_deg: float) -> float:
+    """A sheet near the trim for the course (half the true wind angle), so the start settles quickly."""
+    return min(max(math.radians(twa_deg) / 2.0, 0.3), 1.4)
+
+
 def _settle_s(trajectory: Trajectory, ref_rad: float, tolerance_deg: float) -> float:
     error = course_error_deg(trajectory.states, ref_rad)
     outside = np.flatnonzero(error >= tolerance_deg)
@@ -87,11 +92,10 @@ def _settle_s(trajectory: Trajectory, ref_rad: float, tolerance_deg: float) -> f
 
 def _settled(
     model: BoatModel, *, from_twa_deg: float, tws_m_s: float, sea: Sea, control: ControlParams | None, settle_s: float
-) -> tuple[ClosedLoop, object]:
+) -> tuple[ClosedLoop, LoopState]:
     wind = wind_for(twa_rad=math.radians(from_twa_deg), tws_m_s=tws_m_s)
     loop = ClosedLoop(model, wind_xy_m_s=wind, wave=sea.wave(wind), control=control)
-    sail = min(max(math.radians(from_twa_deg) / 2.0, 0.3), 1.4)
-    start = loop.initial(start_state(speed_m_s=0.5, sail_rad=sail))
+    start = loop.initial(start_state(speed_m_s=0.5, sail_rad=_start_sail_rad(from_twa_deg)))
     return loop, loop.run(start, duration_s=settle_s, heading_ref_rad=0.0).final
 
 
@@ -113,7 +117,7 @@ def manoeuvre(
         model, from_twa_deg=from_twa_deg, tws_m_s=tws_m_s, sea=sea, control=control, settle_s=settle_s
     )
     ref = new_course_rad(from_twa_deg, to_twa_deg, other_side=other_side)
-    trajectory = loop.run(settled, duration_s=duration_s, heading_ref_rad=ref)  # type: ignore[arg-type]
+    trajectory = loop.run(settled, duration_s=duration_s, heading_ref_rad=ref)
     return _result(loop, trajectory, ref, rms_window_s=rms_window_s, tolerance_deg=tolerance_deg)
 
 
@@ -142,17 +146,13 @@ def _result(
 ) -> TrialResult:
     error = course_error_deg(trajectory.states, ref_rad)
     window = trajectory.t_s >= trajectory.t_s[-1] - rms_window_s
-    limit_share = float(np.mean(np.abs(trajectory.rudder_ref_rad[:-1]) >= _limit_of(loop) - math.radians(0.1)))
+    at_limit = np.abs(trajectory.rudder_ref_rad[:-1]) >= loop.control.rudder_limit_rad - math.radians(0.1)
     final = trajectory.states[-1]
     return TrialResult(
         settle_s=_settle_s(trajectory, ref_rad, tolerance_deg),
         rms_course_error_deg=float(np.sqrt(np.mean(error[window] ** 2))),
-        rudder_at_limit=limit_share,
+        rudder_at_limit=float(np.mean(at_limit)),
         boom_crossings=len(trajectory.boom_flip_times_s),
         final_speed_m_s=float(math.hypot(final[6], final[7])),
         trajectory=trajectory,
     )
-
-
-def _limit_of(loop: ClosedLoop) -> float:
-    return loop.control.rudder_limit_rad

@@ -45,7 +45,7 @@ class ControlParams:
     # following sea), the leeway and the helm at the encounter period; these filters keep the wave
     # frequency out of the gain schedule, the course-through-the-water correction and the helm estimate.
     speed_filter_s: float = param(
-        0.0, unit="s", doc="time constant of the low-pass on the speed in the gain schedule (0 = raw speed)", ge=0
+        3.0, unit="s", doc="time constant of the low-pass on the speed in the gain schedule (0 = raw speed)", ge=0
     )
     drift_limit_rad: float = param(
         math.radians(20.0),
@@ -64,7 +64,7 @@ class ControlParams:
         gt=0,
     )
     sail_helm_relief_start: float = param(
-        0.45,
+        0.6,
         unit="1",
         doc="helm relief: helm, as a fraction of the rudder limit, above which the sail is sheeted in "
         "to take the sail's yaw moment off the rudder (1 = never)",
@@ -79,7 +79,7 @@ class ControlParams:
         le=1.0,
     )
     sail_helm_relief_rate_rad_s: float = param(
-        math.radians(3.0),
+        math.radians(1.0),
         unit="rad/s",
         doc="helm relief: how fast the largest allowed sail angle comes in at full "
         "helm (proportionally slower nearer the start)",
@@ -105,14 +105,6 @@ class ControlParams:
     )
     sail_depower_wind_speed_m_s: float = param(
         6.0, unit="m/s", doc="sail law: apparent wind above which the angle of attack shrinks as (v0/AWS)^2", gt=0
-    )
-    sail_turn_error_rad: float = param(
-        math.radians(5.0),
-        unit="rad",
-        doc="heading error beyond which, turning toward a course within 90 deg of the wind on the other side "
-        "of the bow, the sheet is set for that course at once (a tack's new trim; pi = never)",
-        ge=0,
-        le=math.pi,
     )
     sail_max_rad: float = param(math.pi / 2, unit="rad", doc="largest sheet (sail) reference", gt=0, le=math.pi / 2)
 

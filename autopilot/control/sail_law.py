@@ -7,7 +7,7 @@ import math
 
 from autopilot.control.params import ControlParams
 
-__all__ = ["SheetCommand", "sail_reference_rad", "turn_sail_reference_rad", "update_sheet"]
+__all__ = ["SheetCommand", "sail_reference_rad", "update_sheet"]
 
 
 def sail_reference_rad(
@@ -50,44 +50,6 @@ def sail_reference_rad(
     return sail
 
 
-def turn_sail_reference_rad(
-    *,
-    apparent_wind_angle_rad: float,
-    apparent_wind_speed_m_s: float,
-    heading_error_rad: float,
-    sail_ref_rad: float,
-    sail_stretching: float,
-    params: ControlParams,
-    relief_rad: float = 0.0,
-) -> float | None:
-    """The sheet in a turn toward the wind's side of the course to come: the trim for that course, once the
-    boat is heeding (more than sail_turn_error_rad off it) and that trim is eased from the present one; else
-    None (the sail law's own cadence holds).
-
-    In a tack the apparent wind swings through the bow, and the sail law's trim at its 2 s update is the
-    sheet hard in; the winch (10 s time constant) then lags the new close-hauled trim, and the boat comes out
-    of the tack stalled. Set for the new course's apparent wind (the present one turned by the heading error,
-    as the wind stays put while the bow swings), the sail is drawing when the bow is through (measured,
-    benchmarks/helm.py: a calm tack from 45 deg settles in 16 s instead of 24). Only for courses within
-    90 deg of the wind: bearing away, the trim of the course to come is eased so far that the sail luffs,
-    the boat loses the speed its rudder needs, and the turn takes longer (13 s -> 20 s for 45 -> 150 deg).
-    """
-    if not abs(heading_error_rad) > params.sail_turn_error_rad:  # (NaN: no heading update this frame)
-        return None
-    awa = apparent_wind_angle_rad
-    coming = math.remainder(awa - heading_error_rad, math.tau)
-    if not (abs(awa) < abs(coming) <= math.pi / 2):
-        return None
-    trim = sail_reference_rad(
-        apparent_wind_angle_rad=coming,
-        apparent_wind_speed_m_s=apparent_wind_speed_m_s,
-        sail_stretching=sail_stretching,
-        params=params,
-        relief_rad=relief_rad,
-    )
-    return trim if math.isfinite(trim) and trim > sail_ref_rad else None
-
-
 def _sign(value: float) -> float:
     return 1.0 if value > 0 else (-1.0 if value < 0 else 0.0)
 
@@ -106,25 +68,20 @@ def update_sheet(
     t_s: float,
     apparent_wind_angle_rad: float,
     apparent_wind_speed_m_s: float,
-    heading_error_rad: float,
     sail_stretching: float,
     params: ControlParams,
     relief_rad: float = 0.0,
 ) -> SheetCommand:
-    """The sheet for this frame: the sail law every sail_period_s, and a tack's new trim at once
-    (turn_sail_reference_rad). A non-finite trim keeps the previous one. The vehicle and the closed loop
-    both trim through this."""
-    turn = turn_sail_reference_rad(
-        apparent_wind_angle_rad=apparent_wind_angle_rad,
-        apparent_wind_speed_m_s=apparent_wind_speed_m_s,
-        heading_error_rad=heading_error_rad,
-        sail_ref_rad=sail_ref_rad,
-        sail_stretching=sail_stretching,
-        params=params,
-        relief_rad=relief_rad,
-    )
-    if turn is not None:
-        return SheetCommand(turn, t_s + params.sail_period_s)
+    """The sheet for this frame: the sail law every sail_period_s (the winch is slow), in between the last
+    trim; a non-finite trim keeps the previous one. The vehicle and the closed loop both trim through this.
+
+    A tack's sheet set at once for the course to come was tried (benchmarks/helm.py: a calm tack from 45 deg
+    TWA settles in 16 s instead of 24) and left out: the boat comes out of the tack with the sheet eased and
+    loses way, and the time lost against sailing on, judged by the progress made to windward
+    (runner.optimal_route.manoeuvre_loss), doubled from 4.2 to 9.3 s; the paper's beat took 175 s instead
+    of 160. Easing for the course to come before a bear-away was tried too: the sail luffs and the rudder
+    loses the speed it needs (45 -> 150 deg TWA: 13 s -> 20 s).
+    """
     if t_s < next_update_s - 1e-9:
         return SheetCommand(sail_ref_rad, next_update_s)
     trim = sail_reference_rad(
