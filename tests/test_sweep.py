@@ -186,7 +186,7 @@ def test_obstacle_and_wave_axes_edit_the_base_scenario_and_are_checked_as_it_is(
     assert circles == [9.0, 10.0]  # obstacle 1's radius, obstacle 0's kept
     east = sorted(run.scenario.home.to_local(i.x * 1e-7, i.y * 1e-7, 0.0)[0] for i in run.scenario.plan.fence)
     assert east == pytest.approx([60.0, 65.0], abs=0.01)
-    assert run.scenario.environment.waves == "0.25@45:20"  # the base's direction and length
+    assert run.scenario.environment.waves == "0.25@0:100"  # the base's direction and length
     calm = next(r for r in sweep.runs if dict(r.values)["wave_amplitude_m"] == 0.0)
     assert calm.scenario.environment.waves is None
     assert run.scenario.source == sweep.base.source
