@@ -445,6 +445,7 @@ def step(
             dt_s=heading_dt,
             gains=gains,
             params=control,
+            apparent_wind_angle_rad=estimate.apparent_wind_angle_rad if estimate.wind_time_s is not None else math.nan,
         )
         if heading_due
         else HeadingCommand(

@@ -103,6 +103,9 @@ class ClosedLoop:
         u, v = x[6], x[7]
         speed = math.hypot(u, v)
         drift = math.atan2(v, u) if speed > 0 else 0.0
+        _, _, awa, aws = apparent_wind(
+            FLOAT_OPS, yaw=x[5], vel_x=u, vel_y=v, wind_x=self.wind_xy_m_s[0], wind_y=self.wind_xy_m_s[1]
+        )
         command = update_heading(
             loop.controller,
             heading_ref_rad=heading_ref_rad,
@@ -114,9 +117,7 @@ class ClosedLoop:
             dt_s=dt_s,
             gains=self.gains,
             params=self.control,
-        )
-        _, _, awa, aws = apparent_wind(
-            FLOAT_OPS, yaw=x[5], vel_x=u, vel_y=v, wind_x=self.wind_xy_m_s[0], wind_y=self.wind_xy_m_s[1]
+            apparent_wind_angle_rad=awa,
         )
         sheet = update_sheet(
             loop.sail_ref_rad,

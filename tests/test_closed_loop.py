@@ -46,7 +46,7 @@ def test_from_rest_holds_a_beam_reach(model):
     last_minute = trajectory.states[trajectory.t_s >= 60.0]
     assert np.all(course_error_deg(last_minute, 0.0) < 1.0)
     assert 0.75 < speed(trajectory.states[-1]) < 0.9  # the polar's beam-reach speed, ~0.82 m/s
-    assert np.all(np.abs(trajectory.rudder_ref_rad) <= loop.control.rudder_limit_rad)
+    assert np.all(np.abs(trajectory.rudder_ref_rad) <= loop.control.rudder_boost_limit_rad)
 
 
 @pytest.mark.parametrize(

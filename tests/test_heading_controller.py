@@ -132,6 +132,7 @@ def test_rudder_is_always_within_the_limit(ref, heading, rate, speed, roll, drif
         drift_rad=drift,
     )
     assert command.valid
+    # No apparent wind given: never past the normal limit (the boost needs the boat outside a tack).
     assert abs(command.rudder_ref_rad) <= PARAMS.rudder_limit_rad
     assert math.isfinite(command.state.integral_rad_s)
 
@@ -233,3 +234,55 @@ def test_every_weight_a_ground_station_can_set_gives_a_working_controller():
         gains = design_heading_gains(BOAT, params)
         numbers = [v for v in dataclasses.astuple(gains) if isinstance(v, float)]
         assert numbers and all(math.isfinite(v) for v in numbers), values
+
+
+# The rudder past its normal limit while the sail overpowers it (ControlParams.rudder_boost_*).
+LIMIT, BOOST = PARAMS.rudder_limit_rad, PARAMS.rudder_boost_limit_rad
+ROUNDING_UP = dict(heading_ref_rad=0.8, heading_rad=0.0, speed_m_s=0.7, apparent_wind_angle_rad=math.radians(80.0))
+# The course lies 46 deg to port (CCW), so the law wants a negative rudder (a positive one turns clockwise),
+# and the boat swings clockwise (yaw rate < 0) against the rudder already on its stop.
+
+
+def overpowered_for(seconds: float, **changes) -> HeadingControllerState:
+    state = HeadingControllerState(rudder_ref_rad=-LIMIT)
+    for _ in range(round(seconds / 0.1)):
+        state = update(state, **{**ROUNDING_UP, "yaw_rate_rad_s": -0.05, **changes}).state
+    return state
+
+
+def test_an_overpowered_rudder_goes_past_its_limit_after_the_delay_and_no_further():
+    early = update(overpowered_for(0.2), **ROUNDING_UP, yaw_rate_rad_s=-0.05)
+    assert early.rudder_ref_rad == pytest.approx(-LIMIT)  # the first moments of any turn swing the old way
+    late = update(overpowered_for(PARAMS.rudder_boost_after_s + 0.2), **ROUNDING_UP, yaw_rate_rad_s=-0.05)
+    assert -BOOST <= late.rudder_ref_rad < -LIMIT - 1e-6
+    # It lasts once the swing has stopped, until the heading is within CTL's hold error of the course.
+    stopped = update(late.state, **ROUNDING_UP, yaw_rate_rad_s=0.0)
+    assert stopped.state.overpowered_s > PARAMS.rudder_boost_after_s
+    near = update(late.state, **{**ROUNDING_UP, "heading_rad": 0.75}, yaw_rate_rad_s=-0.05)
+    assert near.state.overpowered_s == 0.0 and abs(near.rudder_ref_rad) <= LIMIT
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"apparent_wind_angle_rad": math.radians(20.0)},  # in a tack: more rudder brakes the boat head to wind
+        {"apparent_wind_angle_rad": math.nan},  # the wind not known
+        {"speed_m_s": 0.1},  # no way on: the rudder does nothing
+        {"yaw_rate_rad_s": 0.05},  # the boat turning the way the rudder asks
+    ],
+    ids=["tack_zone", "no_wind", "no_way", "answering"],
+)
+def test_the_rudder_keeps_its_limit_unless_overpowered(changes):
+    state = overpowered_for(PARAMS.rudder_boost_after_s + 1.0, **changes)
+    command = update(state, **{**ROUNDING_UP, "yaw_rate_rad_s": -0.05, **changes})
+    assert abs(command.rudder_ref_rad) == pytest.approx(LIMIT)
+
+
+def test_a_boost_no_larger_than_the_limit_never_boosts():
+    params = dataclasses.replace(PARAMS, rudder_boost_limit_rad=LIMIT)
+    state = HeadingControllerState(rudder_ref_rad=-LIMIT)
+    for _ in range(30):
+        state = update_heading(
+            state, gains=GAINS, params=params, **{**MOVING, **ROUNDING_UP, "yaw_rate_rad_s": -0.05}
+        ).state
+    assert abs(state.rudder_ref_rad) == pytest.approx(LIMIT)

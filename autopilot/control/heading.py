@@ -61,6 +61,8 @@ class HeadingControllerState:
     """the low-passed rudder command: the mean helm the boat is carrying"""
     sail_relief_rad: float = 0.0
     """helm relief: how far the sail is held in from the sail law's angle (grows while the helm is overloaded)"""
+    overpowered_s: float = 0.0
+    """how long the sail has been turning the boat against a rudder on its limit (the boost's clock)"""
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -83,6 +85,42 @@ def design_heading_gains(boat: BoatParams, params: ControlParams) -> HeadingGain
     k = (b.T @ p / params.lqr_r).ravel()
     plant_gain = boat.rudder_lever_m * boat.rudder_area_m2 * math.pi * boat.water_density_kg_m3 / boat.moi_z_kg_m2
     return HeadingGains(k_p=float(k[0]), k_i=float(-k[2]), k_d=float(k[1]), plant_gain=plant_gain)
+
+
+def _overpowered(
+    state: HeadingControllerState,
+    *,
+    error_rad: float,
+    yaw_rate_rad_s: float,
+    speed_m_s: float,
+    apparent_wind_angle_rad: float,
+    dt_s: float,
+    params: ControlParams,
+) -> float:
+    """How long (s) the sail has been overpowering the rudder: the last command on CTL_RUDMAX_RAD, steering
+    toward the course, and the boat turning the other way, with way on and outside a tack (the apparent wind
+    more than tack_zone_rad off the bow). 0 when not.
+
+    Past rudder_boost_after_s of it the rudder may go to rudder_boost_limit_rad (measured in the gusty reach
+    past a close obstacle: a gust rounded the boat up 60 deg with the rudder on its 15 deg stop, onto the
+    obstacle). The delay keeps the boost out of the first seconds of an ordinary turn, when the boat still
+    swings the old way: there more rudder only slams the turn (and a gybe). Inside the tack zone more rudder
+    brakes a boat that must carry its way through head to wind; elsewhere it costs its drag (quadratic in its
+    angle) for nothing. It lasts while the heading error stays beyond integral_hold_error_rad on its side.
+    """
+    if params.rudder_boost_limit_rad <= params.rudder_limit_rad:
+        return 0.0
+    if not (math.isfinite(apparent_wind_angle_rad) and abs(apparent_wind_angle_rad) > params.tack_zone_rad):
+        return 0.0
+    if speed_m_s < params.min_control_speed_m_s or abs(error_rad) <= params.integral_hold_error_rad:
+        return 0.0
+    last = state.rudder_ref_rad
+    if last == 0.0 or math.copysign(1.0, last) != -math.copysign(1.0, error_rad):
+        return 0.0  # the last command did not steer toward the course (a positive rudder turns clockwise)
+    boosted = state.overpowered_s > params.rudder_boost_after_s
+    if boosted or (abs(last) >= params.rudder_limit_rad - 1e-9 and last * yaw_rate_rad_s > 0.0):
+        return state.overpowered_s + dt_s
+    return 0.0
 
 
 def low_pass(previous: float, value: float, *, dt_s: float, tau_s: float) -> float:
@@ -108,6 +146,7 @@ def update_heading(
     dt_s: float,
     gains: HeadingGains,
     params: ControlParams,
+    apparent_wind_angle_rad: float = math.nan,
 ) -> HeadingCommand:
     """One controller update. Headings in any one angle convention that
     increases counter-clockwise (the model's yaw); the error is wrapped, so
@@ -123,7 +162,17 @@ def update_heading(
     speed = max(filtered_speed, params.min_control_speed_m_s)
     schedule = gains.plant_gain * speed * speed * max(math.cos(roll_rad), _MIN_COS_ROLL)
     rudder = -(gains.k_p * error + gains.k_i * integral - gains.k_d * yaw_rate_rad_s) / schedule
-    limit = params.rudder_limit_rad
+    overpowered_s = _overpowered(
+        state,
+        error_rad=error,
+        yaw_rate_rad_s=yaw_rate_rad_s,
+        speed_m_s=filtered_speed,
+        apparent_wind_angle_rad=apparent_wind_angle_rad,
+        dt_s=dt_s,
+        params=params,
+    )
+    boosted = overpowered_s > params.rudder_boost_after_s
+    limit = params.rudder_boost_limit_rad if boosted else params.rudder_limit_rad
     saturated = abs(rudder) > limit
     if saturated:
         rudder = math.copysign(limit, rudder)
@@ -145,6 +194,7 @@ def update_heading(
             drift_rad=drift,
             helm_rad=helm,
             sail_relief_rad=relief,
+            overpowered_s=overpowered_s,
         ),
         valid=True,
         saturated=saturated,

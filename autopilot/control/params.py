@@ -25,6 +25,29 @@ class ControlParams:
     rudder_limit_rad: float = param(
         math.radians(15.0), unit="rad", doc="largest rudder reference the controller commands", gt=0, le=math.pi / 2
     )
+    rudder_boost_limit_rad: float = param(
+        math.radians(25.0),
+        unit="rad",
+        doc="largest rudder reference while the sail overpowers the rudder: the rudder on CTL_RUDMAX_RAD and the "
+        "boat turning against it for rudder_boost_after_s, with way on, outside a tack (<= CTL_RUDMAX_RAD: never)",
+        gt=0,
+        le=math.pi / 2,
+    )
+    rudder_boost_after_s: float = param(
+        0.5,
+        unit="s",
+        doc="how long the sail must have turned the boat against a rudder on CTL_RUDMAX_RAD before the rudder "
+        "may go to rudder_boost_limit_rad (an ordinary turn's first seconds swing the old way)",
+        ge=0,
+    )
+    tack_zone_rad: float = param(
+        math.radians(35.0),
+        unit="rad",
+        doc="apparent wind angle off the bow within which the rudder keeps CTL_RUDMAX_RAD however overpowered "
+        "(a tack: more rudder brakes the boat head to wind)",
+        ge=0,
+        le=math.pi,
+    )
     integral_hold_error_rad: float = param(
         math.radians(10.0),
         unit="rad",
