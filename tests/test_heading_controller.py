@@ -286,3 +286,17 @@ def test_a_boost_no_larger_than_the_limit_never_boosts():
             state, gains=GAINS, params=params, **{**MOVING, **ROUNDING_UP, "yaw_rate_rad_s": -0.05}
         ).state
     assert abs(state.rudder_ref_rad) == pytest.approx(LIMIT)
+
+
+def test_going_astern_the_rudder_reverses_only_when_asked():
+    reversing = dataclasses.replace(PARAMS, astern_reversal=1.0)
+
+    def rudder(params, **changes):
+        inputs = {**MOVING, "heading_ref_rad": 0.2, "heading_rad": 0.0, **changes}
+        return update_heading(HeadingControllerState(), gains=GAINS, params=params, **inputs).rudder_ref_rad
+
+    assert rudder(PARAMS) < 0.0 and rudder(reversing) == rudder(PARAMS)  # going ahead: a turn to port
+    astern = {"drift_rad": math.pi}  # the water from astern
+    assert rudder(reversing, **astern) == pytest.approx(-rudder(PARAMS, **astern))
+    creeping = {"drift_rad": math.pi, "speed_m_s": 0.02}  # below the threshold the surge's sign is noise
+    assert rudder(reversing, **creeping) == rudder(PARAMS, **creeping)

@@ -185,6 +185,13 @@ def update_heading(
             integral = (-rudder * schedule - gains.k_p * error + gains.k_d * yaw_rate_rad_s) / gains.k_i
     helm = low_pass(state.helm_rad, rudder, dt_s=dt_s, tau_s=params.helm_filter_s)
     relief = _relieve_helm(state.sail_relief_rad, helm, dt_s=dt_s, params=params)
+    if params.astern_reversal and speed_m_s * math.cos(drift_rad) < -params.astern_threshold_m_s:
+        # Going astern the water meets the blade from behind and a rudder turns the boat the other way: the
+        # law's whole output (P, I and D alike) is negated, which keeps its loop's sign. Only for a boat
+        # whose rudder does that (sitl --rudder-flow-sign, a real boat); the reference model's rudder pushes
+        # as if the water came from ahead whatever the flow, and a reversed rudder steers it the long way
+        # round (benchmarks/out_of_irons.py). The helm estimate keeps the law's own demand.
+        rudder = -rudder
     return HeadingCommand(
         rudder,
         HeadingControllerState(

@@ -48,6 +48,23 @@ class ControlParams:
         ge=0,
         le=math.pi,
     )
+    astern_reversal: float = param(
+        0.0,
+        unit="1",
+        doc="1: the rudder command is reversed while the boat makes sternway (a boat whose rudder force follows "
+        "the flow: sitl --rudder-flow-sign, a real boat); 0: never (the reference model, whose rudder acts as if "
+        "the water came from ahead)",
+        ge=0,
+        le=1,
+        integer=True,
+    )
+    astern_threshold_m_s: float = param(
+        0.05,
+        unit="m/s",
+        doc="sternway beyond which the astern reversal applies (near zero surge the blade grips neither way, "
+        "and an estimated surge is noisy: GPS speed, about 5 cm/s)",
+        ge=0,
+    )
     integral_hold_error_rad: float = param(
         math.radians(10.0),
         unit="rad",
