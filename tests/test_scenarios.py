@@ -99,6 +99,8 @@ def test_the_paper_experiments_pass_through_the_processes_with_the_polar_planner
         assert result["min_clearance_m"] is None
     assert result["replans"] > 0 and result["planner_solve_ms"]["count"] == result["replans"]
     assert result["path_length_m"] >= 0.9 * (40 * 2**0.5 if name == "against_wind" else (100**2 + 40**2) ** 0.5)
+    # Sailed, not planned (issue 22): the true track within 3 m of the plan in force, 95 % of the time.
+    assert result["plan_tracking_m"]["p95"] <= 3.0, result["plan_tracking_m"]
 
 
 def test_a_seeded_run_repeats_exactly_and_both_backends_agree(tmp_path):
