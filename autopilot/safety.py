@@ -45,6 +45,7 @@ import dataclasses
 import enum
 import math
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -218,31 +219,10 @@ def held_path(motion: Motion, *, wind_from_rad: float, samples: int, limits: Saf
     return np.stack([np.stack([x, y], axis=1), drifting])
 
 
-def safe_course(
-    *,
-    motion: Motion,
-    course_rad: float,
-    schedule_rad: np.ndarray | None = None,
-    table: np.ndarray = _NO_TABLE,
-    zones: Zones | None = None,
-    wind_from_rad: float,
-    no_go_rad: float,
-    limits: SafetyLimits,
-    held_course_rad: float | None = None,
-) -> tuple[float, bool]:
-    """(course to steer, whether the layer changed it): check_course without the verdict's kind (the course
-    is always finite; a refusal counts as changed)."""
-    verdict = check_course(
-        motion=motion,
-        course_rad=course_rad,
-        schedule_rad=schedule_rad,
-        table=table,
-        zones=zones,
-        wind_from_rad=wind_from_rad,
-        no_go_rad=no_go_rad,
-        limits=limits,
-        held_course_rad=held_course_rad,
-    )
+def safe_course(**arguments: Any) -> tuple[float, bool]:
+    """(course to steer, whether the layer changed it): check_course (the same keyword arguments) without
+    the verdict's kind (the course is always finite; a refusal counts as changed)."""
+    verdict = check_course(**arguments)
     return verdict.course_rad, verdict.changed
 
 

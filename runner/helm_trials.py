@@ -23,7 +23,16 @@ from runner.closed_loop import ClosedLoop, LoopState, Trajectory, start_state
 from runner.polar_tool import wind_for
 from sitl.model import CALM_WATER, BoatModel, Wave
 
-__all__ = ["Sea", "SEAS", "TrialResult", "course_error_deg", "manoeuvre", "hold_course", "new_course_rad"]
+__all__ = [
+    "Sea",
+    "SEAS",
+    "TrialResult",
+    "course_error_deg",
+    "settle_time_s",
+    "manoeuvre",
+    "hold_course",
+    "new_course_rad",
+]
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -80,7 +89,9 @@ def _start_sail_rad(twa_deg: float) -> float:
     return min(max(math.radians(twa_deg) / 2.0, 0.3), 1.4)
 
 
-def _settle_s(trajectory: Trajectory, ref_rad: float, tolerance_deg: float) -> float:
+def settle_time_s(trajectory: Trajectory, ref_rad: float, tolerance_deg: float = 5.0) -> float:
+    """From the trajectory's start, when the course through the water is within tolerance_deg of ref_rad
+    for good (inf: it is not at the end)."""
     error = course_error_deg(trajectory.states, ref_rad)
     outside = np.flatnonzero(error >= tolerance_deg)
     if outside.size == 0:
@@ -149,7 +160,7 @@ def _result(
     at_limit = np.abs(trajectory.rudder_ref_rad[:-1]) >= loop.control.rudder_limit_rad - math.radians(0.1)
     final = trajectory.states[-1]
     return TrialResult(
-        settle_s=_settle_s(trajectory, ref_rad, tolerance_deg),
+        settle_s=settle_time_s(trajectory, ref_rad, tolerance_deg),
         rms_course_error_deg=float(np.sqrt(np.mean(error[window] ** 2))),
         rudder_at_limit=float(np.mean(at_limit)),
         boom_crossings=len(trajectory.boom_flip_times_s),

@@ -6,27 +6,13 @@ import numpy as np
 import pytest
 
 from runner.closed_loop import ClosedLoop, start_state
+from runner.helm_trials import course_error_deg, settle_time_s
 from runner.polar_tool import wind_for
 
 # Measured here (docs/control.md): a 90 degree step settles to within 5 degrees
 # of the new course in 12.3 s bearing away (close reach to broad reach) and in
 # 26.6 s heading up (broad to close reach: the sheet winch, 10 s time constant,
 # has to haul the sail in while the boat turns). Asserted with margin.
-
-
-def course_error_deg(states, ref_rad):
-    course = states[:, 5] + np.arctan2(states[:, 7], states[:, 6])
-    return np.degrees(np.abs(np.remainder(course - ref_rad + math.pi, 2 * math.pi) - math.pi))
-
-
-def settle_time_s(trajectory, ref_rad, tolerance_deg=5.0):
-    error = course_error_deg(trajectory.states, ref_rad)
-    outside = np.flatnonzero(error >= tolerance_deg)
-    if outside.size == 0:
-        return 0.0
-    if outside[-1] == len(error) - 1:
-        return math.inf
-    return float(trajectory.t_s[outside[-1] + 1] - trajectory.t_s[0])
 
 
 def speed(state):
