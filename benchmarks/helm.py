@@ -4,7 +4,7 @@
 
 5 m/s of true wind; waves travel with the wind. Each manoeuvre starts after 100 s settled on the first
 course; settle = the course through the water within 5 deg for good; RMS course error over the last 30 s
-of 90; "at limit" = the share of the 90 s with the rudder command at its limit. The held courses start on
+of 90; "at limit" = the share of the 90 s with the rudder command at or past its 15 deg limit. The held courses start on
 the course and are judged by their RMS error over the last 60 s of 150. One core, in process.
 """
 

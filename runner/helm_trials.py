@@ -7,7 +7,8 @@ judged is the course through the water (heading plus leeway: what the helm holds
 - settle: the time after the step from which the course stays within `tolerance_deg` for good
   (inf when it never does);
 - RMS course error over the last `rms_window_s` of the trial;
-- the share of the time the rudder sits at its limit (within 0.1 deg);
+- the share of the time the rudder command sits at or past its normal limit (CTL_RUDMAX_RAD, within
+  0.1 deg; past it only while the rudder boost is on);
 - the boom crossings (tacks and gybes) during the trial.
 """
 
