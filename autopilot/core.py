@@ -29,6 +29,7 @@ from autopilot.control.heading import (
     HeadingGains,
     update_heading,
 )
+from autopilot.control.params import ControlParams
 from autopilot.control.sail_law import update_sheet
 from autopilot.estimation import Estimate, update_attitude, update_gps, update_wind
 from autopilot.guidance import GuidanceState, guide
@@ -357,22 +358,15 @@ def step(
             state = dataclasses.replace(state, fence_breach=None)
             events.append(Event(M.MAV_SEVERITY_INFO, "Fence: back inside"))
 
-    eased = control.sail_max_rad  # the safe state: sail eased, rudder centred
     if not state.armed or state.mode == Mode.HOLD or state.failsafe:
-        return (
-            dataclasses.replace(state, course_ref_rad=None, target_xy=None, course_side=0),
-            StepOutput(rudder_rad=0.0, sail_rad=eased, events=tuple(events)),
-        )
+        return _safe_state(state, control, events, reached)
 
     # Navigation target for the mode.
     state, target, start, nav_events, nav_reached = _navigate(state, t, params)
     events.extend(nav_events)
     reached.extend(nav_reached)
     if target is None:
-        return (
-            dataclasses.replace(state, course_ref_rad=None, target_xy=None, course_side=0),
-            StepOutput(rudder_rad=0.0, sail_rad=eased, events=tuple(events), reached_seq=tuple(reached)),
-        )
+        return _safe_state(state, control, events, reached)
 
     wind_toward = estimate.true_wind_toward_rad if estimate.true_wind_xy_m_s else 0.0
     guidance_out, guidance_state = guide(
@@ -422,10 +416,7 @@ def step(
         )
         events.extend(guard_events)
         if state.mode == Mode.HOLD:  # no safe course: the layer stopped short (HOLD's safe state from now)
-            return (
-                dataclasses.replace(state, course_ref_rad=None, target_xy=None, course_side=0),
-                StepOutput(rudder_rad=0.0, sail_rad=eased, events=tuple(events), reached_seq=tuple(reached)),
-            )
+            return _safe_state(state, control, events, reached)
     state, manoeuvre = _announced_manoeuvre(state, course, estimate)
     if manoeuvre is not None:
         events.append(Event(M.MAV_SEVERITY_INFO, manoeuvre))
@@ -484,6 +475,17 @@ def step(
         bearing_rad=guidance_out.bearing_rad,
         cross_track_m=guidance_out.cross_track_m,
         plan_request=plan_request,
+    )
+
+
+def _safe_state(
+    state: VehicleState, control: ControlParams, events: list[Event], reached: list[int]
+) -> tuple[VehicleState, StepOutput]:
+    """The safe state (disarmed, HOLD, a failsafe, nowhere to go, no safe course): sail eased, rudder
+    centred, no course commanded."""
+    return (
+        dataclasses.replace(state, course_ref_rad=None, target_xy=None, course_side=0),
+        StepOutput(rudder_rad=0.0, sail_rad=control.sail_max_rad, events=tuple(events), reached_seq=tuple(reached)),
     )
 
 

@@ -21,6 +21,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from sailcommon.atomic_file import write_atomically
 from sailcommon.frames import LocalFrame
 from sailcommon.gcslink import (
@@ -195,6 +197,18 @@ def point_in_polygon(point: tuple[float, float], vertices: Sequence[tuple[float,
         if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
             inside = not inside
     return inside
+
+
+def points_in_polygon(points_xy: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """(P,) point_in_polygon for many points at once: the same even-odd rule, vectorised."""
+    points, corners = np.asarray(points_xy, dtype=float).reshape(-1, 2), np.asarray(vertices, dtype=float)
+    x, y = points[:, 0:1], points[:, 1:2]
+    x1, y1 = corners[:, 0], corners[:, 1]
+    x2, y2 = np.roll(x1, -1), np.roll(y1, -1)
+    straddles = (y1 > y) != (y2 > y)
+    rise = np.where(straddles, y2 - y1, 1.0)  # (an edge that does not straddle the point's y never counts)
+    crossings = straddles & (x < x1 + (y - y1) * (x2 - x1) / rise)
+    return np.count_nonzero(crossings, axis=1) % 2 == 1
 
 
 def fence_from_items(items: Sequence[MissionItem]) -> Fence:

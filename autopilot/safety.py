@@ -49,6 +49,7 @@ from typing import Any
 
 import numpy as np
 
+from autopilot.mission import points_in_polygon
 from autopilot.planner.problem import clearances
 from autopilot.planner.problem import path_clearances as segment_clearances
 
@@ -475,7 +476,7 @@ def zone_clearances(points_xy_m: np.ndarray, zones: Zones) -> np.ndarray:
     columns = [np.zeros((len(points), 0))]
     for vertices, inclusion in zones.polygons:
         distance = np.min(clearances(points, _edges(vertices)), axis=1, initial=math.inf)
-        allowed = _inside(points, vertices) == inclusion
+        allowed = points_in_polygon(points, vertices) == inclusion
         columns.append(np.where(allowed, distance, -distance)[:, None])
     if len(zones.circles):
         c = zones.circles
@@ -510,17 +511,6 @@ def zone_path_clearances(paths_xy_m: np.ndarray, zones: Zones) -> np.ndarray:
 def _edges(vertices: np.ndarray) -> np.ndarray:
     """(V, 5) a polygon's edges as walls (capsules of radius 0), the last back to the first."""
     return np.column_stack([vertices, np.roll(vertices, -1, axis=0), np.zeros(len(vertices))])
-
-
-def _inside(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
-    """(P,) the even-odd rule, as autopilot.mission.point_in_polygon."""
-    x, y = points[:, 0:1], points[:, 1:2]
-    x1, y1 = vertices[:, 0], vertices[:, 1]
-    x2, y2 = np.roll(x1, -1), np.roll(y1, -1)
-    straddles = (y1 > y) != (y2 > y)
-    rise = np.where(straddles, y2 - y1, 1.0)
-    crossings = straddles & (x < x1 + (y - y1) * (x2 - x1) / rise)
-    return np.count_nonzero(crossings, axis=1) % 2 == 1
 
 
 def path_clearances(paths_xy_m: np.ndarray, table: np.ndarray) -> np.ndarray:

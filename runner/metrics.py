@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from autopilot.mission import fence_from_items
+from autopilot.mission import fence_from_items, points_in_polygon
 from runner.record import PlannedPath, RunRecord, column
 from runner.scenario import Scenario
 from sailcommon.angles import wrap_pi
@@ -71,14 +71,7 @@ def _polygon_signed_distance(points: np.ndarray, vertices: np.ndarray) -> np.nda
     fraction = np.clip(np.sum(rel * edge[None], axis=2) / length2[None], 0.0, 1.0)
     nearest = start[None] + fraction[..., None] * edge[None]
     distance = np.min(np.hypot(*(points[:, None, :] - nearest).transpose(2, 0, 1)), axis=1)
-    y = points[:, 1:2]
-    crosses = (start[None, :, 1] > y) != (end[None, :, 1] > y)
-    x_cross = (
-        start[None, :, 0]
-        + (y - start[None, :, 1]) / np.where(edge[None, :, 1] == 0, 1e-12, edge[None, :, 1]) * (edge[None, :, 0])
-    )
-    inside = np.sum(crosses & (points[:, 0:1] < x_cross), axis=1) % 2 == 1
-    return np.where(inside, -distance, distance)
+    return np.where(points_in_polygon(points, vertices), -distance, distance)
 
 
 def _announced(texts: list[str], manoeuvre: str, target_seq: int) -> int:

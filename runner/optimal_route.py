@@ -46,6 +46,7 @@ from scipy.spatial import ConvexHull
 
 from autopilot.control.params import ControlParams
 from autopilot.control.sail_law import sail_reference_rad
+from autopilot.mission import points_in_polygon
 from autopilot.params import ParameterTable
 from autopilot.polar import reference_polar
 from runner.closed_loop import ClosedLoop, start_state
@@ -197,15 +198,6 @@ def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (a[..., 0] - o[..., 0]) * (b[..., 1] - o[..., 1]) - (a[..., 1] - o[..., 1]) * (b[..., 0] - o[..., 0])
 
 
-def _inside_polygon(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
-    start, end = vertices, np.roll(vertices, -1, axis=0)
-    y = points[:, 1:2]
-    crosses = (start[None, :, 1] > y) != (end[None, :, 1] > y)
-    dy = np.where(end[:, 1] == start[:, 1], 1e-18, end[:, 1] - start[:, 1])
-    x_cross = start[None, :, 0] + (y - start[None, :, 1]) / dy[None] * (end[None, :, 0] - start[None, :, 0])
-    return np.sum(crosses & (points[:, 0:1] < x_cross), axis=1) % 2 == 1
-
-
 def segment_clearances(a: np.ndarray, b: np.ndarray, zones: Sequence[Zone]) -> np.ndarray:
     """(M,) the smallest distance from each segment a-b (M, 2) to the edge of any zone: positive on the
     allowed side along its whole length, negative (or zero) when it crosses an edge. +inf without zones."""
@@ -234,7 +226,7 @@ def segment_clearances(a: np.ndarray, b: np.ndarray, zones: Sequence[Zone]) -> n
                     _point_segment_distance(end, a3, b3),
                 ]
             ).min(axis=1)
-            wrong_side = _inside_polygon(a, vertices) != inclusion
+            wrong_side = points_in_polygon(a, vertices) != inclusion
             clearance = np.where(crossing | wrong_side, -distance, distance)
         result = np.minimum(result, clearance)
     return result
