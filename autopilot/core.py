@@ -31,6 +31,7 @@ from autopilot.control.heading import (
 )
 from autopilot.control.params import ControlParams
 from autopilot.control.sail_law import update_sheet
+from autopilot.envelope import EnvelopeState, describe_bins, update_envelope
 from autopilot.estimation import Estimate, update_attitude, update_gps, update_wind
 from autopilot.guidance import GuidanceState, guide
 from autopilot.mission import (
@@ -42,7 +43,15 @@ from autopilot.mission import (
     fence_from_items,
     validate_mission,
 )
-from autopilot.params import ArmingCheck, FenceAction, GcsLossAction, ParameterTable, Planner, VehicleParams
+from autopilot.params import (
+    ArmingCheck,
+    EnvelopeUse,
+    FenceAction,
+    GcsLossAction,
+    ParameterTable,
+    Planner,
+    VehicleParams,
+)
 from autopilot.planner.problem import (
     CircleObstacle,
     Obstacle,
@@ -137,6 +146,10 @@ class VehicleState:
     """the side of the wind the commanded course last held (sailcommon.manoeuvres.wind_side; 0: none yet)"""
     committed_course_rad: float | None = None
     """the last commanded course that held a side: a change of side is a tack or a gybe from it"""
+    envelope: EnvelopeState = EnvelopeState()
+    """the sea's motion and the courses held, measured from the frames (autopilot.envelope)"""
+    held_bins: tuple[bool, ...] | str | None = None
+    """the helm envelope of the last plan taken, "relaxed" when it used the whole polar (reported on change)"""
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -312,7 +325,17 @@ def step(
         estimate = update_gps(estimate, frame.gps)
     if frame.wind is not None:
         estimate = update_wind(estimate, frame.wind, tau_s=vehicle.wind_filter_tau_s)
-    state = dataclasses.replace(state, estimate=estimate, last_frame_s=t)
+    envelope = update_envelope(
+        state.envelope,
+        t_s=t,
+        roll_rate_rad_s=frame.attitude.roll_rate_rad_s,
+        pitch_rate_rad_s=frame.attitude.pitch_rate_rad_s,
+        course_ref_rad=state.course_ref_rad if state.armed and state.mode != Mode.HOLD else None,
+        course_rad=math.atan2(estimate.mean_heading_xy[1], estimate.mean_heading_xy[0]) + estimate.mean_leeway_rad,
+        wind_from_rad=estimate.true_wind_toward_rad + math.pi if estimate.true_wind_xy_m_s else None,
+        velocity_xy_m_s=estimate.mean_velocity_xy_m_s,
+    )
+    state = dataclasses.replace(state, estimate=estimate, last_frame_s=t, envelope=envelope)
 
     # Failsafes.
     gps_ok = estimate.gps_time_s is not None and t - estimate.gps_time_s <= vehicle.fs_gps_timeout_s
@@ -402,6 +425,10 @@ def step(
                 next_goal_xy_m=_next_point(state),
                 obstacles=fence_obstacles(state),
                 course_ref_rad=state.course_ref_rad,
+                use_envelope=int(vehicle.nav_envelope) != EnvelopeUse.OFF,
+                sea_motion_rad_s=state.envelope.motion_rad_s,
+                hold_evidence=state.envelope.evidence(),
+                hold_limit_rad=vehicle.nav_hold_rms_rad if int(vehicle.nav_envelope) == EnvelopeUse.HELD else math.inf,
             )
             state = dataclasses.replace(state, plan_requested_s=t)
         plan = state.plan
@@ -575,9 +602,14 @@ def set_plan(
     """Take a planner's answer to the request made at t_s. A failed plan keeps the previous one (while it
     lasts); without any, the baseline guidance flies, and the switch is reported once each way."""
     if plan.success:
-        events = (Event(M.MAV_SEVERITY_INFO, "Planner: plan found, following it"),) if state.planner_fallback else ()
+        events: tuple[Event, ...] = ()
+        if state.planner_fallback:
+            events += (Event(M.MAV_SEVERITY_INFO, "Planner: plan found, following it"),)
+        held = "relaxed" if plan.envelope_relaxed else plan.held_bins
+        if held != state.held_bins and held is not None:
+            events += (_envelope_event(plan),)
         return dataclasses.replace(
-            state, plan=plan, plan_t_s=t_s, plan_target_xy=target_xy, planner_fallback=False
+            state, plan=plan, plan_t_s=t_s, plan_target_xy=target_xy, planner_fallback=False, held_bins=held
         ), events
     if state.planner_fallback:
         return state, ()
@@ -590,6 +622,17 @@ def set_plan(
             ),
         ),
     )
+
+
+def _envelope_event(plan: Plan) -> Event:
+    """What the helm envelope the plan keeps to is, in true wind angles a sailor reads."""
+    if plan.envelope_relaxed:
+        return Event(
+            M.MAV_SEVERITY_WARNING,
+            "Planner: no course the helm holds in this sea leads to the goal; planning with the whole polar",
+        )
+    assert plan.held_bins is not None
+    return Event(M.MAV_SEVERITY_INFO, f"Planner: helm holds TWA {describe_bins(plan.held_bins)} in this sea")
 
 
 def previous_plan(state: VehicleState, goal_xy: tuple[float, float]) -> tuple[float, Plan] | None:

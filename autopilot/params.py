@@ -60,6 +60,14 @@ class GcsLossAction:
     HOLD = 2
 
 
+class EnvelopeUse:
+    """NAV_ENVELOPE: how the polar planner uses the helm envelope (autopilot.envelope)."""
+
+    OFF = 0
+    MADE_GOOD = 1
+    HELD = 2
+
+
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
 class VehicleParams:
     nav_no_go_rad: float = param(
@@ -136,6 +144,23 @@ class VehicleParams:
         integer=True,
     )
     nav_replan_s: float = param(5.0, unit="s", doc="planner: time between re-plans (sensor time)", gt=0, le=120)
+    nav_envelope: float = param(
+        EnvelopeUse.OFF,
+        unit="enum",
+        doc="polar planner and the helm envelope (measured on the model, refreshed from the boat's own frames): "
+        "0 plans on the whole polar; 1 with the speed the boat makes good on each course in this sea; 2 as 1, "
+        "and leaves out the courses held worse than NAV_HOLD_RMS",
+        ge=0,
+        le=2,
+        integer=True,
+    )
+    nav_hold_rms_rad: float = param(
+        math.radians(10.0),
+        unit="rad",
+        doc="helm envelope (NAV_ENVELOPE 2): a course counts as held when its RMS course error is at most this",
+        ge=math.radians(1.0),
+        le=math.pi,
+    )
     arming_check: float = param(
         ArmingCheck.ALL,
         unit="bitmask",
@@ -186,6 +211,8 @@ _NAMES: dict[str, tuple[str, str]] = {
     "SAFE_TURN_R_M": ("vehicle", "safe_turn_radius_m"),
     "NAV_PLANNER": ("vehicle", "nav_planner"),
     "NAV_REPLAN_S": ("vehicle", "nav_replan_s"),
+    "NAV_ENVELOPE": ("vehicle", "nav_envelope"),
+    "NAV_HOLD_RMS": ("vehicle", "nav_hold_rms_rad"),
     "ARMING_CHECK": ("vehicle", "arming_check"),
 }
 

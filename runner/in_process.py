@@ -139,7 +139,8 @@ def run_in_process(
                 request = output.plan_request
                 previous = core.previous_plan(state, request.goal_xy_m)
                 plan = planner.plan(request, t_s=frame.time_s, previous=previous)
-                state, _events = core.set_plan(state, plan, t_s=frame.time_s, target_xy=request.goal_xy_m)
+                state, plan_events = core.set_plan(state, plan, t_s=frame.time_s, target_xy=request.goal_xy_m)
+                record.texts.extend(event.text for event in plan_events)
                 report = wire.carry(
                     wire.vehicle,
                     telemetry.plan_report(wire.vehicle, plan, t_s=frame.time_s, first_of_leg=previous is None),

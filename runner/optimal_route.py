@@ -50,6 +50,7 @@ from autopilot.mission import points_in_polygon
 from autopilot.params import ParameterTable
 from autopilot.polar import reference_polar
 from runner.closed_loop import ClosedLoop, start_state
+from runner.helm_trials import Sea
 from runner.metrics import Zone, zones_of
 from runner.polar_tool import wind_for
 from runner.scenario import Scenario
@@ -58,7 +59,7 @@ from sailcommon.angles import wrap_pi, wrap_pi_array
 from sailcommon.mavlink_setup import mavlink as M
 from sailcommon.polar import Polar
 from sitl.dynamics import FLOAT_OPS, apparent_wind
-from sitl.model import BoatModel
+from sitl.model import CALM_WATER, BoatModel
 from sitl.run_cli import parse_shift, parse_wind
 
 __all__ = [
@@ -585,17 +586,23 @@ def _boat_model() -> BoatModel:
 
 
 def manoeuvre_loss(
-    tws_m_s: float, twa_rad: float, *, polar: Polar | None = None, control: ControlParams | None = None
+    tws_m_s: float,
+    twa_rad: float,
+    *,
+    polar: Polar | None = None,
+    control: ControlParams | None = None,
+    sea: Sea | None = None,
 ) -> tuple[float, float, bool]:
     """(time lost s, the straight run's VMG m/s, whether the boom came across) by changing from twa_rad with
     the wind on port to the mirror course with it on starboard (a tack below pi/2, a gybe above), against
     sailing straight on: the extra time the manoeuvring boat needs to make the straight boat's progress
-    along the VMG direction, MEASURE_WINDOW_S after the command."""
+    along the VMG direction, MEASURE_WINDOW_S after the command. sea: waves travelling with the wind (None:
+    calm water); both runs start from the same settled state, so they meet the same waves."""
     polar = polar if polar is not None else reference_polar()
     control = control if control is not None else ControlParams()
     model = _boat_model()
     wind = wind_for(twa_rad=twa_rad, tws_m_s=tws_m_s)  # the boat on heading 0, the wind from twa_rad
-    loop = ClosedLoop(model, wind_xy_m_s=wind, control=control)
+    loop = ClosedLoop(model, wind_xy_m_s=wind, wave=sea.wave(wind) if sea else CALM_WATER, control=control)
     initial = start_state(speed_m_s=polar.boat_speed_m_s(twa_rad=twa_rad, tws_m_s=tws_m_s))
     _, _, awa, aws = apparent_wind(FLOAT_OPS, yaw=0.0, vel_x=initial[6], vel_y=0.0, wind_x=wind[0], wind_y=wind[1])
     trim = sail_reference_rad(

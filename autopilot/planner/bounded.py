@@ -23,6 +23,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from autopilot.envelope import HelmEnvelope
 from autopilot.planner.candidates import Density, candidate_courses, unwrapped
 from autopilot.planner.course_cost import CourseCost, rollout, stage_clearances, stage_slots
 from autopilot.planner.polar_setup import CostWeights, PolarSetup, SpeedModel, polar_setup
@@ -75,10 +76,12 @@ class BoundedPlanner:
     arguments. Not re-entrant: the derivatives and the QP call through buffers of their own, so one plan at
     a time per instance (the vehicle plans on one worker thread)."""
 
-    def __init__(self, polar: Polar, params: BoundedPlannerParams | None = None) -> None:
+    def __init__(
+        self, polar: Polar, params: BoundedPlannerParams | None = None, *, envelope: HelmEnvelope | None = None
+    ) -> None:
         self.params = params or BoundedPlannerParams()
         self.polar = polar
-        self.model = SpeedModel(polar)
+        self.model = SpeedModel(polar, envelope)
         self.cost = CourseCost(self.params)
         self._qp = StepQP(self.params.steps, 2 * self.params.steps)
 
@@ -151,6 +154,8 @@ class BoundedPlanner:
             status=best[2] if clear else "internal error: the plan kept is not clear",
             solve_s=clock() - started,
             solves=len(shapes),
+            held_bins=setup.held_bins,
+            envelope_relaxed=setup.envelope_relaxed,
         )
 
     def _floor(self, request: PlanRequest, table: np.ndarray) -> float:
@@ -349,6 +354,8 @@ def _unfit(request: PlanRequest) -> str:
             return f"{name} beyond {_FARTHEST_M:.0e} m"
     if not 0.0 <= request.no_go_rad < math.pi / 2:
         return "no_go_rad outside [0, 90) deg"
+    if not request.hold_limit_rad > 0.0:  # inf is the envelope off; NaN fails this too
+        return "hold_limit_rad not > 0"
     return ""
 
 

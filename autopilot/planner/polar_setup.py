@@ -13,6 +13,7 @@ import math
 import casadi as ca
 import numpy as np
 
+from autopilot.envelope import ENVELOPE_TWA_DEG, HelmEnvelope, course_factors
 from autopilot.planner.problem import PlanRequest, capsule_table, clearances
 from sailcommon.angles import wrap_pi_array
 from sailcommon.manoeuvres import through_bow, wind_side
@@ -96,11 +97,23 @@ def _even_smoothed(polar: Polar) -> np.ndarray:
     return np.maximum(table, 0.0)
 
 
-class SpeedModel:
-    """The polar as the planners use it: the spline (for CasADi) and, per plan, its curve by course."""
+ENVELOPE_RAMP_SAMPLES = 9
+"""a bin the helm cannot hold is faded out over this many curve samples (4 deg) at its edges, so the Newton
+steps see a slope, not a cliff"""
+RELAXED_VMG_FRACTION = 0.1
+"""when the envelope's courses make good less than this fraction of what the whole polar does toward the
+goal, the plan uses the whole polar (and says so): a course held badly beats none"""
 
-    def __init__(self, polar: Polar) -> None:
+
+class SpeedModel:
+    """The polar as the planners use it: the spline (for CasADi) and, per plan, its curve by course; and
+    the helm's envelope (autopilot.envelope), which takes the courses the helm cannot hold out of the curve."""
+
+    def __init__(self, polar: Polar, envelope: HelmEnvelope | None = None) -> None:
         self.polar = polar
+        self.envelope = envelope
+        degrees = np.degrees(CURVE_TWA_RAD)
+        self._curve_bins = np.argmin(np.abs(degrees[:, None] - np.array(ENVELOPE_TWA_DEG)[None, :]), axis=1)
         self.spline = polar_function(polar)
         self.tws_max = float(polar.tws_m_s[-1]) * (1.0 - 1e-9)  # the spline's support ends at the last column
         # The spline along a fine TWA grid at wind speeds TWS_STEP_M_S apart, once: a plan interpolates
@@ -112,6 +125,14 @@ class SpeedModel:
         values = np.array(along(np.vstack([cos_grid.ravel(), tws_grid.ravel()]))).reshape(cos_grid.shape)
         self._curves = np.maximum(values, 0.0)  # (cos, tws)
         self.top_speed_m_s = float(np.max(POLAR_SPEED_CEILING_FACTOR * polar.speed_m_s))
+
+    def held_mask(self, held: tuple[bool, ...]) -> np.ndarray:
+        """1 along CURVE_TWA_RAD where the bin is held; where not, 0, faded in from a held neighbour's edge
+        (a held course keeps its whole speed up to its bin's edge)."""
+        steps = np.array(held, dtype=float)[self._curve_bins]
+        kernel = np.ones(ENVELOPE_RAMP_SAMPLES) / ENVELOPE_RAMP_SAMPLES
+        padded = np.pad(steps, ENVELOPE_RAMP_SAMPLES // 2, mode="edge")
+        return np.where(steps > 0, 1.0, np.convolve(padded, kernel, mode="valid"))
 
     def curve(self, tws_m_s: float) -> np.ndarray:
         """Boat speed at CURVE_TWA_RAD for this wind speed (at most tws_max)."""
@@ -151,6 +172,10 @@ class PolarSetup:
     lock_steps: int
     next_leg: tuple[float, float]
     """(course onto the next leg at the goal, 1 when it counts else 0)"""
+    held_bins: tuple[bool, ...] | None = None
+    """the helm envelope's bins the speed curve keeps (None: no envelope, the whole polar)"""
+    envelope_relaxed: bool = False
+    """no held course made good toward the goal: the curve is the whole polar's"""
 
     def speed(self, course_rad: np.ndarray | float) -> np.ndarray:
         """Boat speed on a course (any shape), interpolated along the curve."""
@@ -193,17 +218,42 @@ def polar_setup(request: PlanRequest, model: SpeedModel, weights: CostWeights) -
     wind_from = math.atan2(request.wind_xy_m_s[1], request.wind_xy_m_s[0]) + math.pi
     # Beyond the table's strongest wind the spline is zero: plan with its last column (what is known).
     tws = min(math.hypot(*request.wind_xy_m_s), model.tws_max)
-    curve = model.curve(tws)
-
-    def speed(course):
-        return along_curve(curve, np.abs(wrap_pi_array(np.asarray(course) - wind_from)))
-
     bearing = math.atan2(request.goal_xy_m[1] - request.y_m, request.goal_xy_m[0] - request.x_m)
     offsets = np.radians(np.arange(-90, 91, 5))
     sailable = np.abs(wrap_pi_array(bearing + offsets - wind_from)) >= request.no_go_rad
     if not np.any(sailable):  # a no-go zone of 90 deg or more (NAV_NOGO_RAD stays below): what is left
         sailable[:] = True
-    vmg = float(np.max((speed(bearing + offsets) * np.cos(offsets))[sailable]))
+
+    def best_vmg(curve: np.ndarray) -> float:
+        courses = bearing + offsets
+        return float(
+            np.max((along_curve(curve, np.abs(wrap_pi_array(courses - wind_from))) * np.cos(offsets))[sailable])
+        )
+
+    curve = model.curve(tws)
+    vmg = best_vmg(curve)
+    held, relaxed = None, False
+    if model.envelope is not None and request.use_envelope:
+        factors, holds = course_factors(
+            model.envelope,
+            motion_rad_s=request.sea_motion_rad_s,
+            evidence=request.hold_evidence,
+            polar_speed_m_s=along_curve(curve, np.radians(ENVELOPE_TWA_DEG)),
+            limit_rad=request.hold_limit_rad,
+        )
+        masked = curve * np.interp(np.degrees(CURVE_TWA_RAD), ENVELOPE_TWA_DEG, factors)
+        if math.isfinite(request.hold_limit_rad):
+            held = holds
+            masked = masked * model.held_mask(holds)
+        held_vmg = best_vmg(masked)
+        if held_vmg > RELAXED_VMG_FRACTION * vmg:
+            curve, vmg = masked, held_vmg
+        else:
+            relaxed = True
+
+    def speed(course):
+        return along_curve(curve, np.abs(wrap_pi_array(np.asarray(course) - wind_from)))
+
     distance = math.hypot(request.goal_xy_m[0] - request.x_m, request.goal_xy_m[1] - request.y_m)
     horizon = min(p.horizon_s, max(p.min_horizon_s, 1.3 * distance / max(vmg, 0.05)))
     beat_cos = 0.0
@@ -236,6 +286,8 @@ def polar_setup(request: PlanRequest, model: SpeedModel, weights: CostWeights) -
         tack_lock=lock,
         lock_steps=math.ceil(p.tack_lock_s / dt),
         next_leg=_next_leg(request, wind_from, reaches_goal=horizon < p.horizon_s),
+        held_bins=held,
+        envelope_relaxed=relaxed,
     )
 
 

@@ -89,6 +89,15 @@ class PlanRequest:
     """half-angle of the no-go zone: no course closer to the wind (the vehicle's NAV_NOGO_RAD)"""
     course_ref_rad: float | None = None
     """the course the vehicle commands now (None: none yet): a tack it has begun toward it is finished"""
+    use_envelope: bool = False
+    """plan with the helm's envelope (autopilot.envelope): the polar speed times what the boat makes good"""
+    sea_motion_rad_s: float = 0.0
+    """the boat's RMS roll and pitch rate (autopilot.envelope): how rough the sea is, for the helm's envelope"""
+    hold_evidence: tuple[tuple[float, float, float], ...] = ()
+    """per envelope bin (seconds held, mean square course error rad^2, mean speed made good m/s): the
+    vehicle's own record"""
+    hold_limit_rad: float = math.inf
+    """with the envelope, leave out courses held worse than this RMS (NAV_HOLD_RMS; inf: keep them all)"""
 
     @property
     def speed_m_s(self) -> float:
@@ -110,6 +119,10 @@ class Plan:
     """guesses solved"""
     duals: tuple[int, np.ndarray] | None = None
     """(the solver's obstacle slots, its constraint multipliers): the polar planner warm-starts the next plan"""
+    held_bins: tuple[bool, ...] | None = None
+    """the helm envelope's bins (autopilot.envelope.ENVELOPE_TWA_DEG) the plan kept to (None: no envelope)"""
+    envelope_relaxed: bool = False
+    """no held course led toward the goal, so the plan used the whole polar"""
 
     def interval_at(self, elapsed_s: float) -> int:
         """The interval the time falls in (the first before the start, the last after the end)."""
