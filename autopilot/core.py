@@ -590,9 +590,15 @@ def _announced_manoeuvre(state: VehicleState, course_rad: float, estimate: Estim
     side = wind_side(course_rad, wind_from, committed_rad=COMMITTED_RAD)
     if side == 0:
         return state, None
+    before_side, before_course = state.course_side, state.committed_course_rad
+    if not before_side:
+        # No course commanded yet: the boat's own heading is the side it is on (as the results count it),
+        # so a first course across the wind is announced as the tack or gybe it is.
+        before_side = wind_side(estimate.yaw_rad, wind_from, committed_rad=COMMITTED_RAD)
+        before_course = estimate.yaw_rad
     manoeuvre = None
-    if state.course_side and side != state.course_side and state.committed_course_rad is not None:
-        manoeuvre = "Tack" if through_bow(state.committed_course_rad, course_rad, wind_from) else "Gybe"
+    if before_side and side != before_side and before_course is not None:
+        manoeuvre = "Tack" if through_bow(before_course, course_rad, wind_from) else "Gybe"
     return dataclasses.replace(state, course_side=side, committed_course_rad=course_rad), manoeuvre
 
 

@@ -15,7 +15,8 @@ import math
 import platform
 import time
 
-from runner.helm_trials import SEAS, hold_course, manoeuvre
+from runner.helm_trials import SEAS, hold_course, manoeuvre, yaw_authority
+from runner.polar_tool import wind_for
 from sitl.model import BoatModel
 
 BEAR_AWAY = [(45.0, 150.0), (45.0, 170.0), (80.0, 150.0), (80.0, 170.0), (140.0, 170.0)]
@@ -48,14 +49,20 @@ def main(argv: list[str] | None = None) -> int:
             )
     if not args.quick:
         print()
-        print("| sea | course held (TWA) | RMS course error, deg | rudder at limit | speed, m/s |")
-        print("|---|---|---|---|---|")
+        print(
+            "| sea | course held (TWA) | RMS course error, deg | rudder at limit | speed, m/s "
+            "| beyond the helm's authority | yaw demand / rudder authority, p95 |"
+        )
+        print("|---|---|---|---|---|---|---|")
         for sea in SEAS[1:]:
             for twa in range(40, 181, 20):
                 r = hold_course(model, twa_deg=float(twa), sea=sea)
+                wind = wind_for(twa_rad=math.radians(twa), tws_m_s=5.0)
+                authority = yaw_authority(model, r.trajectory, wind_xy_m_s=wind, wave=sea.wave(wind))
                 print(
                     f"| {sea.name} | {twa} | {r.rms_course_error_deg:.1f} | {100 * r.rudder_at_limit:.0f} % "
-                    f"| {r.final_speed_m_s:.2f} |",
+                    f"| {r.final_speed_m_s:.2f} | {100 * authority.beyond_share:.0f} % "
+                    f"| {authority.demand_ratio_p95:.2f} |",
                     flush=True,
                 )
     print(f"\n{time.perf_counter() - started:.0f} s of wall time")

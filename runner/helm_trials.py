@@ -33,6 +33,8 @@ __all__ = [
     "manoeuvre",
     "hold_course",
     "new_course_rad",
+    "Authority",
+    "yaw_authority",
 ]
 
 
@@ -167,4 +169,64 @@ def _result(
         boom_crossings=len(trajectory.boom_flip_times_s),
         final_speed_m_s=float(math.hypot(final[6], final[7])),
         trajectory=trajectory,
+    )
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class Authority:
+    """Whether the helm could have stopped the boat's yaw, sample by sample along a trial."""
+
+    beyond_share: float
+    """share of the samples at which no rudder within the boost's limit, with the sheet where it is, eased
+    out or hauled in, gives zero yaw acceleration: the sea and the sail turn the boat whatever the helm does"""
+    demand_ratio_p95: float
+    """95th percentile of |yaw acceleration with the rudder centred| over half the rudder's range of it"""
+
+
+def yaw_authority(
+    model: BoatModel,
+    trajectory: Trajectory,
+    *,
+    wind_xy_m_s: tuple[float, float],
+    wave: Wave,
+    control: ControlParams | None = None,
+    from_s: float = 30.0,
+) -> Authority:
+    """The yaw moment the sea needs against the most the rudder and sheet can give (issue 22, goal 2):
+    at each sample after from_s, the model's yaw acceleration (its state as sailed, the rudder and the sail
+    set to each of their extremes: the rudder at +-the boost's limit, the sheet where it is, hauled in
+    and eased out to CTL's largest) is evaluated; the helm can hold the heading there only when zero lies
+    between the least and the most of them. The rudder and sail are states of the model (their servos
+    lag), so this is the authority the helm would have if it could set them at once: an upper bound."""
+    control = control if control is not None else ControlParams()
+    limit = max(control.rudder_limit_rad, control.rudder_boost_limit_rad)
+    beyond, ratios = 0, []
+    later = np.flatnonzero(trajectory.t_s >= from_s)
+    for i in later:
+        state = trajectory.states[i].copy()
+        t_s = float(trajectory.t_s[i])
+        sail_now = float(state[13])
+        side = 1.0 if sail_now >= 0 else -1.0
+
+        def yaw_accel(rudder_rad: float, sail_rad: float, state=state, t_s=t_s) -> float:
+            trial = state.copy()
+            trial[12], trial[13] = rudder_rad, sail_rad
+            xdot = model.derivatives(
+                t_s, trial, rudder_ref_rad=rudder_rad, sail_ref_rad=sail_rad, wind_xy_m_s=wind_xy_m_s, wave=wave
+            )
+            return float(xdot[11])
+
+        centred = yaw_accel(0.0, sail_now)
+        extremes = [
+            yaw_accel(rudder, sail)
+            for rudder in (-limit, limit)
+            for sail in (sail_now, 0.0, side * control.sail_max_rad)
+        ]
+        if not min(extremes) <= 0.0 <= max(extremes):
+            beyond += 1
+        half_range = 0.5 * abs(yaw_accel(limit, sail_now) - yaw_accel(-limit, sail_now))
+        ratios.append(abs(centred) / max(half_range, 1e-9))
+    return Authority(
+        beyond_share=beyond / max(len(later), 1),
+        demand_ratio_p95=float(np.percentile(ratios, 95)) if ratios else 0.0,
     )

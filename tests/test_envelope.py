@@ -245,7 +245,7 @@ def test_a_request_with_a_limit_that_is_not_a_number_is_refused(planner):
 @pytest.mark.parametrize("value", [1e200, -1e300, math.inf, math.nan])
 def test_any_rate_or_velocity_from_a_frame_leaves_a_usable_state(value):
     state = _sail(EnvelopeState(), seconds=30.0, course_rad=0.0, sailed_rad=0.1, speed=1.0, rate=0.1)
-    for k in range(20):
+    for _ in range(20):
         state = update_envelope(
             state,
             t_s=state.time_s + 0.1,

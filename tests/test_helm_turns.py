@@ -45,3 +45,22 @@ def test_a_calm_bear_away_settles_within_15_s_with_the_rudder_rarely_on_its_limi
     assert result.rudder_at_limit <= 0.10
     assert result.boom_crossings == 0
     assert result.final_speed_m_s > 0.6
+
+
+def test_the_steep_sea_outruns_the_helm_off_the_beam_and_not_on_it(model):
+    """Issue 22, goal 2: where the 20 m sea's courses are not held, the yaw the sea and sail impose is more
+    than any rudder (to the boost's limit) and sheet can stop, a fifth of the time or more; on the beam
+    reaches that are held, almost never (docs/control.md, "The helm's envelope")."""
+    from runner.helm_trials import hold_course, yaw_authority
+    from runner.polar_tool import wind_for
+
+    steep = SEAS[2]
+    shares = {}
+    for twa in (60.0, 90.0, 140.0):
+        trial = hold_course(model, twa_deg=twa, sea=steep)
+        wind = wind_for(twa_rad=math.radians(twa), tws_m_s=5.0)
+        shares[twa] = yaw_authority(model, trial.trajectory, wind_xy_m_s=wind, wave=steep.wave(wind)).beyond_share
+    assert shares[90.0] <= 0.02 and shares[60.0] >= 0.2 and shares[140.0] >= 0.2, shares
+    calm = hold_course(model, twa_deg=140.0, sea=SEAS[0])
+    wind = wind_for(twa_rad=math.radians(140.0), tws_m_s=5.0)
+    assert yaw_authority(model, calm.trajectory, wind_xy_m_s=wind, wave=SEAS[0].wave(wind)).beyond_share == 0.0
