@@ -464,6 +464,8 @@ def _refusal(
         return f"least speed {limits.min_speed_m_s!r} m/s is not a speed"
     if not (_is_finite(limits.stall_s) and limits.stall_s > 0.0):
         return f"stall time {limits.stall_s!r} s is not a time"
+    if not limits.horizon_s >= 0.0:  # NaN fails this too; inf is "as far as the layer looks" (15 s)
+        return f"horizon {limits.horizon_s!r} s is not a time"
     if not (np.all(np.isfinite(table)) and zones.finite()):
         return "the fence is not finite"
     return None

@@ -355,3 +355,17 @@ def test_outside_its_fence_the_vehicle_s_rtl_and_the_layer_agree():
         assert state.course_ref_rad is not None and math.cos(state.course_ref_rad) < -0.99  # West, home
     assert texts == ["Fence breach: outside inclusion polygon 1, RTL"] and state.mode == Mode.RTL
     assert state.fence_breach and state.fence_guard_s is None  # the layer left the RTL's course alone
+
+
+def test_a_negative_horizon_is_refused_not_an_overflow():
+    """Found by the property test above: a horizon of -9e307 s overflowed the sample count."""
+    for horizon in (-8.98846567431158e307, -1.0, math.nan):
+        verdict = check_course(
+            motion=Motion(position_xy_m=(0.0, 0.0), heading_rad=0.0, speed_m_s=0.0, leeway_rad=0.0),
+            course_rad=0.0,
+            table=np.array([[5.0, 0.0, 5.0, 0.0, 1.0]]),
+            wind_from_rad=0.0,
+            no_go_rad=0.0,
+            limits=SafetyLimits(margin_m=0.0, horizon_s=horizon),
+        )
+        assert verdict.guard == Guard.REFUSED and "horizon" in verdict.reason
