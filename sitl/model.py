@@ -22,9 +22,8 @@ import dataclasses
 import math
 import os
 import shutil
-import tempfile
 from collections.abc import MutableSequence, Sequence
-from typing import Any, Literal
+from typing import Literal
 
 import casadi as ca
 import numpy as np
@@ -33,6 +32,7 @@ from sailcommon.boat import BoatParams, reference_boat_params
 from sailcommon.casadi_buffers import CasadiBuffers
 from sitl.dormand_prince import ERROR_EXPONENT, build_step_function
 from sitl.dynamics import STATE_NAMES, STATE_SIZE, symbolic_derivatives
+from sitl.jit_cache import compiled_function
 
 __all__ = ["BoatModel", "Wave", "CALM_WATER", "StepResult", "IntegrationError", "STATE_NAMES", "STATE_SIZE"]
 
@@ -92,13 +92,13 @@ def _find_c_compiler() -> str | None:
     return None
 
 
-def _compile(function: ca.Function, backend: Backend, directory: str) -> tuple[ca.Function, Backend]:
-    """JIT-compile `function` through the system C compiler when asked or available.
+def _compile(function: ca.Function, backend: Backend) -> tuple[ca.Function, Backend]:
+    """Compile `function` to native code through the system C compiler when asked or available.
 
     The interpreted CasADi virtual machine is ~5x slower for the step function
-    but needs nothing; "auto" falls back to it when there is no compiler.
-    The generated sources and libraries go to `directory` (CasADi's default
-    is the working directory, which may be read-only or the user's project).
+    but needs nothing; "auto" falls back to it when there is no compiler (or
+    the compiler fails). The library is cached on disk by a hash of its source
+    (sitl.jit_cache), so only the first start on a machine pays the compiler.
     """
     if backend not in ("auto", "jit", "vm"):
         raise ValueError(f"backend must be 'auto', 'jit' or 'vm', got {backend!r}")
@@ -109,30 +109,12 @@ def _compile(function: ca.Function, backend: Backend, directory: str) -> tuple[c
         if backend == "jit":
             raise RuntimeError("backend='jit' needs a C compiler: put gcc, cc or clang on PATH or set $CC")
         return function, "vm"
-    inputs = function.sx_in()
-    options: dict[str, Any] = {
-        "jit": True,
-        "compiler": "shell",
-        # We remove the directory ourselves once the library is loaded.
-        "jit_cleanup": False,
-        "jit_name": function.name(),
-        "jit_options": {
-            "compiler": compiler,
-            "flags": ["-O2"],
-            "verbose": False,
-            "directory": directory,
-            "cleanup": False,
-        },
-    }
     try:
-        compiled = ca.Function(
-            function.name(), inputs, function.call(inputs), function.name_in(), function.name_out(), options
-        )
+        return compiled_function(function, compiler=compiler), "jit"
     except RuntimeError:
         if backend == "jit":
             raise
         return function, "vm"
-    return compiled, "jit"
 
 
 class BoatModel:
@@ -152,13 +134,8 @@ class BoatModel:
         self.params = params if params is not None else reference_boat_params()
         self.rtol, self.atol, self.max_step_s = float(rtol), float(atol), float(max_step_s)
         derivative_function, expression = symbolic_derivatives(self.params)
-        jit_directory = tempfile.mkdtemp(prefix="sailsitl-jit-")
-        try:
-            derivative_function, self.backend = _compile(derivative_function, backend, jit_directory)
-            step_function, _ = _compile(build_step_function(expression), self.backend, jit_directory)
-        finally:
-            # The libraries are loaded by now; POSIX lets us unlink them.
-            shutil.rmtree(jit_directory, ignore_errors=True)
+        derivative_function, self.backend = _compile(derivative_function, backend)
+        step_function, _ = _compile(build_step_function(expression), self.backend)
         self._derivative = CasadiBuffers(derivative_function)
         self._step = CasadiBuffers(step_function)
         self._step.args[6][0] = self.rtol

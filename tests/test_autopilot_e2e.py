@@ -11,6 +11,8 @@ from sailcommon.gcslink import MissionItem, item_to_message
 from sailcommon.mavlink_setup import mavlink
 from sitl_harness import running_autopilot, running_sitl
 
+pytestmark = pytest.mark.e2e  # starts sitl, autopilot or groundstation processes
+
 M = mavlink
 
 

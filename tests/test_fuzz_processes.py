@@ -7,6 +7,7 @@ from __future__ import annotations
 import socket
 import time
 
+import pytest
 from fuzz import GCS_MESSAGES, SIGNED_GCS_MESSAGES, SIM_MESSAGES, datagrams
 
 from groundstation.client import GroundStation
@@ -14,6 +15,8 @@ from inprocess import mission_through
 from sailcommon.mavlink_setup import mavlink as M
 from sailcommon.signing import key_from_passphrase, load_key_file
 from sitl_harness import running_autopilot, running_sitl
+
+pytestmark = pytest.mark.e2e  # starts sitl, autopilot or groundstation processes
 
 COUNT = 1500
 

@@ -15,6 +15,8 @@ from groundstation.cli import main
 from groundstation.formats import load_plan
 from sitl_harness import running_autopilot, running_sitl
 
+pytestmark = pytest.mark.e2e  # starts sitl, autopilot or groundstation processes
+
 UPWIND = """
 [home]
 lat_deg = 47.2667

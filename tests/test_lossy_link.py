@@ -3,7 +3,10 @@ duplicated, reordered and delayed. A 20-item mission and a 20-item fence upload 
 parameters set and listed, each in one attempt with the ground station's usual retries, at least 90 %
 of the time (benchmarks/lossy_link.py runs more trials and prints the times)."""
 
+import pytest
 from lossy_proxy import TRIALS, run_lanes
+
+pytestmark = pytest.mark.e2e  # starts sitl, autopilot or groundstation processes
 
 LANES = 10
 

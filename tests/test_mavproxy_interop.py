@@ -18,6 +18,8 @@ from sailcommon.gcslink import MissionItem
 from sailcommon.mavlink_setup import mavlink
 from sitl_harness import running_autopilot, running_sitl
 
+pytestmark = pytest.mark.e2e  # starts sitl, autopilot or groundstation processes
+
 M = mavlink
 MAVPROXY = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mavproxy.py")
 

@@ -189,6 +189,7 @@ def test_cli_bad_step(capsys):
     assert "twa_step_deg must divide 180" in capsys.readouterr().err
 
 
+@pytest.mark.e2e
 def test_sitl_console_script_is_installed():
     script = Path(sys.executable).parent / "sitl"
     assert script.exists(), f"{script}: the 'sitl' console script is not installed"

@@ -14,6 +14,8 @@ from sailcommon.mavlink_setup import mavlink as M
 from sailcommon.recording import RecordingError, parse_sink
 from sitl_harness import running_autopilot, running_sitl
 
+pytestmark = pytest.mark.e2e  # starts sitl, autopilot or groundstation processes
+
 rc = pytest.importorskip("rerun.chunk")
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "upwind_course.toml"

@@ -21,6 +21,8 @@ from runner.metrics import summarise, without_wall_clock
 from runner.processes import run_processes
 from runner.scenario import parse_scenario
 
+pytestmark = pytest.mark.e2e  # starts sitl, autopilot or groundstation processes
+
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ("with_wind", "crosswind", "against_wind", "single_obstacle", "channel")
 

@@ -31,6 +31,8 @@ from sailcommon.signing import (
 )
 from sitl_harness import running_autopilot
 
+pytestmark = pytest.mark.e2e  # starts sitl, autopilot or groundstation processes
+
 KEY = key_from_passphrase("correct horse battery")
 OTHER_KEY = key_from_passphrase("a different passphrase")
 

@@ -20,6 +20,8 @@ from sailcommon.mavlink_setup import mavlink, new_link
 from sailcommon.simlink import TRUTH_FIELDS, ActuatorCommand, decode_named_value, encode_actuators
 from sitl_harness import RawClient, running_sitl
 
+pytestmark = pytest.mark.e2e  # starts sitl, autopilot or groundstation processes
+
 HOME = LocalFrame(47.2667, 8.6667, 0.0)
 BEAM = ("--wind", "5@-90", "--heading", "90")  # wind from the north, boat heading east: a beam reach
 

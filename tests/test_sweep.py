@@ -342,6 +342,7 @@ def exiting_run(scenario: Scenario, in_process: bool) -> dict:
     return {"reached": True}
 
 
+@pytest.mark.e2e
 def test_sigterm_stops_the_sweep_its_workers_and_their_children_and_keeps_the_table(tmp_path):
     """Through the processes: each worker runs a sitl and an autopilot. SIGTERM to the command (as Ctrl-C)
     while they run ends it with 130 at once, every process it started gone (the whole session is

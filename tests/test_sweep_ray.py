@@ -19,6 +19,8 @@ from runner.metrics import without_wall_clock
 from runner.sweep import parse_sweep, run_sweep
 from runner.sweep_ray import LOCAL, PACKAGES, init_arguments, ray_address
 
+pytestmark = pytest.mark.e2e  # starts sitl, autopilot or groundstation processes
+
 pytest.importorskip("ray")
 
 TESTS = Path(__file__).resolve().parent

@@ -15,6 +15,8 @@ from runner.processes import run_processes
 from runner.record import column
 from runner.scenario import parse_scenario
 
+pytestmark = pytest.mark.e2e  # starts sitl, autopilot or groundstation processes
+
 # 5 m/s blowing toward the East (from the West), flat water. A beam reach north, the mark dead downwind.
 BEAR_AWAY = """
 name = "bear away onto a run"
