@@ -325,16 +325,18 @@ def step(
         estimate = update_gps(estimate, frame.gps)
     if frame.wind is not None:
         estimate = update_wind(estimate, frame.wind, tau_s=vehicle.wind_filter_tau_s)
-    envelope = update_envelope(
-        state.envelope,
-        t_s=t,
-        roll_rate_rad_s=frame.attitude.roll_rate_rad_s,
-        pitch_rate_rad_s=frame.attitude.pitch_rate_rad_s,
-        course_ref_rad=state.course_ref_rad if state.armed and state.mode != Mode.HOLD else None,
-        course_rad=math.atan2(estimate.mean_heading_xy[1], estimate.mean_heading_xy[0]) + estimate.mean_leeway_rad,
-        wind_from_rad=estimate.true_wind_toward_rad + math.pi if estimate.true_wind_xy_m_s else None,
-        velocity_xy_m_s=estimate.mean_velocity_xy_m_s,
-    )
+    envelope = state.envelope
+    if int(vehicle.nav_envelope) != EnvelopeUse.OFF:  # measured while it is used (5 % of a frame's work)
+        envelope = update_envelope(
+            envelope,
+            t_s=t,
+            roll_rate_rad_s=frame.attitude.roll_rate_rad_s,
+            pitch_rate_rad_s=frame.attitude.pitch_rate_rad_s,
+            course_ref_rad=state.course_ref_rad if state.armed and state.mode != Mode.HOLD else None,
+            course_rad=math.atan2(estimate.mean_heading_xy[1], estimate.mean_heading_xy[0]) + estimate.mean_leeway_rad,
+            wind_from_rad=estimate.true_wind_toward_rad + math.pi if estimate.true_wind_xy_m_s else None,
+            velocity_xy_m_s=estimate.mean_velocity_xy_m_s,
+        )
     state = dataclasses.replace(state, estimate=estimate, last_frame_s=t, envelope=envelope)
 
     # Failsafes.
