@@ -153,7 +153,7 @@ class Fence:
         return not (self.circles or self.polygons)
 
     def localized(self, frame: LocalFrame) -> LocalFence:
-        """The zones in a local frame, converted once (pymap3d is too slow for every vertex at every frame)."""
+        """The zones in a local frame, converted once (a geodetic conversion is tens of microseconds: too slow for every vertex at every frame)."""
         return LocalFence(
             circles=tuple(
                 (*frame.to_local(c.center_lat_deg, c.center_lon_deg, 0.0)[:2], c.radius_m, c.inclusion)

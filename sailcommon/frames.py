@@ -14,7 +14,7 @@ At the MAVLink and user boundary:
     meteorology);
   - apparent wind angle "awa_cw": where it comes from relative to the bow,
     clockwise positive (from starboard), as ArduPilot's wind vane reports it;
-  - latitude/longitude around a home point (pymap3d, WGS84).
+  - latitude/longitude around a home point (WGS84: pymap3d's arithmetic, with the home's terms cached).
 
 For ZYX Euler angles, FLU-in-ENU (roll, pitch, yaw) and FRD-in-NED
 (roll', pitch', yaw') describe the same attitude with roll' = roll,
@@ -26,7 +26,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import pymap3d
+import numpy as np
 
 from sailcommon.angles import wrap_pi
 
@@ -146,13 +146,27 @@ def awa_model_from_cw(awa_cw_rad: float) -> float:
 # -- local tangent plane <-> WGS84 ------------------------------------------------
 
 
+_WGS84_A_M = 6378137.0
+_WGS84_B_M = 6356752.31424518
+_WGS84_E_M = np.sqrt(_WGS84_A_M**2 - _WGS84_B_M**2)  # np.float64, as pymap3d's
+_B_OVER_A_SQ = (_WGS84_B_M / _WGS84_A_M) ** 2
+_POLE_RAD = math.pi / 2 - float(np.finfo(np.float64).eps)
+
+
 @dataclasses.dataclass(frozen=True, slots=True)
 class LocalFrame:
-    """The local ENU frame with its origin at a home point (WGS84, altitude above the ellipsoid)."""
+    """The local ENU frame with its origin at a home point (WGS84, altitude above the ellipsoid).
+
+    The conversions are pymap3d's (enu2geodetic, geodetic2enu: ECEF, and You (2000) back to geodetic),
+    operation for operation with the same numpy functions, so they agree with it to the last bit
+    (tests/test_frames.py checks 20,000 random points each way); what is new is that the home's ECEF
+    position and rotation are computed once, not at every fix (a GPS fix cost about 0.3 ms)."""
 
     home_lat_deg: float
     home_lon_deg: float
     home_alt_m: float = 0.0
+    _home: tuple[float, ...] = dataclasses.field(init=False, repr=False, compare=False)
+    """(x0, y0, z0, cos lat0, sin lat0, cos lon0, sin lon0)"""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.home_lat_deg) and -90.0 < self.home_lat_deg < 90.0):
@@ -161,20 +175,73 @@ class LocalFrame:
             raise ValueError(f"home longitude must be in [-180, 180] degrees, got {self.home_lon_deg!r}")
         if not math.isfinite(self.home_alt_m):
             raise ValueError(f"home altitude must be finite, got {self.home_alt_m!r}")
+        lat0, lon0 = np.radians(self.home_lat_deg), np.radians(self.home_lon_deg)
+        x0, y0, z0 = _geodetic_to_ecef(lat0, lon0, self.home_alt_m)
+        home = (x0, y0, z0, np.cos(lat0), np.sin(lat0), np.cos(lon0), np.sin(lon0))
+        object.__setattr__(self, "_home", home)
 
     def to_geodetic(self, east_m: float, north_m: float, up_m: float = 0.0) -> tuple[float, float, float]:
         """(lat_deg, lon_deg, alt_m) of a local point."""
-        lat, lon, alt = pymap3d.enu2geodetic(
-            east_m, north_m, up_m, self.home_lat_deg, self.home_lon_deg, self.home_alt_m
-        )
+        x0, y0, z0, cos_lat0, sin_lat0, cos_lon0, sin_lon0 = self._home
+        t = cos_lat0 * up_m - sin_lat0 * north_m
+        w = sin_lat0 * up_m + cos_lat0 * north_m
+        u = cos_lon0 * t - sin_lon0 * east_m
+        v = sin_lon0 * t + cos_lon0 * east_m
+        lat, lon, alt = _ecef_to_geodetic_deg(x0 + u, y0 + v, z0 + w)
         return float(lat), float(lon), float(alt)
 
     def to_local(self, lat_deg: float, lon_deg: float, alt_m: float = 0.0) -> tuple[float, float, float]:
         """(east_m, north_m, up_m) of a geodetic point."""
-        east, north, up = pymap3d.geodetic2enu(
-            lat_deg, lon_deg, alt_m, self.home_lat_deg, self.home_lon_deg, self.home_alt_m
-        )
+        x0, y0, z0, cos_lat0, sin_lat0, cos_lon0, sin_lon0 = self._home
+        x1, y1, z1 = _geodetic_to_ecef(np.radians(lat_deg), np.radians(lon_deg), alt_m)
+        u, v, w = x1 - x0, y1 - y0, z1 - z0
+        t = cos_lon0 * u + sin_lon0 * v
+        east = -sin_lon0 * u + cos_lon0 * v
+        up = cos_lat0 * t + sin_lat0 * w
+        north = -sin_lat0 * t + cos_lat0 * w
         return float(east), float(north), float(up)
+
+
+def _geodetic_to_ecef(lat_rad, lon_rad, alt_m):
+    """pymap3d.geodetic2ecef (WGS84, radians), the same operations."""
+    cos_lat, sin_lat = np.cos(lat_rad), np.sin(lat_rad)
+    n = _WGS84_A_M**2 / np.hypot(_WGS84_A_M * cos_lat, _WGS84_B_M * sin_lat)
+    return (
+        (n + alt_m) * cos_lat * np.cos(lon_rad),
+        (n + alt_m) * cos_lat * np.sin(lon_rad),
+        (n * _B_OVER_A_SQ + alt_m) * sin_lat,
+    )
+
+
+def _ecef_to_geodetic_deg(x, y, z):
+    """pymap3d.ecef2geodetic (WGS84, degrees out: You 2000 with its one correction), the same numpy
+    operations on the same shapes (0-d arrays, and the 1-element arrays its masks make: numpy's power and
+    trigonometric loops differ from the scalar ones in the last bit now and then); what goes is the
+    ellipsoid's lookup, isclose and the masks' bookkeeping. At the poles and the earth's centre (which no
+    boat's GPS reports) its special cases likewise."""
+    a, b, e = _WGS84_A_M, _WGS84_B_M, _WGS84_E_M
+    x, y, z = np.asarray(x), np.asarray(y), np.asarray(z)
+    r = np.sqrt(x**2 + y**2 + z**2)
+    u = np.sqrt(0.5 * (r**2 - e**2) + 0.5 * np.hypot(r**2 - e**2, 2 * e * z))
+    hxy = np.hypot(x, y)
+    hue = np.hypot(u, e)
+    if abs(float(u)) <= 1e-8 or abs(float(hxy)) <= 1e-8:  # numpy.isclose(v, 0): |v| <= its atol
+        beta = np.asarray(0.0 if abs(float(z)) <= 1e-8 else (math.pi / 2 if z > 0 else -math.pi / 2))
+    else:
+        u1, hue1, z1, hxy1 = u.reshape(1), hue.reshape(1), z.reshape(1), hxy.reshape(1)
+        beta1 = np.arctan(hue1 / u1 * z1 / hxy1)
+        beta1 += ((b * u1 - a * hue1 + e**2) * np.sin(beta1)) / (a * hue1 * 1 / np.cos(beta1) - e**2 * np.cos(beta1))
+        beta = beta1.reshape(())
+    lat = np.arctan(a / b * np.tan(beta))
+    polar = beta >= _POLE_RAD or beta <= -_POLE_RAD
+    if polar:
+        lat = np.asarray(math.copysign(math.pi / 2, float(beta)))
+    lon = np.arctan2(y, x)
+    cos_beta = np.asarray(0.0) if polar else np.cos(beta)
+    alt = np.hypot(z - b * np.sin(beta), hxy - a * cos_beta)
+    if x**2 / a**2 + y**2 / a**2 + z**2 / b**2 < 1:
+        alt = -alt
+    return np.degrees(lat), np.degrees(lon), alt
 
 
 def quaternion_from_euler(roll_rad: float, pitch_rad: float, yaw_rad: float) -> tuple[float, float, float, float]:

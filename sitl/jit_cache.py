@@ -48,7 +48,9 @@ def compiled_function(function: ca.Function, *, compiler: str) -> ca.Function:
     generator.add(function)
     source = generator.dump()
     key = hashlib.sha256(
-        "\n".join([source, ca.CasadiMeta.version(), compiler, " ".join(FLAGS), platform.machine(), platform.system()]).encode()
+        "\n".join(
+            [source, ca.CasadiMeta.version(), compiler, " ".join(FLAGS), platform.machine(), platform.system()]
+        ).encode()
     ).hexdigest()[:24]
     directory = cache_directory()
     if directory is not None:

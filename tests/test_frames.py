@@ -164,3 +164,21 @@ def test_geodetic_by_hand():
 def test_bad_home_is_refused(args):
     with pytest.raises(ValueError, match="home"):
         LocalFrame(*args)
+
+
+def test_the_geodetic_conversions_are_pymap3ds_to_the_last_bit():
+    """LocalFrame does pymap3d's arithmetic with the home's terms cached (issue 23): not merely close but
+    equal, so that no GPS fix (rounded to 1e-7 deg on the wire) rounds otherwise and no run changes."""
+    import numpy as np
+    import pymap3d
+
+    rng = np.random.default_rng(23)
+    for _ in range(2000):
+        home = (float(rng.uniform(-80, 80)), float(rng.uniform(-180, 180)), float(rng.uniform(-10, 100)))
+        frame = LocalFrame(*home)
+        east, north, up = (float(v) for v in rng.uniform(-3000, 3000, 3) * 10 ** rng.uniform(-3, 0))
+        assert frame.to_geodetic(east, north, up) == tuple(
+            float(v) for v in pymap3d.enu2geodetic(east, north, up, *home)
+        )
+        point = (home[0] + float(rng.uniform(-0.01, 0.01)), home[1] + float(rng.uniform(-0.01, 0.01)), 3.0)
+        assert frame.to_local(*point) == tuple(float(v) for v in pymap3d.geodetic2enu(*point, *home))
