@@ -2,7 +2,8 @@
 sockets and no clock, for speed. It is the lockstep run of `sitl` + `autopilot
 --lockstep` + the ground station, step for step: the world comes from the same
 `sitl` arguments (parsed by sitl's own parser), every frame and every answer goes
-through the same MAVLink encoding (so float32 rounding is the same), the ground
+is rounded as the MAVLink encoding rounds it (sailcommon.simlink.received_*: ints of their units,
+float32; tests hold them equal to the wire bit for bit), the ground
 station's set-up (parameters, fence, mission, AUTO, arm) lands at the same held
 frame, and the vehicle takes its plans in the frame, as `--lockstep` does. The
 test `test_scenarios.py` holds the two backends to the same result."""
@@ -16,11 +17,11 @@ import numpy as np
 
 from autopilot import core, telemetry
 from autopilot.control.heading import design_heading_gains
-from autopilot.core import Mode, StepOutput, VehicleState
+from autopilot.core import Mode, SensorFrame, StepOutput, VehicleState
 from autopilot.params import ParameterTable
 from autopilot.planner import build_planner
 from autopilot.polar import reference_polar
-from autopilot.sim_io import FrameAssembler, actuator_command
+from autopilot.sim_io import actuator_command
 from runner.record import RunRecord, planned_path
 from runner.scenario import Scenario
 from runner.setup import HOLD_S, sitl_arguments, vehicle_parameters
@@ -33,15 +34,17 @@ from sailcommon.simlink import (
     SIM_COMPONENT_ID,
     SIM_SYSTEM_ID,
     SimLinkError,
-    decode_actuators,
-    encode_actuators,
+    received_actuators,
+    received_attitude,
+    received_gps,
+    received_wind,
     rudder_angle_from_norm,
     sail_angle_from_norm,
 )
 from sitl.model import BoatModel, IntegrationError
 from sitl.run_cli import build_parser, config_from_args
 from sitl.sensors import NORMALS_PER_FRAME
-from sitl.server import frame_bytes, truth_values
+from sitl.server import truth_values
 from sitl.world import advance, initial_world, sense
 
 __all__ = ["PlannerCache", "run_in_process", "SetupRefused"]
@@ -107,7 +110,6 @@ def run_in_process(
     params = ParameterTable()
     gains = design_heading_gains(boat, params.control)
     state = VehicleState()
-    frames = FrameAssembler()
     output: StepOutput | None = None
     rudder_rad = sail_rad = 0.0
     released, armed_seen = False, False
@@ -122,13 +124,12 @@ def run_in_process(
         normals = rng.standard_normal(NORMALS_PER_FRAME)
         readings = sense(world, wind=config.wind, sensors=config.sensors, frame=config.home, normals=normals)
         truth_rows.append((world.time_s, *truth_values(world, readings, rudder_rad=rudder_rad, sail_rad=sail_rad)))
-        data = frame_bytes(
-            wire.sim, readings, frame_index=world.frame_index, frame_rate_hz=config.sensors.frame_rate_hz
+        # What the vehicle would decode from sitl's frame (sitl.server.frame_bytes), rounded as the wire rounds.
+        frame = SensorFrame(
+            attitude=received_attitude(readings.attitude),
+            gps=None if readings.gps is None else received_gps(readings.gps),
+            wind=None if readings.wind is None else received_wind(readings.wind),
         )
-        frame = None
-        for message in wire.read(data):
-            frame = frames.add(message) or frame
-        assert frame is not None
         # -- the vehicle (autopilot.process._complete_frame, lockstep) --
         state, output = core.step(state, frame, params=params, gains=gains, boat=boat)
         if recording is not None:
@@ -215,9 +216,8 @@ def _answer(
         lockstep=True,
         armed=state.armed,
     )
-    message = wire.carry(wire.vehicle, encode_actuators(wire.vehicle, command))
-    try:  # sitl.server.Simulator._handle
-        decoded, _clipped = decode_actuators(message)
+    try:  # sitl.server.Simulator._handle, on what it would decode
+        decoded, _clipped = received_actuators(command)
     except SimLinkError:
         return None
     return (

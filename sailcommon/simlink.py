@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from sailcommon.mavlink_setup import mavlink
+from sailcommon.mavlink_setup import float32, mavlink
 
 __all__ = [
     "SIM_SYSTEM_ID",
@@ -42,6 +42,10 @@ __all__ = [
     "decode_named_value",
     "encode_actuators",
     "decode_actuators",
+    "received_gps",
+    "received_attitude",
+    "received_wind",
+    "received_actuators",
     "encode_truth",
     "encode_truth_state",
     "encode_heartbeat",
@@ -247,7 +251,18 @@ def encode_actuators(link: mavlink.MAVLink, command: ActuatorCommand) -> mavlink
 def decode_actuators(message: mavlink.MAVLink_message) -> tuple[ActuatorCommand, tuple[str, ...]]:
     """The command and the list of what was clipped; raises SimLinkError for a command that cannot be used."""
     controls = list(message.controls)
-    rudder, sail = float(controls[0]), float(controls[1])
+    return _checked_actuators(
+        float(controls[0]),
+        float(controls[1]),
+        time_usec=int(message.time_usec),
+        lockstep=bool(message.flags & mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP),
+        armed=bool(message.mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED),
+    )
+
+
+def _checked_actuators(
+    rudder: float, sail: float, *, time_usec: int, lockstep: bool, armed: bool
+) -> tuple[ActuatorCommand, tuple[str, ...]]:
     if not (math.isfinite(rudder) and math.isfinite(sail)):
         raise SimLinkError(f"HIL_ACTUATOR_CONTROLS with non-finite controls: rudder {rudder!r}, sail {sail!r}")
     clipped = []
@@ -257,14 +272,63 @@ def decode_actuators(message: mavlink.MAVLink_message) -> tuple[ActuatorCommand,
     if not 0.0 <= sail <= 1.0:
         clipped.append(f"sail {sail:g} outside [0, 1]")
         sail = min(max(sail, 0.0), 1.0)
-    command = ActuatorCommand(
-        time_usec=int(message.time_usec),
-        rudder_norm=rudder,
-        sail_norm=sail,
-        lockstep=bool(message.flags & mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP),
-        armed=bool(message.mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED),
-    )
+    command = ActuatorCommand(time_usec=time_usec, rudder_norm=rudder, sail_norm=sail, lockstep=lockstep, armed=armed)
     return command, tuple(clipped)
+
+
+# -- what the other end receives, without the wire --------------------------------
+# The in-process backend (runner.in_process) runs the world and the vehicle in one loop. What each side
+# gets is what it would decode from the other's message: the fields rounded as the wire rounds them (ints
+# of their units, float32), so both backends sail the same race. tests/test_sim_link.py holds each of these
+# equal, bit for bit, to decoding the encoded message.
+
+
+def received_gps(fix: GpsFix) -> GpsFix:
+    """decode_gps(encode_gps(fix)), as the vehicle reads it (the fields it decodes)."""
+    return GpsFix(
+        time_usec=int(fix.time_usec),
+        lat_deg=int(round(fix.lat_deg * 1e7)) * 1e-7,
+        lon_deg=int(round(fix.lon_deg * 1e7)) * 1e-7,
+        alt_m=int(round(fix.alt_m * 1000.0)) * 1e-3,
+        north_m_s=_cm(fix.north_m_s) * 0.01,
+        east_m_s=_cm(fix.east_m_s) * 0.01,
+        down_m_s=_cm(fix.down_m_s) * 0.01,
+        fix_type=int(fix.fix_type),
+        satellites=int(fix.satellites),
+        hdop=int(round(fix.hdop * 100.0)) * 0.01,
+        vdop=int(round(fix.vdop * 100.0)) * 0.01,
+    )
+
+
+def received_attitude(attitude: Attitude) -> Attitude:
+    """decode_attitude(encode_attitude(attitude)): milliseconds, float32 angles and rates."""
+    return Attitude(
+        time_usec=_ms(attitude.time_usec) * 1000,
+        roll_rad=float32(attitude.roll_rad),
+        pitch_rad=float32(attitude.pitch_rad),
+        yaw_ned_rad=float32(attitude.yaw_ned_rad),
+        roll_rate_rad_s=float32(attitude.roll_rate_rad_s),
+        pitch_rate_rad_s=float32(attitude.pitch_rate_rad_s),
+        yaw_rate_rad_s=float32(attitude.yaw_rate_rad_s),
+    )
+
+
+def received_wind(wind: ApparentWind) -> ApparentWind:
+    """The reading the vehicle's frame assembler makes of encode_apparent_wind's two NAMED_VALUE_FLOATs."""
+    return ApparentWind(
+        time_usec=_ms(wind.time_usec) * 1000, awa_cw_rad=float32(wind.awa_cw_rad), aws_m_s=float32(wind.aws_m_s)
+    )
+
+
+def received_actuators(command: ActuatorCommand) -> tuple[ActuatorCommand, tuple[str, ...]]:
+    """decode_actuators(encode_actuators(command)), as the simulator takes it (raises SimLinkError likewise)."""
+    return _checked_actuators(
+        float32(command.rudder_norm),
+        float32(command.sail_norm),
+        time_usec=int(command.time_usec),
+        lockstep=bool(command.lockstep),
+        armed=bool(command.armed),
+    )
 
 
 def rudder_angle_from_norm(rudder_norm: float, *, rudder_max_angle_rad: float) -> float:
