@@ -189,19 +189,23 @@ def predicted_paths(
     heading = np.full(count, motion.heading_rad)
     leeway = motion.leeway_rad if math.isfinite(motion.leeway_rad) else 0.0
     decay = math.exp(-SAMPLE_S / limits.stall_s)
-    paths = np.empty((count, samples + 1, 2))
-    paths[:, 0] = motion.position_xy_m
+    # x and y apart, and minimum/maximum for clip: the same arithmetic as on the stacked pairs, without
+    # numpy's per-call overhead, which was most of the baseline's frame (issue 23: 3 of 5 s in the channel).
+    xs, ys = np.empty((count, samples + 1)), np.empty((count, samples + 1))
+    xs[:, 0], ys[:, 0] = motion.position_xy_m
     for k in range(samples):
         # The turn this sample allows at this speed: the angle of the turning circle's arc sailed.
         turn = speed * SAMPLE_S / limits.turn_radius_m
         wanted = np.remainder(schedules[:, k] - heading + math.pi, 2 * math.pi) - math.pi
-        change = np.clip(wanted, -turn, turn)
+        change = np.minimum(np.maximum(wanted, -turn), turn)
         track = heading + 0.5 * change + leeway  # the chord of the arc: the samples lie on the turning circle
         heading = heading + change
-        paths[:, k + 1] = paths[:, k] + (speed * SAMPLE_S)[:, None] * np.stack([np.cos(track), np.sin(track)], axis=1)
+        step = speed * SAMPLE_S
+        xs[:, k + 1] = xs[:, k] + step * np.cos(track)
+        ys[:, k + 1] = ys[:, k] + step * np.sin(track)
         in_irons = np.abs(np.remainder(heading - wind_from_rad + math.pi, 2 * math.pi) - math.pi) < no_go_rad
         speed = np.where(in_irons, speed * decay, speed)
-    return paths
+    return np.stack([xs, ys], axis=-1)
 
 
 def held_path(motion: Motion, *, wind_from_rad: float, samples: int, limits: SafetyLimits) -> np.ndarray:
