@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from autopilot.control.params import ControlParams
+from autopilot.planner.kinds import PlannerKind
 from sailcommon.mavlink_setup import float32
 from sailcommon.params import ParamsError, ParamSpec, load_toml, param, specs, validate
 
@@ -30,13 +31,8 @@ class FenceAction:
     HOLD = 2
 
 
-class Planner:
-    BASELINE = 0
-    PAPER = 1
-    POLAR = 2
-    """the bounded polar planner (issue 15)"""
-    POLAR_IPOPT = 3
-    """the multi-start IPOPT polar planner it replaced, for comparison"""
+Planner = PlannerKind
+"""NAV_PLANNER's values (autopilot.planner.kinds, where the kinds are defined once)"""
 
 
 class ArmingCheck:
@@ -133,14 +129,14 @@ class VehicleParams:
         le=100,
     )
     nav_planner: float = param(
-        2,
+        float(PlannerKind.POLAR),
         unit="enum",
         doc=(
             "guidance: 0 baseline (line of sight with tacking), 1 the seed paper's planner, 2 the polar planner "
             "(bounded: a valid plan within milliseconds), 3 the multi-start IPOPT polar planner (for comparison)"
         ),
-        ge=0,
-        le=3,
+        ge=float(min(PlannerKind)),
+        le=float(max(PlannerKind)),
         integer=True,
     )
     nav_replan_s: float = param(5.0, unit="s", doc="planner: time between re-plans (sensor time)", gt=0, le=120)

@@ -37,6 +37,7 @@ from typing import Any
 
 from autopilot.mission import ItemError, fence_from_items, validate_mission
 from autopilot.params import ParameterTable
+from autopilot.planner.kinds import PLANNER_ORDER
 from groundstation.formats import read_text_file
 from groundstation.formats.local_toml import PLAN_KEYS, TableReader, parse_local_toml
 from groundstation.plan import Plan, PlanFileError, check_items
@@ -48,7 +49,7 @@ from sitl.run_cli import MAX_GUST_SIGMA_M_S, parse_shift, parse_waves, parse_win
 
 __all__ = ["ScenarioError", "Scenario", "load_scenario", "parse_scenario", "PLANNERS", "DEFAULT_HOME"]
 
-PLANNERS = ("polar", "paper", "baseline", "polar-ipopt")
+PLANNERS = PLANNER_ORDER
 DEFAULT_HOME = LocalFrame(47.2667, 8.6667, 0.0)  # sitl's default home
 _TOP_KEYS = ("name", "description", "environment", "start", "run", "params", "pass")
 _PASS_KEYS = ("reached", "min_clearance_m", "max_time_to_target_s", "max_tacks")

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+from autopilot.planner.kinds import PLANNER_NAMES
 from runner.scenario import Scenario
 from sailcommon.frames import compass_rad, yaw_ned_from_enu
 
@@ -16,12 +17,10 @@ HOLD_S = 2.0
 had GPS and wind readings for long enough to pass its pre-arm checks."""
 
 PLANNER_PARAMETERS: dict[str, tuple[tuple[str, float], ...]] = {
-    "baseline": (("NAV_PLANNER", 0.0),),
-    # The paper's planner as the paper ran it: its 50 s horizon, re-planned every 50 s.
-    "paper": (("NAV_PLANNER", 1.0), ("NAV_REPLAN_S", 50.0)),
-    "polar": (("NAV_PLANNER", 2.0),),
-    "polar-ipopt": (("NAV_PLANNER", 3.0),),
+    name: (("NAV_PLANNER", float(kind)),) for kind, name in PLANNER_NAMES.items()
 }
+# The paper's planner as the paper ran it: its 50 s horizon, re-planned every 50 s.
+PLANNER_PARAMETERS["paper"] += (("NAV_REPLAN_S", 50.0),)
 
 
 def sitl_arguments(scenario: Scenario) -> list[str]:
