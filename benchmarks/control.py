@@ -23,6 +23,7 @@ from autopilot.control.params import ControlParams
 from autopilot.control.sail_law import sail_reference_rad
 from runner.closed_loop import ClosedLoop, start_state
 from runner.polar_tool import wind_for
+from sailcommon import state as S
 from sailcommon.boat import reference_boat_params
 from sitl.model import BoatModel
 
@@ -71,7 +72,7 @@ def closed_loop_rtf(model: BoatModel, twa_deg: float, duration_s: float) -> tupl
     trajectory = loop.run(state, duration_s=duration_s, heading_ref_rad=0.0)
     elapsed = time.perf_counter() - start
     final = trajectory.states[-1]
-    return duration_s / elapsed, math.hypot(final[6], final[7])
+    return duration_s / elapsed, math.hypot(final[S.SURGE], final[S.SWAY])
 
 
 def main() -> None:

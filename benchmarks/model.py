@@ -21,6 +21,7 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from sailcommon import state as S
 from sailcommon.boat import reference_boat_params
 from sitl.dynamics import FLOAT_OPS, DerivedConstants, boat_derivatives
 from sitl.model import BoatModel
@@ -37,13 +38,13 @@ def wind_for(true_wind_angle_rad: float) -> tuple[float, float]:
 
 
 def helm(state: np.ndarray) -> float:
-    return float(np.clip(2.0 * math.remainder(state[5], 2 * math.pi) + 10.0 * state[11], -0.26, 0.26))
+    return float(np.clip(2.0 * math.remainder(state[S.YAW], 2 * math.pi) + 10.0 * state[S.YAW_RATE], -0.26, 0.26))
 
 
 def start_state(sail_rad: float) -> np.ndarray:
     state = np.zeros(14)
-    state[6] = 0.5
-    state[13] = sail_rad
+    state[S.SURGE] = 0.5
+    state[S.SAIL] = sail_rad
     return state
 
 
@@ -74,8 +75,8 @@ def run_compiled(model: BoatModel, wind: tuple[float, float], sail_rad: float, d
         "physics_rtf": duration_s / physics_s,
         "loop_rtf": duration_s / loop_s,
         "substeps": substeps,
-        "speed_m_s": math.hypot(state[6], state[7]),
-        "yaw_deg": math.degrees(state[5]),
+        "speed_m_s": math.hypot(state[S.SURGE], state[S.SWAY]),
+        "yaw_deg": math.degrees(state[S.YAW]),
     }
 
 

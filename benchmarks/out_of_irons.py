@@ -31,6 +31,7 @@ import numpy as np
 from autopilot.control.params import ControlParams
 from autopilot.polar import reference_polar
 from runner.closed_loop import ClosedLoop, start_state
+from sailcommon import state as S
 from sailcommon.angles import wrap_pi
 from sailcommon.boat import BoatParams, reference_boat_params
 from sitl.model import BoatModel, StepResult
@@ -81,8 +82,8 @@ def out_of_irons(
     model.substeps = model.intervals = 0
     start = start_state(yaw_rad=yaw0, speed_m_s=-sternway_m_s)
     trajectory = loop.run(loop.initial(start), duration_s=duration_s, heading_ref_rad=heading_ref)
-    surge = trajectory.states[:, 6]
-    yaw = np.unwrap(trajectory.states[:, 5])
+    surge = trajectory.states[:, S.SURGE]
+    yaw = np.unwrap(trajectory.states[:, S.YAW])
     heading_error = np.array([abs(wrap_pi(value - heading_ref)) for value in yaw])
     sailing = np.flatnonzero((surge >= target) & (heading_error <= HEADING_TOLERANCE_RAD))
     end = int(sailing[0]) if sailing.size else len(surge) - 1

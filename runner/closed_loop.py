@@ -23,6 +23,7 @@ from autopilot.control.heading import (
 )
 from autopilot.control.params import ControlParams
 from autopilot.control.sail_law import update_sheet
+from sailcommon import state as S
 from sitl.dynamics import FLOAT_OPS, apparent_wind
 from sitl.model import CALM_WATER, BoatModel, Wave
 
@@ -32,9 +33,9 @@ __all__ = ["LoopState", "Trajectory", "ClosedLoop", "start_state"]
 def start_state(*, yaw_rad: float = 0.0, speed_m_s: float = 0.0, sail_rad: float = 0.0) -> np.ndarray:
     """A boat upright on the waterline, heading yaw_rad, moving forward at speed_m_s."""
     state = np.zeros(14)
-    state[5] = yaw_rad
-    state[6] = speed_m_s
-    state[13] = sail_rad
+    state[S.YAW] = yaw_rad
+    state[S.SURGE] = speed_m_s
+    state[S.SAIL] = sail_rad
     return state
 
 
@@ -86,7 +87,7 @@ class ClosedLoop:
             boom_side=None,
             next_step_s=None,
             controller=HeadingControllerState(),
-            sail_ref_rad=float(boat_state[13]),
+            sail_ref_rad=float(boat_state[S.SAIL]),
             next_sail_update_s=t_s,
         )
 
@@ -100,19 +101,19 @@ class ClosedLoop:
         """
         dt_s = self.control.heading_period_s
         x = loop.boat
-        u, v = x[6], x[7]
+        u, v = x[S.SURGE], x[S.SWAY]
         speed = math.hypot(u, v)
         drift = math.atan2(v, u) if speed > 0 else 0.0
         _, _, awa, aws = apparent_wind(
-            FLOAT_OPS, yaw=x[5], vel_x=u, vel_y=v, wind_x=self.wind_xy_m_s[0], wind_y=self.wind_xy_m_s[1]
+            FLOAT_OPS, yaw=x[S.YAW], vel_x=u, vel_y=v, wind_x=self.wind_xy_m_s[0], wind_y=self.wind_xy_m_s[1]
         )
         command = update_heading(
             loop.controller,
             heading_ref_rad=heading_ref_rad,
-            heading_rad=x[5] + heading_noise_rad,
-            yaw_rate_rad_s=x[11],
+            heading_rad=x[S.YAW] + heading_noise_rad,
+            yaw_rate_rad_s=x[S.YAW_RATE],
             speed_m_s=speed,
-            roll_rad=x[3],
+            roll_rad=x[S.ROLL],
             drift_rad=drift,
             dt_s=dt_s,
             gains=self.gains,

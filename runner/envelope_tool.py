@@ -24,6 +24,7 @@ from autopilot.envelope import ENVELOPE_TWA_DEG, HelmEnvelope, SeaRow, format_en
 from autopilot.polar import reference_polar
 from runner.helm_trials import Sea, hold_course
 from runner.optimal_route import best_vmg_angles_rad, manoeuvre_loss
+from sailcommon import state as S
 from sitl.model import BoatModel
 
 __all__ = ["ENVELOPE_SEAS", "measure_envelope", "main"]
@@ -49,12 +50,12 @@ def measure_row(model: BoatModel, sea: Sea, *, tws_m_s: float = TWS_M_S) -> SeaR
         result = hold_course(model, twa_deg=twa_deg, sea=sea, tws_m_s=tws_m_s)
         states, t_s = result.trajectory.states, result.trajectory.t_s
         later = t_s >= MOTION_FROM_S
-        rates_sq.append(states[later, 9] ** 2 + states[later, 10] ** 2)
+        rates_sq.append(states[later, S.ROLL_RATE] ** 2 + states[later, S.PITCH_RATE] ** 2)
         errors.append(math.radians(result.rms_course_error_deg))
         # The course held is 0 (East): the speed made good along it is the mean East velocity over the
         # same window as the error, against the polar's speed for the course.
         window = t_s >= t_s[-1] - RMS_WINDOW_S
-        yaw, surge, sway = states[window, 5], states[window, 6], states[window, 7]
+        yaw, surge, sway = states[window, S.YAW], states[window, S.SURGE], states[window, S.SWAY]
         east = float(np.mean(surge * np.cos(yaw) - sway * np.sin(yaw)))
         made_good.append(
             min(max(east / polar.boat_speed_m_s(twa_rad=math.radians(twa_deg), tws_m_s=tws_m_s), 0.0), 1.5)

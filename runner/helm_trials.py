@@ -22,6 +22,7 @@ import numpy as np
 from autopilot.control.params import ControlParams
 from runner.closed_loop import ClosedLoop, LoopState, Trajectory, start_state
 from runner.polar_tool import wind_for
+from sailcommon import state as S
 from sitl.model import CALM_WATER, BoatModel, Wave
 
 __all__ = [
@@ -74,7 +75,7 @@ class TrialResult:
 
 def course_error_deg(states: np.ndarray, ref_rad: float) -> np.ndarray:
     """|course through the water - ref| in degrees, wrapped to [0, 180]."""
-    course = states[:, 5] + np.arctan2(states[:, 7], states[:, 6])
+    course = states[:, S.YAW] + np.arctan2(states[:, S.SWAY], states[:, S.SURGE])
     return np.degrees(np.abs(np.remainder(course - ref_rad + math.pi, 2 * math.pi) - math.pi))
 
 
@@ -167,7 +168,7 @@ def _result(
         rms_course_error_deg=float(np.sqrt(np.mean(error[window] ** 2))),
         rudder_at_limit=float(np.mean(at_limit)),
         boom_crossings=len(trajectory.boom_flip_times_s),
-        final_speed_m_s=float(math.hypot(final[6], final[7])),
+        final_speed_m_s=float(math.hypot(final[S.SURGE], final[S.SWAY])),
         trajectory=trajectory,
     )
 
@@ -205,12 +206,12 @@ def yaw_authority(
     for i in later:
         state = trajectory.states[i].copy()
         t_s = float(trajectory.t_s[i])
-        sail_now = float(state[13])
+        sail_now = float(state[S.SAIL])
         side = 1.0 if sail_now >= 0 else -1.0
 
         def yaw_accel(rudder_rad: float, sail_rad: float, state=state, t_s=t_s) -> float:
             trial = state.copy()
-            trial[12], trial[13] = rudder_rad, sail_rad
+            trial[S.RUDDER], trial[S.SAIL] = rudder_rad, sail_rad
             xdot = model.derivatives(
                 t_s, trial, rudder_ref_rad=rudder_rad, sail_ref_rad=sail_rad, wind_xy_m_s=wind_xy_m_s, wave=wave
             )

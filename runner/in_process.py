@@ -25,6 +25,7 @@ from autopilot.sim_io import actuator_command
 from runner.record import RunRecord, planned_path
 from runner.scenario import Scenario
 from runner.setup import HOLD_S, sitl_arguments, vehicle_parameters
+from sailcommon import state as S
 from sailcommon.boat import reference_boat_params
 from sailcommon.frames import yaw_enu_from_ned
 from sailcommon.gcslink import decode_plan_report, item_from_message, item_to_message
@@ -103,8 +104,8 @@ def run_in_process(
     rng = np.random.default_rng(config.seed)
     wire = _Wire()
     initial = np.zeros(14)
-    initial[0], initial[1] = config.start_xy_m
-    initial[5] = yaw_enu_from_ned(config.heading_ned_rad)
+    initial[S.POS_X], initial[S.POS_Y] = config.start_xy_m
+    initial[S.YAW] = yaw_enu_from_ned(config.heading_ned_rad)
     world = initial_world(boat_state=initial)
 
     params = ParameterTable()
@@ -191,7 +192,7 @@ def run_in_process(
             record.error = f"the simulation failed at t={world.time_s:.1f} s: {err}"
             break
         if progress is not None and released:
-            progress(world.time_s - HOLD_S, float(world.boat[0]), float(world.boat[1]))
+            progress(world.time_s - HOLD_S, float(world.boat[S.POS_X]), float(world.boat[S.POS_Y]))
 
     record.truth = np.array(truth_rows, dtype=float)
     origin = state.estimate.origin

@@ -55,6 +55,7 @@ from runner.metrics import Zone, zones_of
 from runner.polar_tool import wind_for
 from runner.scenario import Scenario
 from runner.setup import vehicle_parameters
+from sailcommon import state as S
 from sailcommon.angles import wrap_pi, wrap_pi_array
 from sailcommon.mavlink_setup import mavlink as M
 from sailcommon.polar import Polar
@@ -604,14 +605,16 @@ def manoeuvre_loss(
     wind = wind_for(twa_rad=twa_rad, tws_m_s=tws_m_s)  # the boat on heading 0, the wind from twa_rad
     loop = ClosedLoop(model, wind_xy_m_s=wind, wave=sea.wave(wind) if sea else CALM_WATER, control=control)
     initial = start_state(speed_m_s=polar.boat_speed_m_s(twa_rad=twa_rad, tws_m_s=tws_m_s))
-    _, _, awa, aws = apparent_wind(FLOAT_OPS, yaw=0.0, vel_x=initial[6], vel_y=0.0, wind_x=wind[0], wind_y=wind[1])
+    _, _, awa, aws = apparent_wind(
+        FLOAT_OPS, yaw=0.0, vel_x=initial[S.SURGE], vel_y=0.0, wind_x=wind[0], wind_y=wind[1]
+    )
     trim = sail_reference_rad(
         apparent_wind_angle_rad=awa,
         apparent_wind_speed_m_s=aws,
         sail_stretching=model.params.sail_stretching,
         params=control,
     )
-    initial[13] = trim if math.isfinite(trim) else 0.0  # the boom on its proper side from the start
+    initial[S.SAIL] = trim if math.isfinite(trim) else 0.0  # the boom on its proper side from the start
     settled = loop.run(loop.initial(initial), duration_s=SETTLE_S, heading_ref_rad=0.0).final
     straight = loop.run(settled, duration_s=MEASURE_WINDOW_S, heading_ref_rad=0.0)
     turned = loop.run(settled, duration_s=MEASURE_WINDOW_S, heading_ref_rad=wrap_pi(2.0 * twa_rad))

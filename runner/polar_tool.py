@@ -28,6 +28,7 @@ import numpy as np
 from autopilot.control.params import ControlParams
 from autopilot.control.sail_law import sail_reference_rad
 from runner.closed_loop import ClosedLoop, start_state
+from sailcommon import state as S
 from sailcommon.frames import wind_vector_toward_enu
 from sailcommon.polar import Polar
 from sitl.dynamics import FLOAT_OPS, apparent_wind
@@ -99,8 +100,10 @@ def measure_point(
     # Start moving at a fraction of the wind speed with the sail already trimmed,
     # so the settling time is spent converging, not accelerating from rest.
     initial = start_state(speed_m_s=0.1 * tws_m_s)
-    _, _, awa, aws = apparent_wind(FLOAT_OPS, yaw=0.0, vel_x=initial[6], vel_y=0.0, wind_x=wind[0], wind_y=wind[1])
-    initial[13] = sail_reference_rad(
+    _, _, awa, aws = apparent_wind(
+        FLOAT_OPS, yaw=0.0, vel_x=initial[S.SURGE], vel_y=0.0, wind_x=wind[0], wind_y=wind[1]
+    )
+    initial[S.SAIL] = sail_reference_rad(
         apparent_wind_angle_rad=awa,
         apparent_wind_speed_m_s=aws,
         sail_stretching=model.params.sail_stretching,

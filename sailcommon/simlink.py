@@ -19,6 +19,7 @@ import dataclasses
 import math
 
 from sailcommon.mavlink_setup import float32, mavlink
+from sailcommon.state import STATE_NAMES
 
 __all__ = [
     "SIM_SYSTEM_ID",
@@ -62,20 +63,7 @@ AWA_NAME = "AWA_RAD"
 AWS_NAME = "AWS_M_S"
 TRUTH_NAME = "TRUTH"
 TRUTH_FIELDS = (
-    "pos_x",
-    "pos_y",
-    "pos_z",
-    "roll",
-    "pitch",
-    "yaw",
-    "vel_x",
-    "vel_y",
-    "vel_z",
-    "roll_rate",
-    "pitch_rate",
-    "yaw_rate",
-    "rudder",
-    "sail",
+    *STATE_NAMES,
     "wind_x",
     "wind_y",
     "rudder_cmd",

@@ -14,7 +14,8 @@ from typing import Any
 
 import casadi as ca
 
-from sitl.dynamics import CASADI_OPS, STATE_SIZE, apparent_wind
+from sailcommon.state import STATE_SIZE
+from sitl.dynamics import CASADI_OPS, apparent_wind
 
 # Dormand & Prince (1980), the tableau of scipy's RK45 and MATLAB's ode45.
 _A = (

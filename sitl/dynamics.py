@@ -22,24 +22,7 @@ from typing import Any
 import casadi as ca
 
 from sailcommon.boat import BoatParams
-
-STATE_NAMES = (
-    "pos_x",
-    "pos_y",
-    "pos_z",
-    "roll",
-    "pitch",
-    "yaw",
-    "vel_x",
-    "vel_y",
-    "vel_z",
-    "roll_rate",
-    "pitch_rate",
-    "yaw_rate",
-    "rudder",
-    "sail",
-)
-STATE_SIZE = len(STATE_NAMES)
+from sailcommon.state import STATE_SIZE
 
 
 def _float_sign(value: float) -> float:

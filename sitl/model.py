@@ -28,10 +28,12 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
+from sailcommon import state as S
 from sailcommon.boat import BoatParams, reference_boat_params
 from sailcommon.casadi_buffers import CasadiBuffers
+from sailcommon.state import STATE_NAMES, STATE_SIZE
 from sitl.dormand_prince import ERROR_EXPONENT, build_step_function
-from sitl.dynamics import STATE_NAMES, STATE_SIZE, symbolic_derivatives
+from sitl.dynamics import symbolic_derivatives
 from sitl.jit_cache import compiled_function
 
 __all__ = ["BoatModel", "Wave", "CALM_WATER", "StepResult", "IntegrationError", "STATE_NAMES", "STATE_SIZE"]
@@ -174,7 +176,7 @@ class BoatModel:
     def boom_side_for(self, state: Sequence[float] | np.ndarray, *, wind_xy_m_s: Sequence[float]) -> int:
         """The side the wind puts the boom on for this state: +1 or -1 (head to wind: +1)."""
         x = _as_state(state)
-        yaw, u, v = x[5], x[6], x[7]
+        yaw, u, v = x[S.YAW], x[S.SURGE], x[S.SWAY]
         wind_x, wind_y = float(wind_xy_m_s[0]), float(wind_xy_m_s[1])
         t_x = wind_x * math.cos(yaw) + wind_y * math.sin(yaw)
         t_y = -wind_x * math.sin(yaw) + wind_y * math.cos(yaw)

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from sailcommon import state as S
 from sailcommon.angles import wrap_pi
 from sailcommon.frames import (
     LocalFrame,
@@ -126,7 +127,7 @@ def step_gps_error(error: GpsError, params: SensorParams, *, dt_s: float, normal
 
 def world_velocity_enu(state: np.ndarray) -> tuple[float, float, float]:
     """(east, north, up) velocity of the boat from its body velocities (the model's kinematics)."""
-    yaw, u, v, w = state[5], state[6], state[7], state[8]
+    yaw, u, v, w = state[S.YAW], state[S.SURGE], state[S.SWAY], state[S.HEAVE]
     return u * math.cos(yaw) - v * math.sin(yaw), v * math.cos(yaw) + u * math.sin(yaw), w
 
 
@@ -134,7 +135,7 @@ def measure_gps(
     state: np.ndarray, *, time_usec: int, error: GpsError, frame: LocalFrame, params: SensorParams, normals: np.ndarray
 ) -> GpsFix:
     east, north, up = world_velocity_enu(state)
-    lat, lon, alt = frame.to_geodetic(state[0] + error.east_m, state[1] + error.north_m, state[2])
+    lat, lon, alt = frame.to_geodetic(state[S.POS_X] + error.east_m, state[S.POS_Y] + error.north_m, state[S.POS_Z])
     vn, ve, vd = velocity_ned_from_enu(east, north, up)
     sigma = params.gps_velocity_sigma_m_s
     return GpsFix(
@@ -153,8 +154,8 @@ def measure_gps(
 
 
 def measure_attitude(state: np.ndarray, *, time_usec: int, params: SensorParams, normals: np.ndarray) -> Attitude:
-    roll, pitch, yaw_ned = attitude_frd_from_flu(state[3], state[4], state[5])
-    p, q, r = rates_frd_from_flu(state[9], state[10], state[11])
+    roll, pitch, yaw_ned = attitude_frd_from_flu(state[S.ROLL], state[S.PITCH], state[S.YAW])
+    p, q, r = rates_frd_from_flu(state[S.ROLL_RATE], state[S.PITCH_RATE], state[S.YAW_RATE])
     a, h, w = params.attitude_sigma_rad, params.heading_sigma_rad, params.rate_sigma_rad_s
     return Attitude(
         time_usec=time_usec,
@@ -171,7 +172,12 @@ def measure_wind(
     state: np.ndarray, *, time_usec: int, wind_xy_m_s: tuple[float, float], params: SensorParams, normals: np.ndarray
 ) -> ApparentWind:
     _, _, awa_model, aws = apparent_wind(
-        FLOAT_OPS, yaw=state[5], vel_x=state[6], vel_y=state[7], wind_x=wind_xy_m_s[0], wind_y=wind_xy_m_s[1]
+        FLOAT_OPS,
+        yaw=state[S.YAW],
+        vel_x=state[S.SURGE],
+        vel_y=state[S.SWAY],
+        wind_x=wind_xy_m_s[0],
+        wind_y=wind_xy_m_s[1],
     )
     return ApparentWind(
         time_usec=time_usec,

@@ -21,6 +21,7 @@ from typing import TextIO
 
 import numpy as np
 
+from sailcommon import state as S
 from sailcommon.boat import BoatParams
 from sailcommon.frames import (
     LocalFrame,
@@ -236,8 +237,8 @@ class Simulator:
         self._released = config.hold_at_s is None
 
         initial = np.zeros(14)
-        initial[0], initial[1] = config.start_xy_m
-        initial[5] = yaw_enu_from_ned(config.heading_ned_rad)
+        initial[S.POS_X], initial[S.POS_Y] = config.start_xy_m
+        initial[S.YAW] = yaw_enu_from_ned(config.heading_ned_rad)
         self.world: WorldState = initial_world(boat_state=initial)
 
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -387,8 +388,8 @@ class Simulator:
         if not self._truth_subscribers or self.truth_sock is None:
             return
         state = self.world.boat
-        roll, pitch, yaw_ned = attitude_frd_from_flu(state[3], state[4], state[5])
-        lat, lon, alt = self.config.home.to_geodetic(state[0], state[1], state[2])
+        roll, pitch, yaw_ned = attitude_frd_from_flu(state[S.ROLL], state[S.PITCH], state[S.YAW])
+        lat, lon, alt = self.config.home.to_geodetic(state[S.POS_X], state[S.POS_Y], state[S.POS_Z])
         link = self._truth_link
         payload = pack(link, encode_truth(link, time_usec=self.world.time_us, values=values)) + pack(
             link,
@@ -399,7 +400,7 @@ class Simulator:
                 lon_deg=lon,
                 alt_m=alt,
                 quaternion=quaternion_from_euler(roll, pitch, yaw_ned),
-                rates_frd_rad_s=rates_frd_from_flu(state[9], state[10], state[11]),
+                rates_frd_rad_s=rates_frd_from_flu(state[S.ROLL_RATE], state[S.PITCH_RATE], state[S.YAW_RATE]),
                 velocity_ned_m_s=velocity_ned_from_enu(*world_velocity_enu(state)),
             ),
         )
@@ -571,9 +572,9 @@ class Simulator:
         state = self.world.boat
         east, north, _ = world_velocity_enu(state)
         speed, from_ned = wind_from_compass(self._truth_wind())
-        heading_deg = math.degrees(compass_rad(yaw_ned_from_enu(state[5])))
+        heading_deg = math.degrees(compass_rad(yaw_ned_from_enu(state[S.YAW])))
         line = (
-            f"sitl t={self.world.time_s:8.1f} s | x {state[0]:8.1f} y {state[1]:8.1f} m | hdg {heading_deg:5.1f} deg "
+            f"sitl t={self.world.time_s:8.1f} s | x {state[S.POS_X]:8.1f} y {state[S.POS_Y]:8.1f} m | hdg {heading_deg:5.1f} deg "
             f"sog {math.hypot(east, north):4.2f} m/s | rudder {math.degrees(self._rudder_rad):5.1f} sail "
             f"{math.degrees(self._sail_rad):5.1f} deg | wind {speed:4.1f} m/s from {math.degrees(from_ned):5.1f} | "
             f"{self.counters.summary()}"

@@ -5,7 +5,8 @@ import pytest
 
 from conftest import case_inputs, load_reference
 from sailcommon.boat import reference_boat_params
-from sitl.dynamics import FLOAT_OPS, STATE_NAMES, DerivedConstants, boat_derivatives
+from sailcommon.state import STATE_NAMES
+from sitl.dynamics import FLOAT_OPS, DerivedConstants, boat_derivatives
 
 REFERENCE = load_reference("derivatives.json")
 CASES = REFERENCE["cases"]

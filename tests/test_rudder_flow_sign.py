@@ -9,7 +9,8 @@ import pytest
 
 from conftest import case_inputs, load_reference
 from sailcommon.boat import ParamsError, load_boat_params, reference_boat_params
-from sitl.dynamics import FLOAT_OPS, RUDDER_FLOW_SIGN_SCALE_M_S, STATE_NAMES, DerivedConstants, boat_derivatives
+from sailcommon.state import STATE_NAMES
+from sitl.dynamics import FLOAT_OPS, RUDDER_FLOW_SIGN_SCALE_M_S, DerivedConstants, boat_derivatives
 from sitl.model import BoatModel, Wave
 from sitl.run_cli import boat_from_args, build_parser
 
