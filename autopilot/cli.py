@@ -19,14 +19,15 @@ from autopilot.polar import PolarError, polar_from
 from autopilot.process import Autopilot, AutopilotConfig
 from sailcommon.boat import ParamsError, load_boat_params, reference_boat_params
 from sailcommon.cliutil import Parser, stop_on_signals
-from sailcommon.gcslink import GCS_PORT
+from sailcommon.gcslink import GCS_PORT, VEHICLE_SYSTEM_ID
 from sailcommon.signing import SigningError, load_key_file
+from sailcommon.simlink import SIM_PORT
 
 
 def _address(text: str) -> tuple[str, int]:
     found = re.fullmatch(r"([\w.\-]+):(\d{1,5})", text.strip())
     if not found or not 0 <= int(found[2]) <= 65535:
-        raise argparse.ArgumentTypeError(f"{text!r} is not HOST:PORT, e.g. 127.0.0.1:4560")
+        raise argparse.ArgumentTypeError(f"{text!r} is not HOST:PORT, e.g. 127.0.0.1:{SIM_PORT}")
     try:  # resolved once, here: a name that does not resolve is an error now, not silence later
         host = socket.getaddrinfo(found[1], int(found[2]), socket.AF_INET, socket.SOCK_DGRAM)[0][4][0]
     except (OSError, UnicodeError) as err:
@@ -49,11 +50,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--udp",
         nargs="?",
-        const="127.0.0.1:4560",
-        default="127.0.0.1:4560",
+        const=f"127.0.0.1:{SIM_PORT}",
+        default=f"127.0.0.1:{SIM_PORT}",
         type=_address,
         metavar="HOST:PORT",
-        help="the simulator (sitl) to fly against (default 127.0.0.1:4560)",
+        help=f"the simulator (sitl) to fly against (default 127.0.0.1:{SIM_PORT})",
     )
     parser.add_argument(
         "--gcs",
@@ -70,7 +71,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="HOST:PORT",
         help="local address of the ground-station socket (default 127.0.0.1, a free port)",
     )
-    parser.add_argument("--sysid", type=int, default=1, help="MAVLink system id (default 1)")
+    parser.add_argument(
+        "--sysid", type=int, default=VEHICLE_SYSTEM_ID, help=f"MAVLink system id (default {VEHICLE_SYSTEM_ID})"
+    )
     parser.add_argument(
         "--state-file",
         type=Path,

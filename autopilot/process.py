@@ -35,7 +35,7 @@ from autopilot.recording import RECORDING_APPLICATION_ID, VehicleRecording
 from autopilot.signing import SigningStore, handle_setup_signing, store_path
 from autopilot.sim_io import FrameAssembler, actuator_command
 from sailcommon.boat import BoatParams
-from sailcommon.gcslink import MissionItem
+from sailcommon.gcslink import GCS_PORT, MissionItem
 from sailcommon.mavlink_setup import mavlink, new_link, pack
 from sailcommon.signing import (
     advance_timestamp,
@@ -47,6 +47,7 @@ from sailcommon.signing import (
 )
 from sailcommon.simlink import (
     AUTOPILOT_COMPONENT_ID,
+    SIM_PORT,
     encode_actuators,
 )
 
@@ -67,9 +68,9 @@ _SIGNING_SAVE_INTERVAL_S = 10.0  # how far back a restart may set our timestamp:
 
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
 class AutopilotConfig:
-    sim_address: tuple[str, int] = ("127.0.0.1", 4560)
+    sim_address: tuple[str, int] = ("127.0.0.1", SIM_PORT)
     gcs_bind: tuple[str, int] = ("127.0.0.1", 0)
-    gcs_targets: tuple[tuple[str, int], ...] = (("127.0.0.1", 14550),)
+    gcs_targets: tuple[tuple[str, int], ...] = (("127.0.0.1", GCS_PORT),)
     system_id: int = 1
     state_file: Path = Path("autopilot-state.json")
     synchronous_planning: bool = False

@@ -24,7 +24,14 @@ from typing import Any
 
 from groundstation import modes
 from groundstation.transport import DEFAULT_CONNECTION, Connection, Transport, TransportError, open_transport
-from sailcommon.gcslink import FORCE_ARM_MAGIC, MissionItem, item_from_message, item_to_message, param_id_text
+from sailcommon.gcslink import (
+    FORCE_ARM_MAGIC,
+    GCS_SYSTEM_ID,
+    MissionItem,
+    item_from_message,
+    item_to_message,
+    param_id_text,
+)
 from sailcommon.mavlink_setup import float32, mavlink, new_link, pack
 from sailcommon.signing import (
     advance_timestamp,
@@ -38,7 +45,6 @@ from sailcommon.signing import (
 __all__ = ["GroundStation", "GroundStationError", "LinkStats"]
 
 M = mavlink
-GCS_SYSTEM_ID = 255
 GCS_COMPONENT_ID = M.MAV_COMP_ID_MISSIONPLANNER
 _RETRY_S = 1.0  # re-send a request that got no answer after this long
 _RETRIES = 5

@@ -21,9 +21,11 @@ import select
 import socket
 from typing import Any
 
+from sailcommon.gcslink import GCS_PORT
+
 __all__ = ["Transport", "TransportError", "open_transport", "parse_connection", "DEFAULT_CONNECTION"]
 
-DEFAULT_CONNECTION = "udpin:127.0.0.1:14550"
+DEFAULT_CONNECTION = f"udpin:127.0.0.1:{GCS_PORT}"
 _FORMS = "udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE[:BAUD]"
 DEFAULT_BAUD = 57600  # SiK telemetry radios
 

@@ -28,7 +28,13 @@ from runner.setup import HOLD_S, sitl_arguments, vehicle_parameters
 from sailcommon import state as S
 from sailcommon.boat import reference_boat_params
 from sailcommon.frames import yaw_enu_from_ned
-from sailcommon.gcslink import decode_plan_report, item_from_message, item_to_message
+from sailcommon.gcslink import (
+    GCS_SYSTEM_ID,
+    VEHICLE_SYSTEM_ID,
+    decode_plan_report,
+    item_from_message,
+    item_to_message,
+)
 from sailcommon.mavlink_setup import float32, mavlink, new_link, pack
 from sailcommon.simlink import (
     AUTOPILOT_COMPONENT_ID,
@@ -75,8 +81,8 @@ class _Wire:
     """MAVLink encode-and-decode, so the in-process values are the ones the processes see."""
 
     def __init__(self) -> None:
-        self.gcs = new_link(system_id=255, component_id=M.MAV_COMP_ID_MISSIONPLANNER)
-        self.vehicle = new_link(system_id=1, component_id=AUTOPILOT_COMPONENT_ID)
+        self.gcs = new_link(system_id=GCS_SYSTEM_ID, component_id=M.MAV_COMP_ID_MISSIONPLANNER)
+        self.vehicle = new_link(system_id=VEHICLE_SYSTEM_ID, component_id=AUTOPILOT_COMPONENT_ID)
         self.sim = new_link(system_id=SIM_SYSTEM_ID, component_id=SIM_COMPONENT_ID)
         # One reader for every datagram, made once: each datagram holds whole messages, so no state carries over.
         self.reader = new_link(system_id=0, component_id=0)

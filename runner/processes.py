@@ -33,7 +33,7 @@ from runner.record import RunRecord, planned_path, read_truth_log
 from runner.scenario import Scenario
 from runner.setup import HOLD_S, sitl_arguments, vehicle_parameters
 from sailcommon.frames import LocalFrame
-from sailcommon.gcslink import decode_plan_report
+from sailcommon.gcslink import GCS_SYSTEM_ID, decode_plan_report
 from sailcommon.mavlink_setup import float32, mavlink, new_link
 from sailcommon.simlink import TRUTH_FIELDS, decode_truth
 
@@ -168,7 +168,7 @@ class _Session:
         self.record = record
         self.truth_t_s = -math.inf
         self.truth_xy_m = (math.nan, math.nan)
-        self._truth_parser = new_link(system_id=255, component_id=0)
+        self._truth_parser = new_link(system_id=GCS_SYSTEM_ID, component_id=0)
         self._last_truth_wall = time.monotonic()
         self._frame_time_s = 0.0
         self._plans_seen: set[int] = set()

@@ -14,6 +14,8 @@ __all__ = [
     "VEHICLE_TYPE",
     "AUTOPILOT_TYPE",
     "GCS_PORT",
+    "GCS_SYSTEM_ID",
+    "VEHICLE_SYSTEM_ID",
     "Mode",
     "MODES",
     "MODE_NUMBERS",
@@ -38,6 +40,11 @@ M = mavlink
 VEHICLE_TYPE = M.MAV_TYPE_SURFACE_BOAT
 AUTOPILOT_TYPE = M.MAV_AUTOPILOT_ARDUPILOTMEGA
 GCS_PORT = 14550
+"""where a vehicle sends telemetry unless told otherwise (MAVProxy's and QGroundControl's default)"""
+GCS_SYSTEM_ID = 255
+"""a ground station's MAVLink system id (MAVProxy's and QGroundControl's)"""
+VEHICLE_SYSTEM_ID = 1
+"""the autopilot's default system id (autopilot --sysid)"""
 
 
 class Mode(enum.IntEnum):

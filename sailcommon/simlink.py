@@ -23,6 +23,7 @@ from sailcommon.state import STATE_NAMES
 
 __all__ = [
     "SIM_SYSTEM_ID",
+    "SIM_PORT",
     "SIM_COMPONENT_ID",
     "AUTOPILOT_COMPONENT_ID",
     "AWA_NAME",
@@ -57,6 +58,8 @@ __all__ = [
 ]
 
 SIM_SYSTEM_ID = 1
+SIM_PORT = 4560
+"""the UDP port sitl listens on for its autopilot unless told otherwise (as ArduPilot's and PX4's SITL)"""
 SIM_COMPONENT_ID = mavlink.MAV_COMP_ID_PERIPHERAL
 AUTOPILOT_COMPONENT_ID = mavlink.MAV_COMP_ID_AUTOPILOT1
 AWA_NAME = "AWA_RAD"

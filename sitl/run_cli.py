@@ -14,6 +14,7 @@ from pathlib import Path
 from sailcommon.boat import BoatParams, ParamsError, load_boat_params, reference_boat_params
 from sailcommon.cliutil import Parser, number, stop_on_signals
 from sailcommon.frames import LocalFrame, wind_from_compass, wind_vector_toward_enu
+from sailcommon.simlink import SIM_PORT
 from sitl.environment import WindParams, WindShift
 from sitl.model import BoatModel, Wave
 from sitl.sensors import SensorParams
@@ -277,8 +278,8 @@ def build_parser() -> argparse.ArgumentParser:
     link.add_argument(
         "--port",
         type=number("port", minimum=0, integer=True),
-        default=4560,
-        help="UDP port of the autopilot link (default 4560; 0 picks a free one, printed at start)",
+        default=SIM_PORT,
+        help=f"UDP port of the autopilot link (default {SIM_PORT}; 0 picks a free one, printed at start)",
     )
     link.add_argument(
         "--truth-port",

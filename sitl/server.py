@@ -37,6 +37,7 @@ from sailcommon.frames import (
 from sailcommon.mavlink_setup import mavlink, new_link, pack
 from sailcommon.simlink import (
     SIM_COMPONENT_ID,
+    SIM_PORT,
     SIM_SYSTEM_ID,
     TRUTH_FIELDS,
     SimLinkError,
@@ -68,7 +69,7 @@ PEER_TAKEOVER_S = 3.0
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
 class SimConfig:
     host: str = "127.0.0.1"
-    port: int = 4560
+    port: int = SIM_PORT
     truth_port: int | None = None
     lockstep: bool = False
     speedup: float = 1.0
