@@ -9,7 +9,6 @@ time and in lockstep.
 
 from __future__ import annotations
 
-import concurrent.futures
 import contextlib
 import dataclasses
 import importlib.metadata
@@ -29,11 +28,12 @@ from autopilot.mission_protocol import MissionProtocol
 from autopilot.outgoing import Outgoing
 from autopilot.param_protocol import PARAM_MESSAGES, handle_param
 from autopilot.params import ParameterTable
-from autopilot.planner import PLANNER_NAMES, build_planner
+from autopilot.planner import PLANNER_NAMES, PathPlanner, build_planner
 from autopilot.polar import Polar
 from autopilot.recording import RECORDING_APPLICATION_ID, VehicleRecording
 from autopilot.signing import SigningStore, handle_setup_signing, store_path
 from autopilot.sim_io import FrameAssembler, actuator_command
+from autopilot.vehicle import InFramePlanning, PlanTaken, ThreadedPlanning, Vehicle
 from sailcommon.boat import BoatParams
 from sailcommon.gcslink import GCS_PORT, MissionItem
 from sailcommon.mavlink_setup import mavlink, new_link, pack
@@ -104,9 +104,19 @@ class Autopilot:
         table = params or ParameterTable()
         if stored.parameters:
             table = ParameterTable.from_dict(stored.parameters, source=str(config.state_file))
-        self.params = table
-        self.gains = design_heading_gains(boat, table.control)
-        self.state = VehicleState()
+        self._polar = polar
+        self._planners: dict[int, PathPlanner | None] = {}
+        planning = (
+            InFramePlanning() if config.synchronous_planning else ThreadedPlanning(budget_s=_REAL_TIME_PLAN_BUDGET_S)
+        )
+        # The vehicle's tick (autopilot.vehicle), as the in-process backend drives it; this class is its shell.
+        self.vehicle = Vehicle(
+            params=table,
+            gains=design_heading_gains(boat, table.control),
+            boat=boat,
+            planner_for=self._planner,
+            planning=planning,
+        )
         self.mission_items: tuple[MissionItem, ...] = ()
         self.fence_items: tuple[MissionItem, ...] = ()
         self._apply_stored(stored)
@@ -123,10 +133,6 @@ class Autopilot:
         self._next_send = {name: 0.0 for name in self._intervals}
         self._next_sim_hello = 0.0
         self.counters = {"frames": 0, "gcs_messages": 0, "malformed": 0, "plans": 0}
-        self._polar = polar
-        self._planners: dict[int, object] = {}
-        self._planning = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner")
-        self._plan_in_flight: tuple[concurrent.futures.Future, float, tuple[float, float], bool] | None = None
 
         self.sim_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sim_sock.bind(("127.0.0.1" if config.sim_address[0] in ("127.0.0.1", "localhost") else "", 0))
@@ -140,7 +146,6 @@ class Autopilot:
         self._next_signing_save = 0.0
         self._signing_path = store_path(config.state_file)
         self._start_signing(SigningStore.load(self._signing_path))
-        self.recording: VehicleRecording | None = None
         if config.rerun:
             from sailcommon.recording import Recorder  # rerun starts a thread or two: only when asked
 
@@ -149,7 +154,7 @@ class Autopilot:
                 "lockstep": config.synchronous_planning,
                 "planner": PLANNER_NAMES.get(int(table.vehicle.nav_planner), "?"),
             }
-            self.recording = VehicleRecording(
+            self.vehicle.recording = VehicleRecording(
                 Recorder(
                     config.rerun,
                     application_id=RECORDING_APPLICATION_ID,
@@ -157,6 +162,36 @@ class Autopilot:
                     properties=properties,
                 )
             )
+
+    # The vehicle's state, parameters, gains and recording live in the Vehicle; the handlers here read and
+    # replace them as they did.
+    @property
+    def state(self) -> VehicleState:
+        return self.vehicle.state
+
+    @state.setter
+    def state(self, value: VehicleState) -> None:
+        self.vehicle.state = value
+
+    @property
+    def params(self) -> ParameterTable:
+        return self.vehicle.params
+
+    @params.setter
+    def params(self, value: ParameterTable) -> None:
+        self.vehicle.params = value
+
+    @property
+    def gains(self):
+        return self.vehicle.gains
+
+    @gains.setter
+    def gains(self, value) -> None:
+        self.vehicle.gains = value
+
+    @property
+    def recording(self) -> VehicleRecording | None:
+        return self.vehicle.recording
 
     # -- plans and persistence ----------------------------------------------------------------
 
@@ -264,54 +299,24 @@ class Autopilot:
             self._save_signing()
         if self.recording is not None:
             self.recording.close()
-        self._planning.shutdown(wait=False, cancel_futures=True)
+        self.vehicle.close()
         self.sim_sock.close()
         self.gcs_sock.close()
 
     # -- planning -----------------------------------------------------------------------------------
 
-    def _planner(self):
-        kind = int(self.params.vehicle.nav_planner)
+    def _planner(self, kind: int) -> PathPlanner | None:
         if kind not in self._planners:  # built on first use: up to a second or two of CasADi set-up
             self._planners[kind] = build_planner(kind, self._polar)
         return self._planners[kind]
 
-    def _plan(self, request, t_s: float) -> None:
-        """Plan inside the frame (synchronous) or hand the request to the planner thread; the control loop
-        never waits for it in real time, and flies the previous plan (or the baseline) meanwhile."""
-        planner = self._planner()
-        if planner is None:
-            return
-        previous = core.previous_plan(self.state, request.goal_xy_m)
-        if self.config.synchronous_planning:
-            plan = planner.plan(request, t_s=t_s, previous=previous)
-            self._take_plan(plan, t_s, request.goal_xy_m, first=previous is None)
-            return
-        if self._plan_in_flight is None:
-            future = self._planning.submit(
-                planner.plan, request, t_s=t_s, previous=previous, budget_s=_REAL_TIME_PLAN_BUDGET_S
-            )
-            self._plan_in_flight = (future, t_s, request.goal_xy_m, previous is None)
-
-    def _collect_plan(self) -> None:
-        if self._plan_in_flight is None or not self._plan_in_flight[0].done():
-            return
-        future, t_s, goal, first = self._plan_in_flight
-        self._plan_in_flight = None
-        try:
-            plan = future.result()
-        except Exception as err:  # a solver crash must not take the vehicle down
-            log.warning("planner failed: %s", err)
-            return
-        self._take_plan(plan, t_s, goal, first=first)
-
-    def _take_plan(self, plan, t_s: float, goal, *, first: bool) -> None:
-        self.counters["plans"] += 1
-        self._send_gcs(telemetry.plan_report(self.link, plan, t_s=t_s, first_of_leg=first))
-        self.state, events = core.set_plan(self.state, plan, t_s=t_s, target_xy=goal)
-        if self.recording is not None:
-            self.recording.plan(t_s, plan)
-        self._send_gcs_all("TRAJECTORY_REPRESENTATION_WAYPOINTS")  # a new plan at once, not at the next second
+    def _plans_taken(self, plans: Iterable[PlanTaken], events: Iterable[core.Event]) -> None:
+        """Tell the ground stations of each plan taken (the plan, then its path at once, not at the next
+        second), then what taking them raised."""
+        for taken in plans:
+            self.counters["plans"] += 1
+            self._send_gcs(telemetry.plan_report(self.link, taken.plan, t_s=taken.t_s, first_of_leg=taken.first_of_leg))
+            self._send_gcs_all("TRAJECTORY_REPRESENTATION_WAYPOINTS")
         for event in events:
             self._statustext(event.severity, event.text)
 
@@ -389,14 +394,9 @@ class Autopilot:
             self._gcs_heartbeat_wall is not None
             and now - self._gcs_heartbeat_wall > self.params.vehicle.fs_gcs_timeout_s
         )
-        self.state, output = core.step(
-            self.state, frame, params=self.params, gains=self.gains, boat=self.boat, gcs_lost=gcs_lost
-        )
-        self.last_output = output
-        if self.recording is not None:
-            self.recording.frame(self.state, output, self.params)
-        if output.plan_request is not None:
-            self._plan(output.plan_request, frame.time_s)
+        tick = self.vehicle.frame(frame, gcs_lost=gcs_lost)
+        output = self.last_output = tick.output
+        self._plans_taken(tick.plans, tick.events)
         self._answer(time_usec, output)
         for event in output.events:
             self._statustext(event.severity, event.text)
@@ -501,7 +501,7 @@ class Autopilot:
     # -- timers ---------------------------------------------------------------------------------
 
     def _periodic(self) -> None:
-        self._collect_plan()
+        self._plans_taken(*self.vehicle.collect())
         now = self.clock()
         if self.link.signing.secret_key is not None:
             advance_timestamp(self.link, timestamp_from_unix(time.time()))

@@ -1,12 +1,11 @@
-"""The in-process backend: the simulated world and the vehicle core in one loop, no
-sockets and no clock, for speed. It is the lockstep run of `sitl` + `autopilot
---lockstep` + the ground station, step for step: the world comes from the same
-`sitl` arguments (parsed by sitl's own parser), every frame and every answer goes
-is rounded as the MAVLink encoding rounds it (sailcommon.simlink.received_*: ints of their units,
-float32; tests hold them equal to the wire bit for bit), the ground
-station's set-up (parameters, fence, mission, AUTO, arm) lands at the same held
-frame, and the vehicle takes its plans in the frame, as `--lockstep` does. The
-test `test_scenarios.py` holds the two backends to the same result."""
+"""The in-process backend: the simulated world and the vehicle in one loop, no sockets and no clock, for
+speed. It is the lockstep run of `sitl` + `autopilot --lockstep` + the ground station, step for step: the
+world comes from the same `sitl` arguments (parsed by sitl's own parser); the vehicle is the process's own
+tick (autopilot.vehicle.Vehicle, planning in the frame as `--lockstep` does); every frame and every answer
+is rounded as the MAVLink encoding rounds it (sailcommon.simlink.received_*: ints of their units, float32;
+tests hold them equal to the wire bit for bit); the ground station's set-up (parameters, fence, mission,
+AUTO, arm) lands at the same held frame. The test `test_scenarios.py` holds the two backends to the same
+result."""
 
 from __future__ import annotations
 
@@ -22,6 +21,7 @@ from autopilot.params import ParameterTable
 from autopilot.planner import build_planner
 from autopilot.polar import reference_polar
 from autopilot.sim_io import actuator_command
+from autopilot.vehicle import InFramePlanning, Vehicle
 from runner.record import RunRecord, planned_path
 from runner.scenario import Scenario
 from runner.setup import HOLD_S, sitl_arguments, vehicle_parameters
@@ -115,8 +115,15 @@ def run_in_process(
     world = initial_world(boat_state=initial)
 
     params = ParameterTable()
-    gains = design_heading_gains(boat, params.control)
-    state = VehicleState()
+    # The vehicle's tick, as the autopilot process drives it (autopilot.vehicle), planning in the frame.
+    vehicle = Vehicle(
+        params=params,
+        gains=design_heading_gains(boat, params.control),
+        boat=boat,
+        planner_for=planners.get,
+        planning=InFramePlanning(),
+        recording=recording,
+    )
     output: StepOutput | None = None
     rudder_rad = sail_rad = 0.0
     released, armed_seen = False, False
@@ -137,32 +144,25 @@ def run_in_process(
             gps=None if readings.gps is None else received_gps(readings.gps),
             wind=None if readings.wind is None else received_wind(readings.wind),
         )
-        # -- the vehicle (autopilot.process._complete_frame, lockstep) --
-        state, output = core.step(state, frame, params=params, gains=gains, boat=boat)
-        if recording is not None:
-            recording.frame(state, output, params)
-        if output.plan_request is not None:
-            planner = planners.get(int(params.vehicle.nav_planner))
-            if planner is not None:
-                request = output.plan_request
-                previous = core.previous_plan(state, request.goal_xy_m)
-                plan = planner.plan(request, t_s=frame.time_s, previous=previous)
-                state, plan_events = core.set_plan(state, plan, t_s=frame.time_s, target_xy=request.goal_xy_m)
-                record.texts.extend(event.text for event in plan_events)
-                report = wire.carry(
-                    wire.vehicle,
-                    telemetry.plan_report(wire.vehicle, plan, t_s=frame.time_s, first_of_leg=previous is None),
-                )
-                decoded = decode_plan_report(report)
-                assert decoded is not None
-                record.plan_reports.append(decoded)
-                if recording is not None:
-                    recording.plan(frame.time_s, plan)
-                _keep_plan(record, state, wire, plan_times, scenario)
+        # -- the vehicle: its tick, then what the process would send (autopilot.process._complete_frame) --
+        tick = vehicle.frame(frame)
+        output = tick.output
+        for plan_taken in tick.plans:
+            report = wire.carry(
+                wire.vehicle,
+                telemetry.plan_report(
+                    wire.vehicle, plan_taken.plan, t_s=plan_taken.t_s, first_of_leg=plan_taken.first_of_leg
+                ),
+            )
+            decoded = decode_plan_report(report)
+            assert decoded is not None
+            record.plan_reports.append(decoded)
+            _keep_plan(record, vehicle.state, wire, plan_times, scenario)
+        record.texts.extend(event.text for event in tick.events)
         record.reached.extend((frame.time_s, seq) for seq in output.reached_seq)
         record.texts.extend(event.text for event in output.events)
 
-        taken = _answer(wire, output, state, params, boat, time_usec=frame.attitude.time_usec)
+        taken = _answer(wire, output, vehicle, time_usec=frame.attitude.time_usec)
         if taken is not None:
             rudder_rad, sail_rad, armed = taken
             armed_seen = armed_seen or armed
@@ -172,12 +172,14 @@ def run_in_process(
             if not armed_seen:
                 # -- the ground station, at the held frame (runner.processes does the same over MAVLink) --
                 try:
-                    state, params, gains = _set_up(scenario, state, params, gains, boat, wire)
+                    vehicle.state, vehicle.params, vehicle.gains = _set_up(
+                        scenario, vehicle.state, vehicle.params, vehicle.gains, boat, wire
+                    )
                 except SetupRefused as err:
                     record.error = str(err)
                     break
                 # sitl re-sends the held frame; the vehicle answers with the same command, now armed
-                taken = _answer(wire, output, state, params, boat, time_usec=frame.attitude.time_usec)
+                taken = _answer(wire, output, vehicle, time_usec=frame.attitude.time_usec)
                 if taken is not None:
                     rudder_rad, sail_rad, armed = taken
                     armed_seen = armed_seen or armed
@@ -201,7 +203,7 @@ def run_in_process(
             progress(world.time_s - HOLD_S, float(world.boat[S.POS_X]), float(world.boat[S.POS_Y]))
 
     record.truth = np.array(truth_rows, dtype=float)
-    origin = state.estimate.origin
+    origin = vehicle.state.estimate.origin
     if origin is not None:
         east, north, _ = scenario.home.to_local(origin.home_lat_deg, origin.home_lon_deg, origin.home_alt_m)
         record.vehicle_origin_xy_m = (east, north)
@@ -210,18 +212,17 @@ def run_in_process(
     return record
 
 
-def _answer(
-    wire: _Wire, output: StepOutput, state: VehicleState, params: ParameterTable, boat, *, time_usec: int
-) -> tuple[float, float, bool] | None:
+def _answer(wire: _Wire, output: StepOutput, vehicle: Vehicle, *, time_usec: int) -> tuple[float, float, bool] | None:
     """The vehicle's answer to a frame as the simulator takes it: (rudder rad, sail rad, armed), or None
     for a command the simulator rejects (it keeps the last one)."""
+    boat = vehicle.boat
     command = actuator_command(
         output,
         time_usec=time_usec,
         boat=boat,
-        idle_sail_rad=params.control.sail_max_rad,
+        idle_sail_rad=vehicle.params.control.sail_max_rad,
         lockstep=True,
-        armed=state.armed,
+        armed=vehicle.state.armed,
     )
     try:  # sitl.server.Simulator._handle, on what it would decode
         decoded, _clipped = received_actuators(command)
