@@ -24,7 +24,7 @@ from autopilot.sim_io import actuator_command
 from autopilot.vehicle import InFramePlanning, Vehicle
 from runner.record import RunRecord, planned_path
 from runner.scenario import Scenario
-from runner.setup import HOLD_S, sitl_arguments, vehicle_parameters
+from runner.setup import HOLD_S, vehicle_parameters, world_config
 from sailcommon import state as S
 from sailcommon.boat import reference_boat_params
 from sailcommon.frames import yaw_enu_from_ned
@@ -49,7 +49,6 @@ from sailcommon.simlink import (
     sail_angle_from_norm,
 )
 from sitl.model import BoatModel, IntegrationError
-from sitl.run_cli import build_parser, config_from_args
 from sitl.sensors import NORMALS_PER_FRAME
 from sitl.server import truth_values
 from sitl.world import advance, initial_world, sense
@@ -104,7 +103,7 @@ def run_in_process(
     """recording: an autopilot.recording.VehicleRecording to fill, or None."""
     wall_start = time.perf_counter()
     planners = planners or PlannerCache()
-    config = config_from_args(build_parser().parse_args(sitl_arguments(scenario)))
+    config = world_config(scenario)
     boat = reference_boat_params()
     model = BoatModel(boat)
     rng = np.random.default_rng(config.seed)

@@ -45,12 +45,11 @@ from sailcommon.frames import LocalFrame
 from sailcommon.mavlink_setup import float32
 from sailcommon.mavlink_setup import mavlink as M
 from sailcommon.params import ParamsError
-from sitl.run_cli import MAX_GUST_SIGMA_M_S, parse_shift, parse_waves, parse_wind
+from sitl.run_cli import DEFAULT_HOME, MAX_GUST_SIGMA_M_S, parse_shift, parse_waves, parse_wind
 
 __all__ = ["ScenarioError", "Scenario", "load_scenario", "parse_scenario", "PLANNERS", "DEFAULT_HOME"]
 
 PLANNERS = PLANNER_ORDER
-DEFAULT_HOME = LocalFrame(47.2667, 8.6667, 0.0)  # sitl's default home
 _TOP_KEYS = ("name", "description", "environment", "start", "run", "params", "pass")
 _PASS_KEYS = ("reached", "min_clearance_m", "max_time_to_target_s", "max_tacks")
 _WALL_CLOCK_PARAMETERS = ("FS_GCS_TOUT_S", "FS_GCS_ACTION")

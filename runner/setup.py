@@ -9,6 +9,9 @@ import math
 from autopilot.planner.kinds import PLANNER_NAMES
 from runner.scenario import Scenario
 from sailcommon.frames import compass_rad, yaw_ned_from_enu
+from sitl.model import CALM_WATER
+from sitl.run_cli import parse_shift, parse_waves, parse_wind, sim_config
+from sitl.server import SimConfig
 
 __all__ = ["HOLD_S", "sitl_arguments", "vehicle_parameters", "PLANNER_PARAMETERS"]
 
@@ -52,6 +55,25 @@ def sitl_arguments(scenario: Scenario) -> list[str]:
     for shift in environment.shifts:
         arguments += ["--shift", shift]
     return arguments
+
+
+def world_config(scenario: Scenario) -> SimConfig:
+    """The world sitl_arguments describes, built directly (the in-process backend: no argument strings to
+    parse back); tests/test_runner_units.py holds it equal to sitl's own reading of those arguments."""
+    environment = scenario.environment
+    return sim_config(
+        wind=parse_wind(environment.wind),
+        gusts_m_s=environment.gusts_m_s,
+        shifts=tuple(parse_shift(shift) for shift in environment.shifts),
+        wave=parse_waves(environment.waves) if environment.waves is not None else CALM_WATER,
+        home=scenario.home,
+        heading_deg=math.degrees(compass_rad(yaw_ned_from_enu(scenario.start_yaw_rad))),
+        start_xy_m=scenario.start_xy_m,
+        lockstep=True,
+        hold_at_s=HOLD_S,
+        duration_s=HOLD_S + scenario.max_sim_time_s,
+        seed=environment.seed,
+    )
 
 
 def vehicle_parameters(scenario: Scenario) -> tuple[tuple[str, float], ...]:

@@ -10,15 +10,16 @@ import re
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from sailcommon.boat import BoatParams, ParamsError, load_boat_params, reference_boat_params
 from sailcommon.cliutil import Parser, number, stop_on_signals
 from sailcommon.frames import LocalFrame, wind_from_compass, wind_vector_toward_enu
 from sailcommon.simlink import SIM_PORT
 from sitl.environment import WindParams, WindShift
-from sitl.model import BoatModel, Wave
+from sitl.model import CALM_WATER, BoatModel, Wave
 from sitl.sensors import SensorParams
-from sitl.server import SimConfig, Simulator
+from sitl.server import DEFAULT_HOME, SimConfig, Simulator
 
 _NUMBER = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
 # The world the model integrates (measured: steeper or shorter waves, or stronger winds, make the adaptive
@@ -167,7 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
     world.add_argument(
         "--waves",
         type=parse_waves,
-        default=Wave(),
+        default=CALM_WATER,
         metavar="AMP@DIR[:LENGTH]",
         help="one wave train: amplitude m @ direction of travel (deg, CCW from East) [: wavelength m, "
         "default 50]; default flat water",
@@ -175,7 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
     world.add_argument(
         "--home",
         type=parse_home,
-        default=LocalFrame(47.2667, 8.6667, 0.0),
+        default=DEFAULT_HOME,
         metavar="LAT,LON[,ALT]",
         help="WGS84 position of the local origin, where the boat starts (default 47.2667,8.6667, Lake Zurich)",
     )
@@ -318,35 +319,75 @@ def boat_from_args(args: argparse.Namespace) -> BoatParams:
 
 
 def config_from_args(args: argparse.Namespace) -> SimConfig:
-    speed, toward = args.wind
-    direction_sigma_deg = args.gust_direction if args.gust_direction is not None else 5.0 * args.gusts
-    wind = WindParams(
-        speed_m_s=speed,
-        toward_rad=toward,
-        gust_sigma_m_s=args.gusts,
-        gust_direction_sigma_rad=math.radians(direction_sigma_deg),
+    return sim_config(
+        wind=args.wind,
+        gusts_m_s=args.gusts,
+        gust_direction_deg=args.gust_direction,
         gust_tau_s=args.gust_tau,
-        shifts=tuple(sorted(args.shift, key=lambda shift: shift.at_s)),
-    )
-    sensors = SensorParams(frame_rate_hz=args.rate, gps_rate_hz=args.gps_rate, wind_rate_hz=args.wind_rate)
-    return SimConfig(
+        shifts=tuple(args.shift),
+        wave=args.waves,
+        home=args.home,
+        heading_deg=args.heading,
+        start_xy_m=args.start,
+        lockstep=args.lockstep,
+        hold_at_s=args.hold_at,
+        duration_s=args.duration,
+        seed=args.seed,
+        sensors=SensorParams(frame_rate_hz=args.rate, gps_rate_hz=args.gps_rate, wind_rate_hz=args.wind_rate),
+        noise=args.noise,
         host=args.host,
         port=args.port,
         truth_port=args.truth_port,
-        lockstep=args.lockstep,
         speedup=args.speedup,
-        duration_s=args.duration,
-        seed=args.seed,
-        home=args.home,
-        heading_ned_rad=math.radians(args.heading),
-        start_xy_m=args.start,
-        hold_at_s=args.hold_at,
-        wind=wind,
-        wave=args.waves,
-        sensors=sensors.scaled(args.noise),
         autopilot_system_id=args.autopilot_sysid,
         truth_log=args.truth_log,
         status_interval_s=args.status_interval,
+    )
+
+
+def sim_config(
+    *,
+    wind: tuple[float, float],
+    gusts_m_s: float = 0.0,
+    gust_direction_deg: float | None = None,
+    gust_tau_s: float = 10.0,
+    shifts: tuple[WindShift, ...] = (),
+    wave: Wave = CALM_WATER,
+    home: LocalFrame = DEFAULT_HOME,
+    heading_deg: float = 90.0,
+    start_xy_m: tuple[float, float] = (0.0, 0.0),
+    lockstep: bool = False,
+    hold_at_s: float | None = None,
+    duration_s: float | None = None,
+    seed: int | None = None,
+    sensors: SensorParams = SensorParams(),
+    noise: float = 1.0,
+    **link: Any,
+) -> SimConfig:
+    """The world of `sitl`'s options, in their units (wind: m/s and the direction it blows toward, rad;
+    the heading in compass degrees, as --heading): the one place both the command line and the in-process
+    backend (runner.setup.world_config) build it, so both get the same world to the bit."""
+    direction_sigma_deg = gust_direction_deg if gust_direction_deg is not None else 5.0 * gusts_m_s
+    speed, toward = wind
+    return SimConfig(
+        lockstep=lockstep,
+        duration_s=duration_s,
+        seed=seed,
+        home=home,
+        heading_ned_rad=math.radians(heading_deg),
+        start_xy_m=start_xy_m,
+        hold_at_s=hold_at_s,
+        wind=WindParams(
+            speed_m_s=speed,
+            toward_rad=toward,
+            gust_sigma_m_s=gusts_m_s,
+            gust_direction_sigma_rad=math.radians(direction_sigma_deg),
+            gust_tau_s=gust_tau_s,
+            shifts=tuple(sorted(shifts, key=lambda shift: shift.at_s)),
+        ),
+        wave=wave,
+        sensors=sensors.scaled(noise),
+        **link,
     )
 
 

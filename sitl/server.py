@@ -66,6 +66,10 @@ PEER_TAKEOVER_S = 3.0
 """wall seconds of silence from the autopilot before another address may take its place"""
 
 
+DEFAULT_HOME = LocalFrame(47.2667, 8.6667, 0.0)
+"""sitl's home unless --home says otherwise"""
+
+
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
 class SimConfig:
     host: str = "127.0.0.1"
@@ -75,7 +79,7 @@ class SimConfig:
     speedup: float = 1.0
     duration_s: float | None = None
     seed: int | None = None
-    home: LocalFrame = LocalFrame(47.2667, 8.6667, 0.0)
+    home: LocalFrame = DEFAULT_HOME
     heading_ned_rad: float = math.pi / 2
     start_xy_m: tuple[float, float] = (0.0, 0.0)
     """where the boat starts: metres East, North of home"""

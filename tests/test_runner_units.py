@@ -4,6 +4,7 @@ statistics of a hand-made record; scenario files, good and bad."""
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import itertools
 import json
 import math
@@ -258,3 +259,38 @@ def test_the_true_distance_at_a_reached_report_is_the_same_for_both_backends_tim
     assert distances[0] == distances[1]
     expected = abs(50.0 - float(record.truth[frame, 2]))
     assert distances[0] == [pytest.approx(expected, abs=0.02)]
+
+
+def test_the_in_process_world_is_the_one_sitl_reads_from_its_arguments():
+    """runner.setup.world_config builds the world directly (issue 23: no argument strings parsed back in
+    process); sitl builds it from sitl_arguments. Equal field for field, floats to the bit, for every
+    scenario shipped and for the variations a sweep makes."""
+    from pathlib import Path
+
+    from runner.results import scenario_files
+    from runner.scenario import load_scenario
+    from runner.setup import sitl_arguments, world_config
+    from sitl.run_cli import build_parser, config_from_args
+
+    root = Path(__file__).resolve().parents[1] / "scenarios"
+    scenarios = [load_scenario(path) for path in scenario_files(root)]
+    base = scenarios[0]
+    environment = base.environment
+    scenarios += [
+        dataclasses.replace(
+            base,
+            start_yaw_rad=yaw,
+            environment=dataclasses.replace(
+                environment, seed=seed, gusts_m_s=gusts, waves=waves, shifts=shifts, wind="3.7@-171.3"
+            ),
+        )
+        for yaw, seed, gusts, waves, shifts in [
+            (0.123456789, 7, 1.3, "0.4@12.5:33.3", ("60@6.5@-100:20", "10@4@33.3")),
+            (-3.0, 2**31, 0.0, None, ()),
+            (2.9, 0, 2.0, "0.5@0:100", ("1e-3@2@179:0.5",)),
+        ]
+    ]
+    for scenario in scenarios:
+        assert world_config(scenario) == config_from_args(build_parser().parse_args(sitl_arguments(scenario))), (
+            scenario.source
+        )
