@@ -20,6 +20,7 @@ import dataclasses
 import functools
 import itertools
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -390,7 +391,7 @@ def step(
     state, target, start, nav_events, nav_reached = _navigate(state, t, params)
     events.extend(nav_events)
     reached.extend(nav_reached)
-    if target is None:
+    if target is None or start is None:  # (a target always comes with its leg's start)
         return _safe_state(state, control, events, reached)
 
     wind_toward = estimate.true_wind_toward_rad if estimate.true_wind_xy_m_s else 0.0
@@ -710,19 +711,32 @@ def _loiter_target(state: VehicleState, t: float, params: ParameterTable):
     return dataclasses.replace(state, loiter_center_xy=center, loiter_leg=leg), target, start
 
 
-def _navigate(state: VehicleState, t: float, params: ParameterTable):
-    """(state, target_xy, leg_start_xy, events, reached_seqs) for the current mode."""
+class Navigation(NamedTuple):
+    """What the current mode steers for (core._navigate)."""
+
+    state: VehicleState
+    target_xy: tuple[float, float] | None
+    """None: nothing to steer for (no position yet, or no target): the safe state"""
+    start_xy: tuple[float, float] | None
+    """the leg's start (the line the guidance keeps to): set whenever target_xy is"""
+    events: list[Event]
+    reached: list[int]
+    """mission sequence numbers reached in this frame"""
+
+
+def _navigate(state: VehicleState, t: float, params: ParameterTable) -> Navigation:
+    """Where the current mode steers (Navigation)."""
     events: list[Event] = []
     reached: list[int] = []
     estimate = state.estimate
     if estimate.origin is None:
-        return state, None, None, events, reached
+        return Navigation(state, None, None, events, reached)
     position = estimate.position_xy_m
     accept_default = params.vehicle.nav_acceptance_m
 
     if state.mode == Mode.LOITER or (state.mode == Mode.AUTO and state.mission_complete):
         state, target, start = _loiter_target(state, t, params)
-        return state, target, start, events, reached
+        return Navigation(state, target, start, events, reached)
 
     if state.mode in (Mode.RTL, Mode.GUIDED):
         if state.mode == Mode.RTL:
@@ -737,7 +751,7 @@ def _navigate(state: VehicleState, t: float, params: ParameterTable):
             events.append(Event(M.MAV_SEVERITY_INFO, f"{state.mode.name}: arrived, loitering"))
             state = dataclasses.replace(_enter_mode(state, Mode.LOITER), loiter_center_xy=target)
             state, target, start = _loiter_target(state, t, params)
-        return state, target, start, events, reached
+        return Navigation(state, target, start, events, reached)
 
     # AUTO
     mission = state.mission
@@ -747,12 +761,12 @@ def _navigate(state: VehicleState, t: float, params: ParameterTable):
         if item.command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             events.append(Event(M.MAV_SEVERITY_INFO, f"Mission: item {seq} return to launch"))
             state = dataclasses.replace(_enter_mode(state, Mode.RTL), current_seq=seq)
-            return (*_navigate(state, t, params)[:3], events, reached)
+            return _navigate(state, t, params)._replace(events=events, reached=reached)
         target = _local(state, item.lat_deg, item.lon_deg)
         if item.command == M.MAV_CMD_NAV_LOITER_UNLIM:
             state = dataclasses.replace(state, loiter_center_xy=target, current_seq=seq)
             state, loiter_target, start = _loiter_target(state, t, params)
-            return state, loiter_target, start, events, reached
+            return Navigation(state, loiter_target, start, events, reached)
         start = state.leg_start_xy or _previous_point(state, seq) or position
         radius = item.param2 if math.isfinite(item.param2) and item.param2 > 0 else accept_default
         distance = math.hypot(target[0] - position[0], target[1] - position[1])
@@ -760,7 +774,7 @@ def _navigate(state: VehicleState, t: float, params: ParameterTable):
             if t < state.hold_until_s:
                 state = dataclasses.replace(state, loiter_center_xy=target, current_seq=seq)
                 state, loiter_target, start = _loiter_target(state, t, params)
-                return state, loiter_target, start, events, reached
+                return Navigation(state, loiter_target, start, events, reached)
             state = dataclasses.replace(state, hold_until_s=None, leg_start_xy=target, guidance=GuidanceState())
             seq += 1
             state = dataclasses.replace(state, current_seq=seq)
@@ -778,7 +792,7 @@ def _navigate(state: VehicleState, t: float, params: ParameterTable):
             state = dataclasses.replace(state, current_seq=seq, leg_start_xy=target, guidance=state.guidance)
             continue
         state = dataclasses.replace(state, current_seq=seq, leg_start_xy=start)
-        return state, target, start, events, reached
+        return Navigation(state, target, start, events, reached)
     # Past the last item: done, loiter at the last waypoint.
     last = next((i for i in reversed(mission[1:]) if i.command not in POSITIONLESS_COMMANDS), None)
     center = _local(state, last.lat_deg, last.lon_deg) if last else position
@@ -787,7 +801,7 @@ def _navigate(state: VehicleState, t: float, params: ParameterTable):
         state, mission_complete=True, current_seq=max(1, len(mission) - 1), loiter_center_xy=center
     )
     state, target, start = _loiter_target(state, t, params)
-    return state, target, start, events, reached
+    return Navigation(state, target, start, events, reached)
 
 
 def _passed(position: tuple[float, float], start: tuple[float, float], target: tuple[float, float]) -> bool:
