@@ -109,12 +109,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.against:
         with tempfile.TemporaryDirectory(prefix="sailsitl-bench-") as work:
             tree = Path(work) / "tree"
-            subprocess.run(
+            added = subprocess.run(
                 ["git", "worktree", "add", "--detach", str(tree), args.against],
                 cwd=ROOT,
-                check=True,
                 capture_output=True,
+                text=True,
+                check=False,
             )
+            if added.returncode != 0:
+                print(f"loop.py: cannot check out {args.against!r}: {added.stderr.strip()}", file=sys.stderr)
+                return 2
             try:
                 before = _measured_elsewhere(tree, args.repeat)
             finally:

@@ -115,7 +115,11 @@ def main(argv: list[str] | None = None) -> int:
             "true wind angle for 150 s (last 60 s) with the autopilot's helm,\n"
             f"{TWS_M_S:g} m/s true wind, 0.5 m waves travelling with the wind; motion: RMS roll and pitch rate (deg/s)."
         )
-        args.out.write_text(format_envelope(envelope, header=header), encoding="utf-8")
+        try:
+            args.out.write_text(format_envelope(envelope, header=header), encoding="utf-8")
+        except OSError as err:
+            print(f"envelope_tool: cannot write {args.out}: {err.strerror or err}", file=sys.stderr)
+            return 2
         print(f"wrote {args.out}", file=sys.stderr)
     return 0
 
