@@ -121,7 +121,6 @@ class Vehicle:
         self.planner_for = planner_for
         self.planning = planning
         self.recording = recording
-        self.plans_taken = 0
 
     def frame(self, frame: SensorFrame, *, gcs_lost: bool = False) -> Tick:
         self.state, output = core.step(
@@ -150,7 +149,6 @@ class Vehicle:
         return (done,), self._take(done)
 
     def _take(self, taken: PlanTaken) -> tuple[Event, ...]:
-        self.plans_taken += 1
         self.state, events = core.set_plan(self.state, taken.plan, t_s=taken.t_s, target_xy=taken.goal_xy_m)
         if self.recording is not None:
             self.recording.plan(taken.t_s, taken.plan)

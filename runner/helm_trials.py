@@ -218,14 +218,12 @@ def yaw_authority(
             return float(xdot[11])
 
         centred = yaw_accel(0.0, sail_now)
-        extremes = [
-            yaw_accel(rudder, sail)
-            for rudder in (-limit, limit)
-            for sail in (sail_now, 0.0, side * control.sail_max_rad)
-        ]
+        sails = (sail_now, 0.0, side * control.sail_max_rad)
+        extremes = [yaw_accel(rudder, sail) for rudder in (-limit, limit) for sail in sails]
         if not min(extremes) <= 0.0 <= max(extremes):
             beyond += 1
-        half_range = 0.5 * abs(yaw_accel(limit, sail_now) - yaw_accel(-limit, sail_now))
+        # extremes[0] and [3]: the rudder's two stops with the sheet where it is
+        half_range = 0.5 * abs(extremes[3] - extremes[0])
         ratios.append(abs(centred) / max(half_range, 1e-9))
     return Authority(
         beyond_share=beyond / max(len(later), 1),

@@ -38,8 +38,6 @@ from sailcommon.gcslink import (
 from sailcommon.mavlink_setup import float32, mavlink, new_link, pack
 from sailcommon.simlink import (
     AUTOPILOT_COMPONENT_ID,
-    SIM_COMPONENT_ID,
-    SIM_SYSTEM_ID,
     SimLinkError,
     received_actuators,
     received_attitude,
@@ -77,12 +75,13 @@ class PlannerCache:
 
 
 class _Wire:
-    """MAVLink encode-and-decode, so the in-process values are the ones the processes see."""
+    """MAVLink encode-and-decode for what is still carried whole in process (the set-up's items, the plan
+    reports and paths), so those values are the ones the processes see; frames and answers are rounded
+    without it (sailcommon.simlink.received_*)."""
 
     def __init__(self) -> None:
         self.gcs = new_link(system_id=GCS_SYSTEM_ID, component_id=M.MAV_COMP_ID_MISSIONPLANNER)
         self.vehicle = new_link(system_id=VEHICLE_SYSTEM_ID, component_id=AUTOPILOT_COMPONENT_ID)
-        self.sim = new_link(system_id=SIM_SYSTEM_ID, component_id=SIM_COMPONENT_ID)
         # One reader for every datagram, made once: each datagram holds whole messages, so no state carries over.
         self.reader = new_link(system_id=0, component_id=0)
 
