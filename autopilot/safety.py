@@ -174,7 +174,8 @@ class Verdict:
     guard: Guard
     clearance_m: float
     """the least signed clearance along the path of the course given (negative beyond a fence; NaN when
-    refused, inf without a fence)"""
+    refused, inf without a fence); a bound below it when the boat is farther from every edge than it can sail
+    over the horizon (then no path is predicted)"""
     reason: str = ""
 
 
@@ -185,6 +186,10 @@ def predicted_paths(
     steer, one per sample)."""
     schedules = np.atleast_2d(np.asarray(schedules_rad, dtype=float))
     count, samples = schedules.shape
+    if count == 1:  # the course commanded, checked at every frame: the same arithmetic on Python floats
+        return _predicted_path(
+            motion, schedules[0].tolist(), wind_from_rad=wind_from_rad, no_go_rad=no_go_rad, limits=limits
+        )[None]
     speed = np.full(count, max(motion.speed_m_s, limits.min_speed_m_s))
     heading = np.full(count, motion.heading_rad)
     leeway = motion.leeway_rad if math.isfinite(motion.leeway_rad) else 0.0
@@ -206,6 +211,34 @@ def predicted_paths(
         in_irons = np.abs(np.remainder(heading - wind_from_rad + math.pi, 2 * math.pi) - math.pi) < no_go_rad
         speed = np.where(in_irons, speed * decay, speed)
     return np.stack([xs, ys], axis=-1)
+
+
+def _predicted_path(
+    motion: Motion, schedule_rad: list[float], *, wind_from_rad: float, no_go_rad: float, limits: SafetyLimits
+) -> np.ndarray:
+    """predicted_paths for one schedule, sample by sample in floats: numpy's per-call overhead on arrays of
+    one was 95 % of the baseline's frame in the channel (issue 23). The same operations in the same order
+    (math's sin, cos and exp are the C library's, as numpy's are here: tests/test_safety.py holds the two
+    equal), so the paths are the same to the bit."""
+    speed = max(motion.speed_m_s, limits.min_speed_m_s)
+    heading = motion.heading_rad
+    leeway = motion.leeway_rad if math.isfinite(motion.leeway_rad) else 0.0
+    decay = math.exp(-SAMPLE_S / limits.stall_s)
+    two_pi, radius = 2 * math.pi, limits.turn_radius_m
+    x, y = motion.position_xy_m
+    path = [(x, y)]
+    for course in schedule_rad:
+        turn = speed * SAMPLE_S / radius
+        wanted = (course - heading + math.pi) % two_pi - math.pi
+        change = min(max(wanted, -turn), turn)
+        track = heading + 0.5 * change + leeway
+        heading = heading + change
+        step = speed * SAMPLE_S
+        x, y = x + step * math.cos(track), y + step * math.sin(track)
+        path.append((x, y))
+        if abs((heading - wind_from_rad + math.pi) % two_pi - math.pi) < no_go_rad:
+            speed = speed * decay
+    return np.array(path)
 
 
 def held_path(motion: Motion, *, wind_from_rad: float, samples: int, limits: SafetyLimits) -> np.ndarray:
@@ -306,6 +339,12 @@ def check_course(
             wind_from_rad=wind_from_rad,
             no_go_rad=no_go,
         )
+    # Farther from every edge than the boat can sail over the horizon (it never speeds up: no step is longer
+    # than the first), so no course can come within the margin: clear without predicting (most frames in
+    # open water; a clearance is 1-Lipschitz along the path, and crossing an edge means coming to it first).
+    reach_m = max(motion.speed_m_s, limits.min_speed_m_s) * SAMPLE_S * samples
+    if now - reach_m >= floor - _TOLERANCE_M:
+        return Verdict(course_rad, False, Guard.CLEAR, now - reach_m)
     least_commanded = float(along(commanded[None, :])[0].min())
     if least_commanded >= floor - _TOLERANCE_M:
         return Verdict(course_rad, False, Guard.CLEAR, least_commanded)

@@ -176,6 +176,59 @@ def test_any_situation_gives_a_finite_course_and_a_clear_one_when_the_layer_says
         assert result == course and float(path_clearances(path, wall).min()) >= floor - 1e-9
 
 
+@settings(max_examples=200, deadline=None)
+@given(
+    st.floats(-1e3, 1e3),
+    st.floats(-7.0, 7.0),
+    st.floats(0.0, 60.0),
+    st.floats(-0.5, 0.5) | st.just(math.nan),
+    st.floats(1.0, 20.0),
+    st.floats(0.5, 10.0),
+    st.lists(st.floats(-10.0, 10.0), min_size=1, max_size=60),
+    st.floats(-4.0, 4.0),
+    st.floats(0.0, 1.5),
+)
+def test_one_schedule_is_predicted_to_the_bit_as_many_are(
+    x, heading, speed, leeway, radius, stall, courses, wind, no_go
+):
+    """The one-schedule path (floats, sample by sample) is the vectorised one's, bit for bit: the vehicle
+    checks one course per frame that way, the candidates together."""
+    m = Motion(position_xy_m=(x, -x / 3), heading_rad=heading, speed_m_s=speed, leeway_rad=leeway)
+    limits = SafetyLimits(margin_m=2.0, horizon_s=15.0, turn_radius_m=radius, stall_s=stall)
+    schedules = np.array([courses, courses[::-1]])
+    both = predicted_paths(m, schedules, wind_from_rad=wind, no_go_rad=no_go, limits=limits)
+    for i in range(2):
+        one = predicted_paths(m, schedules[i : i + 1], wind_from_rad=wind, no_go_rad=no_go, limits=limits)
+        assert one.shape == both[i : i + 1].shape and np.array_equal(one[0], both[i])
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-150, 150), st.floats(-150, 150), st.floats(0.0, 3.0), st.floats(-0.3, 0.3))
+def test_far_from_every_edge_the_course_stands_and_its_path_keeps_the_bound(x, y, speed, aside):
+    """Far from everything, the layer says clear without predicting; the prediction agrees: the path keeps
+    at least the clearance the verdict gives, and the margin. The boat heads (nearly) straight for the
+    nearest wall, where a bound too bold would first be wrong."""
+    from autopilot.safety import check_course
+
+    walls = (WallObstacle(10.0, -50.0, 10.0, 50.0), WallObstacle(-40.0, 20.0, 40.0, 20.0))
+    table = capsule_table(walls)
+    nearest = min(
+        ((min(max(x, -40.0), 40.0), 20.0), (10.0, min(max(y, -50.0), 50.0))), key=lambda p: math.dist(p, (x, y))
+    )
+    course = math.atan2(nearest[1] - y, nearest[0] - x) + aside
+    m = Motion(position_xy_m=(x, y), heading_rad=course, speed_m_s=speed, leeway_rad=0.0)
+    verdict = check_course(
+        motion=m, course_rad=course, table=table, wind_from_rad=course + math.pi, no_go_rad=NO_GO, limits=LIMITS
+    )
+    path = predicted_paths(m, np.full((1, 30), course), wind_from_rad=course + math.pi, no_go_rad=NO_GO, limits=LIMITS)
+    least = float(path_clearances(path, table).min())
+    now = float(np.min(clearances(np.array([[x, y]]), table)))
+    if now - max(speed, LIMITS.min_speed_m_s) * 15.0 >= LIMITS.margin_m:  # beyond the boat's reach
+        assert not verdict.changed and verdict.clearance_m <= least + 1e-9
+    if not verdict.changed:
+        assert least >= min(LIMITS.margin_m, now) - 1e-9
+
+
 # -- in the vehicle: every commanded course, a plan's too -----------------------------------
 
 
