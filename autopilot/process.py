@@ -20,22 +20,19 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from autopilot import core, telemetry
-from autopilot.command_protocol import CommandContext, handle_command, is_command
 from autopilot.control.heading import design_heading_gains
 from autopilot.core import SensorFrame, StepOutput, VehicleState
-from autopilot.mission import ItemError, StoredPlans, fence_from_items
-from autopilot.mission_protocol import MissionProtocol
+from autopilot.mission import StoredPlans
 from autopilot.outgoing import Outgoing
-from autopilot.param_protocol import PARAM_MESSAGES, handle_param
 from autopilot.params import ParameterTable
 from autopilot.planner import PLANNER_NAMES, PathPlanner, build_planner
 from autopilot.polar import Polar
 from autopilot.recording import RECORDING_APPLICATION_ID, VehicleRecording
 from autopilot.signing import SigningStore, handle_setup_signing, store_path
 from autopilot.sim_io import FrameAssembler, actuator_command
-from autopilot.vehicle import InFramePlanning, PlanTaken, ThreadedPlanning, Vehicle
+from autopilot.vehicle import InFramePlanning, PlanTaken, Reply, ThreadedPlanning, Vehicle
 from sailcommon.boat import BoatParams
-from sailcommon.gcslink import GCS_PORT, MissionItem
+from sailcommon.gcslink import GCS_PORT
 from sailcommon.mavlink_setup import mavlink, new_link, pack
 from sailcommon.signing import (
     advance_timestamp,
@@ -116,12 +113,12 @@ class Autopilot:
             boat=boat,
             planner_for=self._planner,
             planning=planning,
+            link=self.link,
+            version=_VERSION,
         )
-        self.mission_items: tuple[MissionItem, ...] = ()
-        self.fence_items: tuple[MissionItem, ...] = ()
-        self._apply_stored(stored)
-        self.protocol = MissionProtocol(self.link, commit=self._commit_plan, stored=self._stored_items)
-        self.last_output: StepOutput | None = None
+        warning = self.vehicle.restore(stored)
+        if warning is not None:
+            log.warning("%s", warning)
         self._stop = False
         self._statustext_id = 0
         self._frames = FrameAssembler()
@@ -193,42 +190,19 @@ class Autopilot:
     def recording(self) -> VehicleRecording | None:
         return self.vehicle.recording
 
-    # -- plans and persistence ----------------------------------------------------------------
+    @property
+    def last_output(self) -> StepOutput | None:
+        return self.vehicle.last_output
 
-    def _apply_stored(self, stored: StoredPlans) -> None:
+    # -- persistence -------------------------------------------------------------------------
+
+    def _save(self, stored: StoredPlans) -> None:
         try:
-            fence = fence_from_items(stored.fence_items)
-        except ItemError as err:
-            log.warning("stored fence ignored: %s", err)
-            fence, stored = fence_from_items(()), dataclasses.replace(stored, fence_items=())
-        self.fence_items, self.mission_items = stored.fence_items, stored.mission
-        self.state = core.set_fence(core.set_mission(self.state, stored.mission), fence)
-
-    def _stored_items(self, mission_type: int) -> tuple[MissionItem, ...]:
-        return self.fence_items if mission_type == M.MAV_MISSION_TYPE_FENCE else self.mission_items
-
-    def _save(self) -> None:
-        try:
-            StoredPlans(
-                mission=self.mission_items, fence_items=self.fence_items, parameters=self.params.as_dict()
-            ).save(self.config.state_file)
+            stored.save(self.config.state_file)
         except OSError as err:  # a full disk: fly what was accepted, and say it will not survive a restart
             self._statustext(
                 M.MAV_SEVERITY_CRITICAL, f"Cannot store the plans in {self.config.state_file}: {err.strerror or err}"
             )
-
-    def _commit_plan(self, mission_type: int, items: tuple[MissionItem, ...]) -> tuple[int, str]:
-        """Validate a complete plan against the other one; store it only when it is good."""
-        self.state, result, text = core.commit_plan(self.state, mission_type, items, self.params)
-        if result != M.MAV_MISSION_ACCEPTED:
-            return result, text
-        if mission_type == M.MAV_MISSION_TYPE_FENCE:
-            self.fence_items = items
-        else:
-            self.mission_items = items
-        self._save()
-        self._statustext(M.MAV_SEVERITY_INFO, text)
-        return M.MAV_MISSION_ACCEPTED, "accepted"
 
     # -- the loop -------------------------------------------------------------------------------
 
@@ -395,7 +369,7 @@ class Autopilot:
             and now - self._gcs_heartbeat_wall > self.params.vehicle.fs_gcs_timeout_s
         )
         tick = self.vehicle.frame(frame, gcs_lost=gcs_lost)
-        output = self.last_output = tick.output
+        output = tick.output
         self._plans_taken(tick.plans, tick.events)
         self._answer(time_usec, output)
         for event in output.events:
@@ -434,37 +408,28 @@ class Autopilot:
             if address not in self._gcs_peers and len(self._gcs_peers) >= _MAX_GCS_PEERS:
                 self._gcs_peers.pop(min(self._gcs_peers, key=self._gcs_peers.__getitem__))
             self._gcs_peers[address] = now
-        kind = message.get_type()
-        target = getattr(message, "target_system", None)
-        if target not in (None, 0, self.config.system_id):
+        if not self.vehicle.addressed(message):
             return
-        if getattr(message, "target_component", None) not in (None, 0, AUTOPILOT_COMPONENT_ID):
-            return  # for another component of this system (a camera, a gimbal)
+        kind = message.get_type()
         if kind == "HEARTBEAT":
             if message.type == M.MAV_TYPE_GCS:
                 if self._gcs_heartbeat_wall is None:
                     log.info("ground station %d at %s:%d", message.get_srcSystem(), *address)
                 self._gcs_heartbeat_wall = now
-            return
-        if is_command(message):
-            context = CommandContext(link=self.link, params=self.params, last_output=self.last_output, version=_VERSION)
-            outcome = handle_command(message, self.state, context=context)
-            self.state = outcome.state
-            if outcome.interval_s is not None:
-                name, interval_s = outcome.interval_s
-                self._intervals[name] = interval_s
-                self._next_send[name] = now
-            self._send_outgoing(outcome.replies)
-        elif kind.startswith("MISSION_"):
-            self._send_outgoing(self.protocol.handle(message, now))
         elif kind == "SETUP_SIGNING":
             self._setup_signing(message)
-        elif kind in PARAM_MESSAGES:
-            changed = handle_param(message, self.params, boat=self.boat, link=self.link)
-            if changed.gains is not None:
-                self.params, self.gains = changed.params, changed.gains
-                self._save()
-            self._send_outgoing(changed.replies)
+        else:
+            self._apply(self.vehicle.message(message, now_s=now), now)
+
+    def _apply(self, reply: Reply, now: float) -> None:
+        """Store what the vehicle asks to, start a telemetry interval it changed, send its answers."""
+        if reply.store is not None:
+            self._save(reply.store)
+        if reply.interval_s is not None:
+            name, interval_s = reply.interval_s
+            self._intervals[name] = interval_s
+            self._next_send[name] = now
+        self._send_outgoing(reply.outgoing)
 
     def _send_outgoing(self, outgoing: Iterable[Outgoing]) -> None:
         for item in outgoing:
@@ -512,7 +477,7 @@ class Autopilot:
             if now >= self._next_send[name]:
                 self._next_send[name] = now + interval
                 self._send_gcs_all(name)
-        self._send_outgoing(self.protocol.poll(now))
+        self._apply(self.vehicle.poll(now), now)
         silent = self._last_frame_wall is None or now - self._last_frame_wall > _SIM_LINK_TIMEOUT_S
         if silent and now >= self._next_sim_hello:
             # Speak first (and again while nothing comes back): the simulator answers whoever talks.

@@ -1,6 +1,8 @@
 """The vehicle's tick, without sockets: one sensor frame in, the step's output, the plans taken and what to
-say out. The `autopilot` process (sockets, select, signing, the store) and the in-process backend
-(runner.in_process) drive this same object, so the frame is handled one way (issue 23).
+say out; one ground-station message in (a command, the mission and fence protocols, parameters), the
+answers to send and what to store. The `autopilot` process (sockets, select, signing, link-loss timers, the
+store's file) and the in-process backend (runner.in_process) drive this same object, so a frame and a
+message are handled one way (issue 23).
 
 Planning goes through an injected executor: `InFramePlanning` plans inside the frame (lockstep and in
 process: deterministic, the simulator waits); `ThreadedPlanning` hands the request to a worker thread with
@@ -17,14 +19,24 @@ from collections.abc import Callable
 from typing import Any, Protocol
 
 from autopilot import core
+from autopilot.command_protocol import CommandContext, handle_command, is_command
 from autopilot.control.heading import HeadingGains
 from autopilot.core import Event, SensorFrame, StepOutput, VehicleState
+from autopilot.mission import ItemError, MissionItem, StoredPlans, fence_from_items
+from autopilot.mission_protocol import MissionProtocol
+from autopilot.outgoing import Outgoing
+from autopilot.outgoing import text as text_only
+from autopilot.param_protocol import PARAM_MESSAGES, handle_param
 from autopilot.params import ParameterTable
 from autopilot.planner import PathPlanner
 from autopilot.planner.problem import Plan, PlanRequest
 from sailcommon.boat import BoatParams
+from sailcommon.mavlink_setup import mavlink
+from sailcommon.simlink import AUTOPILOT_COMPONENT_ID
 
-__all__ = ["PlanTaken", "Tick", "InFramePlanning", "ThreadedPlanning", "Vehicle"]
+__all__ = ["PlanTaken", "Tick", "Reply", "InFramePlanning", "ThreadedPlanning", "Vehicle"]
+
+M = mavlink
 
 log = logging.getLogger(__name__)
 
@@ -47,6 +59,17 @@ class Tick:
     output: StepOutput
     plans: tuple[PlanTaken, ...] = ()
     events: tuple[Event, ...] = ()
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class Reply:
+    """What a ground-station message gave: the answers to send in order (an Outgoing's text before its
+    message), what to store now (None: nothing changed), and a telemetry interval to change."""
+
+    outgoing: tuple[Outgoing, ...] = ()
+    store: StoredPlans | None = None
+    interval_s: tuple[str, float] | None = None
+    """(telemetry message, its new interval in s; inf: off) to start at once"""
 
 
 class Planning(Protocol):
@@ -103,7 +126,8 @@ class ThreadedPlanning:
 
 
 class Vehicle:
-    """The vehicle core with its parameters, gains, planners and recording: `frame` is one tick."""
+    """The vehicle core with its parameters, gains, planners, plans and recording: `frame` is one sensor tick,
+    `message` one ground-station message, `poll` the protocols' timeouts."""
 
     def __init__(
         self,
@@ -113,6 +137,8 @@ class Vehicle:
         boat: BoatParams,
         planner_for: Callable[[int], PathPlanner | None],
         planning: Planning,
+        link: mavlink.MAVLink,
+        version: str = "0.0.0",
         state: VehicleState | None = None,
         recording: Any = None,
     ) -> None:
@@ -121,11 +147,24 @@ class Vehicle:
         self.planner_for = planner_for
         self.planning = planning
         self.recording = recording
+        self.link = link
+        """the encoder of the answers (its system id is the vehicle's)"""
+        self.version = version
+        self.last_output: StepOutput | None = None
+        """the last frame's output (what telemetry reports, and the answer to a re-sent frame)"""
+        self.mission_items: tuple[MissionItem, ...] = ()
+        self.fence_items: tuple[MissionItem, ...] = ()
+        self.protocol = MissionProtocol(link, commit=self._commit_plan, stored=self._stored_items)
+        self._said: list[Outgoing] = []
+        self._store = False
+
+    # -- sensor frames --------------------------------------------------------------------------
 
     def frame(self, frame: SensorFrame, *, gcs_lost: bool = False) -> Tick:
         self.state, output = core.step(
             self.state, frame, params=self.params, gains=self.gains, boat=self.boat, gcs_lost=gcs_lost
         )
+        self.last_output = output
         if self.recording is not None:
             self.recording.frame(self.state, output, self.params)
         taken: list[PlanTaken] = []
@@ -153,6 +192,90 @@ class Vehicle:
         if self.recording is not None:
             self.recording.plan(taken.t_s, taken.plan)
         return events
+
+    # -- ground-station messages ----------------------------------------------------------------
+
+    def addressed(self, message: mavlink.MAVLink_message) -> bool:
+        """For this vehicle's autopilot: not our own echo, and to our system (or all) and our component (or
+        all), not to another component of this system (a camera, a gimbal)."""
+        system = self.link.srcSystem
+        if message.get_srcSystem() == system and message.get_srcComponent() == AUTOPILOT_COMPONENT_ID:
+            return False
+        if getattr(message, "target_system", None) not in (None, 0, system):
+            return False
+        return getattr(message, "target_component", None) in (None, 0, AUTOPILOT_COMPONENT_ID)
+
+    def message(self, message: mavlink.MAVLink_message, *, now_s: float) -> Reply:
+        """A ground station's command, mission or fence protocol message or parameter message (anything
+        else, HEARTBEAT and SETUP_SIGNING among them, is the shell's: an empty reply). now_s: the protocols'
+        clock (their timeouts), not sensor time."""
+        kind = message.get_type()
+        interval = None
+        if is_command(message):
+            context = CommandContext(
+                link=self.link, params=self.params, last_output=self.last_output, version=self.version
+            )
+            outcome = handle_command(message, self.state, context=context)
+            self.state, interval = outcome.state, outcome.interval_s
+            answers: tuple[Outgoing, ...] | list[Outgoing] = outcome.replies
+        elif kind.startswith("MISSION_"):
+            answers = self.protocol.handle(message, now_s)
+        elif kind in PARAM_MESSAGES:
+            changed = handle_param(message, self.params, boat=self.boat, link=self.link)
+            if changed.gains is not None:
+                self.params, self.gains = changed.params, changed.gains
+                self._store = True
+            answers = changed.replies
+        else:
+            return Reply()
+        return self._reply(answers, interval)
+
+    def poll(self, now_s: float) -> Reply:
+        """The protocols' timeouts (an upload's lost item asked again, an upload given up)."""
+        return self._reply(self.protocol.poll(now_s), None)
+
+    def _reply(self, answers, interval: tuple[str, float] | None) -> Reply:
+        # What a commit said goes before the protocol's ACK, so the reason is there when the ACK is read.
+        said, self._said = tuple(self._said), []
+        store = self.stored() if self._store else None
+        self._store = False
+        return Reply(outgoing=(*said, *answers), store=store, interval_s=interval)
+
+    def _commit_plan(self, mission_type: int, items: tuple[MissionItem, ...]) -> tuple[int, str]:
+        """Validate a complete plan against the other one; keep it (and ask for it to be stored) only when
+        it is good."""
+        self.state, result, words = core.commit_plan(self.state, mission_type, items, self.params)
+        if result != M.MAV_MISSION_ACCEPTED:
+            return result, words
+        if mission_type == M.MAV_MISSION_TYPE_FENCE:
+            self.fence_items = items
+        else:
+            self.mission_items = items
+        self._store = True
+        self._said.append(text_only(words, severity=M.MAV_SEVERITY_INFO))
+        return M.MAV_MISSION_ACCEPTED, "accepted"
+
+    def _stored_items(self, mission_type: int) -> tuple[MissionItem, ...]:
+        return self.fence_items if mission_type == M.MAV_MISSION_TYPE_FENCE else self.mission_items
+
+    # -- the store ---------------------------------------------------------------------------------
+
+    def stored(self) -> StoredPlans:
+        """What survives a restart: the mission, the fence and the parameters."""
+        return StoredPlans(mission=self.mission_items, fence_items=self.fence_items, parameters=self.params.as_dict())
+
+    def restore(self, stored: StoredPlans) -> str | None:
+        """Take the plans kept from the last run (parameters are the caller's: they are loaded with the
+        table); a stored fence that no longer validates is dropped, and the reason returned."""
+        warning = None
+        try:
+            fence = fence_from_items(stored.fence_items)
+        except ItemError as err:
+            warning = f"stored fence ignored: {err}"
+            fence, stored = fence_from_items(()), dataclasses.replace(stored, fence_items=())
+        self.fence_items, self.mission_items = stored.fence_items, stored.mission
+        self.state = core.set_fence(core.set_mission(self.state, stored.mission), fence)
+        return warning
 
     def close(self) -> None:
         self.planning.close()

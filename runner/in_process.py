@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
-from autopilot import core, telemetry
+from autopilot import telemetry
 from autopilot.control.heading import design_heading_gains
 from autopilot.core import Mode, SensorFrame, StepOutput, VehicleState
 from autopilot.params import ParameterTable
@@ -32,7 +33,6 @@ from sailcommon.gcslink import (
     GCS_SYSTEM_ID,
     VEHICLE_SYSTEM_ID,
     decode_plan_report,
-    item_from_message,
     item_to_message,
 )
 from sailcommon.mavlink_setup import float32, mavlink, new_link, pack
@@ -120,6 +120,7 @@ def run_in_process(
         boat=boat,
         planner_for=planners.get,
         planning=InFramePlanning(),
+        link=wire.vehicle,
         recording=recording,
     )
     output: StepOutput | None = None
@@ -170,9 +171,7 @@ def run_in_process(
             if not armed_seen:
                 # -- the ground station, at the held frame (runner.processes does the same over MAVLink) --
                 try:
-                    vehicle.state, vehicle.params, vehicle.gains = _set_up(
-                        scenario, vehicle.state, vehicle.params, vehicle.gains, boat, wire
-                    )
+                    record.texts.extend(_set_up(scenario, vehicle, wire))
                 except SetupRefused as err:
                     record.error = str(err)
                     break
@@ -233,41 +232,65 @@ def _answer(wire: _Wire, output: StepOutput, vehicle: Vehicle, *, time_usec: int
     )
 
 
-def _set_up(scenario: Scenario, state: VehicleState, params: ParameterTable, gains, boat, wire: _Wire):
-    """Parameters (as PARAM_SET: float32), the fence, the mission (as MISSION_ITEM_INT), AUTO, arm."""
+class _Answer(NamedTuple):
+    messages: list
+    why: str
+    """the texts the vehicle said with them, joined ("no reason given" when none)"""
+
+    def first(self, kind: str):
+        return next((m for m in self.messages if m.get_type() == kind), None)
+
+
+def _set_up(scenario: Scenario, vehicle: Vehicle, wire: _Wire) -> list[str]:
+    """The ground station's set-up, as runner.processes makes it through groundstation.client: parameters
+    (PARAM_SET), the fence and the mission (the upload protocol, item by item), AUTO, the arm, each message
+    carried over the wire into the vehicle's own handler (Vehicle.message). -> the texts the vehicle said;
+    SetupRefused with its reasons when it refuses anything."""
+    gcs, said = wire.gcs, []
+    target = (VEHICLE_SYSTEM_ID, AUTOPILOT_COMPONENT_ID)
+
+    def send(message) -> _Answer:
+        reply = vehicle.message(wire.carry(gcs, message), now_s=0.0)
+        texts = [item.text for item in reply.outgoing if item.text]
+        said.extend(texts)
+        messages = [item.message for item in reply.outgoing if item.message is not None]
+        return _Answer(messages, " | ".join(texts) or "no reason given")
+
     for name, value in vehicle_parameters(scenario):
-        try:
-            params = params.with_value(name, float(float32(value)))
-        except ValueError as err:
-            raise SetupRefused(f"the vehicle refused {name} = {value:g}: {err}") from None
-        gains = design_heading_gains(boat, params.control)
-    for mission_type, items in (
-        (M.MAV_MISSION_TYPE_FENCE, scenario.plan.fence),
-        (M.MAV_MISSION_TYPE_MISSION, scenario.plan.mission),
+        answer = send(gcs.param_set_encode(*target, name.encode(), value, M.MAV_PARAM_TYPE_REAL32))
+        got = answer.first("PARAM_VALUE")
+        if got is None or float32(got.param_value) != float32(value):
+            raise SetupRefused(f"the vehicle refused {name} = {value:g}: {answer.why}")
+    for mission_type, items, what in (
+        (M.MAV_MISSION_TYPE_FENCE, scenario.plan.fence, "fence"),
+        (M.MAV_MISSION_TYPE_MISSION, scenario.plan.mission, "mission"),
     ):
         if mission_type == M.MAV_MISSION_TYPE_FENCE and not items:
             continue
-        carried = tuple(
-            item_from_message(
-                wire.carry(
-                    wire.gcs,
-                    item_to_message(wire.gcs, item, target_system=1, target_component=1, mission_type=mission_type),
+        answer = send(gcs.mission_count_encode(*target, len(items), mission_type))
+        while (request := answer.first("MISSION_REQUEST_INT")) is not None:
+            answer = send(
+                item_to_message(
+                    gcs,
+                    items[int(request.seq)],
+                    target_system=target[0],
+                    target_component=target[1],
+                    mission_type=mission_type,
                 )
             )
-            for item in items
-        )
-        state, result, text = core.commit_plan(state, mission_type, carried, params)
-        if result != M.MAV_MISSION_ACCEPTED:
-            what = "fence" if mission_type == M.MAV_MISSION_TYPE_FENCE else "mission"
-            raise SetupRefused(f"the vehicle refused the {what}: {text}")
-    state, result, text = core.request_mode(state, Mode.AUTO, params)
-    if result != M.MAV_RESULT_ACCEPTED:
-        raise SetupRefused(f"the vehicle refused AUTO: {text}")
+        ack = answer.first("MISSION_ACK")
+        if ack is None or ack.type != M.MAV_MISSION_ACCEPTED:
+            raise SetupRefused(f"the vehicle refused the {what}: {answer.why}")
     # Never forced: a vehicle that is not ready is a failed run.
-    state, result, text = core.request_arm(state, arm=True, force=False, params=params)
-    if result != M.MAV_RESULT_ACCEPTED:
-        raise SetupRefused(f"the vehicle refused the arm: {text}")
-    return state, params, gains
+    for what, command, param1, param2 in (
+        ("AUTO", M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, float(Mode.AUTO)),
+        ("the arm", M.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0),
+    ):
+        answer = send(gcs.command_long_encode(*target, command, 0, param1, param2, 0, 0, 0, 0, 0))
+        ack = answer.first("COMMAND_ACK")
+        if ack is None or ack.result != M.MAV_RESULT_ACCEPTED:
+            raise SetupRefused(f"the vehicle refused {what}: {answer.why}")
+    return said
 
 
 def _keep_plan(record: RunRecord, state: VehicleState, wire: _Wire, seen: set[int], scenario: Scenario) -> None:

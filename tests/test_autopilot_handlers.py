@@ -178,7 +178,7 @@ def test_a_handler_that_raises_is_reported_and_the_vehicle_goes_on(vehicle, monk
     def broken(_message, _state, *, context):
         raise RuntimeError("a bug")
 
-    monkeypatch.setattr("autopilot.process.handle_command", broken)
+    monkeypatch.setattr("autopilot.vehicle.handle_command", broken)
     gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     gcs.bind(("127.0.0.1", 0))
     link = new_link(system_id=255, component_id=190)

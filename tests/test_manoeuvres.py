@@ -2,6 +2,7 @@
 tack lock and the results' count; the planner finishes a tack it has begun and does not tack back to the
 rhumb line on a beat (issue 14, goal 2 and 3)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -9,7 +10,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from autopilot.core import VehicleState, _announced_manoeuvre
+from autopilot.core import VehicleState
+from autopilot.core.manoeuvres import announced_manoeuvre
 from autopilot.estimation import Estimate
 from autopilot.params import VehicleParams
 from autopilot.planner.polar_planner import PolarPlanner
@@ -60,8 +62,11 @@ def _estimate(wind_toward_deg: float) -> Estimate:
 def _announce(courses_deg, wind_toward_deg=-90.0):
     state, said = VehicleState(), []
     for course in courses_deg:
-        state, text = _announced_manoeuvre(state, D(course), _estimate(wind_toward_deg))
-        said.append(text)
+        sides = announced_manoeuvre(state, D(course), _estimate(wind_toward_deg))
+        state = dataclasses.replace(
+            state, course_side=sides.course_side, committed_course_rad=sides.committed_course_rad
+        )
+        said.append(sides.manoeuvre)
     return said
 
 
@@ -79,8 +84,8 @@ def test_the_commanded_course_announces_each_change_of_side_once():
 
 
 def test_no_wind_estimate_announces_nothing():
-    state, text = _announced_manoeuvre(VehicleState(), 1.0, Estimate())
-    assert text is None and state.course_side == 0
+    sides = announced_manoeuvre(VehicleState(), 1.0, Estimate())
+    assert sides.manoeuvre is None and sides.course_side == 0
 
 
 def _upwind_request(*, yaw_deg, course_ref_deg=None, speed=0.7, start=(0.0, 0.0), goal=(0.0, 150.0)):
