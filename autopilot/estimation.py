@@ -24,6 +24,7 @@ from sailcommon.frames import (
     rates_flu_from_frd,
     velocity_enu_from_ned,
 )
+from sailcommon.records import replacer
 from sailcommon.simlink import ApparentWind, Attitude, GpsFix
 
 __all__ = ["Estimate", "update_attitude", "update_gps", "update_wind"]
@@ -91,6 +92,9 @@ class Estimate:
         return math.atan2(self.true_wind_xy_m_s[1], self.true_wind_xy_m_s[0]) if self.true_wind_xy_m_s else 0.0
 
 
+_replace = replacer(Estimate)  # (sailcommon.records: each frame copies the estimate up to three times)
+
+
 def update_gps(estimate: Estimate, fix: GpsFix) -> Estimate:
     """A fix without 3D (fix_type < 3) is not used for position."""
     if fix.fix_type < 3 or not all(math.isfinite(v) for v in (fix.lat_deg, fix.lon_deg, fix.north_m_s, fix.east_m_s)):
@@ -99,7 +103,7 @@ def update_gps(estimate: Estimate, fix: GpsFix) -> Estimate:
     east, north, _ = origin.to_local(fix.lat_deg, fix.lon_deg, fix.alt_m)
     ve, vn, _ = velocity_enu_from_ned(fix.north_m_s, fix.east_m_s, fix.down_m_s)
     t_s = fix.time_usec * 1e-6
-    return dataclasses.replace(
+    return _replace(
         estimate,
         origin=origin,
         gps_time_s=t_s,
@@ -131,7 +135,7 @@ def update_attitude(estimate: Estimate, attitude: Attitude) -> Estimate:
     _, _, yaw_rate = rates_flu_from_frd(attitude.roll_rate_rad_s, attitude.pitch_rate_rad_s, attitude.yaw_rate_rad_s)
     t_s = attitude.time_usec * 1e-6
     heading_xy = (math.cos(yaw), math.sin(yaw))
-    return dataclasses.replace(
+    return _replace(
         estimate,
         attitude_time_s=t_s,
         mean_heading_xy=_low_pass(estimate.mean_heading_xy, heading_xy, estimate.attitude_time_s, t_s),
@@ -158,7 +162,7 @@ def update_wind(estimate: Estimate, reading: ApparentWind, *, tau_s: float) -> E
         alpha = 1.0 - math.exp(-max(0.0, t_s - estimate.wind_time_s) / tau_s)
         old = estimate.true_wind_xy_m_s
         filtered = (old[0] + alpha * (measured[0] - old[0]), old[1] + alpha * (measured[1] - old[1]))
-    return dataclasses.replace(
+    return _replace(
         estimate,
         wind_time_s=t_s,
         apparent_wind_angle_rad=awa,

@@ -8,7 +8,7 @@ import math
 from typing import NamedTuple
 
 from autopilot.core.requests import enter_mode
-from autopilot.core.state import Event, VehicleState
+from autopilot.core.state import Event, VehicleState, replace_state
 from autopilot.guidance import GuidanceState
 from autopilot.mission import POSITIONLESS_COMMANDS
 from autopilot.params import ParameterTable
@@ -114,11 +114,10 @@ def navigate(state: VehicleState, t: float, params: ParameterTable) -> Navigatio
 
 
 def _on_leg(state: VehicleState, seq: int, start: XY) -> VehicleState:
-    # Most frames sail on the same leg: the state is copied only when the leg changes (a copy of the
-    # vehicle's state is ~10 us, a tenth of a frame's core).
+    # Most frames sail on the same leg: the state is copied only when the leg changes.
     if seq == state.current_seq and start == state.leg_start_xy:
         return state
-    return dataclasses.replace(state, current_seq=seq, leg_start_xy=start)
+    return replace_state(state, current_seq=seq, leg_start_xy=start)
 
 
 def _loiter_target(state: VehicleState, params: ParameterTable) -> tuple[VehicleState, XY, XY]:

@@ -12,9 +12,10 @@ from autopilot.guidance import GuidanceState
 from autopilot.mission import Fence, LocalFence, MissionItem
 from autopilot.planner.problem import Plan, PlanRequest
 from sailcommon.gcslink import Mode
+from sailcommon.records import replacer
 from sailcommon.simlink import ApparentWind, Attitude, GpsFix
 
-__all__ = ["SensorFrame", "Event", "VehicleState", "StepOutput"]
+__all__ = ["SensorFrame", "Event", "VehicleState", "StepOutput", "replace_state"]
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -77,6 +78,10 @@ class VehicleState:
     """the sea's motion and the courses held, measured from the frames (autopilot.envelope)"""
     held_bins: tuple[bool, ...] | str | None = None
     """the helm envelope of the last plan taken, "relaxed" when it used the whole polar (reported on change)"""
+
+
+replace_state = replacer(VehicleState)
+"""dataclasses.replace for the vehicle state, for the copies every frame makes (sailcommon.records)"""
 
 
 @dataclasses.dataclass(frozen=True, slots=True)

@@ -3,13 +3,12 @@
     estimating -> failsafes -> navigator -> arbitration (guidance, plan, safety) -> manoeuvres -> inner loop
 
 Any stage may end the frame in the safe state (disarmed, HOLD, a failsafe, nowhere to go, no safe course).
-The vehicle's state is copied once for the frame's estimate and once for its results (a copy is ~10 us,
-a tenth of the core's frame); a stage copies it only for what changes rarely (a mode, a leg, a plan asked).
+The vehicle's state is copied once for the frame's estimate and once for its results (sailcommon.records:
+3-5 us a copy, 12 us with dataclasses.replace); a stage copies it only for what changes rarely (a mode, a
+leg, a plan asked).
 """
 
 from __future__ import annotations
-
-import dataclasses
 
 from autopilot.control.heading import HeadingGains
 from autopilot.control.params import ControlParams
@@ -19,7 +18,7 @@ from autopilot.core.failsafes import check_failsafes
 from autopilot.core.inner_loop import inner_loop
 from autopilot.core.manoeuvres import announced_manoeuvre
 from autopilot.core.navigator import navigate
-from autopilot.core.state import Event, SensorFrame, StepOutput, VehicleState
+from autopilot.core.state import Event, SensorFrame, StepOutput, VehicleState, replace_state
 from autopilot.params import ParameterTable
 from sailcommon.boat import BoatParams
 from sailcommon.gcslink import Mode
@@ -42,7 +41,7 @@ def step(
     dt = 0.0 if state.last_frame_s is None else max(0.0, t - state.last_frame_s)
 
     estimate, envelope = estimate_frame(state, frame, vehicle)
-    state = dataclasses.replace(state, estimate=estimate, last_frame_s=t, envelope=envelope)
+    state = replace_state(state, estimate=estimate, last_frame_s=t, envelope=envelope)
     state, events = check_failsafes(state, t, gcs_lost=gcs_lost, vehicle=vehicle)
     if not state.armed or state.mode == Mode.HOLD or state.failsafe:
         return _safe_state(state, control, events, [])
@@ -65,7 +64,7 @@ def step(
         events.append(Event(M.MAV_SEVERITY_INFO, sides.manoeuvre))
 
     loop = inner_loop(state, course.course_rad, t=t, dt=dt, gains=gains, control=control, boat=boat)
-    state = dataclasses.replace(
+    state = replace_state(
         state,
         controller=loop.command.state,
         heading_updated_s=loop.heading_updated_s,
@@ -95,6 +94,6 @@ def _safe_state(
 ) -> tuple[VehicleState, StepOutput]:
     """The safe state: sail eased, rudder centred, no course commanded."""
     return (
-        dataclasses.replace(state, course_ref_rad=None, target_xy=None, course_side=0),
+        replace_state(state, course_ref_rad=None, target_xy=None, course_side=0),
         StepOutput(rudder_rad=0.0, sail_rad=control.sail_max_rad, events=tuple(events), reached_seq=tuple(reached)),
     )
