@@ -22,6 +22,7 @@ from sailcommon.cliutil import Parser, stop_on_signals
 from sailcommon.gcslink import GCS_PORT, VEHICLE_SYSTEM_ID
 from sailcommon.signing import SigningError, load_key_file
 from sailcommon.simlink import SIM_PORT
+from sailcommon.threads import one_blas_thread_from_now
 
 
 def _address(text: str) -> tuple[str, int]:
@@ -118,6 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(stream=sys.stderr, level=logging.INFO, format="autopilot: %(message)s")
+    one_blas_thread_from_now()  # the planner's small matrices: a BLAS pool only delays them (sailcommon.threads)
     if not 1 <= args.sysid <= 255:
         print(f"autopilot: --sysid must be 1-255, got {args.sysid}", file=sys.stderr)
         return 2

@@ -46,6 +46,7 @@ from sailcommon.simlink import (
     rudder_angle_from_norm,
     sail_angle_from_norm,
 )
+from sailcommon.threads import one_blas_thread
 from sitl.model import BoatModel, IntegrationError
 from sitl.sensors import NORMALS_PER_FRAME
 from sitl.server import truth_values
@@ -100,6 +101,11 @@ def run_in_process(
     recording=None,
 ) -> RunRecord:
     """recording: an autopilot.recording.VehicleRecording to fill, or None."""
+    with one_blas_thread():  # as the autopilot process plans (sailcommon.threads)
+        return _run(scenario, planners=planners, progress=progress, recording=recording)
+
+
+def _run(scenario: Scenario, *, planners: PlannerCache | None, progress: Progress | None, recording) -> RunRecord:
     wall_start = time.perf_counter()
     planners = planners or PlannerCache()
     config = world_config(scenario)

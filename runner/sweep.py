@@ -29,6 +29,7 @@ from runner.sweep_progress import LineProgress, Progress
 from runner.sweep_spec import Sweep, SweepError, SweepRun, load_sweep, parse_sweep, wind_text_parts
 from runner.sweep_table import append_row, end_torn_line, flat_statistics, read_rows, write_tables
 from sailcommon.angles import wrap_pi
+from sailcommon.threads import one_blas_thread_from_now
 
 __all__ = ["SweepError", "Sweep", "SweepRun", "load_sweep", "parse_sweep", "run_sweep", "run_one"]
 
@@ -84,22 +85,11 @@ def _task(job: tuple[Callable[[Scenario, bool], dict[str, Any]], SweepRun, bool]
     return row
 
 
-_THREAD_LIMITS: Any = None
-_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-
-
 def _one_thread_per_run() -> None:
-    """A worker is one run on one core: BLAS pools of their own would compete with the other workers (numpy's
-    and scipy's OpenBLAS each start a thread a core, which spin). Measured (benchmarks/sweep.py, paper A,
-    in-process, 2 workers): 0.81-0.97 of linear scaling with them, 1.03-1.07 without. This worker's own
-    pools are limited now (threadpoolctl); the sitl and autopilot it starts read the variables."""
-    global _THREAD_LIMITS
-    if _THREAD_LIMITS is None:
-        for name in _THREAD_VARIABLES:
-            os.environ.setdefault(name, "1")
-        from threadpoolctl import threadpool_limits
-
-        _THREAD_LIMITS = threadpool_limits(limits=1)  # kept: the limits hold while it lives
+    """A worker is one run on one core: BLAS pools of their own would compete with the other workers
+    (sailcommon.threads: measured with benchmarks/sweep.py, paper A, in-process, 2 workers, 0.81-0.97 of
+    linear scaling with them, 1.03-1.07 without); the sitl and autopilot it starts read the variables."""
+    one_blas_thread_from_now()
 
 
 def _row_start(run: SweepRun) -> dict[str, Any]:
