@@ -370,8 +370,8 @@ class Autopilot:
         )
         tick = self.vehicle.frame(frame, gcs_lost=gcs_lost)
         output = tick.output
+        self._answer(time_usec, output)  # first: in lockstep the simulator waits for it
         self._plans_taken(tick.plans, tick.events)
-        self._answer(time_usec, output)
         for event in output.events:
             self._statustext(event.severity, event.text)
         for seq in output.reached_seq:

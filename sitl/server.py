@@ -293,6 +293,7 @@ class Simulator:
                 break
             self._check_command_timeout()
             self._send_frame(self._frame_bytes())
+            self._send_truth()
             self._step_world()
             self._maybe_status()
 
@@ -304,6 +305,7 @@ class Simulator:
         while not self._stop and not self._finished():
             frame = self._frame_bytes()
             self._send_frame(frame)
+            self._send_truth()  # while the autopilot works on the frame (the answer is not read yet)
             resend_at = self._clock() + self.config.resend_after_s
             while not self._stop and self._answered_time_us != self.world.time_us:
                 self._receive_until(min(resend_at, self._clock() + 0.25), until_answer=True)
@@ -366,16 +368,15 @@ class Simulator:
         )
 
     def _frame_bytes(self) -> bytes:
-        """Sense and encode the frame at the world's time; truth goes out on its own socket."""
+        """Sense and encode the frame at the world's time (its truth: _send_truth, once the frame is out)."""
         self._frame_normals = self._rng.standard_normal(NORMALS_PER_FRAME)
-        readings = sense(
+        readings = self._frame_readings = sense(
             self.world,
             wind=self.config.wind,
             sensors=self.config.sensors,
             frame=self.config.home,
             normals=self._frame_normals,
         )
-        self._send_truth(readings)
         self.counters.frames += 1
         return frame_bytes(
             self._link, readings, frame_index=self.world.frame_index, frame_rate_hz=self.config.sensors.frame_rate_hz
@@ -384,10 +385,12 @@ class Simulator:
     def _truth_values(self, readings: Readings) -> tuple[float, ...]:
         return truth_values(self.world, readings, rudder_rad=self._rudder_rad, sail_rad=self._sail_rad)
 
-    def _send_truth(self, readings: Readings) -> None:
+    def _send_truth(self) -> None:
+        """The truth of the frame just sent (to the log and the subscribers): after the frame, so that in
+        lockstep the autopilot works on it meanwhile (it was a third of the simulator's frame, issue 23)."""
         if self._truth_log is None and not self._truth_subscribers:
             return
-        values = self._truth_values(readings)
+        values = self._truth_values(self._frame_readings)
         if self._truth_log is not None:
             self._truth_log.write(self.world.time_s, values)
         if not self._truth_subscribers or self.truth_sock is None:
