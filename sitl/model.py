@@ -23,7 +23,7 @@ import math
 import os
 import shutil
 from collections.abc import MutableSequence, Sequence
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -71,8 +71,7 @@ class Wave:
 CALM_WATER = Wave()
 
 
-@dataclasses.dataclass(frozen=True, slots=True)
-class StepResult:
+class StepResult(NamedTuple):  # (a tuple: made every 0.1 s step, at a third of a frozen dataclass's cost)
     state: np.ndarray
     """The state at t_s + dt_s, shape (14,)."""
     boom_side: int
@@ -237,11 +236,15 @@ class BoatModel:
         t_arg, h_arg, _, u_arg, env_arg, boom_arg, _ = self._step.args
         _, err_out, awa_out = self._step.results
         x = self._step.arg_arrays[2]
-        x_new = self._step.result_arrays[0]
+        # array.array to array.array: a sub-step's copy at a third of numpy's cost (the same memory as x)
+        x_buffer, x_new_buffer = self._step.args[2], self._step.results[0]
         x[:] = _as_state(state)
         u_arg[0], u_arg[1] = rudder_ref_rad, sail_ref_rad
         _set_environment(env_arg, wind_xy_m_s, wave)
-        boom = self.boom_side_for(x, wind_xy_m_s=wind_xy_m_s) if boom_side is None else _check_boom_side(boom_side)
+        if boom_side is None:
+            boom = self.boom_side_for(x, wind_xy_m_s=wind_xy_m_s)
+        else:
+            boom = boom_side if type(boom_side) is int and boom_side in (1, -1) else _check_boom_side(boom_side)
         boom_arg[0] = boom
         _check_scalars(t_s, x, rudder_ref_rad, sail_ref_rad, env_arg, dt_s=dt_s)
 
@@ -268,7 +271,7 @@ class BoatModel:
             if err <= 1.0:
                 substeps += 1
                 t = t_end if last else t + step_h
-                x[:] = x_new
+                x_buffer[:] = x_new_buffer
                 factor = _MAX_FACTOR if err == 0.0 else min(_MAX_FACTOR, _SAFETY * err**ERROR_EXPONENT)
                 proposal = min(step_h * factor, self.max_step_s)
                 if not last:
@@ -293,14 +296,7 @@ class BoatModel:
         result = x.copy()
         # The reference keeps yaw in (-2 pi, 2 pi); so do we, so states compare.
         result[5] = math.fmod(result[5], _TWO_PI)
-        return StepResult(
-            state=result,
-            boom_side=boom,
-            next_step_s=proposal,
-            boom_flip_times_s=tuple(gybes),
-            substeps=substeps,
-            rejected=rejected,
-        )
+        return StepResult(result, boom, proposal, tuple(gybes), substeps, rejected)
 
 
 def _as_state(state: Sequence[float] | np.ndarray) -> np.ndarray:
