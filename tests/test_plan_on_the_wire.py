@@ -5,6 +5,8 @@ import dataclasses
 import math
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from autopilot.core import VehicleState
 from autopilot.estimation import Estimate
@@ -76,3 +78,18 @@ def test_no_plan_no_message():
     expired = VehicleState(plan=plan, plan_t_s=0.0, last_frame_s=plan.t_s[-1] + 1.0)
     assert plan_waypoints(LINK, expired) is None
     assert plan_waypoints(LINK, dataclasses.replace(expired, last_frame_s=1.0)) is not None
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.integers(1, 30),
+    st.floats(0.1, 10.0),
+    st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from([0.0, 1.0, 2.0]),
+)
+def test_the_interval_a_time_falls_in_is_numpy_searchsorteds(steps, dt_s, elapsed_s):
+    """Plan.interval_at (bisect, for speed) against numpy's searchsorted (its oracle), ends and NaN included."""
+    t = np.arange(steps + 1) * dt_s
+    plan = Plan(t_s=t, xy_m=np.zeros((steps + 1, 2)), course_rad=np.zeros(steps), success=True, status="", solve_s=0.0)
+    for elapsed in (elapsed_s, elapsed_s * dt_s):
+        expected = int(np.clip(np.searchsorted(t, elapsed, side="right") - 1, 0, steps - 1))
+        assert plan.interval_at(elapsed) == expected

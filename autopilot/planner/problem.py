@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
 
@@ -126,7 +127,9 @@ class Plan:
 
     def interval_at(self, elapsed_s: float) -> int:
         """The interval the time falls in (the first before the start, the last after the end)."""
-        return int(np.clip(np.searchsorted(self.t_s, elapsed_s, side="right") - 1, 0, len(self.course_rad) - 1))
+        # bisect_right is searchsorted(side="right") (NaN too: past the end); numpy's scalar clip was a tenth
+        # of the core's frame (issue 23)
+        return min(max(bisect.bisect_right(self.t_s, elapsed_s) - 1, 0), len(self.course_rad) - 1)
 
     def course_at(self, elapsed_s: float) -> float:
         return float(self.course_rad[self.interval_at(elapsed_s)])
