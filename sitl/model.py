@@ -295,7 +295,7 @@ class BoatModel:
                     )
         result = x.copy()
         # The reference keeps yaw in (-2 pi, 2 pi); so do we, so states compare.
-        result[5] = math.fmod(result[5], _TWO_PI)
+        result[S.YAW] = math.fmod(result[S.YAW], _TWO_PI)
         return StepResult(result, boom, proposal, tuple(gybes), substeps, rejected)
 
 
