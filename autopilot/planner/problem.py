@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import bisect
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -147,10 +148,18 @@ def clearance_along_table(xy_m: np.ndarray, table: np.ndarray, *, samples_per_se
     builds the table once."""
     if not len(table):
         return math.inf
-    fractions = np.linspace(0.0, 1.0, samples_per_segment, endpoint=False)
+    fractions = _fractions(samples_per_segment)
     points = xy_m[:-1, None, :] * (1 - fractions[None, :, None]) + xy_m[1:, None, :] * fractions[None, :, None]
     points = np.concatenate([points.reshape(-1, 2), xy_m[-1:]])
     return float(np.min(clearances(points, table)))
+
+
+@functools.lru_cache(maxsize=4)
+def _fractions(samples: int) -> np.ndarray:
+    # asked for every frame a plan is flown near a fence; linspace alone was 5 us of it
+    fractions = np.linspace(0.0, 1.0, samples, endpoint=False)
+    fractions.flags.writeable = False
+    return fractions
 
 
 def padded_obstacles(obstacles: tuple[Obstacle, ...], capacity: int) -> np.ndarray:
