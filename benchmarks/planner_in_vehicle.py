@@ -46,7 +46,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     cache = PlannerCache()
     run_in_process(scenarios[0].with_changes(planner=args.planner, seed=seeds[0]), planners=cache)  # warm-up
-    print(f"machine: {platform.machine()}, Python {platform.python_version()}; planner {args.planner}, seeds {args.seeds}")
+    print(
+        f"machine: {platform.machine()}, Python {platform.python_version()}; planner {args.planner}, seeds {args.seeds}"
+    )
     print(f"{'scenario':28s} {'plans':>5s} {'median':>7s} {'p95':>7s} {'worst re':>9s} {'worst 1st':>9s}  over")
     worst_replan = worst_first = 0.0
     over_total = plans_total = 0
