@@ -1,5 +1,6 @@
-"""The vehicle's tick's planning executors (autopilot.vehicle): in the frame, or on a worker thread whose
-failures never reach the vehicle. The tick itself runs in every in-process run and every autopilot process
+"""The vehicle's tick (autopilot.vehicle): its planning executors (in the frame, or on a worker thread whose
+failures never reach the vehicle), and its ground-station half (an upload, a parameter, what is addressed to
+it), without sockets. The tick itself runs in every in-process run and every autopilot process
 (tests/test_scenarios.py holds the two to the same result)."""
 
 import math
@@ -82,3 +83,104 @@ def test_a_planner_that_raises_on_the_thread_leaves_no_plan_and_the_next_request
         assert taken is not None and taken.t_s == 2.0
     finally:
         planning.close()
+
+
+# -- ground-station messages: the vehicle's own handlers, without sockets ---------------------------
+
+
+def _vehicle():
+    from autopilot.control.heading import design_heading_gains
+    from autopilot.params import ParameterTable
+    from autopilot.vehicle import Vehicle
+    from sailcommon.boat import reference_boat_params
+    from sailcommon.mavlink_setup import new_link
+    from sailcommon.simlink import AUTOPILOT_COMPONENT_ID
+
+    params, boat = ParameterTable(), reference_boat_params()
+    return Vehicle(
+        params=params,
+        gains=design_heading_gains(boat, params.control),
+        boat=boat,
+        planner_for=lambda _kind: None,
+        planning=InFramePlanning(),
+        link=new_link(system_id=1, component_id=AUTOPILOT_COMPONENT_ID),
+    )
+
+
+def _gcs():
+    from sailcommon.mavlink_setup import mavlink, new_link
+
+    return new_link(system_id=255, component_id=mavlink.MAV_COMP_ID_MISSIONPLANNER)
+
+
+def _on_the_wire(link, message):
+    from sailcommon.mavlink_setup import new_link, pack
+
+    return new_link(system_id=0, component_id=0).parse_buffer(pack(link, message))[0]
+
+
+def _upload(vehicle, gcs, items, mission_type):
+    from sailcommon.gcslink import item_to_message
+
+    reply = vehicle.message(_on_the_wire(gcs, gcs.mission_count_encode(1, 1, len(items), mission_type)), now_s=0.0)
+    while (request := next((o.message for o in reply.outgoing if o.message is not None), None)) is not None and (
+        request.get_type() == "MISSION_REQUEST_INT"
+    ):
+        item = item_to_message(gcs, items[request.seq], target_system=1, target_component=1, mission_type=mission_type)
+        reply = vehicle.message(_on_the_wire(gcs, item), now_s=0.1)
+    return reply
+
+
+def test_an_upload_through_the_vehicle_says_why_before_its_ack_and_asks_to_be_stored():
+    from sailcommon.gcslink import MissionItem
+    from sailcommon.mavlink_setup import mavlink as M
+
+    vehicle, gcs = _vehicle(), _gcs()
+    frame = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+    home = MissionItem(seq=0, frame=frame, command=M.MAV_CMD_NAV_WAYPOINT, x=370_000_000, y=-1_220_000_000)
+    waypoint = MissionItem(seq=1, frame=frame, command=M.MAV_CMD_NAV_WAYPOINT, x=370_010_000, y=-1_220_000_000)
+    reply = _upload(vehicle, gcs, [home, waypoint], M.MAV_MISSION_TYPE_MISSION)
+    assert [o.text for o in reply.outgoing if o.text] == ["Mission of 2 items stored"]
+    assert reply.outgoing[-1].message.get_type() == "MISSION_ACK"
+    assert reply.outgoing[-1].message.type == M.MAV_MISSION_ACCEPTED
+    assert reply.store is not None and len(reply.store.mission) == 2 and len(vehicle.state.mission) == 2
+    # A refused plan (a waypoint that is no position) keeps the last good one, and nothing is stored.
+    bad = MissionItem(seq=1, frame=frame, command=M.MAV_CMD_NAV_WAYPOINT, x=950_000_000, y=-1_220_000_000)
+    refused = _upload(vehicle, gcs, [home, bad], M.MAV_MISSION_TYPE_MISSION)
+    assert refused.outgoing[-1].message.type != M.MAV_MISSION_ACCEPTED and refused.store is None
+    assert vehicle.mission_items[1].x == 370_010_000 and len(vehicle.state.mission) == 2
+
+
+def test_a_parameter_set_through_the_vehicle_changes_it_once_and_a_bad_one_is_refused():
+    from sailcommon.mavlink_setup import mavlink as M
+
+    vehicle, gcs = _vehicle(), _gcs()
+    reply = vehicle.message(
+        _on_the_wire(gcs, gcs.param_set_encode(1, 1, b"NAV_CORRIDOR_M", 12.0, M.MAV_PARAM_TYPE_REAL32)), now_s=0.0
+    )
+    assert vehicle.params.get("NAV_CORRIDOR_M") == 12.0 and reply.store is not None
+    assert reply.outgoing[-1].message.param_value == 12.0
+    refused = vehicle.message(
+        _on_the_wire(gcs, gcs.param_set_encode(1, 1, b"NAV_CORRIDOR_M", -1.0, M.MAV_PARAM_TYPE_REAL32)), now_s=0.0
+    )
+    assert vehicle.params.get("NAV_CORRIDOR_M") == 12.0 and refused.store is None
+    assert any("refused" in (o.text or "") for o in refused.outgoing)
+    assert refused.outgoing[-1].message.param_value == 12.0
+
+
+def test_messages_for_another_system_or_component_or_our_own_echo_are_not_the_vehicles():
+    from sailcommon.mavlink_setup import mavlink as M
+    from sailcommon.mavlink_setup import new_link
+    from sailcommon.simlink import AUTOPILOT_COMPONENT_ID
+
+    vehicle, gcs = _vehicle(), _gcs()
+    arm = (M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
+    assert vehicle.addressed(gcs.command_long_encode(1, 1, *arm))
+    assert vehicle.addressed(gcs.command_long_encode(0, 0, *arm))
+    assert not vehicle.addressed(gcs.command_long_encode(2, 1, *arm))
+    assert not vehicle.addressed(gcs.command_long_encode(1, M.MAV_COMP_ID_CAMERA, *arm))
+    echo = new_link(system_id=1, component_id=AUTOPILOT_COMPONENT_ID)
+    assert not vehicle.addressed(_on_the_wire(echo, echo.command_long_encode(0, 0, *arm)))
+    # Not a ground-station protocol message of the vehicle's: an empty reply (the shell's, e.g. HEARTBEAT).
+    heartbeat = _on_the_wire(gcs, gcs.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0))
+    assert vehicle.message(heartbeat, now_s=0.0).outgoing == ()
