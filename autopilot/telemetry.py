@@ -26,6 +26,7 @@ __all__ = [
     "DEFAULT_INTERVALS_S",
     "build",
     "heartbeat",
+    "gps_raw_int",
     "autopilot_version",
     "home_position",
     "plan_corners",
@@ -36,6 +37,7 @@ M = mavlink
 DEFAULT_INTERVALS_S = {
     "HEARTBEAT": 1.0,
     "SYS_STATUS": 1.0,
+    "GPS_RAW_INT": 1.0,  # with SYS_STATUS, as ArduPilot's EXTENDED_STATUS stream (SRn_EXT_STAT) carries them
     "GLOBAL_POSITION_INT": 0.2,
     "ATTITUDE": 0.1,
     "VFR_HUD": 0.25,
@@ -49,6 +51,7 @@ DEFAULT_INTERVALS_S = {
 MESSAGE_IDS = {
     "HEARTBEAT": M.MAVLINK_MSG_ID_HEARTBEAT,
     "SYS_STATUS": M.MAVLINK_MSG_ID_SYS_STATUS,
+    "GPS_RAW_INT": M.MAVLINK_MSG_ID_GPS_RAW_INT,
     "GLOBAL_POSITION_INT": M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
     "ATTITUDE": M.MAVLINK_MSG_ID_ATTITUDE,
     "VFR_HUD": M.MAVLINK_MSG_ID_VFR_HUD,
@@ -80,6 +83,53 @@ def heartbeat(link: mavlink.MAVLink, state: VehicleState) -> mavlink.MAVLink_mes
     return link.heartbeat_encode(VEHICLE_TYPE, AUTOPILOT_TYPE, base, int(state.mode), status)
 
 
+_UNKNOWN_U16 = 65535
+_UNKNOWN_SATELLITES = 255
+
+
+def gps_raw_int(link: mavlink.MAVLink, state: VehicleState) -> mavlink.MAVLink_message:
+    """The receiver's last fix as the GPS reports it (QGroundControl's GPS status, MAVSDK's gps_info and
+    raw_gps read it): NO_FIX before the first fix and while the GPS failsafe holds, with the unknowns as
+    MAVLink spells them (eph, epv, vel, cog 65535; satellites 255)."""
+    fix = state.estimate.last_fix
+    if fix is None or state.failsafe == "GPS lost" or int(fix.fix_type) < M.GPS_FIX_TYPE_2D_FIX:
+        time_usec = 0 if fix is None else fix.time_usec
+        return link.gps_raw_int_encode(
+            time_usec,
+            M.GPS_FIX_TYPE_NO_FIX,
+            0,
+            0,
+            0,
+            _UNKNOWN_U16,
+            _UNKNOWN_U16,
+            _UNKNOWN_U16,
+            _UNKNOWN_U16,
+            _UNKNOWN_SATELLITES,
+        )
+    # Over the simulator link the fix comes in integer units, so every field is finite and in range; a value
+    # that is not (a fix made some other way) is sent as unknown, never raised: this runs on the process's timer.
+    return link.gps_raw_int_encode(
+        fix.time_usec,
+        int(fix.fix_type),
+        _scaled(fix.lat_deg, 1e7, 2**31 - 1, 0),
+        _scaled(fix.lon_deg, 1e7, 2**31 - 1, 0),
+        _scaled(fix.alt_m, 1000, 2**31 - 1, 0),
+        _scaled(fix.hdop, 100, _UNKNOWN_U16 - 1, _UNKNOWN_U16, low=0),
+        _scaled(fix.vdop, 100, _UNKNOWN_U16 - 1, _UNKNOWN_U16, low=0),
+        _scaled(fix.ground_speed_m_s, 100, _UNKNOWN_U16 - 1, _UNKNOWN_U16, low=0),
+        _scaled(math.degrees(math.atan2(fix.east_m_s, fix.north_m_s)) % 360.0, 100, 35999, _UNKNOWN_U16, low=0),
+        min(max(int(fix.satellites), 0), _UNKNOWN_SATELLITES - 1),
+    )
+
+
+def _scaled(value: float, scale: float, high: int, unknown: int, *, low: int | None = None) -> int:
+    """round(value * scale) within [low (default -high), high]; `unknown` when it is not finite."""
+    scaled = value * scale
+    if not math.isfinite(scaled):
+        return unknown
+    return min(max(int(round(scaled)), -high if low is None else low), high)
+
+
 def _time_ms(state: VehicleState) -> int:
     return int(round((state.last_frame_s or 0.0) * 1000)) & 0xFFFFFFFF
 
@@ -96,6 +146,8 @@ def build(name: str, link: mavlink.MAVLink, state: VehicleState, out: StepOutput
         if state.fence_breach:
             health &= ~M.MAV_SYS_STATUS_GEOFENCE
         return [link.sys_status_encode(present, present, health, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0)]
+    if name == "GPS_RAW_INT":
+        return [gps_raw_int(link, state)]
     if name == "GLOBAL_POSITION_INT":
         fix = e.last_fix
         if fix is None:

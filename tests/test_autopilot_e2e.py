@@ -272,6 +272,7 @@ def test_telemetry_fields_and_message_intervals(tmp_path, ground_station):
         wanted = {
             "HEARTBEAT",
             "SYS_STATUS",
+            "GPS_RAW_INT",
             "GLOBAL_POSITION_INT",
             "ATTITUDE",
             "VFR_HUD",
