@@ -140,7 +140,7 @@ def _telemetry_name(message_id: float) -> str | None:
 
 def _send_requested(message, name: str, state: VehicleState, context: CommandContext) -> CommandOutcome:
     """ACCEPTED and the message; FAILED when there is nothing to say yet (no position, no home)."""
-    built = telemetry.build(name, context.link, state, context.last_output)
+    built = telemetry.build(name, context.link, state, context.last_output, context.params)
     if not built:
         words = f"{name}: not available yet (no GPS fix)"
         return CommandOutcome(state=state, replies=(_ack(message, M.MAV_RESULT_FAILED, context, words),))
@@ -167,7 +167,8 @@ def _set_current(seq: int, state: VehicleState, context: CommandContext, *, ack_
         replies.append(_ack(ack_to, M.MAV_RESULT_ACCEPTED if ok else M.MAV_RESULT_DENIED, context))
     if ok:
         replies += [
-            Outgoing(m) for m in telemetry.build("MISSION_CURRENT", context.link, new_state, context.last_output)
+            Outgoing(m)
+            for m in telemetry.build("MISSION_CURRENT", context.link, new_state, context.last_output, context.params)
         ]
     else:
         replies.insert(0, text(f"No mission item {seq}"))

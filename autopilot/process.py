@@ -446,7 +446,7 @@ class Autopilot:
                 self.gcs_sock.sendto(data, target)
 
     def _send_gcs_all(self, name: str) -> None:
-        for built in telemetry.build(name, self.link, self.state, self.last_output):
+        for built in telemetry.build(name, self.link, self.state, self.last_output, self.params):
             self._send_gcs(built)
 
     def _statustext(self, severity: int, text: str) -> None:

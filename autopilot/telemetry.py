@@ -8,7 +8,8 @@ import math
 
 import numpy as np
 
-from autopilot.core import Mode, StepOutput, VehicleState
+from autopilot.core import Mode, StepOutput, VehicleState, prearm_failures
+from autopilot.params import ParameterTable
 from autopilot.planner.problem import Plan
 from sailcommon.frames import (
     attitude_frd_from_flu,
@@ -134,13 +135,23 @@ def _time_ms(state: VehicleState) -> int:
     return int(round((state.last_frame_s or 0.0) * 1000)) & 0xFFFFFFFF
 
 
-def build(name: str, link: mavlink.MAVLink, state: VehicleState, out: StepOutput | None) -> list:
+def build(
+    name: str, link: mavlink.MAVLink, state: VehicleState, out: StepOutput | None, params: ParameterTable | None = None
+) -> list:
+    """The messages `name` stands for, from the vehicle state (none when there is nothing to say yet). params:
+    the vehicle's, for SYS_STATUS's pre-arm bit (without them the bit is not reported)."""
     e = state.estimate
     if name == "HEARTBEAT":
         return [heartbeat(link, state)]
     if name == "SYS_STATUS":
         present = _SENSORS | (M.MAV_SYS_STATUS_GEOFENCE if not state.fence.empty else 0)
         health = present | M.MAV_SYS_STATUS_GEOFENCE  # ground stations read a clear geofence bit as a breach
+        if params is not None:
+            # As ArduPilot: present and enabled always, healthy while the pre-arm checks pass (armed: they
+            # passed). MAVSDK's health.is_armable and QGroundControl's "Ready To Fly" read it.
+            present |= M.MAV_SYS_STATUS_PREARM_CHECK
+            if state.armed or not prearm_failures(state, params):
+                health |= M.MAV_SYS_STATUS_PREARM_CHECK
         if state.failsafe:
             health &= ~M.MAV_SYS_STATUS_SENSOR_GPS
         if state.fence_breach:

@@ -1,6 +1,6 @@
-"""GPS_RAW_INT (issue 24): the receiver's fix as QGroundControl's GPS status and MAVSDK's gps_info read it,
-NO_FIX with MAVLink's unknowns before a fix and in the GPS failsafe, streamed at 1 Hz and answered on
-request (MAV_CMD_REQUEST_MESSAGE 24)."""
+"""What ground stations read of the vehicle (issue 24): GPS_RAW_INT, the receiver's fix as QGroundControl's GPS
+status and MAVSDK's gps_info read it (NO_FIX with MAVLink's unknowns before a fix and in the GPS failsafe,
+streamed at 1 Hz and answered on request), and SYS_STATUS's pre-arm bit (MAVSDK's health.is_armable)."""
 
 import dataclasses
 
@@ -9,8 +9,9 @@ from hypothesis import strategies as st
 from test_command_param_protocols import CONTEXT, _sailing_state
 
 from autopilot.command_protocol import handle_command
-from autopilot.core import VehicleState
-from autopilot.telemetry import DEFAULT_INTERVALS_S, gps_raw_int
+from autopilot.core import VehicleState, prearm_failures
+from autopilot.params import ParameterTable
+from autopilot.telemetry import DEFAULT_INTERVALS_S, build, gps_raw_int
 from sailcommon.mavlink_setup import mavlink as M
 from sailcommon.mavlink_setup import new_link, pack
 
@@ -87,3 +88,21 @@ def test_any_fix_gives_a_message_the_wire_carries(lat, speed, hdop, alt, fix_typ
     moving = dataclasses.replace(state, estimate=dataclasses.replace(state.estimate, last_fix=fix))
     raw = _through_the_wire(gps_raw_int(LINK, moving))
     assert 0 <= raw.cog <= 35999 or raw.cog == 65535
+
+
+def _prearm_bits(state, params):
+    (status,) = build("SYS_STATUS", LINK, state, None, params)
+    status = _through_the_wire(status)
+    bit = M.MAV_SYS_STATUS_PREARM_CHECK
+    return bool(status.onboard_control_sensors_present & bit), bool(status.onboard_control_sensors_health & bit)
+
+
+def test_the_prearm_bit_is_healthy_exactly_when_the_prearm_checks_pass():
+    params = ParameterTable()
+    fresh, sailing = VehicleState(), _sailing_state()
+    assert prearm_failures(fresh, params) and not prearm_failures(sailing, params)
+    assert _prearm_bits(fresh, params) == (True, False)  # no fix, no wind: present, not healthy
+    assert _prearm_bits(sailing, params) == (True, True)
+    # The checks the operator turned off do not count (ARMING_CHECK 0: none).
+    assert _prearm_bits(fresh, params.with_value("ARMING_CHECK", 0.0)) == (True, True)
+    assert _prearm_bits(dataclasses.replace(fresh, armed=True), params) == (True, True)  # armed: they passed
