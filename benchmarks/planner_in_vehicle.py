@@ -25,7 +25,13 @@ FIRST_PLAN_BOUND_MS = 100.0
 
 def seeds_of(text: str) -> list[int]:
     first, _, last = text.partition("-")
-    return list(range(int(first), int(last or first) + 1))
+    try:
+        seeds = list(range(int(first), int(last or first) + 1))
+    except ValueError:
+        seeds = []
+    if not seeds:
+        raise ValueError(f"--seeds {text!r} is not a seed or a range of seeds (e.g. 3 or 1-5)")
+    return seeds
 
 
 def main(argv: list[str] | None = None) -> int:
