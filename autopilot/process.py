@@ -204,8 +204,6 @@ class Autopilot:
                 M.MAV_SEVERITY_CRITICAL, f"Cannot store the plans in {self.config.state_file}: {err.strerror or err}"
             )
 
-    # -- the loop -------------------------------------------------------------------------------
-
     # -- signing ------------------------------------------------------------------------------------
 
     def _start_signing(self, stored: SigningStore) -> None:
