@@ -1,7 +1,7 @@
 """Commands from a ground station, vehicle side, as a pure handler.
 
 COMMAND_LONG / COMMAND_INT (arm and disarm, modes, RTL, the current mission
-item, message intervals and requests, reposition), SET_MODE,
+item, a speed cap, message intervals and requests, reposition), SET_MODE,
 MISSION_SET_CURRENT, a guided "fly to here" MISSION_ITEM(_INT) (current = 2),
 SET_POSITION_TARGET_GLOBAL_INT and MAVLink FTP (refused, so ground stations
 fall back to the parameter protocol at once). Each takes the message and the
@@ -21,7 +21,7 @@ from autopilot.core import Mode, StepOutput, VehicleState
 from autopilot.outgoing import Outgoing, text
 from autopilot.params import ParameterTable
 from sailcommon.gcslink import FORCE_ARM_MAGIC, item_from_message
-from sailcommon.mavlink_setup import mavlink
+from sailcommon.mavlink_setup import AvailableModesMessage, ProtocolVersionMessage, mavlink
 
 __all__ = ["CommandContext", "CommandOutcome", "is_command", "handle_command"]
 
@@ -32,8 +32,16 @@ _FTP_OPEN_OPCODES = (4, 6, 11)  # OpenFileRO, CreateFile, OpenFileWO
 _FTP_FAIL, _FTP_FILE_NOT_FOUND = 1, 10
 _MIN_INTERVAL_S = 0.01
 _COMMAND_MESSAGES = frozenset(
-    {"COMMAND_LONG", "COMMAND_INT", "SET_MODE", "MISSION_SET_CURRENT", "SET_POSITION_TARGET_GLOBAL_INT"}
+    {
+        "COMMAND_LONG",
+        "COMMAND_INT",
+        "SET_MODE",
+        "MISSION_SET_CURRENT",
+        "SET_POSITION_TARGET_GLOBAL_INT",
+        "REQUEST_DATA_STREAM",
+    }
 )
+_MAX_STREAM_HZ = 50  # ArduPilot's cap on a REQUEST_DATA_STREAM rate
 
 
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
@@ -51,8 +59,8 @@ class CommandContext:
 class CommandOutcome:
     state: VehicleState
     replies: tuple[Outgoing, ...] = ()
-    interval_s: tuple[str, float] | None = None
-    """(telemetry message, its new interval in s; inf: off) to start at once"""
+    intervals_s: tuple[tuple[str, float], ...] = ()
+    """(telemetry message, its new interval in s; inf: off) for each one to start at once"""
 
 
 def is_command(message: mavlink.MAVLink_message) -> bool:
@@ -77,7 +85,20 @@ def handle_command(message: mavlink.MAVLink_message, state: VehicleState, *, con
         return CommandOutcome(state=new_state, replies=(text(words, severity=_severity(result)),))
     if kind == "FILE_TRANSFER_PROTOCOL":
         return CommandOutcome(state=state, replies=_ftp_nak(message, context.link))
+    if kind == "REQUEST_DATA_STREAM":
+        return CommandOutcome(state=state, intervals_s=_stream_intervals(message))
     return CommandOutcome(state=state)
+
+
+def _stream_intervals(message) -> tuple[tuple[str, float], ...]:
+    """REQUEST_DATA_STREAM (MAVProxy's and QGroundControl's way to set an ArduPilot vehicle's rates): every
+    message of the stream at the rate asked, capped at 50 Hz as ArduPilot caps it; a stop or 0 Hz: off. An
+    unknown stream changes nothing (there is no answer to this message)."""
+    names = telemetry.STREAMS.get(int(message.req_stream_id), ())
+    if int(message.req_stream_id) == M.MAV_DATA_STREAM_ALL:
+        names = tuple(name for members in telemetry.STREAMS.values() for name in members)
+    rate_hz = min(int(message.req_message_rate), _MAX_STREAM_HZ) if int(message.start_stop) else 0
+    return tuple((name, 1.0 / rate_hz if rate_hz > 0 else math.inf) for name in names)
 
 
 def _severity(result: int) -> int:
@@ -113,13 +134,23 @@ def _command(message, state: VehicleState, context: CommandContext) -> CommandOu
         return _set_mode(Mode.RTL, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, state, context, ack_to=message)
     if command == M.MAV_CMD_DO_SET_MISSION_CURRENT:
         return _set_current(_finite_int(p[0], -1), state, context, ack_to=message)
+    if command == M.MAV_CMD_MISSION_START:
+        return _mission_start(message, p, state, context)
+    if command == M.MAV_CMD_DO_CHANGE_SPEED:
+        new_state, result, words = core.set_speed_cap(state, p[0], p[1])
+        return CommandOutcome(state=new_state, replies=(_ack(message, result, context, words),))
     if command == M.MAV_CMD_SET_MESSAGE_INTERVAL:
         return _set_interval(message, p[0], p[1], state, context)
-    if (command == M.MAV_CMD_REQUEST_MESSAGE and p[0] == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION) or (
-        command == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES and p[0] == 1
-    ):
-        version = Outgoing(telemetry.autopilot_version(context.link, version=context.version))
-        return CommandOutcome(state=state, replies=(_ack(message, M.MAV_RESULT_ACCEPTED, context), version))
+    once = _ONE_SHOT_REQUESTS.get(command)
+    if command == M.MAV_CMD_REQUEST_MESSAGE and math.isfinite(p[0]) and int(p[0]) in _ONE_SHOT_MESSAGES:
+        once = int(p[0])
+    if once is not None and (command == M.MAV_CMD_REQUEST_MESSAGE or p[0] == 1):
+        sent = _one_shot(once, p[1], state, context)
+        if not sent:
+            words = f"Request message {once}: param2 {p[1]!r} is not a mode index (1 to {len(telemetry.MODES_OFFERED)})"
+            return CommandOutcome(state=state, replies=(_ack(message, M.MAV_RESULT_DENIED, context, words),))
+        ack = _ack(message, M.MAV_RESULT_ACCEPTED, context)
+        return CommandOutcome(state=state, replies=(ack, *(Outgoing(m) for m in sent)))
     if command == M.MAV_CMD_REQUEST_MESSAGE:
         name = _telemetry_name(p[0])
         if name is None:
@@ -131,6 +162,56 @@ def _command(message, state: VehicleState, context: CommandContext) -> CommandOu
         new_state, result, words = core.set_guided_target(state, message.x * 1e-7, message.y * 1e-7)
         return CommandOutcome(state=new_state, replies=(_ack(message, result, context, words),))
     return CommandOutcome(state=state, replies=(_ack(message, M.MAV_RESULT_UNSUPPORTED, context),))
+
+
+# Messages sent only when asked for, by MAV_CMD_REQUEST_MESSAGE or by their own older request commands
+# (param1 = 1 asks for them).
+_ONE_SHOT_MESSAGES = frozenset(
+    {
+        M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
+        M.MAVLINK_MSG_ID_FLIGHT_INFORMATION,
+        ProtocolVersionMessage.id,
+        AvailableModesMessage.id,
+    }
+)
+_ONE_SHOT_REQUESTS = {
+    M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
+    M.MAV_CMD_REQUEST_PROTOCOL_VERSION: ProtocolVersionMessage.id,
+    M.MAV_CMD_REQUEST_FLIGHT_INFORMATION: M.MAVLINK_MSG_ID_FLIGHT_INFORMATION,
+}
+
+
+def _one_shot(message_id: int, param2: float, state: VehicleState, context: CommandContext) -> list:
+    """The messages a one-shot request asks for (empty: AVAILABLE_MODES asked for a mode there is not)."""
+    link = context.link
+    if message_id == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+        return [telemetry.autopilot_version(link, version=context.version)]
+    if message_id == M.MAVLINK_MSG_ID_FLIGHT_INFORMATION:
+        return [telemetry.flight_information(link, state)]
+    if message_id == ProtocolVersionMessage.id:
+        return [telemetry.protocol_version()]
+    # AVAILABLE_MODES: param2 0 (or unset) every mode, else the one at that index (from 1)
+    count = len(telemetry.MODES_OFFERED)
+    if param2 == 0 or math.isnan(param2):
+        return [telemetry.available_mode(index) for index in range(1, count + 1)]
+    if math.isfinite(param2) and param2 == int(param2) and 1 <= param2 <= count:
+        return [telemetry.available_mode(int(param2))]
+    return []
+
+
+def _mission_start(message, p: list[float], state: VehicleState, context: CommandContext) -> CommandOutcome:
+    """MAV_CMD_MISSION_START (QGroundControl's "start mission"): AUTO, from param1's item when it names one
+    (0: where the mission stands). param2 (the last item) is not honoured: the mission runs to its end."""
+    first = _finite_int(p[0], -1)
+    if first != 0 and not 1 <= first < len(state.mission):
+        words = f"Mission start: no mission item {p[0]!r} (0: from the current item)"
+        return CommandOutcome(state=state, replies=(_ack(message, M.MAV_RESULT_DENIED, context, words),))
+    new_state, result, words = core.request_mode(state, Mode.AUTO, context.params)
+    if result == M.MAV_RESULT_ACCEPTED and first >= 1:
+        new_state, _ = core.set_current(new_state, first)
+        words = f"{words} from item {first}"
+    replies = (_ack(message, result, context, words), Outgoing(telemetry.heartbeat(context.link, new_state)))
+    return CommandOutcome(state=new_state, replies=replies)
 
 
 def _telemetry_name(message_id: float) -> str | None:
@@ -199,7 +280,7 @@ def _set_interval(message, message_id: float, interval_us: float, state, context
     else:
         interval_s = max(interval_us * 1e-6, _MIN_INTERVAL_S)
     return CommandOutcome(
-        state=state, replies=(_ack(message, M.MAV_RESULT_ACCEPTED, context),), interval_s=(name, interval_s)
+        state=state, replies=(_ack(message, M.MAV_RESULT_ACCEPTED, context),), intervals_s=((name, interval_s),)
     )
 
 

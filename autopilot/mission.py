@@ -4,7 +4,9 @@ validation with the precise MAV_MISSION_RESULT, the fence geometry, persistence.
 Item 0 of a mission is the home position, as in ArduPilot (ground stations
 treat it so); the boat navigates items 1.. . Supported mission commands:
 NAV_WAYPOINT (param1 hold s, param2 acceptance radius m, 0 = default),
-NAV_LOITER_UNLIM and NAV_RETURN_TO_LAUNCH. Fence items:
+NAV_LOITER_UNLIM, NAV_RETURN_TO_LAUNCH and DO_CHANGE_SPEED (param1 speed type
+0 or 1, param2 the speed cap m/s, -1 no change, -2 no cap; applied as the
+mission reaches it: autopilot.core.requests.set_speed_cap). Fence items:
 NAV_FENCE_POLYGON_VERTEX_INCLUSION / _EXCLUSION (param1 = vertex count, the
 vertices of one polygon consecutive), NAV_FENCE_CIRCLE_INCLUSION / _EXCLUSION
 (param1 = radius m) and NAV_FENCE_RETURN_POINT.
@@ -49,8 +51,29 @@ __all__ = [
 ]
 
 M = mavlink
-MISSION_COMMANDS = {M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LOITER_UNLIM, M.MAV_CMD_NAV_RETURN_TO_LAUNCH}
-POSITIONLESS_COMMANDS = {M.MAV_CMD_NAV_RETURN_TO_LAUNCH}
+DO_COMMANDS = {M.MAV_CMD_DO_CHANGE_SPEED}
+"""done as the mission reaches them, then on to the next item: nothing to sail to"""
+MISSION_COMMANDS = {M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LOITER_UNLIM, M.MAV_CMD_NAV_RETURN_TO_LAUNCH} | DO_COMMANDS
+POSITIONLESS_COMMANDS = {M.MAV_CMD_NAV_RETURN_TO_LAUNCH} | DO_COMMANDS
+SPEED_NO_CHANGE = -1.0
+SPEED_DEFAULT = -2.0
+"""DO_CHANGE_SPEED's param2 for 'no change' and 'back to the default' (MAVLink's values); here no cap"""
+MAX_SPEED_CAP_M_S = 50.0
+SPEED_TYPES = (0, 1)
+"""DO_CHANGE_SPEED param1: airspeed, ground speed (MAV_CMD_DO_CHANGE_SPEED); either caps the boat's speed"""
+
+
+def speed_cap_problem(speed_type: float, speed_m_s: float) -> tuple[int, str] | None:
+    """Why a DO_CHANGE_SPEED cannot be done, as (the parameter's index 1 or 2, the reason); None if it can."""
+    if speed_type not in SPEED_TYPES:
+        return 1, f"speed type {speed_type!r} is not 0 (airspeed) or 1 (ground speed): a boat caps its speed only"
+    if speed_m_s in (SPEED_NO_CHANGE, SPEED_DEFAULT):
+        return None
+    if not (math.isfinite(speed_m_s) and 0 < speed_m_s <= MAX_SPEED_CAP_M_S):
+        return 2, (f"speed {speed_m_s!r} m/s must be > 0 and <= {MAX_SPEED_CAP_M_S:g} (-1: no change, -2: no cap)")
+    return None
+
+
 MAX_ITEMS = 500
 
 
@@ -115,6 +138,10 @@ def validate_item(item: MissionItem, *, mission_type: int) -> None:
                 M.MAV_MISSION_INVALID_PARAM2,
                 f"item {item.seq}: acceptance radius {item.param2!r} m must be >= 0 (0: default)",
             )
+    if item.command == M.MAV_CMD_DO_CHANGE_SPEED and (problem := speed_cap_problem(item.param1, item.param2)):
+        index, why = problem
+        result = M.MAV_MISSION_INVALID_PARAM1 if index == 1 else M.MAV_MISSION_INVALID_PARAM2
+        raise ItemError(result, f"item {item.seq}: change speed: {why}")
     if item.command in FENCE_CIRCLE_COMMANDS and not (math.isfinite(item.param1) and item.param1 > 0):
         raise ItemError(
             M.MAV_MISSION_INVALID_PARAM1, f"item {item.seq}: fence circle radius {item.param1!r} m must be > 0"

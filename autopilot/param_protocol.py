@@ -4,8 +4,11 @@ PARAM_REQUEST_LIST -> every PARAM_VALUE; PARAM_REQUEST_READ (by index, or by
 name when the index is -1) -> one PARAM_VALUE; PARAM_SET -> the value now in
 force, as PARAM_VALUE: the new one, or the old one with a STATUSTEXT saying
 why the new one was refused (outside its rule, or a heading controller that
-cannot be designed with it). Every value is REAL32 on the wire; a value read
-back is accepted when written (the rules compare at float32 precision).
+cannot be designed with it). Whole-number parameters (enums, bitmasks) are
+INT32 on the wire and the rest REAL32 (ParameterTable.mavlink_type), every
+value C-cast into the float field as ArduPilot sends it; a PARAM_SET is read
+the same way whatever type it names. A value read back is accepted when
+written (the rules compare at float32 precision).
 """
 
 from __future__ import annotations
@@ -76,6 +79,6 @@ def handle_param(
 def _value(link: mavlink.MAVLink, params: ParameterTable, name: str, peer: tuple[int, int]) -> Outgoing:
     names = ParameterTable.names()
     encoded = link.param_value_encode(
-        name.encode(), params.get(name), M.MAV_PARAM_TYPE_REAL32, len(names), names.index(name)
+        name.encode(), params.get(name), ParameterTable.mavlink_type(name), len(names), names.index(name)
     )
     return Outgoing(encoded, peer)

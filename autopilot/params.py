@@ -11,7 +11,7 @@ from typing import Any
 
 from autopilot.control.params import ControlParams
 from autopilot.planner.kinds import PlannerKind
-from sailcommon.mavlink_setup import float32
+from sailcommon.mavlink_setup import float32, mavlink
 from sailcommon.params import ParamsError, ParamSpec, load_toml, param, specs, validate
 
 __all__ = [
@@ -188,6 +188,7 @@ _NAMES: dict[str, tuple[str, str]] = {
     "SAIL_AOA_RAD": ("control", "sail_max_angle_of_attack_rad"),
     "SAIL_DEPWR_M_S": ("control", "sail_depower_wind_speed_m_s"),
     "SAIL_MAX_RAD": ("control", "sail_max_rad"),
+    "SAIL_SPD_GAIN": ("control", "sail_speed_gain"),
     "NAV_NOGO_RAD": ("vehicle", "nav_no_go_rad"),
     "NAV_CORRIDOR_M": ("vehicle", "nav_corridor_m"),
     "NAV_TACK_MIN_S": ("vehicle", "nav_min_tack_interval_s"),
@@ -232,6 +233,16 @@ class ParameterTable:
     def get(self, name: str) -> float:
         group, field = _NAMES[name]
         return float(getattr(getattr(self, group), field))
+
+    @staticmethod
+    def mavlink_type(name: str) -> int:
+        """MAV_PARAM_TYPE on the wire: INT32 for the whole-number parameters (enums, bitmasks), as ArduPilot
+        reports its integer parameters (so MAVSDK's get_param_int and QGroundControl's editors take them),
+        REAL32 for the rest. INT32 for every integer, not ArduPilot's per-declaration width (INT8 for an
+        enum): each of these fits, and a client that insists on one integer type (MAVSDK's int accessors
+        are int32) reads them all. Values are C-cast into the float field, as ArduPilot encodes them
+        (AUTOPILOT_VERSION says so with MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST)."""
+        return mavlink.MAV_PARAM_TYPE_INT32 if ParameterTable.spec(name).integer else mavlink.MAV_PARAM_TYPE_REAL32
 
     def with_value(self, name: str, value: float) -> ParameterTable:
         """A new table with one parameter changed; ParamsError names the rule when the value breaks it."""

@@ -423,8 +423,7 @@ class Autopilot:
         """Store what the vehicle asks to, start a telemetry interval it changed, send its answers."""
         if reply.store is not None:
             self._save(reply.store)
-        if reply.interval_s is not None:
-            name, interval_s = reply.interval_s
+        for name, interval_s in reply.intervals_s:
             self._intervals[name] = interval_s
             self._next_send[name] = now
         self._send_outgoing(reply.outgoing)

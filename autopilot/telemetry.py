@@ -20,21 +20,30 @@ from sailcommon.frames import (
     yaw_ned_from_enu,
 )
 from sailcommon.gcslink import AUTOPILOT_TYPE, VEHICLE_TYPE, PlanReport, encode_plan_report
-from sailcommon.mavlink_setup import mavlink
+from sailcommon.mavlink_setup import AvailableModesMessage, ProtocolVersionMessage, mavlink
 from sailcommon.simlink import AWA_NAME, AWS_NAME
 
 __all__ = [
     "DEFAULT_INTERVALS_S",
+    "NO_SPEED_CAP",
+    "SPEED_CAP_NAME",
     "build",
     "heartbeat",
     "gps_raw_int",
     "autopilot_version",
+    "available_mode",
+    "flight_information",
+    "protocol_version",
     "home_position",
     "plan_corners",
     "plan_waypoints",
 ]
 
 M = mavlink
+SPEED_CAP_NAME = "SPDCAP_M_S"
+"""NAMED_VALUE_FLOAT: the speed cap DO_CHANGE_SPEED set, m/s"""
+NO_SPEED_CAP = -1.0
+"""SPDCAP_M_S without a cap"""
 DEFAULT_INTERVALS_S = {
     "HEARTBEAT": 1.0,
     "SYS_STATUS": 1.0,
@@ -45,7 +54,9 @@ DEFAULT_INTERVALS_S = {
     "NAV_CONTROLLER_OUTPUT": 0.5,
     "MISSION_CURRENT": 1.0,
     "WIND": 1.0,
-    "APPARENT_WIND": 1.0,
+    "WIND_COV": 1.0,  # with WIND: PX4-style clients (MAVSDK's telemetry.wind) read this one
+    "EXTENDED_SYS_STATE": 1.0,  # the rate QGroundControl asks an ArduPilot vehicle for
+    "NAMED_VALUE_FLOAT": 1.0,
     "HOME_POSITION": 5.0,
     "TRAJECTORY_REPRESENTATION_WAYPOINTS": 1.0,
 }
@@ -59,10 +70,23 @@ MESSAGE_IDS = {
     "NAV_CONTROLLER_OUTPUT": M.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT,
     "MISSION_CURRENT": M.MAVLINK_MSG_ID_MISSION_CURRENT,
     "WIND": M.MAVLINK_MSG_ID_WIND,
-    "APPARENT_WIND": M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,
+    "WIND_COV": M.MAVLINK_MSG_ID_WIND_COV,
+    "EXTENDED_SYS_STATE": M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
+    "NAMED_VALUE_FLOAT": M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,
     "HOME_POSITION": M.MAVLINK_MSG_ID_HOME_POSITION,
     "TRAJECTORY_REPRESENTATION_WAYPOINTS": M.MAVLINK_MSG_ID_TRAJECTORY_REPRESENTATION_WAYPOINTS,
 }
+STREAMS = {
+    M.MAV_DATA_STREAM_EXTENDED_STATUS: ("SYS_STATUS", "GPS_RAW_INT", "MISSION_CURRENT", "NAV_CONTROLLER_OUTPUT"),
+    M.MAV_DATA_STREAM_POSITION: ("GLOBAL_POSITION_INT",),
+    M.MAV_DATA_STREAM_EXTRA1: ("ATTITUDE",),
+    M.MAV_DATA_STREAM_EXTRA2: ("VFR_HUD",),
+    M.MAV_DATA_STREAM_EXTRA3: ("WIND", "WIND_COV"),
+}
+"""REQUEST_DATA_STREAM's streams, as ArduPilot Rover fills them (GCS_Mavlink.cpp: EXTENDED_STATUS, POSITION,
+EXTRA1, EXTRA2, EXTRA3); the other messages keep their own rates"""
+assert all(name in DEFAULT_INTERVALS_S for members in STREAMS.values() for name in members)
+assert DEFAULT_INTERVALS_S.keys() == MESSAGE_IDS.keys()
 _SENSORS = (
     M.MAV_SYS_STATUS_SENSOR_GPS
     | M.MAV_SYS_STATUS_SENSOR_3D_GYRO
@@ -183,7 +207,10 @@ def build(
         return [link.attitude_encode(_time_ms(state), roll, pitch, yaw, 0.0, 0.0, -e.yaw_rate_rad_s)]
     if name == "VFR_HUD":
         heading = int(round(math.degrees(compass_rad(yaw_ned_from_enu(e.yaw_rad))))) % 360
-        return [link.vfr_hud_encode(e.speed_m_s, e.speed_m_s, heading, 0, 0.0, 0.0)]
+        # throttle: the sail's drive in per cent of the sail law's trim (below 100 only under a speed cap), as
+        # a sailboat's throttle is its sheet in ArduPilot
+        power = min(max(int(round(state.sail_power * 100)), 0), 100)
+        return [link.vfr_hud_encode(e.speed_m_s, e.speed_m_s, heading, power, 0.0, 0.0)]
     if name == "NAV_CONTROLLER_OUTPUT":
         if state.course_ref_rad is None or out is None:
             return []
@@ -216,14 +243,29 @@ def build(
             return []
         speed, from_ned = wind_from_compass(e.true_wind_xy_m_s)
         return [link.wind_encode(math.degrees(from_ned), speed, 0.0)]
-    if name == "APPARENT_WIND":
-        if e.wind_time_s is None:
-            return []
+    if name == "NAMED_VALUE_FLOAT":
         ms = _time_ms(state)
+        cap = link.named_value_float_encode(ms, SPEED_CAP_NAME.encode(), state.speed_cap_m_s or NO_SPEED_CAP)
+        if e.wind_time_s is None:
+            return [cap]
         return [
             link.named_value_float_encode(ms, AWA_NAME.encode(), awa_cw_from_model(e.apparent_wind_angle_rad)),
             link.named_value_float_encode(ms, AWS_NAME.encode(), e.apparent_wind_speed_m_s),
+            cap,
         ]
+    if name == "WIND_COV":
+        if e.true_wind_xy_m_s is None:
+            return []
+        east, north = e.true_wind_xy_m_s
+        time_us = int(round((state.last_frame_s or 0.0) * 1e6))
+        # the air's velocity (where it blows toward), NED; the variability and the height unknown (NaN, MAVLink's
+        # unknown), the accuracy unknown (0)
+        return [link.wind_cov_encode(time_us, north, east, 0.0, math.nan, math.nan, math.nan, 0.0, 0.0)]
+    if name == "EXTENDED_SYS_STATE":
+        # Disarmed the boat lies idle, "on ground"; armed it is under way, "in air", as QGroundControl already
+        # reads an armed ArduPilot vehicle whose heartbeat says ACTIVE. (ArduPilot Rover says UNDEFINED.)
+        landed = M.MAV_LANDED_STATE_IN_AIR if state.armed else M.MAV_LANDED_STATE_ON_GROUND
+        return [link.extended_sys_state_encode(M.MAV_VTOL_STATE_UNDEFINED, landed)]
     if name == "HOME_POSITION":
         return [home_position(link, state)] if e.origin is not None else []
     if name == "TRAJECTORY_REPRESENTATION_WAYPOINTS":
@@ -234,13 +276,14 @@ def build(
 CAPABILITIES = (
     M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
     | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+    | M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
     | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
     | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
     | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
     | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
     | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
 )
-"""what the vehicle offers (no FTP, no rally points; parameters are REAL32)"""
+"""what the vehicle offers (no FTP, no rally points; integer parameters C-cast into the float, as ArduPilot)"""
 
 
 def autopilot_version(link: mavlink.MAVLink, *, version: str) -> mavlink.MAVLink_message:
@@ -250,6 +293,41 @@ def autopilot_version(link: mavlink.MAVLink, *, version: str) -> mavlink.MAVLink
     encoded = (min(parts[0], 255) << 24) | (min(parts[1], 255) << 16) | (min(parts[2], 255) << 8)
     encoded |= M.FIRMWARE_VERSION_TYPE_DEV if parts[0] == 0 else M.FIRMWARE_VERSION_TYPE_OFFICIAL
     return link.autopilot_version_encode(CAPABILITIES, encoded, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0)
+
+
+MODES_OFFERED = (
+    (Mode.HOLD, M.MAV_STANDARD_MODE_NON_STANDARD),
+    (Mode.LOITER, M.MAV_STANDARD_MODE_POSITION_HOLD),
+    (Mode.AUTO, M.MAV_STANDARD_MODE_MISSION),
+    (Mode.RTL, M.MAV_STANDARD_MODE_SAFE_RECOVERY),
+    (Mode.GUIDED, M.MAV_STANDARD_MODE_NON_STANDARD),
+)
+"""AVAILABLE_MODES, in index order from 1: the modes the vehicle takes, each with the MAVLink standard mode it
+is (HOLD eases the sail and drifts, no standard mode; LOITER holds the boat near a point; RTL returns home)"""
+assert {mode for mode, _ in MODES_OFFERED} == set(Mode)
+
+
+def available_mode(index: int) -> mavlink.MAVLink_message:
+    """AVAILABLE_MODES for the mode at `index` (1 to len(MODES_OFFERED)): QGroundControl lists these modes
+    instead of every ArduPilot Rover mode when the vehicle answers."""
+    mode, standard = MODES_OFFERED[index - 1]
+    return AvailableModesMessage(len(MODES_OFFERED), index, standard, int(mode), 0, mode.name.encode())
+
+
+MAVLINK_VERSION = 200
+"""PROTOCOL_VERSION's version: MAVLink 2 (x 100), the only version the vehicle sends"""
+
+
+def protocol_version() -> mavlink.MAVLink_message:
+    """PROTOCOL_VERSION: MAVLink 2 only (every frame is MAVLink 2; signing needs it). The hashes of the
+    definitions and of the library are not known here: zeros, as MAVLink allows for 'unknown'."""
+    return ProtocolVersionMessage(MAVLINK_VERSION, MAVLINK_VERSION, MAVLINK_VERSION, [0] * 8, [0] * 8)
+
+
+def flight_information(link: mavlink.MAVLink, state: VehicleState) -> mavlink.MAVLink_message:
+    """FLIGHT_INFORMATION: time_boot_ms the sensor time; the arming and take-off times in UTC are 0
+    (MAVLink's unknown: the simulated GPS has no UTC time); flight_uuid the number of arms since start-up."""
+    return link.flight_information_encode(_time_ms(state), 0, 0, state.flights)
 
 
 PLAN_POINTS = 5

@@ -68,8 +68,8 @@ class Reply:
 
     outgoing: tuple[Outgoing, ...] = ()
     store: StoredPlans | None = None
-    interval_s: tuple[str, float] | None = None
-    """(telemetry message, its new interval in s; inf: off) to start at once"""
+    intervals_s: tuple[tuple[str, float], ...] = ()
+    """(telemetry message, its new interval in s; inf: off) for each one to start at once"""
 
 
 class Planning(Protocol):
@@ -210,13 +210,13 @@ class Vehicle:
         else, HEARTBEAT and SETUP_SIGNING among them, is the shell's: an empty reply). now_s: the protocols'
         clock (their timeouts), not sensor time."""
         kind = message.get_type()
-        interval = None
+        intervals: tuple[tuple[str, float], ...] = ()
         if is_command(message):
             context = CommandContext(
                 link=self.link, params=self.params, last_output=self.last_output, version=self.version
             )
             outcome = handle_command(message, self.state, context=context)
-            self.state, interval = outcome.state, outcome.interval_s
+            self.state, intervals = outcome.state, outcome.intervals_s
             answers: tuple[Outgoing, ...] | list[Outgoing] = outcome.replies
         elif kind.startswith("MISSION_"):
             answers = self.protocol.handle(message, now_s)
@@ -228,18 +228,18 @@ class Vehicle:
             answers = changed.replies
         else:
             return Reply()
-        return self._reply(answers, interval)
+        return self._reply(answers, intervals)
 
     def poll(self, now_s: float) -> Reply:
         """The protocols' timeouts (an upload's lost item asked again, an upload given up)."""
-        return self._reply(self.protocol.poll(now_s), None)
+        return self._reply(self.protocol.poll(now_s), ())
 
-    def _reply(self, answers, interval: tuple[str, float] | None) -> Reply:
+    def _reply(self, answers, intervals: tuple[tuple[str, float], ...]) -> Reply:
         # What a commit said goes before the protocol's ACK, so the reason is there when the ACK is read.
         said, self._said = tuple(self._said), []
         store = self.stored() if self._store else None
         self._store = False
-        return Reply(outgoing=(*said, *answers), store=store, interval_s=interval)
+        return Reply(outgoing=(*said, *answers), store=store, intervals_s=intervals)
 
     def _commit_plan(self, mission_type: int, items: tuple[MissionItem, ...]) -> tuple[int, str]:
         """Validate a complete plan against the other one; keep it (and ask for it to be stored) only when

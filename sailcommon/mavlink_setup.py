@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import math
 import struct
+from typing import ClassVar
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
+from pymavlink.dialects.v20 import development as _development
 
-__all__ = ["mavlink", "new_link", "pack", "float32"]
+__all__ = ["mavlink", "new_link", "pack", "float32", "AvailableModesMessage", "ProtocolVersionMessage"]
 
 
 def new_link(*, system_id: int, component_id: int) -> mavlink.MAVLink:
@@ -37,3 +39,46 @@ def float32(value: float) -> float:
         return float(struct.unpack("<f", struct.pack("<f", value))[0])
     except OverflowError:
         return math.copysign(math.inf, value)
+
+
+class ProtocolVersionMessage(mavlink.MAVLink_message):
+    """PROTOCOL_VERSION (300), which pymavlink's dialects no longer define, though MAV_CMD_REQUEST_PROTOCOL_VERSION
+    (519) asks for it: versions x 100 (200 = MAVLink 2), the 8-byte hashes of the definitions and the library."""
+
+    id = 300
+    msgname = "PROTOCOL_VERSION"
+    fieldnames: ClassVar[list] = ["version", "min_version", "max_version", "spec_version_hash", "library_version_hash"]
+    ordered_fieldnames = fieldnames
+    fieldtypes: ClassVar[list] = ["uint16_t", "uint16_t", "uint16_t", "uint8_t", "uint8_t"]
+    fielddisplays_by_name: ClassVar[dict[str, str]] = {}
+    fieldenums_by_name: ClassVar[dict[str, str]] = {}
+    fieldunits_by_name: ClassVar[dict[str, str]] = {}
+    native_format = bytearray(b"<HHHBB")
+    orders: ClassVar[list] = [0, 1, 2, 3, 4]
+    lengths: ClassVar[list] = [1, 1, 1, 8, 8]
+    array_lengths: ClassVar[list] = [0, 0, 0, 8, 8]
+    crc_extra = 217
+    unpacker = struct.Struct("<HHH8B8B")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, version: int, min_version: int, max_version: int, spec_version_hash, library_version_hash):
+        mavlink.MAVLink_message.__init__(self, self.id, self.msgname)
+        self._fieldnames = self.fieldnames
+        self._instance_field, self._instance_offset = None, -1
+        self.version, self.min_version, self.max_version = version, min_version, max_version
+        self.spec_version_hash, self.library_version_hash = list(spec_version_hash), list(library_version_hash)
+
+    def pack(self, mav, force_mavlink1: bool = False) -> bytes:
+        payload = self.unpacker.pack(
+            self.version, self.min_version, self.max_version, *self.spec_version_hash, *self.library_version_hash
+        )
+        return self._pack(mav, self.crc_extra, payload, force_mavlink1=force_mavlink1)
+
+
+# What ground stations ask for that ArduPilot's dialect, as pymavlink ships it, lacks: QGroundControl asks for
+# AVAILABLE_MODES (development.xml) to list the modes a vehicle takes, and clients may ask for PROTOCOL_VERSION.
+# Registered so every parser here decodes them too.
+AvailableModesMessage = _development.MAVLink_available_modes_message
+mavlink.mavlink_map.setdefault(AvailableModesMessage.id, AvailableModesMessage)
+mavlink.mavlink_map.setdefault(ProtocolVersionMessage.id, ProtocolVersionMessage)

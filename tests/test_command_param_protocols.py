@@ -88,8 +88,8 @@ def test_every_command_message_with_any_field_values_is_answered_and_never_raise
     for reply in outcome.replies:
         if reply.message is not None:
             pack(VEHICLE, reply.message)  # every answer can be sent
-    if outcome.interval_s is not None:
-        assert outcome.interval_s[1] >= 0.01
+    for _, interval_s in outcome.intervals_s:
+        assert interval_s >= 0.01
     if outcome.state.armed and not state.armed:
         assert name in ("COMMAND_LONG", "COMMAND_INT") and message.command == M.MAV_CMD_COMPONENT_ARM_DISARM
 
@@ -141,9 +141,9 @@ def test_set_message_interval_sets_resets_and_stops_a_stream():
         outcome = handle_command(
             _command_long(M.MAV_CMD_SET_MESSAGE_INTERVAL, position, interval_us), STATES[0], context=CONTEXT
         )
-        assert outcome.interval_s == ("GLOBAL_POSITION_INT", expected_s)
+        assert outcome.intervals_s == (("GLOBAL_POSITION_INT", expected_s),)
     refused = handle_command(_command_long(M.MAV_CMD_SET_MESSAGE_INTERVAL, 77777, 1e5), STATES[0], context=CONTEXT)
-    assert refused.interval_s is None and "not sent by this vehicle" in refused.replies[0].text
+    assert refused.intervals_s == () and "not sent by this vehicle" in refused.replies[0].text
 
 
 def test_arming_and_modes_are_acknowledged_with_the_reason():
@@ -170,3 +170,28 @@ def test_a_refused_parameter_keeps_the_old_value_and_says_why():
     assert not outcome.changed and outcome.params is PARAMS
     assert "Parameter refused" in outcome.replies[0].text and "CTL_R" in outcome.replies[0].text
     assert outcome.replies[1].message.param_value == pytest.approx(PARAMS.get("CTL_R"))
+
+
+def test_whole_number_parameters_are_int32_and_set_by_either_type():
+    """Enums and bitmasks go out as INT32 (MAVSDK's get_param_int, QGroundControl's integer editors), C-cast
+    into the float as ArduPilot sends them; a PARAM_SET naming INT32 or REAL32 is read the same way."""
+    gcs = new_link(system_id=255, component_id=190)
+    listed = handle_param(_from_the_wire(gcs.param_request_list_encode(1, 1)), PARAMS, boat=BOAT, link=VEHICLE)
+    types = {m.message.param_id: m.message.param_type for m in listed.replies}
+    assert types["ARMING_CHECK"] == types["FENCE_ACTION"] == types["NAV_PLANNER"] == M.MAV_PARAM_TYPE_INT32
+    assert types["NAV_CORRIDOR_M"] == types["CTL_R"] == M.MAV_PARAM_TYPE_REAL32
+    assert {ParameterTable.spec(n).integer for n, t in types.items() if t == M.MAV_PARAM_TYPE_INT32} == {True}
+    for wire_type in (M.MAV_PARAM_TYPE_INT32, M.MAV_PARAM_TYPE_REAL32):
+        set_to = handle_param(
+            _from_the_wire(gcs.param_set_encode(1, 1, b"FENCE_ACTION", 2.0, wire_type)), PARAMS, boat=BOAT, link=VEHICLE
+        )
+        (reply,) = set_to.replies
+        assert set_to.params.get("FENCE_ACTION") == 2.0
+        assert (reply.message.param_value, reply.message.param_type) == (2.0, M.MAV_PARAM_TYPE_INT32)
+    half = handle_param(
+        _from_the_wire(gcs.param_set_encode(1, 1, b"FENCE_ACTION", 1.5, M.MAV_PARAM_TYPE_INT32)),
+        PARAMS,
+        boat=BOAT,
+        link=VEHICLE,
+    )
+    assert not half.changed and "a whole number" in half.replies[0].text

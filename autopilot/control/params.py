@@ -147,6 +147,14 @@ class ControlParams:
         6.0, unit="m/s", doc="sail law: apparent wind above which the angle of attack shrinks as (v0/AWS)^2", gt=0
     )
     sail_max_rad: float = param(math.pi / 2, unit="rad", doc="largest sheet (sail) reference", gt=0, le=math.pi / 2)
+    sail_speed_gain: float = param(
+        0.2,
+        unit="1/m",
+        doc="speed cap (DO_CHANGE_SPEED): how fast the sail's power fraction follows the speed error, per "
+        "(m/s x s); the sheet eases while the boat is over the cap and comes back in while it is under",
+        gt=0,
+        le=10.0,
+    )
 
     def __post_init__(self) -> None:
         validate(self)

@@ -7,7 +7,7 @@ import math
 
 from autopilot.control.params import ControlParams
 
-__all__ = ["SheetCommand", "sail_reference_rad", "update_sheet"]
+__all__ = ["SheetCommand", "depowered_sail_rad", "sail_power_fraction", "sail_reference_rad", "update_sheet"]
 
 
 def sail_reference_rad(
@@ -50,6 +50,38 @@ def sail_reference_rad(
     return sail
 
 
+def depowered_sail_rad(trim_rad: float, *, apparent_wind_angle_rad: float, power: float, sail_max_rad: float) -> float:
+    """The sheet eased from the sail law's trim toward no drive at all, as a speed cap asks (power 1: the
+    trim itself, bit for bit; 0: the sail as near the wind's line as the sheet allows).
+
+    A sailboat cannot choose its speed, but it can shed power, as ArduPilot's sailboat code depowers the
+    mainsail to follow its speed target. The sail carries no load when it lies along the apparent wind
+    (angle of attack 0 or pi). Up to a broad reach that is a sail eased out to |AWA| (or to sail_max_rad,
+    the furthest the sheet goes); near a run the sail is stalled however far it is eased, and the least
+    drive is the sail sheeted in to the centreline, edge-on to a wind from astern. The nearer of the two
+    lines is the one eased toward; in between, the sail angle moves linearly with the power fraction."""
+    if power >= 1.0 or not math.isfinite(trim_rad):
+        return trim_rad
+    awa = abs(apparent_wind_angle_rad)
+    if not math.isfinite(awa):
+        return trim_rad
+    eased = min(awa, sail_max_rad)
+    # |sin(angle of attack)|: the sail's drive falls with it either way round
+    luff = eased if abs(math.sin(awa - eased)) <= abs(math.sin(awa)) else 0.0
+    return luff + max(power, 0.0) * (trim_rad - luff)
+
+
+def sail_power_fraction(power: float, *, speed_m_s: float, cap_m_s: float | None, dt_s: float, gain: float) -> float:
+    """The sail's power fraction under a speed cap, in [0, 1]: an integral of the speed error (over the cap:
+    ease; under: sheet in), clamped so it never winds up. 1 without a cap; a speed that is not finite (no
+    estimate yet) holds it."""
+    if cap_m_s is None:
+        return 1.0
+    if not (math.isfinite(speed_m_s) and math.isfinite(dt_s)):
+        return power
+    return min(max(power + gain * (cap_m_s - speed_m_s) * dt_s, 0.0), 1.0)
+
+
 def _sign(value: float) -> float:
     return 1.0 if value > 0 else (-1.0 if value < 0 else 0.0)
 
@@ -71,9 +103,11 @@ def update_sheet(
     sail_stretching: float,
     params: ControlParams,
     relief_rad: float = 0.0,
+    power: float = 1.0,
 ) -> SheetCommand:
     """The sheet for this frame: the sail law every sail_period_s (the winch is slow), in between the last
     trim; a non-finite trim keeps the previous one. The vehicle and the closed loop both trim through this.
+    power: the fraction of the trim's drive a speed cap leaves (depowered_sail_rad; 1: the trim).
 
     A tack's sheet set at once for the course to come was tried (benchmarks/helm.py: a calm tack from 45 deg
     TWA settles in 16 s instead of 24) and left out: the boat comes out of the tack with the sheet eased and
@@ -90,5 +124,8 @@ def update_sheet(
         sail_stretching=sail_stretching,
         params=params,
         relief_rad=relief_rad,
+    )
+    trim = depowered_sail_rad(
+        trim, apparent_wind_angle_rad=apparent_wind_angle_rad, power=power, sail_max_rad=params.sail_max_rad
     )
     return SheetCommand(trim if math.isfinite(trim) else sail_ref_rad, t_s + params.sail_period_s)

@@ -30,6 +30,7 @@ from autopilot.core.requests import (
     set_fence,
     set_guided_target,
     set_mission,
+    set_speed_cap,
 )
 from autopilot.core.state import Event, SensorFrame, StepOutput, VehicleState
 from autopilot.core.step import step
@@ -50,6 +51,7 @@ __all__ = [
     "commit_plan",
     "set_current",
     "set_guided_target",
+    "set_speed_cap",
     "set_plan",
     "previous_plan",
     "fence_obstacles",

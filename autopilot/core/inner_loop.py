@@ -8,7 +8,7 @@ from typing import NamedTuple
 
 from autopilot.control.heading import HeadingCommand, HeadingGains, update_heading
 from autopilot.control.params import ControlParams
-from autopilot.control.sail_law import update_sheet
+from autopilot.control.sail_law import sail_power_fraction, update_sheet
 from autopilot.core.state import VehicleState
 from sailcommon.boat import BoatParams
 
@@ -20,6 +20,7 @@ class InnerLoop(NamedTuple):
     heading_updated_s: float | None
     sail_ref_rad: float
     next_sail_update_s: float
+    sail_power: float
 
 
 def inner_loop(
@@ -54,6 +55,13 @@ def inner_loop(
             state.controller.rudder_ref_rad, state.controller, valid=True, saturated=False, heading_error_rad=math.nan
         )
     sail, next_sail = state.sail_ref_rad, state.next_sail_update_s
+    power = sail_power_fraction(
+        state.sail_power,
+        speed_m_s=estimate.speed_m_s,
+        cap_m_s=state.speed_cap_m_s,
+        dt_s=dt,
+        gain=control.sail_speed_gain,
+    )
     if estimate.wind_time_s is not None:
         sheet = update_sheet(
             sail,
@@ -64,6 +72,7 @@ def inner_loop(
             sail_stretching=boat.sail_stretching,
             params=control,
             relief_rad=command.state.sail_relief_rad,
+            power=power,
         )
         sail, next_sail = sheet.sail_ref_rad, sheet.next_update_s
-    return InnerLoop(command, t if heading_due else state.heading_updated_s, sail, next_sail)
+    return InnerLoop(command, t if heading_due else state.heading_updated_s, sail, next_sail, power)

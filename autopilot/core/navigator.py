@@ -7,10 +7,10 @@ import dataclasses
 import math
 from typing import NamedTuple
 
-from autopilot.core.requests import enter_mode
+from autopilot.core.requests import enter_mode, set_speed_cap
 from autopilot.core.state import Event, VehicleState, replace_state
 from autopilot.guidance import GuidanceState
-from autopilot.mission import POSITIONLESS_COMMANDS
+from autopilot.mission import DO_COMMANDS, POSITIONLESS_COMMANDS
 from autopilot.params import ParameterTable
 from sailcommon.gcslink import Mode
 from sailcommon.mavlink_setup import mavlink as M
@@ -71,6 +71,12 @@ def navigate(state: VehicleState, t: float, params: ParameterTable) -> Navigatio
             events.append(Event(M.MAV_SEVERITY_INFO, f"Mission: item {seq} return to launch"))
             state = dataclasses.replace(enter_mode(state, Mode.RTL), current_seq=seq)
             return navigate(state, t, params)._replace(events=events, reached=reached)
+        if item.command == M.MAV_CMD_DO_CHANGE_SPEED:
+            state, _, words = set_speed_cap(state, item.param1, item.param2)  # (validated at the upload)
+            events.append(Event(M.MAV_SEVERITY_INFO, f"Mission: item {seq} {words}"))
+            seq += 1
+            state = dataclasses.replace(state, current_seq=seq)
+            continue
         target = _local(state, item.lat_deg, item.lon_deg)
         if item.command == M.MAV_CMD_NAV_LOITER_UNLIM:
             state = dataclasses.replace(state, loiter_center_xy=target, current_seq=seq)
@@ -164,6 +170,8 @@ def next_point(state: VehicleState) -> XY | None:
     if item.command != M.MAV_CMD_NAV_WAYPOINT or (math.isfinite(item.param1) and item.param1 > 0):
         return None  # a hold time: the boat loiters at it first
     for following in mission[seq + 1 :]:
+        if following.command in DO_COMMANDS:
+            continue
         if following.command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             return state.home_xy or (0.0, 0.0)
         return (

@@ -9,7 +9,17 @@ import math
 from autopilot.control.heading import HeadingControllerState
 from autopilot.core.state import VehicleState
 from autopilot.guidance import GuidanceState
-from autopilot.mission import Fence, ItemError, MissionItem, fence_from_items, validate_mission
+from autopilot.mission import (
+    DO_COMMANDS,
+    SPEED_DEFAULT,
+    SPEED_NO_CHANGE,
+    Fence,
+    ItemError,
+    MissionItem,
+    fence_from_items,
+    speed_cap_problem,
+    validate_mission,
+)
 from autopilot.params import ArmingCheck, ParameterTable
 from sailcommon.gcslink import Mode
 from sailcommon.mavlink_setup import mavlink as M
@@ -23,6 +33,7 @@ __all__ = [
     "commit_plan",
     "set_current",
     "set_guided_target",
+    "set_speed_cap",
     "enter_mode",
     "nav_items",
 ]
@@ -59,7 +70,7 @@ def request_arm(
 ) -> tuple[VehicleState, int, str]:
     """(state, MAV_RESULT, text). Pre-arm checks refuse with the reason; force (21196) skips them."""
     if not arm:
-        return dataclasses.replace(state, armed=False), M.MAV_RESULT_ACCEPTED, "Disarmed"
+        return dataclasses.replace(state, armed=False, speed_cap_m_s=None), M.MAV_RESULT_ACCEPTED, "Disarmed"
     if state.armed:
         return state, M.MAV_RESULT_ACCEPTED, "Already armed"
     problems = [] if force else prearm_failures(state, params)
@@ -69,6 +80,7 @@ def request_arm(
     armed = dataclasses.replace(
         state,
         armed=True,
+        flights=state.flights + 1,
         home_xy=home,
         controller=HeadingControllerState(),
         heading_updated_s=None,
@@ -146,8 +158,25 @@ def set_guided_target(state: VehicleState, lat_deg: float, lon_deg: float) -> tu
     return enter_mode(moved, Mode.GUIDED), M.MAV_RESULT_ACCEPTED, "Guided target set"
 
 
+def set_speed_cap(state: VehicleState, speed_type: float, speed_m_s: float) -> tuple[VehicleState, int, str]:
+    """DO_CHANGE_SPEED, as a command or a mission item: cap the boat's speed by depowering the sail (the
+    inner loop eases the sheet while the boat is faster). -> (state, MAV_RESULT, text). speed_m_s -1: no
+    change; -2: no cap (the sail law's full trim). The cap lasts until changed, the mode changes or the
+    boat disarms, as ArduPilot Rover's speed returns to its default on a mode change."""
+    problem = speed_cap_problem(speed_type, speed_m_s)
+    if problem is not None:
+        return state, M.MAV_RESULT_DENIED, f"Change speed: {problem[1]}"
+    if speed_m_s == SPEED_NO_CHANGE:
+        return state, M.MAV_RESULT_ACCEPTED, "Speed cap unchanged"
+    if speed_m_s == SPEED_DEFAULT:
+        return dataclasses.replace(state, speed_cap_m_s=None), M.MAV_RESULT_ACCEPTED, "Speed cap off"
+    capped = dataclasses.replace(state, speed_cap_m_s=float(speed_m_s))
+    return capped, M.MAV_RESULT_ACCEPTED, f"Speed cap {speed_m_s:.2f} m/s (the sail depowers above it)"
+
+
 def nav_items(mission: tuple[MissionItem, ...]) -> tuple[MissionItem, ...]:
-    return mission[1:]
+    """The items after home the boat sails to (not the DO_ commands between them)."""
+    return tuple(item for item in mission[1:] if item.command not in DO_COMMANDS)
 
 
 def enter_mode(state: VehicleState, mode: Mode) -> VehicleState:
@@ -155,6 +184,7 @@ def enter_mode(state: VehicleState, mode: Mode) -> VehicleState:
     return dataclasses.replace(
         state,
         mode=mode,
+        speed_cap_m_s=state.speed_cap_m_s if mode == state.mode else None,
         leg_start_xy=None,
         guidance=GuidanceState(),
         loiter_center_xy=state.estimate.position_xy_m if mode == Mode.LOITER else None,

@@ -39,10 +39,16 @@ class Event:
 class VehicleState:
     mode: Mode = Mode.HOLD
     armed: bool = False
+    flights: int = 0
+    """arms since start-up (FLIGHT_INFORMATION's flight_uuid)"""
     estimate: Estimate = Estimate()
     controller: HeadingControllerState = HeadingControllerState()
     sail_ref_rad: float = math.pi / 2
     next_sail_update_s: float = 0.0
+    speed_cap_m_s: float | None = None
+    """the speed cap DO_CHANGE_SPEED set (None: none; the sail law's full trim)"""
+    sail_power: float = 1.0
+    """the fraction of the trim's drive the speed cap leaves (autopilot.control.sail_law.depowered_sail_rad)"""
     heading_updated_s: float | None = None
     """sensor time of the last heading-controller update (None: the next frame updates it)"""
     last_frame_s: float | None = None

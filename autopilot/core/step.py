@@ -71,6 +71,7 @@ def step(
         guidance=course.guidance_state,
         sail_ref_rad=loop.sail_ref_rad,
         next_sail_update_s=loop.next_sail_update_s,
+        sail_power=loop.sail_power,
         course_ref_rad=course.course_rad,
         target_xy=target,
         course_side=sides.course_side,

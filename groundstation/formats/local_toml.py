@@ -8,11 +8,15 @@ the plan's and are skipped here. docs/groundstation.md documents every key.
     lon_deg = 8.6667
     alt_m = 0.0
 
-    [[waypoints]]             # in order; kind = "waypoint" (default), "loiter" or "rtl"
+    [[waypoints]]             # in order; kind = "waypoint" (default), "loiter", "rtl" or "speed"
     x_m = 40.0
     y_m = 40.0
     acceptance_radius_m = 5.0 # optional, 0 or absent: the vehicle's default
     hold_s = 0.0              # optional
+
+    [[waypoints]]             # a speed cap from here on (DO_CHANGE_SPEED: the sail depowers above it)
+    kind = "speed"
+    speed_m_s = 0.8           # > 0; -2: no cap (the sail law's full drive)
 
     [[obstacles]]             # circular exclusion zones (the paper's obstacles)
     x_m = 60.0
@@ -63,7 +67,10 @@ _KINDS = {
     "waypoint": M.MAV_CMD_NAV_WAYPOINT,
     "loiter": M.MAV_CMD_NAV_LOITER_UNLIM,
     "rtl": M.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+    "speed": M.MAV_CMD_DO_CHANGE_SPEED,
 }
+_GROUND_SPEED = 1.0  # DO_CHANGE_SPEED param1, as QGroundControl and MAVSDK send it for a rover or a boat
+_NO_SPEED_CAP = -2.0  # DO_CHANGE_SPEED param2: back to the default
 _KIND_NAMES = {command: name for name, command in _KINDS.items()}
 
 
@@ -170,6 +177,22 @@ def parse_local_toml(text: str, *, source: str, home: HomeProvider | None = None
         if kind == "rtl":
             read.keys(entry, key, ("kind",))
             mission.append(MissionItem(seq=seq, frame=M.MAV_FRAME_MISSION, command=M.MAV_CMD_NAV_RETURN_TO_LAUNCH))
+            continue
+        if kind == "speed":
+            read.keys(entry, key, ("kind", "speed_m_s"), ("speed_m_s",))
+            speed = read.number(entry, "speed_m_s", key, limit=50.0)
+            if not (speed > 0 or speed == _NO_SPEED_CAP):
+                raise read.fail(f"{key}.speed_m_s", f"must be > 0 (a cap, m/s) or -2 (no cap), got {speed!r}")
+            mission.append(
+                MissionItem(
+                    seq=seq,
+                    frame=M.MAV_FRAME_MISSION,
+                    command=M.MAV_CMD_DO_CHANGE_SPEED,
+                    param1=_GROUND_SPEED,
+                    param2=float32(speed),
+                    param3=-1.0,
+                )
+            )
             continue
         allowed = ("kind", "x_m", "y_m", "z_m") + (
             ("acceptance_radius_m", "hold_s") if kind == "waypoint" else ("radius_m",)
@@ -303,6 +326,13 @@ def format_local_toml(plan: Plan, *, name: str | None = None) -> str:
         lines += ["", "[[waypoints]]"]
         if item.command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             lines.append('kind = "rtl"')
+            continue
+        if item.command == M.MAV_CMD_DO_CHANGE_SPEED:
+            if (item.frame, item.param1, item.param3) != (M.MAV_FRAME_MISSION, _GROUND_SPEED, -1.0) or not (
+                item.param2 > 0 or item.param2 == _NO_SPEED_CAP
+            ):
+                raise _unsupported("mission", item, "a speed change other than a ground-speed cap has no key here")
+            lines += ['kind = "speed"', f"speed_m_s = {_value(item.param2)}"]
             continue
         if item.command not in (M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LOITER_UNLIM):
             raise _unsupported("mission", item, "only waypoints, loiter and RTL are")
