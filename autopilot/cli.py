@@ -41,6 +41,12 @@ def _default_state_file(system_id: int) -> Path:
     return base / "sailsitl" / f"autopilot-sysid{system_id}.json"
 
 
+def _state_file(option: str | None, system_id: int) -> Path | None:
+    if option is None:
+        return _default_state_file(system_id)
+    return Path(option) if option else None
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(
         prog="autopilot",
@@ -77,9 +83,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--state-file",
-        type=Path,
-        help="where missions, fences and parameters persist (default "
-        "$XDG_STATE_HOME/sailsitl/autopilot-sysid<ID>.json)",
+        type=str,
+        help="where missions, fences and parameters persist across restarts (default "
+        "$XDG_STATE_HOME/sailsitl/autopilot-sysid<ID>.json, ~/.local/state/... without XDG_STATE_HOME; printed at "
+        "start-up); '' keeps nothing: every start is a fresh vehicle",
     )
     parser.add_argument("--boat", type=Path, help="boat parameter file (default: the reference boat)")
     parser.add_argument(
@@ -133,7 +140,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         gcs_bind=args.gcs_bind,
         gcs_targets=tuple(args.gcs) if args.gcs else (("127.0.0.1", GCS_PORT),),
         system_id=args.sysid,
-        state_file=args.state_file or _default_state_file(args.sysid),
+        state_file=_state_file(args.state_file, args.sysid),
         synchronous_planning=args.lockstep,
         rerun=args.rerun,
         rerun_id=args.rerun_id,
@@ -153,7 +160,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     host, port = vehicle.gcs_address
     print(
         f"autopilot: gcs link on udp:{host}:{port}, simulator at udp:{args.udp[0]}:{args.udp[1]}, "
-        f"state in {config.state_file}, {vehicle.signing_status()}",
+        f"state in {config.state_file or 'memory only (--state-file empty)'}, {vehicle.signing_status()}",
         flush=True,
     )
     try:

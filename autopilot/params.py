@@ -92,7 +92,10 @@ class VehicleParams:
     fs_gps_timeout_s: float = param(2.0, unit="s", doc="no GPS for this long (sensor time): failsafe", gt=0)
     fs_wind_timeout_s: float = param(5.0, unit="s", doc="no wind sensor for this long: not ready to arm", gt=0)
     fs_gcs_timeout_s: float = param(
-        5.0, unit="s", doc="no ground-station heartbeat for this long (wall time): GCS lost", gt=0
+        5.0,
+        unit="s",
+        doc="no ground-station heartbeat for this long (wall time), once one has been heard for twice this: GCS lost",
+        gt=0,
     )
     fs_gcs_action: float = param(
         GcsLossAction.CONTINUE, unit="enum", doc="on GCS loss: 0 keep sailing, 1 RTL, 2 HOLD", ge=0, le=2, integer=True

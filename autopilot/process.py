@@ -13,6 +13,7 @@ import contextlib
 import dataclasses
 import importlib.metadata
 import logging
+import os
 import select
 import socket
 import time
@@ -22,6 +23,7 @@ from pathlib import Path
 from autopilot import core, telemetry
 from autopilot.control.heading import design_heading_gains
 from autopilot.core import SensorFrame, StepOutput, VehicleState
+from autopilot.gcs_link import GcsLinkWatch
 from autopilot.mission import StoredPlans
 from autopilot.outgoing import Outgoing
 from autopilot.params import ParameterTable
@@ -47,6 +49,7 @@ from sailcommon.simlink import (
     SIM_PORT,
     encode_actuators,
 )
+from sailcommon.vehicle_links import VehicleLink, publish, unpublish
 
 __all__ = ["AutopilotConfig", "Autopilot"]
 
@@ -69,7 +72,8 @@ class AutopilotConfig:
     gcs_bind: tuple[str, int] = ("127.0.0.1", 0)
     gcs_targets: tuple[tuple[str, int], ...] = (("127.0.0.1", GCS_PORT),)
     system_id: int = 1
-    state_file: Path = Path("autopilot-state.json")
+    state_file: Path | None = Path("autopilot-state.json")
+    """where missions, fences, parameters (and the signing state beside it) persist; None: nowhere"""
     synchronous_planning: bool = False
     """plan inside the frame (deterministic; for a lockstep simulator, which waits) instead of beside it"""
     rerun: str | None = None
@@ -97,7 +101,7 @@ class Autopilot:
         # The simulator link is a channel of its own: MAVLink counts sequence numbers per channel, and a
         # ground station reads every gap in its channel as a lost packet.
         self.sim_link = new_link(system_id=config.system_id, component_id=AUTOPILOT_COMPONENT_ID)
-        stored = StoredPlans.load(config.state_file)
+        stored = StoredPlans.load(config.state_file) if config.state_file is not None else StoredPlans()
         table = params or ParameterTable()
         if stored.parameters:
             table = ParameterTable.from_dict(stored.parameters, source=str(config.state_file))
@@ -125,7 +129,7 @@ class Autopilot:
         self._last_frame_wall: float | None = None
         self._sim_link_lost_reported = False
         self._gcs_peers: dict[tuple[str, int], float] = {}
-        self._gcs_heartbeat_wall: float | None = None
+        self._gcs_watch = GcsLinkWatch()
         self._intervals = dict(telemetry.DEFAULT_INTERVALS_S)
         self._next_send = {name: 0.0 for name in self._intervals}
         self._next_sim_hello = 0.0
@@ -138,11 +142,14 @@ class Autopilot:
         self.gcs_sock.bind(config.gcs_bind)
         self.gcs_sock.setblocking(False)
         self.gcs_address = self.gcs_sock.getsockname()
+        # So a second ground station finds the vehicle when another one holds udpin:127.0.0.1:14550.
+        host, port = self.gcs_address[0], self.gcs_address[1]
+        self._link_file = publish(VehicleLink(config.system_id, str(host), int(port), os.getpid()))
         self._refused: dict[tuple[str, int], tuple[int, str]] = {}
         self._next_refusal_report = 0.0
         self._next_signing_save = 0.0
-        self._signing_path = store_path(config.state_file)
-        self._start_signing(SigningStore.load(self._signing_path))
+        self._signing_path = store_path(config.state_file) if config.state_file is not None else None
+        self._start_signing(SigningStore.load(self._signing_path) if self._signing_path else SigningStore())
         if config.rerun:
             from sailcommon.recording import Recorder  # rerun starts a thread or two: only when asked
 
@@ -197,6 +204,8 @@ class Autopilot:
     # -- persistence -------------------------------------------------------------------------
 
     def _save(self, stored: StoredPlans) -> None:
+        if self.config.state_file is None:
+            return  # --state-file '': nothing persists
         try:
             stored.save(self.config.state_file)
         except OSError as err:  # a full disk: fly what was accepted, and say it will not survive a restart
@@ -220,11 +229,13 @@ class Autopilot:
         """How the link is protected, in words for the start-up line."""
         if self.link.signing.secret_key is None:
             return "signing off (anyone on the link may command the vehicle)"
-        origin = "--signing-key" if self.config.signing_key is not None else str(self._signing_path)
+        origin = "--signing-key" if self.config.signing_key is not None else str(self._signing_path or "memory only")
         return f"signing on (key from {origin})"
 
     def _save_signing(self) -> None:
         signing = self.link.signing
+        if self._signing_path is None:
+            return
         try:
             streams = tuple(signing.stream_timestamps.items()) if signing.secret_key is not None else ()
             SigningStore(signing.secret_key, signing.timestamp, streams).save(self._signing_path)
@@ -274,6 +285,7 @@ class Autopilot:
         self.vehicle.close()
         self.sim_sock.close()
         self.gcs_sock.close()
+        unpublish(self._link_file)
 
     # -- planning -----------------------------------------------------------------------------------
 
@@ -362,10 +374,7 @@ class Autopilot:
             self._statustext(M.MAV_SEVERITY_INFO, "Sensor link back")
         self._last_frame_wall = now
         self.counters["frames"] += 1
-        gcs_lost = (
-            self._gcs_heartbeat_wall is not None
-            and now - self._gcs_heartbeat_wall > self.params.vehicle.fs_gcs_timeout_s
-        )
+        gcs_lost = self._gcs_watch.lost(now, timeout_s=self.params.vehicle.fs_gcs_timeout_s)
         tick = self.vehicle.frame(frame, gcs_lost=gcs_lost)
         output = tick.output
         self._answer(time_usec, output)  # first: in lockstep the simulator waits for it
@@ -411,9 +420,9 @@ class Autopilot:
         kind = message.get_type()
         if kind == "HEARTBEAT":
             if message.type == M.MAV_TYPE_GCS:
-                if self._gcs_heartbeat_wall is None:
+                if self._gcs_watch.last_s is None:
                     log.info("ground station %d at %s:%d", message.get_srcSystem(), *address)
-                self._gcs_heartbeat_wall = now
+                self._gcs_watch.heartbeat(now, timeout_s=self.params.vehicle.fs_gcs_timeout_s)
         elif kind == "SETUP_SIGNING":
             self._setup_signing(message)
         else:

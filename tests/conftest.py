@@ -36,3 +36,18 @@ def model() -> BoatModel:
 def vm_model() -> BoatModel:
     """The reference boat on CasADi's interpreter, the backend with no compiler."""
     return BoatModel(backend="vm")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _own_runtime_directory(tmp_path_factory):
+    """Every autopilot the suite starts publishes where it listens (sailcommon.vehicle_links) here, not in the
+    user's runtime directory, so a test never finds a vehicle the user runs (or another test's)."""
+    import os
+
+    previous = os.environ.get("XDG_RUNTIME_DIR")
+    os.environ["XDG_RUNTIME_DIR"] = str(tmp_path_factory.mktemp("runtime"))
+    yield
+    if previous is None:
+        os.environ.pop("XDG_RUNTIME_DIR", None)
+    else:
+        os.environ["XDG_RUNTIME_DIR"] = previous

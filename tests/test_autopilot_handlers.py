@@ -117,7 +117,7 @@ def test_autopilot_version_says_what_the_vehicle_offers(vehicle):
 
 _FLOATS = st.one_of(
     st.floats(width=32, allow_nan=True, allow_infinity=True),
-    st.sampled_from([0.0, 1.0, -1.0, 21196.0, 2989.0, 3.4e38, -3.4e38]),
+    st.sampled_from([0.0, 1.0, -1.0, -2.0, 21196.0, 2989.0, 148.0, 264.0, 300.0, 435.0, 3.4e38, -3.4e38]),
 )
 _HANDLED_COMMANDS = (
     M.MAV_CMD_COMPONENT_ARM_DISARM,
@@ -129,6 +129,10 @@ _HANDLED_COMMANDS = (
     M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
     M.MAV_CMD_GET_HOME_POSITION,
     M.MAV_CMD_DO_REPOSITION,
+    M.MAV_CMD_DO_CHANGE_SPEED,
+    M.MAV_CMD_MISSION_START,
+    M.MAV_CMD_REQUEST_PROTOCOL_VERSION,
+    M.MAV_CMD_REQUEST_FLIGHT_INFORMATION,
     31000,
 )
 

@@ -295,4 +295,16 @@ def test_a_port_another_ground_station_holds_is_explained():
             timeout=60,
         )
     assert result.returncode == 2 and "Traceback" not in result.stderr
-    assert "in use" in result.stderr and "--connect udpout:127.0.0.1:PORT" in result.stderr
+    assert "is taken" in result.stderr and "--connect udpout:HOST:PORT" in result.stderr
+
+
+def test_a_command_beside_watch_talks_to_the_vehicle_s_own_port(vehicle, capsys):
+    """`watch` holds the port the vehicle sends to; a one-shot command then finds the vehicle's own port (the
+    autopilot publishes it) and works beside it."""
+    port = int(vehicle.rsplit(":", 1)[1])
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as watch:
+        watch.bind(("127.0.0.1", port))
+        code, out, err = gs(capsys, vehicle, "status")
+        assert code == 0, err
+        assert "is taken" in err and "talking to vehicle 1 at its own port" in err
+        assert "mode" in out.lower()

@@ -79,7 +79,9 @@ def test_mission_items_are_checked_with_the_parameter_that_is_wrong():
 def test_the_command_caps_reports_and_a_mode_change_or_disarm_clears_it():
     sailing = request_arm(STATES[1], arm=True, force=False, params=CONTEXT.params)[0]
     capped = handle_command(_command_long(M.MAV_CMD_DO_CHANGE_SPEED, 1, 0.6, -1), sailing, context=CONTEXT)
-    assert capped.replies[0].message.result == M.MAV_RESULT_ACCEPTED and capped.state.speed_cap_m_s == pytest.approx(0.6)
+    assert capped.replies[0].message.result == M.MAV_RESULT_ACCEPTED and capped.state.speed_cap_m_s == pytest.approx(
+        0.6
+    )
     assert "0.60 m/s" in capped.replies[0].text
     values = {
         m.name: m.value for m in telemetry.build("NAMED_VALUE_FLOAT", CONTEXT.link, capped.state, None, CONTEXT.params)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -14,6 +15,7 @@ from groundstation.client import GroundStation, GroundStationError
 from groundstation.transport import DEFAULT_CONNECTION, TransportError, parse_connection
 from sailcommon.cliutil import number
 from sailcommon.signing import SigningError, load_key_file
+from sailcommon.vehicle_links import running_vehicles
 
 _READ_ONLY_COMMANDS = ("status", "watch")
 """what works without the key of a signing vehicle: its telemetry is signed, not secret"""
@@ -104,22 +106,19 @@ def signing_key(args: argparse.Namespace, option: str = "--signing-key") -> byte
 def connect(args: argparse.Namespace, *, key: bytes | bool | None = True) -> GroundStation:
     """A ground station connected to the vehicle the options name; key: the signing key (True: --signing-key's)."""
     chosen = signing_key(args) if key is True else key or None
+    target = int(args.target_system) if args.target_system else None
     try:
         connection = parse_connection(args.connect)
-        gcs = GroundStation.open(
-            connection,
-            system_id=int(args.sysid),
-            target_system=int(args.target_system) if args.target_system else None,
-            signing_key=chosen,
-        )
+        try:
+            gcs = GroundStation.open(connection, system_id=int(args.sysid), target_system=target, signing_key=chosen)
+        except TransportError as err:
+            if "in use" not in str(err) or connection.kind != "udpin":
+                raise
+            # Another ground station (`watch`, MAVProxy) listens there: talk to the vehicle's own port instead.
+            connection = parse_connection(_vehicle_port(args.connect, target))
+            gcs = GroundStation.open(connection, system_id=int(args.sysid), target_system=target, signing_key=chosen)
     except TransportError as err:
-        hint = ""
-        if "in use" in str(err) and args.connect.startswith(("udpin", "udp:")):
-            hint = (
-                "; another ground station listens there: give the autopilot a second --gcs HOST:PORT to "
-                "listen on, or talk to it with --connect udpout:127.0.0.1:PORT (its 'gcs link' port)"
-            )
-        raise Failure(f"groundstation: {err}{hint}", 2) from None
+        raise Failure(f"groundstation: {err}", 2) from None
     try:
         gcs.connect(timeout_s=args.timeout)
     except GroundStationError:
@@ -148,6 +147,32 @@ def connect(args: argparse.Namespace, *, key: bytes | bool | None = True) -> Gro
             2,
         )
     return gcs
+
+
+def _vehicle_port(listening: str, target: int | None) -> str:
+    """udpout:HOST:PORT of the one vehicle running here (of system `target` when given), as its autopilot
+    publishes it (sailcommon.vehicle_links); TransportError when there is none, or more than one to choose."""
+    vehicles = [v for v in running_vehicles() if target is None or v.system_id == target]
+    if len(vehicles) == 1:
+        (vehicle,) = vehicles
+        found = f"udpout:{vehicle.host}:{vehicle.port}"
+        print(
+            f"groundstation: {listening} is taken (another ground station listens there); "
+            f"talking to vehicle {vehicle.system_id} at its own port, {found}",
+            file=sys.stderr,
+        )
+        return found
+    if vehicles:
+        listed = ", ".join(f"system {v.system_id} at udpout:{v.host}:{v.port}" for v in vehicles)
+        raise TransportError(
+            f"{listening} is taken (another ground station listens there) and {len(vehicles)} vehicles run here "
+            f"({listed}): choose one with --target-system ID or --connect udpout:HOST:PORT"
+        )
+    raise TransportError(
+        f"{listening} is taken (another ground station listens there) and no autopilot running here says where "
+        "it listens: give the autopilot a second --gcs HOST:PORT to listen on, or --connect udpout:HOST:PORT "
+        "(its 'gcs link' port)"
+    )
 
 
 @contextlib.contextmanager
