@@ -33,6 +33,8 @@ from sailcommon.gcslink import (
     FENCE_POLYGON_COMMANDS,
     GLOBAL_FRAMES,
     MissionItem,
+    is_home_item,
+    sailed_items,
 )
 from sailcommon.mavlink_setup import float32, mavlink
 
@@ -93,10 +95,9 @@ def _degrees_text(value_e7: int) -> str:
 
 
 def validate_home_item(item: MissionItem) -> None:
-    """Item 0 of a mission, the home the ground station shows: the vehicle sets its own home at the arm,
-    so only what no home can be is refused (ground stations send 0, 0 for 'unknown')."""
-    if item.command != M.MAV_CMD_NAV_WAYPOINT:
-        raise ItemError(M.MAV_MISSION_UNSUPPORTED, f"item 0 (home): command {item.command} is not NAV_WAYPOINT (16)")
+    """Item 0 of a mission when it is the home (sailcommon.gcslink.is_home_item; any other item 0 is sailed and
+    checked as every item is): the vehicle sets its own home at the arm, so only what no home can be is
+    refused (ground stations send 0, 0 for 'unknown')."""
     if not -90e7 <= item.x <= 90e7:
         raise ItemError(M.MAV_MISSION_INVALID_PARAM5_X, f"item 0 (home): latitude {item.x * 1e-7:g} is out of range")
     if not -180e7 <= item.y <= 180e7:
@@ -278,12 +279,13 @@ def validate_mission(items: Sequence[MissionItem], fence: Fence, frame: LocalFra
 
     Any local frame near the plan serves for the geometry: before the first GPS
     fix the first waypoint is used as the origin."""
-    positioned = [i for i in items[1:] if i.command not in POSITIONLESS_COMMANDS]
+    sailed = sailed_items(items)
+    positioned = [i for i in sailed if i.command not in POSITIONLESS_COMMANDS]
     if fence.empty or not positioned:
         return
     local = fence.localized(frame or LocalFrame(positioned[0].lat_deg, positioned[0].lon_deg))
     frame = frame or LocalFrame(positioned[0].lat_deg, positioned[0].lon_deg)
-    for item in items[1:]:
+    for item in sailed:
         if item.command in POSITIONLESS_COMMANDS:
             continue
         x, y, _ = frame.to_local(item.lat_deg, item.lon_deg, 0.0)
@@ -398,7 +400,7 @@ def _stored_items(data: dict, key: str, mission_type: int) -> tuple[MissionItem,
         if item.seq != index:
             raise ValueError(f"{where}.seq: must be {index}, got {item.seq}")
         try:
-            if index == 0 and mission_type == M.MAV_MISSION_TYPE_MISSION:
+            if index == 0 and mission_type == M.MAV_MISSION_TYPE_MISSION and is_home_item(item):
                 validate_home_item(item)
             else:
                 validate_item(item, mission_type=mission_type)

@@ -28,7 +28,7 @@ from collections.abc import Callable
 
 from autopilot.mission import MAX_ITEMS, ItemError, validate_home_item, validate_item
 from autopilot.outgoing import Outgoing
-from sailcommon.gcslink import MissionItem, item_from_message, item_to_message
+from sailcommon.gcslink import MissionItem, is_home_item, item_from_message, item_to_message
 from sailcommon.mavlink_setup import mavlink
 
 __all__ = ["MissionProtocol", "Outgoing"]
@@ -209,7 +209,7 @@ class MissionProtocol:
             return [self._request(upload)]
         item = item_from_message(message)
         try:
-            if seq == 0 and upload.mission_type == M.MAV_MISSION_TYPE_MISSION:
+            if seq == 0 and upload.mission_type == M.MAV_MISSION_TYPE_MISSION and is_home_item(item):
                 validate_home_item(item)
             else:
                 validate_item(item, mission_type=upload.mission_type)

@@ -22,7 +22,7 @@ from autopilot.control.heading import HeadingGains, design_heading_gains
 from autopilot.outgoing import Outgoing, text
 from autopilot.params import ParameterTable
 from sailcommon.boat import BoatParams
-from sailcommon.gcslink import param_id_text
+from sailcommon.gcslink import param_id_text, unknown_parameter_text
 from sailcommon.mavlink_setup import mavlink
 from sailcommon.params import ParamsError
 
@@ -56,12 +56,12 @@ def handle_param(
         index = int(message.param_index)
         name = names[index] if 0 <= index < len(names) else param_id_text(message.param_id)
         if name not in names:
-            return ParamOutcome(params=params, replies=(text(f"Unknown parameter {name!r}"),))
+            return ParamOutcome(params=params, replies=(text(unknown_parameter_text(name)),))
         return ParamOutcome(params=params, replies=(_value(link, params, name, peer),))
     if kind == "PARAM_SET":
         name, new_value = param_id_text(message.param_id), float(message.param_value)
         if name not in names:
-            return ParamOutcome(params=params, replies=(text(f"Unknown parameter {name!r}"),))
+            return ParamOutcome(params=params, replies=(text(unknown_parameter_text(name)),))
         try:
             table = params.with_value(name, new_value)
             gains = design_heading_gains(boat, table.control)

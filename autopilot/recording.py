@@ -12,6 +12,7 @@ from autopilot.mission import POSITIONLESS_COMMANDS
 from autopilot.params import ParameterTable
 from autopilot.planner.problem import Plan
 from sailcommon.frames import compass_rad, wind_from_compass, yaw_ned_from_enu
+from sailcommon.gcslink import sailed_items
 from sailcommon.recording import Recorder
 
 __all__ = ["VehicleRecording", "RECORDING_APPLICATION_ID"]
@@ -77,7 +78,7 @@ class VehicleRecording:
         origin = state.estimate.origin
         assert origin is not None
         waypoints = []
-        for item in state.mission[1:]:
+        for item in sailed_items(state.mission):
             if item.command in POSITIONLESS_COMMANDS:
                 continue
             x, y, _ = origin.to_local(item.lat_deg, item.lon_deg, 0.0)

@@ -19,7 +19,7 @@ from sailcommon.frames import (
     wind_from_compass,
     yaw_ned_from_enu,
 )
-from sailcommon.gcslink import AUTOPILOT_TYPE, VEHICLE_TYPE, PlanReport, encode_plan_report
+from sailcommon.gcslink import AUTOPILOT_TYPE, VEHICLE_TYPE, PlanReport, encode_plan_report, first_sailed_seq
 from sailcommon.mavlink_setup import AvailableModesMessage, ProtocolVersionMessage, mavlink
 from sailcommon.simlink import AWA_NAME, AWS_NAME
 
@@ -234,7 +234,8 @@ def build(
         elif state.mode == Mode.AUTO and state.armed:
             mission_state = M.MISSION_STATE_ACTIVE
         else:
-            mission_state = M.MISSION_STATE_NOT_STARTED if state.current_seq <= 1 else M.MISSION_STATE_PAUSED
+            started = state.current_seq > first_sailed_seq(state.mission)
+            mission_state = M.MISSION_STATE_PAUSED if started else M.MISSION_STATE_NOT_STARTED
         return [
             link.mission_current_encode(state.current_seq, total, mission_state, 1 if state.mode == Mode.AUTO else 2)
         ]

@@ -16,6 +16,7 @@ can be explained (`texts_since`).
 
 from __future__ import annotations
 
+import contextlib
 import secrets
 import struct
 import time
@@ -31,8 +32,9 @@ from sailcommon.gcslink import (
     item_from_message,
     item_to_message,
     param_id_text,
+    unknown_parameter_text,
 )
-from sailcommon.mavlink_setup import float32, mavlink, new_link, pack
+from sailcommon.mavlink_setup import AvailableModesMessage, float32, mavlink, new_link, pack
 from sailcommon.signing import (
     advance_timestamp,
     check_frame,
@@ -113,6 +115,9 @@ class GroundStation:
         self.statustexts: list[str] = []
         self.reached: list[int] = []
         self.last: dict[str, Any] = {}
+        self._offered: dict[int, tuple[str, int]] = {}
+        """AVAILABLE_MODES heard: mode index -> (name, custom mode)"""
+        self._offered_count: int | None = None
         self.last_heard_s: dict[str, float] = {}
         self.stats = LinkStats()
         self.param_types: dict[str, int] = {}
@@ -220,6 +225,9 @@ class GroundStation:
                 self.reached.append(int(message.seq))
             elif kind == "PARAM_VALUE":
                 self.param_types[param_id_text(message.param_id)] = int(message.param_type)
+            elif kind == "AVAILABLE_MODES":
+                self._offered_count = int(message.number_modes)
+                self._offered[int(message.mode_index)] = (param_id_text(message.mode_name), int(message.custom_mode))
             for listener in self.listeners:
                 listener(message)
         return messages
@@ -354,11 +362,37 @@ class GroundStation:
     def disarm(self, *, force: bool = False) -> int:
         return self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 0, FORCE_ARM_MAGIC if force else 0)
 
+    def vehicle_modes(self, *, timeout_s: float = 2.0) -> dict[str, int] | None:
+        """The modes the vehicle says it takes (AVAILABLE_MODES, asked for once: name -> custom mode), or None
+        when it does not say (ArduPilot, PX4 before 1.15): then only the firmware's mode table is known."""
+        if self._offered_count is None:
+            result = self.command(M.MAV_CMD_REQUEST_MESSAGE, AVAILABLE_MODES_ID, 0, timeout_s=timeout_s)
+            if result != M.MAV_RESULT_ACCEPTED:
+                self._offered_count = 0
+            elif len(self._offered) < (self._offered_count or 1):
+                with contextlib.suppress(GroundStationError):  # some lost: the ones heard still count
+                    self.wait_for(
+                        lambda m: self._offered_count is not None and len(self._offered) >= self._offered_count,
+                        timeout_s=timeout_s,
+                        what="AVAILABLE_MODES",
+                    )
+                if self._offered_count is None:
+                    self._offered_count = 0
+        if not self._offered:
+            return None
+        return {name.upper(): custom for _, (name, custom) in sorted(self._offered.items())}
+
     def mode_names(self) -> tuple[str, ...]:
-        return modes.names(self.vehicle_type, self.autopilot)
+        offered = self.vehicle_modes()
+        return tuple(offered) if offered else modes.names(self.vehicle_type, self.autopilot)
 
     def set_mode(self, name: str) -> int:
-        request = modes.request(name, vehicle_type=self.vehicle_type, autopilot=self.autopilot)
+        offered = self.vehicle_modes()
+        key = name.strip().upper()
+        if offered is not None:
+            request = (float(M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(offered[key]), 0.0) if key in offered else None
+        else:
+            request = modes.request(name, vehicle_type=self.vehicle_type, autopilot=self.autopilot)
         if request is None:
             raise GroundStationError(f"unknown mode {name!r}; this vehicle's modes: {', '.join(self.mode_names())}")
         return self.command(M.MAV_CMD_DO_SET_MODE, *request)
@@ -608,15 +642,22 @@ class GroundStation:
         return self._param_reply(name, send, timeout_s)
 
     def _param_reply(self, name: str, send: Callable[[], None], timeout_s: float) -> float:
-        """Send, and re-send, until the PARAM_VALUE of `name` comes; -> its value."""
+        """Send, and re-send, until the PARAM_VALUE of `name` comes; -> its value. GroundStationError at once
+        when the vehicle says it has no such parameter (ours does), else after timeout_s."""
+        unknown = unknown_parameter_text(name)
         send()
         reply = self.wait_for(
-            lambda m: m.get_type() == "PARAM_VALUE" and param_id_text(m.param_id) == name,
+            lambda m: (
+                (m.get_type() == "PARAM_VALUE" and param_id_text(m.param_id) == name)
+                or (m.get_type() == "STATUSTEXT" and m.text == unknown)
+            ),
             timeout_s=timeout_s,
             what=f"PARAM_VALUE {name}",
             resend=send,
             retry_s=_QUICK_RETRY_S,
         )
+        if reply.get_type() == "STATUSTEXT":
+            raise GroundStationError(unknown)
         return self._decode_value(reply)
 
     def _bytewise(self) -> bool:
@@ -649,10 +690,15 @@ _INT_FORMATS = {
     M.MAV_PARAM_TYPE_UINT32: "<I",
     M.MAV_PARAM_TYPE_INT32: "<i",
 }
+INTEGER_PARAM_TYPES = frozenset(_INT_FORMATS)
+"""MAV_PARAM_TYPEs of whole numbers"""
 
 
 def _nothing() -> None:
     return None
+
+
+AVAILABLE_MODES_ID = AvailableModesMessage.id
 
 
 def _enum_entry(enum: str, value: int) -> Any:
@@ -687,6 +733,18 @@ def describe_command_result(result: int) -> str:
     return f"{entry.name} ({_sentence(entry.description)})"
 
 
+def result_name(result: int) -> str:
+    """MAV_RESULT's name: 'MAV_RESULT_DENIED'."""
+    entry = _enum_entry("MAV_RESULT", result)
+    return entry.name if entry is not None else f"unknown result {result}"
+
+
+def mission_result_name(result: int) -> str:
+    """MAV_MISSION_RESULT's name: 'MAV_MISSION_DENIED'."""
+    entry = _enum_entry("MAV_MISSION_RESULT", result)
+    return entry.name if entry is not None else f"unknown result {result}"
+
+
 def _sentence(text: str) -> str:
     text = " ".join(text.split()).rstrip(".")
     return text[:1].lower() + text[1:] if text else text
@@ -697,6 +755,9 @@ __all__ += [
     "mission_type_name",
     "describe_mission_result",
     "describe_command_result",
+    "result_name",
+    "INTEGER_PARAM_TYPES",
+    "mission_result_name",
     "float32",
     "TransportError",
 ]

@@ -13,7 +13,7 @@ import numpy as np
 from groundstation.client import GroundStation
 from groundstation.status import Status
 from sailcommon.frames import LocalFrame, wind_vector_from_compass
-from sailcommon.gcslink import FENCE_CIRCLE_COMMANDS, FENCE_POLYGON_COMMANDS, MissionItem
+from sailcommon.gcslink import FENCE_CIRCLE_COMMANDS, FENCE_POLYGON_COMMANDS, MissionItem, sailed_items
 from sailcommon.mavlink_setup import mavlink as M
 from sailcommon.recording import Recorder
 
@@ -32,7 +32,7 @@ class GroundStationRecording:
     ) -> None:
         """The mission and fence as downloaded, placed around home (static)."""
         waypoints = []
-        for item in mission[1:]:
+        for item in sailed_items(mission):
             if item.command in (M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LOITER_UNLIM):
                 x, y, _ = home.to_local(item.lat_deg, item.lon_deg, 0.0)
                 radius = item.param2 if math.isfinite(item.param2) and item.param2 > 0 else default_radius_m

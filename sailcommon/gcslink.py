@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+from collections.abc import Sequence
 
 from sailcommon.mavlink_setup import mavlink
 
@@ -25,6 +26,11 @@ __all__ = [
     "FENCE_CIRCLE_COMMANDS",
     "FENCE_COMMANDS",
     "MissionItem",
+    "HOME_ITEM_FRAMES",
+    "first_sailed_seq",
+    "is_home_item",
+    "sailed_items",
+    "unknown_parameter_text",
     "item_from_message",
     "item_to_message",
     "param_id_text",
@@ -59,6 +65,39 @@ class Mode(enum.IntEnum):
 
 MODES = {mode.name: int(mode) for mode in Mode}
 MODE_NUMBERS = {int(mode): mode.name for mode in Mode}
+
+
+HOME_ITEM_FRAMES = frozenset({M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT})
+"""frames of a mission's item 0 that make it the home (absolute altitude, as ArduPilot keeps home)"""
+
+
+def first_sailed_seq(mission: Sequence[MissionItem]) -> int:
+    """The first item the boat sails: 1 when item 0 is the home, 0 when it is not.
+
+    ArduPilot keeps its home as item 0, and MAVProxy, QGroundControl and Mission Planner upload a home item there:
+    a NAV_WAYPOINT in MAV_FRAME_GLOBAL (absolute altitude). MAVSDK's mission plugin (and PX4-style clients)
+    send no home: their item 0 is the first waypoint, in a relative-altitude frame (MAV_FRAME_GLOBAL_RELATIVE_ALT
+    _INT). So item 0 is the home exactly when it is a NAV_WAYPOINT in an absolute frame, and every other item 0
+    is sailed (ArduPilot would overwrite it with home, the old pitfall: the first waypoint never sailed)."""
+    return 1 if mission and is_home_item(mission[0]) else 0
+
+
+def is_home_item(item: MissionItem) -> bool:
+    """Whether a mission's item 0 is the home (first_sailed_seq)."""
+    return item.command == M.MAV_CMD_NAV_WAYPOINT and item.frame in HOME_ITEM_FRAMES
+
+
+def sailed_items(mission: Sequence[MissionItem]) -> tuple[MissionItem, ...]:
+    """The items after the home item, if there is one (first_sailed_seq)."""
+    return tuple(mission[first_sailed_seq(mission) :])
+
+
+def unknown_parameter_text(name: str) -> str:
+    """The vehicle's STATUSTEXT for a PARAM_REQUEST_READ or PARAM_SET of a name it has not: the ground station
+    stops waiting for a PARAM_VALUE that will not come when it reads it (ArduPilot and PX4 stay silent)."""
+    return f"Unknown parameter {name!r}"
+
+
 GLOBAL_FRAMES = frozenset(
     {
         M.MAV_FRAME_GLOBAL,

@@ -9,11 +9,13 @@ from sailcommon.mavlink_setup import mavlink
 HOME = LocalFrame(47.2667, 8.6667, 0.0)  # sitl's (and the scenario files') default home
 
 
-def waypoint(seq: int, east_m: float, north_m: float, **params) -> MissionItem:
+def waypoint(
+    seq: int, east_m: float, north_m: float, frame: int = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, **params
+) -> MissionItem:
     lat, lon, _ = HOME.to_geodetic(east_m, north_m, 0.0)
     return MissionItem(
         seq=seq,
-        frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        frame=frame,
         command=mavlink.MAV_CMD_NAV_WAYPOINT,
         x=int(round(lat * 1e7)),
         y=int(round(lon * 1e7)),
@@ -25,8 +27,13 @@ def polygon(corners_east_north_m, *, inclusion: bool) -> Polygon:
     return Polygon(tuple(HOME.to_geodetic(e, n, 0.0)[:2] for e, n in corners_east_north_m), inclusion)
 
 
+def home_item(east_m: float = 0.0, north_m: float = 0.0) -> MissionItem:
+    """Item 0 as MAVProxy, QGroundControl and Mission Planner send it: the home, in MAV_FRAME_GLOBAL."""
+    return waypoint(0, east_m, north_m, frame=mavlink.MAV_FRAME_GLOBAL)
+
+
 def mission_through(points: list[tuple[float, float]]) -> tuple[MissionItem, ...]:
-    return (waypoint(0, 0.0, 0.0), *(waypoint(i + 1, e, n) for i, (e, n) in enumerate(points)))
+    return (home_item(), *(waypoint(i + 1, e, n) for i, (e, n) in enumerate(points)))
 
 
 def scenario_text(

@@ -64,7 +64,8 @@ def running_sitl(*args: str, truth: bool = True) -> Iterator[SitlProcess]:
 
 
 @contextlib.contextmanager
-def running_autopilot(*, sim_port: int, gcs_port: int, state_file: Path, extra: tuple[str, ...] = ()):
+def running_autopilot(*, sim_port: int, gcs_port: int, state_file: Path | str, extra: tuple[str, ...] = ()):
+    """state_file: a path, or '' for none (nothing persists)."""
     command = [
         sys.executable,
         "-m",

@@ -6,7 +6,7 @@ import time
 import pytest
 
 from groundstation.client import GroundStation, GroundStationError
-from inprocess import HOME, waypoint
+from inprocess import HOME, home_item, waypoint
 from sailcommon.gcslink import MissionItem, item_to_message
 from sailcommon.mavlink_setup import mavlink
 from sitl_harness import running_autopilot, running_sitl
@@ -25,7 +25,7 @@ def item(seq, command, *, frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, east=10.0, 
 
 def three_waypoints():
     """The paper's upwind leg (40, 40) against a 5 m/s wind from the north-east, then two more."""
-    return [waypoint(0, 0.0, 0.0), waypoint(1, 40.0, 40.0), waypoint(2, 80.0, 10.0), waypoint(3, 20.0, -10.0)]
+    return [home_item(), waypoint(1, 40.0, 40.0), waypoint(2, 80.0, 10.0), waypoint(3, 20.0, -10.0)]
 
 
 @pytest.fixture
@@ -138,7 +138,7 @@ def test_a_mission_inside_an_exclusion_zone_is_denied(vehicle_only, ground_stati
     assert ground_station.upload_fence(fence) == M.MAV_MISSION_ACCEPTED
     assert ground_station.upload_mission(three_waypoints()) == M.MAV_MISSION_DENIED
     assert ground_station.download() == []
-    clear_of_it = [waypoint(0, 0, 0), waypoint(1, 60.0, 0.0)]
+    clear_of_it = [home_item(), waypoint(1, 60.0, 0.0)]
     assert ground_station.upload_mission(clear_of_it) == M.MAV_MISSION_ACCEPTED
 
 
@@ -193,6 +193,17 @@ def test_a_restarted_autopilot_keeps_mission_fence_and_parameters(tmp_path, grou
         assert ground_station.parameters()["NAV_ACCEPT_M"] == 7.0
 
 
+def test_an_empty_state_file_option_keeps_nothing(ground_station):
+    """--state-file '': every start is a fresh vehicle (a test bench, a demo)."""
+    with running_autopilot(sim_port=9, gcs_port=ground_station.address[1], state_file=""):
+        ground_station.connect(timeout_s=30)
+        assert ground_station.upload_mission(three_waypoints()) == M.MAV_MISSION_ACCEPTED
+    ground_station.vehicle = None
+    with running_autopilot(sim_port=9, gcs_port=ground_station.address[1], state_file=""):
+        ground_station.connect(timeout_s=30)
+        assert ground_station.download() == []
+
+
 def test_kill_9_mid_upload_keeps_the_last_complete_mission_and_parameters(tmp_path, ground_station):
     """A vehicle that dies in the middle of an upload restarts with the plan it had: the state file is
     written whole or not at all (atomic replace), and an upload is stored only when it is complete."""
@@ -203,7 +214,7 @@ def test_kill_9_mid_upload_keeps_the_last_complete_mission_and_parameters(tmp_pa
         ground_station.connect(timeout_s=30)
         assert ground_station.upload_mission(three_waypoints()) == M.MAV_MISSION_ACCEPTED
         assert ground_station.set_parameter("NAV_ACCEPT_M", 7.0) == 7.0
-        longer = [waypoint(0, 0.0, 0.0)] + [waypoint(i, 10.0 * i, 5.0) for i in range(1, 20)]
+        longer = [home_item()] + [waypoint(i, 10.0 * i, 5.0) for i in range(1, 20)]
         ground_station.send(ground_station.link.mission_count_encode(1, 1, len(longer), M.MAV_MISSION_TYPE_MISSION))
         for seq in range(8):  # part of the new mission, then the vehicle dies
             ground_station.wait_for(
@@ -389,7 +400,7 @@ def test_real_time_with_the_planner_beside_the_control_loop(tmp_path, ground_sta
         ) as autopilot,
     ):
         ground_station.connect(timeout_s=30)
-        assert ground_station.upload_mission([waypoint(0, 0, 0), waypoint(1, 40.0, 40.0)]) == M.MAV_MISSION_ACCEPTED
+        assert ground_station.upload_mission([home_item(), waypoint(1, 40.0, 40.0)]) == M.MAV_MISSION_ACCEPTED
         assert ground_station.set_mode("AUTO") == M.MAV_RESULT_ACCEPTED
         deadline = time.monotonic() + 30
         while ground_station.arm() != M.MAV_RESULT_ACCEPTED:

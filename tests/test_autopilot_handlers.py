@@ -235,18 +235,17 @@ def test_a_lost_final_ack_is_sent_again_when_the_last_item_is_repeated():
 
 def test_a_home_item_that_cannot_be_a_home_is_refused():
     from autopilot.mission import ItemError, validate_home_item
-    from inprocess import waypoint
+    from inprocess import home_item
 
-    validate_home_item(waypoint(0, 0.0, 0.0))
+    validate_home_item(home_item())
     for change, result in (
         (dict(x=95 * 10**7), M.MAV_MISSION_INVALID_PARAM5_X),
         (dict(z=float("nan")), M.MAV_MISSION_INVALID_PARAM7),
-        (dict(command=31000), M.MAV_MISSION_UNSUPPORTED),
     ):
         import dataclasses
 
         with pytest.raises(ItemError) as error:
-            validate_home_item(dataclasses.replace(waypoint(0, 0.0, 0.0), **change))
+            validate_home_item(dataclasses.replace(home_item(), **change))
         assert error.value.result == result
 
 
@@ -274,7 +273,7 @@ def test_the_heartbeat_says_critical_in_the_ground_station_failsafe():
 
 def _protocol_and_items():
     from autopilot.mission_protocol import MissionProtocol
-    from inprocess import waypoint
+    from inprocess import home_item, waypoint
     from sailcommon.gcslink import item_to_message
 
     stored = []
@@ -288,8 +287,8 @@ def _protocol_and_items():
     def item(plan, seq):
         return item_to_message(gcs, plan[seq], target_system=1, target_component=1, mission_type=0)
 
-    plan_a = [waypoint(0, 0.0, 0.0), *(waypoint(i, 10.0 * i, 0.0) for i in range(1, 4))]
-    plan_b = [waypoint(0, 0.0, 0.0), *(waypoint(i, 0.0, 10.0 * i) for i in range(1, 4))]
+    plan_a = [home_item(), *(waypoint(i, 10.0 * i, 0.0) for i in range(1, 4))]
+    plan_b = [home_item(), *(waypoint(i, 0.0, 10.0 * i) for i in range(1, 4))]
     return protocol, stored, gcs, item, plan_a, plan_b
 
 

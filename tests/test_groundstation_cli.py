@@ -161,8 +161,10 @@ def test_fence_round_trip_and_a_refused_upload_keeps_the_old_plan(vehicle, capsy
     )
     code, _, err = gs(capsys, vehicle, "fence", "upload", str(covering))
     assert code == 1
-    assert "fence refused: MAV_MISSION_DENIED" in err
-    assert "the vehicle says: Plan rejected: item 1 lies inside exclusion circle 1" in err
+    # The vehicle's reason first, then the result's name (no gloss of it)
+    assert (
+        "fence refused: Plan rejected: item 1 lies inside exclusion circle 1 of the fence (MAV_MISSION_DENIED)" in err
+    )
     kept = tmp_path / "kept.toml"
     assert gs(capsys, vehicle, "fence", "download", str(kept))[0] == 0
     assert load_plan(kept).fence == load_plan(fence).fence
@@ -186,6 +188,8 @@ def test_parameters_get_set_refuse_save_and_load(vehicle, capsys, tmp_path):
     assert code == 1 and "NAV_CORRIDOR_M = -1.0 refused, it stays 25.0" in err and "breaks the rule" in err
     code, _, err = gs(capsys, vehicle, "param", "get", "NO_SUCH_PARAM")
     assert code == 1 and "has no parameter 'NO_SUCH_PARAM'" in err
+    code, out, _ = gs(capsys, vehicle, "param", "get", "ARMING_CHECK")
+    assert code == 0 and out.split() == ["ARMING_CHECK", "1"]  # an INT32 parameter shows as a whole number
     saved = tmp_path / "vehicle.parm"
     code, out, _ = gs(capsys, vehicle, "param", "save", str(saved))
     assert (
@@ -208,7 +212,9 @@ def test_commands_are_acknowledged_and_status_shows_the_boat_sailing(sailing_veh
     mission.write_text(UPWIND)
     assert gs(capsys, vehicle, "mission", "upload", str(mission))[0] == 0
     code, _, err = gs(capsys, vehicle, "mode", "warp")
-    assert code == 2 and "unknown mode 'warp'" in err and "GUIDED" in err
+    assert code == 2 and "unknown mode 'warp'" in err
+    # only the modes the vehicle takes (its AVAILABLE_MODES), not every ArduPilot Rover mode
+    assert err.strip().endswith("this vehicle's modes: HOLD, LOITER, AUTO, RTL, GUIDED"), err
     code, out, _ = gs(capsys, vehicle, "mode", "loiter")
     assert code == 0 and "LOITER" in out
     deadline = time.monotonic() + 30
@@ -284,7 +290,10 @@ def test_a_reader_that_goes_away_ends_watch_quietly(vehicle):
             process.wait(timeout=10)
 
 
-def test_a_port_another_ground_station_holds_is_explained():
+def test_a_port_another_ground_station_holds_is_explained(tmp_path):
+    """Taken, and no vehicle runs here to talk to directly (an empty runtime directory)."""
+    import os
+
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as holder:
         holder.bind(("127.0.0.1", 0))
         port = holder.getsockname()[1]
@@ -293,6 +302,7 @@ def test_a_port_another_ground_station_holds_is_explained():
             capture_output=True,
             text=True,
             timeout=60,
+            env={**os.environ, "XDG_RUNTIME_DIR": str(tmp_path)},
         )
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert "is taken" in result.stderr and "--connect udpout:HOST:PORT" in result.stderr

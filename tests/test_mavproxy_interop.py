@@ -13,7 +13,7 @@ import pytest
 
 from autopilot.params import ParameterTable
 from groundstation.formats.wpl import format_wpl
-from inprocess import HOME, waypoint
+from inprocess import HOME, home_item, waypoint
 from sailcommon.gcslink import MissionItem
 from sailcommon.mavlink_setup import mavlink
 from sitl_harness import running_autopilot, running_sitl
@@ -81,9 +81,7 @@ class MavProxy:
 @pytest.mark.skipif(not Path(MAVPROXY).exists(), reason="MAVProxy is a test dependency: pip install '.[test]'")
 def test_mavproxy_loads_waypoints_and_fence_sets_auto_and_arms(tmp_path):
     waypoints = tmp_path / "mission.txt"
-    waypoints.write_text(
-        format_wpl([waypoint(0, 0, 0), waypoint(1, 40, 40), waypoint(2, 80, 10), waypoint(3, 20, -10)])
-    )
+    waypoints.write_text(format_wpl([home_item(), waypoint(1, 40, 40), waypoint(2, 80, 10), waypoint(3, 20, -10)]))
     lat, lon, _ = HOME.to_geodetic(-60.0, -60.0, 0.0)
     fence = tmp_path / "fence.txt"
     fence.write_text(

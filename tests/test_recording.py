@@ -9,7 +9,7 @@ import pytest
 
 from groundstation.cli import main
 from groundstation.client import GroundStation
-from inprocess import waypoint
+from inprocess import home_item, waypoint
 from sailcommon.mavlink_setup import mavlink as M
 from sailcommon.recording import RecordingError, parse_sink
 from sitl_harness import running_autopilot, running_sitl
@@ -44,7 +44,7 @@ def test_a_lockstep_run_is_recorded_with_map_plots_log_and_layout(tmp_path):
             ) as autopilot,
         ):
             gcs.connect(timeout_s=30)
-            assert gcs.upload_mission([waypoint(0, 0, 0), waypoint(1, 40.0, 40.0)]) == M.MAV_MISSION_ACCEPTED
+            assert gcs.upload_mission([home_item(), waypoint(1, 40.0, 40.0)]) == M.MAV_MISSION_ACCEPTED
             assert gcs.set_mode("AUTO") == M.MAV_RESULT_ACCEPTED
             deadline = time.monotonic() + 30
             while gcs.arm() != M.MAV_RESULT_ACCEPTED:

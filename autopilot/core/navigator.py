@@ -12,7 +12,7 @@ from autopilot.core.state import Event, VehicleState, replace_state
 from autopilot.guidance import GuidanceState
 from autopilot.mission import DO_COMMANDS, POSITIONLESS_COMMANDS
 from autopilot.params import ParameterTable
-from sailcommon.gcslink import Mode
+from sailcommon.gcslink import Mode, first_sailed_seq
 from sailcommon.mavlink_setup import mavlink as M
 
 __all__ = ["Navigation", "navigate", "next_point"]
@@ -109,11 +109,12 @@ def navigate(state: VehicleState, t: float, params: ParameterTable) -> Navigatio
         state = _on_leg(state, seq, start)
         return Navigation(state, target, start, events, reached)
     # Past the last item: done, loiter at the last waypoint.
-    last = next((i for i in reversed(mission[1:]) if i.command not in POSITIONLESS_COMMANDS), None)
+    first = first_sailed_seq(mission)
+    last = next((i for i in reversed(mission[first:]) if i.command not in POSITIONLESS_COMMANDS), None)
     center = _local(state, last.lat_deg, last.lon_deg) if last else position
     events.append(Event(M.MAV_SEVERITY_INFO, "Mission complete, loitering"))
     state = dataclasses.replace(
-        state, mission_complete=True, current_seq=max(1, len(mission) - 1), loiter_center_xy=center
+        state, mission_complete=True, current_seq=max(first, len(mission) - 1), loiter_center_xy=center
     )
     state, target, start = _loiter_target(state, params)
     return Navigation(state, target, start, events, reached)
@@ -181,7 +182,7 @@ def next_point(state: VehicleState) -> XY | None:
 
 
 def _previous_point(state: VehicleState, seq: int) -> XY | None:
-    for item in reversed(state.mission[1:seq]):
+    for item in reversed(state.mission[first_sailed_seq(state.mission) : seq]):
         if item.command not in POSITIONLESS_COMMANDS:
             return _local(state, item.lat_deg, item.lon_deg)
     return None

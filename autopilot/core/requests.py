@@ -21,7 +21,7 @@ from autopilot.mission import (
     validate_mission,
 )
 from autopilot.params import ArmingCheck, ParameterTable
-from sailcommon.gcslink import Mode
+from sailcommon.gcslink import Mode, first_sailed_seq, sailed_items
 from sailcommon.mavlink_setup import mavlink as M
 
 __all__ = [
@@ -104,7 +104,7 @@ def set_mission(state: VehicleState, items: tuple[MissionItem, ...]) -> VehicleS
     return dataclasses.replace(
         state,
         mission=items,
-        current_seq=1,
+        current_seq=first_sailed_seq(items),
         mission_complete=False,
         leg_start_xy=None,
         guidance=GuidanceState(),
@@ -134,13 +134,13 @@ def commit_plan(
     if mission_type == M.MAV_MISSION_TYPE_FENCE:
         return set_fence(state, fence), M.MAV_MISSION_ACCEPTED, f"Fence of {len(items)} items stored"
     state = set_mission(state, items)
-    if state.mode == Mode.AUTO and not items[1:]:
+    if state.mode == Mode.AUTO and not nav_items(items):
         state = request_mode(state, Mode.HOLD, params)[0]
     return state, M.MAV_MISSION_ACCEPTED, f"Mission of {len(items)} items stored"
 
 
 def set_current(state: VehicleState, seq: int) -> tuple[VehicleState, bool]:
-    if not 1 <= seq < len(state.mission):
+    if not first_sailed_seq(state.mission) <= seq < len(state.mission):
         return state, False
     return dataclasses.replace(
         state, current_seq=seq, mission_complete=False, leg_start_xy=None, guidance=GuidanceState(), hold_until_s=None
@@ -175,8 +175,8 @@ def set_speed_cap(state: VehicleState, speed_type: float, speed_m_s: float) -> t
 
 
 def nav_items(mission: tuple[MissionItem, ...]) -> tuple[MissionItem, ...]:
-    """The items after home the boat sails to (not the DO_ commands between them)."""
-    return tuple(item for item in mission[1:] if item.command not in DO_COMMANDS)
+    """The items the boat sails to (after home, if item 0 is one; not the DO_ commands between them)."""
+    return tuple(item for item in sailed_items(mission) if item.command not in DO_COMMANDS)
 
 
 def enter_mode(state: VehicleState, mode: Mode) -> VehicleState:

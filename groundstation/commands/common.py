@@ -185,9 +185,14 @@ def session(args: argparse.Namespace, *, key: bytes | bool | None = True) -> Ite
         gcs.close()
 
 
-def vehicle_says(gcs: GroundStation, since: int) -> str:
+def refusal(gcs: GroundStation, since: int, what: str, result_name: str) -> Failure:
+    """'groundstation: arm refused: PreArm: no GPS fix (MAV_RESULT_DENIED)': the vehicle's own reason first,
+    then the result's name, and no gloss of it (MAVLink's descriptions of a result fit few refusals: DENIED's
+    speaks of a reserved parameter)."""
     texts = list(dict.fromkeys(gcs.texts_since(since)))  # a re-sent request is refused again: say it once
-    return f"; the vehicle says: {' | '.join(texts)}" if texts else ""
+    if texts:
+        return Failure(f"groundstation: {what} refused: {' | '.join(texts)} ({result_name})")
+    return Failure(f"groundstation: {what} refused ({result_name}; the vehicle gave no reason)")
 
 
 def vehicle_home(gcs: GroundStation, *, instead: str) -> tuple[float, float, float]:

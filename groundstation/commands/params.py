@@ -9,8 +9,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from groundstation.client import GroundStation, GroundStationError, float32
-from groundstation.commands.common import Failure, add_command, json_safe, session, vehicle_says
+from groundstation.client import INTEGER_PARAM_TYPES, GroundStation, GroundStationError, float32
+from groundstation.commands.common import Failure, add_command, json_safe, session
 from groundstation.formats import PlanFileError, read_text_file
 from groundstation.formats.wpl import number_text
 from groundstation.param_file import ParamFileError, format_params, parse_params
@@ -41,13 +41,11 @@ def add_parsers(commands: Any) -> None:
 
 
 def _known_parameter(gcs: GroundStation, name: str) -> float:
-    since = len(gcs.statustexts)
     try:
         return gcs.get_parameter(name, timeout_s=3.0)
-    except GroundStationError:
-        reasons = vehicle_says(gcs, since)
-        if reasons:  # ours says "Unknown parameter"; ArduPilot and PX4 stay silent
-            raise Failure(f"groundstation: the vehicle has no parameter {name!r}{reasons}") from None
+    except GroundStationError as err:
+        if str(err).startswith("Unknown parameter"):  # ours says so at once; ArduPilot and PX4 stay silent
+            raise Failure(f"groundstation: the vehicle has no parameter {name!r}") from None
         raise Failure(
             f"groundstation: no PARAM_VALUE for {name!r} within 3 s: the vehicle has no such parameter, "
             "or did not answer"
@@ -82,7 +80,7 @@ def _param(args: argparse.Namespace) -> int:
             return 0
         if args.action == "get":
             value = _known_parameter(gcs, args.name)
-            print(f"{args.name} {number_text(value)}")
+            print(f"{args.name} {_shown(gcs, args.name, value)}")
             return 0
         if args.action == "set":
             _known_parameter(gcs, args.name)
@@ -103,12 +101,19 @@ def _param(args: argparse.Namespace) -> int:
         return 1 if failures else 0
 
 
+def _shown(gcs: GroundStation, name: str, value: float) -> str:
+    """An integer parameter (the vehicle's PARAM_VALUE says INT8..INT32) as a whole number, the rest as float32."""
+    if gcs.param_types.get(name) in INTEGER_PARAM_TYPES and value.is_integer():
+        return str(int(value))
+    return number_text(value)
+
+
 def _set_one(gcs: GroundStation, name: str, value: float, *, verbose: bool, failures: list[str] | None = None) -> bool:
     since = len(gcs.statustexts)
     kept = gcs.set_parameter(name, value)
     if float32(kept) == float32(value):
         if verbose:
-            print(f"{name} {number_text(kept)}")
+            print(f"{name} {_shown(gcs, name, kept)}")
         return True
     texts = gcs.texts_since(since)
     reason = f"{name} = {number_text(value)} refused, it stays {number_text(kept)}" + (

@@ -11,8 +11,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from groundstation.client import command_name, describe_mission_result
-from groundstation.commands.common import Failure, add_command, json_safe, session, vehicle_home, vehicle_says
+from groundstation.client import command_name, describe_mission_result, mission_result_name
+from groundstation.commands.common import Failure, add_command, json_safe, refusal, session, vehicle_home
 from groundstation.formats import PlanFileError, file_kind, load_plan, read_text_file, save_plan
 from groundstation.formats.wpl import format_wpl, number_text
 from groundstation.plan import Plan, check_items, home_item
@@ -156,7 +156,7 @@ def _plan_upload(args: argparse.Namespace, kind: str) -> int:
         since = len(gcs.statustexts)
         result = gcs.upload(items, mission_type=mission_type)
         if result != M.MAV_MISSION_ACCEPTED:
-            raise Failure(f"groundstation: {kind} refused: {describe_mission_result(result)}{vehicle_says(gcs, since)}")
+            raise refusal(gcs, since, kind, mission_result_name(result))
         print(
             f"{kind} of {len(items)} items from {args.file} accepted by system {gcs.target_system}: "
             f"{describe_mission_result(result)}"
@@ -202,7 +202,7 @@ def _plan_clear(args: argparse.Namespace, kind: str) -> int:
         since = len(gcs.statustexts)
         result = gcs.clear(mission_type=_TYPES[kind])
         if result != M.MAV_MISSION_ACCEPTED:
-            raise Failure(f"groundstation: clear refused: {describe_mission_result(result)}{vehicle_says(gcs, since)}")
+            raise refusal(gcs, since, "clear", mission_result_name(result))
         print(f"{kind} cleared on system {gcs.target_system}: {describe_mission_result(result)}")
         return 0
 

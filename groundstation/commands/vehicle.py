@@ -7,8 +7,8 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from groundstation.client import GroundStation, GroundStationError, describe_command_result
-from groundstation.commands.common import Failure, add_command, session, vehicle_home, vehicle_says
+from groundstation.client import GroundStation, GroundStationError, result_name
+from groundstation.commands.common import Failure, add_command, refusal, session, vehicle_home
 from groundstation.plan import WAYPOINT_FRAME
 from sailcommon.cliutil import number
 from sailcommon.frames import LocalFrame
@@ -44,8 +44,8 @@ def add_parsers(commands: Any) -> None:
 
 def _acknowledged(gcs: GroundStation, what: str, result: int, since: int, *, done: str) -> int:
     if result != M.MAV_RESULT_ACCEPTED:
-        raise Failure(f"groundstation: {what} refused: {describe_command_result(result)}{vehicle_says(gcs, since)}")
-    print(f"{done} ({describe_command_result(result).split(' (')[0]})")
+        raise refusal(gcs, since, what, result_name(result))
+    print(f"{done} ({result_name(result)})")
     return 0
 
 

@@ -52,7 +52,7 @@ from typing import Any
 
 from groundstation.plan import FENCE_FRAME, WAYPOINT_FRAME, Plan, PlanFileError, float32, home_item, rally_item
 from sailcommon.frames import LocalFrame
-from sailcommon.gcslink import MissionItem
+from sailcommon.gcslink import MissionItem, sailed_items
 from sailcommon.mavlink_setup import mavlink as M
 
 __all__ = ["parse_local_toml", "format_local_toml", "HomeProvider", "SCENARIO_TABLES", "TableReader"]
@@ -322,7 +322,7 @@ def format_local_toml(plan: Plan, *, name: str | None = None) -> str:
     if name:
         lines += [f"name = {_quote(name)}", ""]
     lines += ["[home]", f"lat_deg = {home.lat_deg!r}", f"lon_deg = {home.lon_deg!r}", f"alt_m = {_value(home.z)}"]
-    for item in plan.mission[1:]:
+    for item in sailed_items(plan.mission):  # all of them when item 0 is no home (a MAVSDK upload)
         lines += ["", "[[waypoints]]"]
         if item.command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             lines.append('kind = "rtl"')

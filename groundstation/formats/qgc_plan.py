@@ -15,7 +15,7 @@ import math
 from typing import Any
 
 from groundstation.plan import FENCE_FRAME, Plan, PlanFileError, float32, home_item, rally_item
-from sailcommon.gcslink import MissionItem
+from sailcommon.gcslink import MissionItem, sailed_items
 from sailcommon.mavlink_setup import mavlink as M
 
 __all__ = ["parse_qgc_plan", "format_qgc_plan"]
@@ -231,9 +231,10 @@ def format_qgc_plan(plan: Plan) -> str:
         "version": 2,
     }
     if plan.mission:
+        # A mission uploaded with no home item (MAVSDK's) is all sailed: its first item stands in for home here.
         home = plan.mission[0]
         mission["plannedHomePosition"] = [home.lat_deg, home.lon_deg, home.z]
-        for item in plan.mission[1:]:
+        for item in sailed_items(plan.mission):
             mission["items"].append(
                 {
                     "autoContinue": bool(item.autocontinue),
