@@ -25,7 +25,7 @@ from sailcommon.frames import (
     velocity_enu_from_ned,
 )
 from sailcommon.records import replacer
-from sailcommon.simlink import ApparentWind, Attitude, GpsFix
+from sailcommon.simlink import ApparentWind, Attitude, BatteryReading, GpsFix
 
 __all__ = ["Estimate", "update_attitude", "update_gps", "update_wind"]
 
@@ -55,6 +55,8 @@ class Estimate:
     mean_heading_xy: tuple[float, float] = (0.0, 0.0)
     """the heading's unit vector low-passed the same way (its angle: the heading through the yawing in waves)"""
     last_fix: GpsFix | None = None
+    battery: BatteryReading | None = None
+    """the battery monitor's last report (None: no monitor heard)"""
 
     @property
     def speed_m_s(self) -> float:

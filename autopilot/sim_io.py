@@ -14,6 +14,7 @@ from sailcommon.simlink import (
     ActuatorCommand,
     ApparentWind,
     decode_attitude,
+    decode_battery,
     decode_gps,
     decode_named_value,
     rudder_norm_from_angle,
@@ -40,12 +41,16 @@ class FrameAssembler:
                 self._parts["awa"] = (time_usec, value)
             elif name == AWS_NAME:
                 self._parts["aws"] = (time_usec, value)
+        elif kind == "BATTERY_STATUS":
+            self._parts["battery"] = decode_battery(message)
         elif kind == "ATTITUDE":
             parts, self._parts = self._parts, {}
             wind = None
             if "awa" in parts and "aws" in parts and parts["awa"][0] == parts["aws"][0]:
                 wind = ApparentWind(time_usec=parts["awa"][0], awa_cw_rad=parts["awa"][1], aws_m_s=parts["aws"][1])
-            return SensorFrame(attitude=decode_attitude(message), gps=parts.get("gps"), wind=wind)
+            return SensorFrame(
+                attitude=decode_attitude(message), gps=parts.get("gps"), wind=wind, battery=parts.get("battery")
+            )
         return None
 
 

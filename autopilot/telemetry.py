@@ -21,7 +21,7 @@ from sailcommon.frames import (
 )
 from sailcommon.gcslink import AUTOPILOT_TYPE, VEHICLE_TYPE, PlanReport, encode_plan_report, first_sailed_seq
 from sailcommon.mavlink_setup import AvailableModesMessage, ProtocolVersionMessage, mavlink
-from sailcommon.simlink import AWA_NAME, AWS_NAME
+from sailcommon.simlink import AWA_NAME, AWS_NAME, BATTERY_CRITICAL, encode_battery
 
 __all__ = [
     "DEFAULT_INTERVALS_S",
@@ -56,6 +56,7 @@ DEFAULT_INTERVALS_S = {
     "WIND": 1.0,
     "WIND_COV": 1.0,  # with WIND: PX4-style clients (MAVSDK's telemetry.wind) read this one
     "EXTENDED_SYS_STATE": 1.0,  # the rate QGroundControl asks an ArduPilot vehicle for
+    "BATTERY_STATUS": 1.0,  # ArduPilot's EXTRA3 stream; QGroundControl's battery reads only this one
     "NAMED_VALUE_FLOAT": 1.0,
     "HOME_POSITION": 5.0,
     "TRAJECTORY_REPRESENTATION_WAYPOINTS": 1.0,
@@ -72,6 +73,7 @@ MESSAGE_IDS = {
     "WIND": M.MAVLINK_MSG_ID_WIND,
     "WIND_COV": M.MAVLINK_MSG_ID_WIND_COV,
     "EXTENDED_SYS_STATE": M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
+    "BATTERY_STATUS": M.MAVLINK_MSG_ID_BATTERY_STATUS,
     "NAMED_VALUE_FLOAT": M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,
     "HOME_POSITION": M.MAVLINK_MSG_ID_HOME_POSITION,
     "TRAJECTORY_REPRESENTATION_WAYPOINTS": M.MAVLINK_MSG_ID_TRAJECTORY_REPRESENTATION_WAYPOINTS,
@@ -81,7 +83,7 @@ STREAMS = {
     M.MAV_DATA_STREAM_POSITION: ("GLOBAL_POSITION_INT",),
     M.MAV_DATA_STREAM_EXTRA1: ("ATTITUDE",),
     M.MAV_DATA_STREAM_EXTRA2: ("VFR_HUD",),
-    M.MAV_DATA_STREAM_EXTRA3: ("WIND", "WIND_COV"),
+    M.MAV_DATA_STREAM_EXTRA3: ("WIND", "WIND_COV", "BATTERY_STATUS"),
 }
 """REQUEST_DATA_STREAM's streams, as ArduPilot Rover fills them (GCS_Mavlink.cpp: EXTENDED_STATUS, POSITION,
 EXTRA1, EXTRA2, EXTRA3); the other messages keep their own rates"""
@@ -180,7 +182,19 @@ def build(
             health &= ~M.MAV_SYS_STATUS_SENSOR_GPS
         if state.fence_breach:
             health &= ~M.MAV_SYS_STATUS_GEOFENCE
-        return [link.sys_status_encode(present, present, health, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0)]
+        voltage_mv, current_ca, remaining_pct = 65535, -1, -1  # MAVLink's unknowns: no battery monitor heard
+        if (battery := e.battery) is not None:
+            present |= M.MAV_SYS_STATUS_SENSOR_BATTERY
+            if not battery.remaining <= BATTERY_CRITICAL:  # unhealthy once CRITICAL (NaN: not known, so not)
+                health |= M.MAV_SYS_STATUS_SENSOR_BATTERY
+            voltage_mv = _scaled(battery.voltage_v, 1000, 65534, 65535, low=0)
+            current_ca = _scaled(battery.current_a, 100, 32767, -1, low=-1)
+            remaining_pct = _scaled(battery.remaining, 100, 100, -1, low=0)
+        return [
+            link.sys_status_encode(present, present, health, 0, voltage_mv, current_ca, remaining_pct, 0, 0, 0, 0, 0, 0)
+        ]
+    if name == "BATTERY_STATUS":
+        return [] if e.battery is None else [encode_battery(link, e.battery)]
     if name == "GPS_RAW_INT":
         return [gps_raw_int(link, state)]
     if name == "GLOBAL_POSITION_INT":

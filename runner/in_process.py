@@ -41,6 +41,7 @@ from sailcommon.simlink import (
     SimLinkError,
     received_actuators,
     received_attitude,
+    received_battery,
     received_gps,
     received_wind,
     rudder_angle_from_norm,
@@ -148,6 +149,7 @@ def _run(scenario: Scenario, *, planners: PlannerCache | None, progress: Progres
             attitude=received_attitude(readings.attitude),
             gps=None if readings.gps is None else received_gps(readings.gps),
             wind=None if readings.wind is None else received_wind(readings.wind),
+            battery=None if readings.battery is None else received_battery(readings.battery),
         )
         # -- the vehicle: its tick, then what the process would send (autopilot.process._complete_frame) --
         tick = vehicle.frame(frame)

@@ -35,6 +35,12 @@ __all__ = [
     "Attitude",
     "ApparentWind",
     "ActuatorCommand",
+    "BatteryReading",
+    "BATTERY_LOW",
+    "BATTERY_CRITICAL",
+    "encode_battery",
+    "decode_battery",
+    "received_battery",
     "SimLinkError",
     "encode_gps",
     "decode_gps",
@@ -208,6 +214,68 @@ def decode_named_value(message: mavlink.MAVLink_message) -> tuple[str, int, floa
     return name.rstrip("\x00"), int(message.time_boot_ms) * 1000, float(message.value)
 
 
+@dataclasses.dataclass(frozen=True, slots=True)
+class BatteryReading:
+    """The battery monitor (sitl.power): NaN where the monitor does not know."""
+
+    voltage_v: float
+    current_a: float
+    consumed_ah: float
+    remaining: float
+    """charge left, 0-1"""
+
+
+_UNKNOWN_VOLTAGE_MV = 65535
+BATTERY_LOW, BATTERY_CRITICAL = 0.2, 0.1
+"""the charge left (fraction) at which BATTERY_STATUS says LOW and CRITICAL"""
+
+
+def encode_battery(link: mavlink.MAVLink, battery: BatteryReading) -> mavlink.MAVLink_message:
+    """BATTERY_STATUS as a battery monitor sends it: the pack's voltage in voltages[0] mV (cells unknown),
+    current cA, consumed mAh, remaining %, temperature and energy unknown; charge_state OK, LOW (20 % left)
+    or CRITICAL (10 %)."""
+    remaining = battery.remaining
+    charge = (
+        mavlink.MAV_BATTERY_CHARGE_STATE_CRITICAL
+        if remaining <= BATTERY_CRITICAL
+        else mavlink.MAV_BATTERY_CHARGE_STATE_LOW
+        if remaining <= BATTERY_LOW
+        else mavlink.MAV_BATTERY_CHARGE_STATE_OK
+    )
+    return link.battery_status_encode(
+        0,
+        mavlink.MAV_BATTERY_FUNCTION_ALL,
+        mavlink.MAV_BATTERY_TYPE_LIFE,
+        32767,
+        [_bounded(battery.voltage_v * 1000.0, 0, _UNKNOWN_VOLTAGE_MV - 1, _UNKNOWN_VOLTAGE_MV)]
+        + [_UNKNOWN_VOLTAGE_MV] * 9,
+        _bounded(battery.current_a * 100.0, -1, 32767, -1),
+        _bounded(battery.consumed_ah * 1000.0, -1, 2**31 - 1, -1),
+        -1,
+        _bounded(remaining * 100.0, -1, 100, -1),
+        0,
+        charge,
+    )
+
+
+def decode_battery(message: mavlink.MAVLink_message) -> BatteryReading:
+    millivolts, centiamps = int(message.voltages[0]), int(message.current_battery)
+    consumed, remaining = int(message.current_consumed), int(message.battery_remaining)
+    return BatteryReading(
+        voltage_v=math.nan if millivolts == _UNKNOWN_VOLTAGE_MV else millivolts * 1e-3,
+        current_a=math.nan if centiamps == -1 else centiamps * 0.01,
+        consumed_ah=math.nan if consumed == -1 else consumed * 1e-3,
+        remaining=math.nan if remaining == -1 else remaining * 0.01,
+    )
+
+
+def _bounded(value: float, low: int, high: int, unknown: int) -> int:
+    """round(value) within [low, high]; `unknown` for NaN or inf (MAVLink's "not known")."""
+    if not math.isfinite(value):
+        return unknown
+    return min(max(int(round(value)), low), high)
+
+
 def encode_heartbeat(link: mavlink.MAVLink) -> mavlink.MAVLink_message:
     """The simulator's own heartbeat (1 Hz of simulation time): not a vehicle, a peripheral."""
     return link.heartbeat_encode(
@@ -309,6 +377,14 @@ def received_wind(wind: ApparentWind) -> ApparentWind:
     return ApparentWind(
         time_usec=_ms(wind.time_usec) * 1000, awa_cw_rad=float32(wind.awa_cw_rad), aws_m_s=float32(wind.aws_m_s)
     )
+
+
+_OFFLINE = mavlink.MAVLink(None)  # builds messages only (encode_battery needs an encoder; nothing is sent)
+
+
+def received_battery(battery: BatteryReading) -> BatteryReading:
+    """decode_battery(encode_battery(battery)): mV, cA, mAh and whole per cent."""
+    return decode_battery(encode_battery(_OFFLINE, battery))
 
 
 def received_actuators(command: ActuatorCommand) -> tuple[ActuatorCommand, tuple[str, ...]]:

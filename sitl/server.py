@@ -44,6 +44,7 @@ from sailcommon.simlink import (
     decode_actuators,
     encode_apparent_wind,
     encode_attitude,
+    encode_battery,
     encode_gps,
     encode_heartbeat,
     encode_truth,
@@ -201,6 +202,8 @@ def frame_bytes(link: mavlink.MAVLink, readings: Readings, *, frame_index: int, 
         messages.append(encode_gps(link, readings.gps))
     if readings.wind is not None:
         messages.extend(encode_apparent_wind(link, readings.wind))
+    if readings.battery is not None:
+        messages.append(encode_battery(link, readings.battery))
     messages.append(encode_attitude(link, readings.attitude))
     return b"".join(pack(link, message) for message in messages)
 

@@ -113,3 +113,25 @@ def test_an_actuator_command_is_received_as_the_wire_carries_it(time_usec, rudde
         return
     direct = received_actuators(command)
     assert _same(direct[0], wire[0]) and direct[1] == wire[1]
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    voltage=st.floats(allow_nan=True, allow_infinity=True) | st.floats(0.0, 70.0),
+    current=st.floats(allow_nan=True, allow_infinity=True) | st.floats(-5.0, 400.0),
+    consumed=st.floats(allow_nan=True, allow_infinity=True) | st.floats(0.0, 1e7),
+    remaining=st.floats(allow_nan=True, allow_infinity=True) | st.floats(-0.5, 1.5),
+)
+def test_a_battery_report_is_received_as_the_wire_carries_it(voltage, current, consumed, remaining):
+    """Any value packs (out of range: clamped; not finite: MAVLink's unknown, received as NaN)."""
+    from sailcommon.simlink import BatteryReading, encode_battery, received_battery
+
+    reading = BatteryReading(voltage_v=voltage, current_a=current, consumed_ah=consumed, remaining=remaining)
+    frames = FrameAssembler()
+    frame = None
+    for message in _carried([encode_battery(LINK, reading), encode_attitude(LINK, Attitude(0, *(0.0,) * 6))]):
+        frame = frames.add(message) or frame
+    assert frame is not None and frame.battery is not None
+    assert _same(frame.battery, received_battery(reading))
+    if math.isfinite(voltage) and 0 <= voltage < 65.0:
+        assert frame.battery.voltage_v == pytest.approx(voltage, abs=5e-4)

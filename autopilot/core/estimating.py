@@ -3,6 +3,7 @@ held into the helm envelope (only while it is used: it is 5 % of a frame's work)
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from autopilot.core.state import SensorFrame, VehicleState
@@ -21,6 +22,8 @@ def estimate_frame(state: VehicleState, frame: SensorFrame, vehicle: VehiclePara
         estimate = update_gps(estimate, frame.gps)
     if frame.wind is not None:
         estimate = update_wind(estimate, frame.wind, tau_s=vehicle.wind_filter_tau_s)
+    if frame.battery is not None:
+        estimate = dataclasses.replace(estimate, battery=frame.battery)
     envelope = state.envelope
     if int(vehicle.nav_envelope) != EnvelopeUse.OFF:
         envelope = update_envelope(

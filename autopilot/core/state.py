@@ -13,7 +13,7 @@ from autopilot.mission import Fence, LocalFence, MissionItem
 from autopilot.planner.problem import Plan, PlanRequest
 from sailcommon.gcslink import Mode
 from sailcommon.records import replacer
-from sailcommon.simlink import ApparentWind, Attitude, GpsFix
+from sailcommon.simlink import ApparentWind, Attitude, BatteryReading, GpsFix
 
 __all__ = ["SensorFrame", "Event", "VehicleState", "StepOutput", "replace_state"]
 
@@ -23,6 +23,7 @@ class SensorFrame:
     attitude: Attitude
     gps: GpsFix | None = None
     wind: ApparentWind | None = None
+    battery: BatteryReading | None = None
 
     @property
     def time_s(self) -> float:
