@@ -106,3 +106,119 @@ def test_the_prearm_bit_is_healthy_exactly_when_the_prearm_checks_pass():
     # The checks the operator turned off do not count (ARMING_CHECK 0: none).
     assert _prearm_bits(fresh, params.with_value("ARMING_CHECK", 0.0)) == (True, True)
     assert _prearm_bits(dataclasses.replace(fresh, armed=True), params) == (True, True)  # armed: they passed
+
+
+# -- EXTENDED_SYS_STATE, WIND_COV, the battery, and the one-shot messages (issue 24's QGroundControl list) ------
+
+
+def _one(name, state, params=None):
+    (message,) = build(name, LINK, state, None, params)
+    return _through_the_wire(message)
+
+
+def test_landed_state_is_on_ground_disarmed_and_in_air_under_way():
+    state = _sailing_state()
+    assert _one("EXTENDED_SYS_STATE", state).landed_state == M.MAV_LANDED_STATE_ON_GROUND
+    armed = dataclasses.replace(state, armed=True)
+    assert _one("EXTENDED_SYS_STATE", armed).landed_state == M.MAV_LANDED_STATE_IN_AIR
+
+
+def test_wind_cov_is_the_air_s_velocity_ned_beside_wind_from():
+    import math
+
+    state = _sailing_state()
+    estimate = dataclasses.replace(state.estimate, true_wind_xy_m_s=(-3.0, -4.0))  # toward the south-west
+    state = dataclasses.replace(state, estimate=estimate)
+    cov = _one("WIND_COV", state)
+    assert (cov.wind_x, cov.wind_y) == (-4.0, -3.0)  # north, east: where it blows
+    wind = _one("WIND", state)
+    assert wind.speed == 5.0 and math.isclose(wind.direction, math.degrees(math.atan2(3.0, 4.0)), abs_tol=1e-4)
+
+
+def test_the_battery_is_unknown_until_a_monitor_reports_then_forwarded():
+    from sailcommon.simlink import BatteryReading
+
+    state = _sailing_state()
+    status = _one("SYS_STATUS", state, ParameterTable())
+    assert not status.onboard_control_sensors_present & M.MAV_SYS_STATUS_SENSOR_BATTERY
+    assert (status.voltage_battery, status.current_battery, status.battery_remaining) == (65535, -1, -1)
+    assert build("BATTERY_STATUS", LINK, state, None) == []
+    battery = BatteryReading(voltage_v=13.2, current_a=0.5, consumed_ah=1.5, remaining=0.925)
+    state = dataclasses.replace(state, estimate=dataclasses.replace(state.estimate, battery=battery))
+    status = _one("SYS_STATUS", state, ParameterTable())
+    assert status.onboard_control_sensors_health & M.MAV_SYS_STATUS_SENSOR_BATTERY
+    assert (status.voltage_battery, status.current_battery, status.battery_remaining) == (13200, 50, 92)
+    report = _one("BATTERY_STATUS", state)
+    assert (report.voltages[0], report.current_consumed, report.battery_remaining) == (13200, 1500, 92)
+    flat = dataclasses.replace(battery, remaining=0.05)
+    state = dataclasses.replace(state, estimate=dataclasses.replace(state.estimate, battery=flat))
+    assert not _one("SYS_STATUS", state, ParameterTable()).onboard_control_sensors_health & (
+        M.MAV_SYS_STATUS_SENSOR_BATTERY
+    )
+    assert _one("BATTERY_STATUS", state).charge_state == M.MAV_BATTERY_CHARGE_STATE_CRITICAL
+
+
+def _command(command, *params):
+    values = [*params, *([0.0] * (7 - len(params)))]
+    message = new_link(system_id=255, component_id=190).command_long_encode(1, 1, command, 0, *values)
+    (parsed,) = new_link(system_id=1, component_id=1).parse_buffer(
+        pack(new_link(system_id=255, component_id=190), message)
+    )
+    return parsed
+
+
+def test_protocol_version_flight_information_and_the_modes_are_answered():
+    state = _sailing_state()
+    for command, params, kind in (
+        (M.MAV_CMD_REQUEST_PROTOCOL_VERSION, (1,), "PROTOCOL_VERSION"),
+        (M.MAV_CMD_REQUEST_MESSAGE, (300,), "PROTOCOL_VERSION"),
+        (M.MAV_CMD_REQUEST_FLIGHT_INFORMATION, (1,), "FLIGHT_INFORMATION"),
+        (M.MAV_CMD_REQUEST_MESSAGE, (264,), "FLIGHT_INFORMATION"),
+    ):
+        outcome = handle_command(_command(command, *params), state, context=CONTEXT)
+        ack, answer = (_through_the_wire(r.message) for r in outcome.replies)
+        assert ack.result == M.MAV_RESULT_ACCEPTED and answer.get_type() == kind
+    version = _through_the_wire(handle_command(_command(519, 1), state, context=CONTEXT).replies[1].message)
+    assert (version.version, version.min_version, version.max_version) == (200, 200, 200)
+    every = handle_command(_command(M.MAV_CMD_REQUEST_MESSAGE, 435, 0), state, context=CONTEXT)
+    names = [_through_the_wire(r.message).mode_name for r in every.replies[1:]]
+    assert names == ["HOLD", "LOITER", "AUTO", "RTL", "GUIDED"]
+    for bad in (6, -1, 1.5, float("nan")):
+        refused = handle_command(_command(M.MAV_CMD_REQUEST_MESSAGE, 435, bad), state, context=CONTEXT)
+        if bad != bad:  # NaN: as 0, every mode
+            assert len(refused.replies) == 6
+            continue
+        assert refused.replies[0].message.result == M.MAV_RESULT_DENIED and "mode index" in refused.replies[0].text
+
+
+def test_request_data_stream_sets_each_of_its_messages_as_ardupilot_groups_them():
+    gcs = new_link(system_id=255, component_id=190)
+
+    def stream(stream_id, rate, start=1):
+        message = gcs.request_data_stream_encode(1, 1, stream_id, rate, start)
+        (parsed,) = new_link(system_id=1, component_id=1).parse_buffer(pack(gcs, message))
+        return handle_command(parsed, _sailing_state(), context=CONTEXT).intervals_s
+
+    assert stream(M.MAV_DATA_STREAM_EXTRA1, 10) == (("ATTITUDE", 0.1),)
+    assert dict(stream(M.MAV_DATA_STREAM_EXTENDED_STATUS, 2)) == {
+        "SYS_STATUS": 0.5,
+        "GPS_RAW_INT": 0.5,
+        "MISSION_CURRENT": 0.5,
+        "NAV_CONTROLLER_OUTPUT": 0.5,
+    }
+    assert stream(M.MAV_DATA_STREAM_POSITION, 400) == (("GLOBAL_POSITION_INT", 0.02),)  # capped at 50 Hz
+    assert stream(M.MAV_DATA_STREAM_EXTRA2, 4, start=0) == (("VFR_HUD", float("inf")),)
+    assert {name for name, _ in stream(M.MAV_DATA_STREAM_ALL, 4)} >= {"ATTITUDE", "BATTERY_STATUS", "WIND_COV"}
+    assert stream(M.MAV_DATA_STREAM_RC_CHANNELS, 4) == ()  # a stream with nothing in it here
+
+
+def test_mission_start_is_auto_from_the_current_or_a_named_item():
+    from autopilot.core import Mode
+
+    state = _sailing_state()
+    started = handle_command(_command(M.MAV_CMD_MISSION_START, 0, 0), state, context=CONTEXT)
+    assert started.replies[0].message.result == M.MAV_RESULT_ACCEPTED and started.state.mode == Mode.AUTO
+    second = handle_command(_command(M.MAV_CMD_MISSION_START, 2, 0), state, context=CONTEXT)
+    assert second.state.current_seq == 2
+    refused = handle_command(_command(M.MAV_CMD_MISSION_START, 9, 0), state, context=CONTEXT)
+    assert refused.replies[0].message.result == M.MAV_RESULT_DENIED and refused.state is state
