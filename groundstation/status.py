@@ -21,6 +21,7 @@ from groundstation import modes
 from sailcommon.frames import LocalFrame, wind_vector_from_compass
 from sailcommon.mavlink_setup import mavlink as M
 from sailcommon.simlink import AWA_NAME, AWS_NAME
+from sailcommon.wind_text import wind_from_text
 
 __all__ = ["Status", "snapshot", "format_status", "status_json"]
 
@@ -217,14 +218,17 @@ def format_status(status: Status) -> list[tuple[str, str]]:
         if s.cross_track_m is not None:
             waypoint += f", cross-track {s.cross_track_m:+.1f} m"
     true_wind = "n/a"
-    if s.true_wind_speed_m_s is not None:
-        true_wind = f"{s.true_wind_speed_m_s:.1f} m/s from {s.true_wind_from_deg:.0f} deg"
+    if s.true_wind_speed_m_s is not None and s.true_wind_from_deg is not None:
+        true_wind = wind_from_text(s.true_wind_speed_m_s, s.true_wind_from_deg)
         if s.true_wind_angle_deg is not None:
-            true_wind += f" (TWA {s.true_wind_angle_deg:+.0f} deg)"
+            true_wind += f", TWA {s.true_wind_angle_deg:+.0f} deg"
     apparent = (
         "n/a"
         if s.apparent_wind_speed_m_s is None
-        else (f"{s.apparent_wind_speed_m_s:.1f} m/s at {_fmt(s.apparent_wind_angle_deg, '+.0f', ' deg')} from the bow")
+        else (
+            f"{s.apparent_wind_speed_m_s:.1f} m/s from {_fmt(s.apparent_wind_angle_deg, '+.0f', ' deg')} off the bow "
+            "(+ starboard)"
+        )
     )
     link = (
         "n/a"

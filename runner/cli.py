@@ -25,8 +25,9 @@ from sailcommon.cliutil import Parser, number
 __all__ = ["register", "main"]
 
 _CONVENTIONS = (
-    "Scenario files are TOML in local metres East/North of home (docs/scenarios.md); wind is m/s @ degrees "
-    "it blows toward, counter-clockwise from East, as the seed paper and `sitl --wind` give it."
+    "Scenario files are TOML in local metres East/North of home (docs/scenarios.md); their wind is m/s @ degrees "
+    "it blows toward, counter-clockwise from East, as the seed paper and `sitl --wind` give it (wind_from: compass "
+    "degrees it comes from, as `sitl --wind-from`); outputs give the wind as compass degrees from, labelled."
 )
 
 
@@ -178,7 +179,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from runner.scenario import ScenarioError, load_scenario
+    from runner.scenario import ScenarioError, load_scenario, wind_words
 
     bad = 0
     for path in args.files:
@@ -199,7 +200,7 @@ def _check(args: argparse.Namespace) -> int:
             continue
         count = len(scenario.waypoints_xy_m)
         print(
-            f"{path}: ok: {scenario.name!r}, {count} waypoint{'' if count == 1 else 's'}, wind {scenario.environment.wind}"
+            f"{path}: ok: {scenario.name!r}, {count} waypoint{'' if count == 1 else 's'}, wind {wind_words(scenario.environment)}"
         )
     return 2 if bad else 0
 
@@ -351,10 +352,12 @@ def _truth_path(rerun: Path) -> Path:
 
 
 def _properties(scenario) -> dict[str, str]:
+    from runner.scenario import wind_words
+
     return {
         "scenario": scenario.name,
         "planner": scenario.planner,
-        "wind": scenario.environment.wind,
+        "wind": wind_words(scenario.environment),
         "seed": str(scenario.environment.seed),
     }
 

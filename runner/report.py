@@ -27,6 +27,7 @@ from runner.record import RunRecord, column
 from runner.scenario import Scenario
 from runner.setup import vehicle_parameters
 from sailcommon.mavlink_setup import mavlink as M
+from sailcommon.wind_text import from_compass_deg, wind_from_text
 from sitl.run_cli import parse_wind
 
 __all__ = ["figure", "write_figure"]
@@ -87,9 +88,48 @@ def figure(*, scenario: Scenario, record: RunRecord, result: dict[str, Any]) -> 
     if zones and result.get("min_clearance_m") is not None:
         notes.append(f"min clearance {result['min_clearance_m']:.1f} m")
     corner = _emptiest_corner(limits, track_xy_m, record, start_xy_m, waypoints, zones)
-    ax.add_artist(_wind_box(scenario, notes, corner))
+    box = _wind_box(scenario, notes, corner)
+    ax.add_artist(box)
+    limits = _clear_of(ax, box, corner, limits, np.concatenate([track_xy_m.reshape(-1, 2), start_xy_m.reshape(1, 2)]))
     _legend(ax, handles, limits)
     return fig
+
+
+def wind_box_extent(fig: Figure) -> tuple[float, float, float, float]:
+    """(x0, x1, y0, y1) in metres that the figure's wind box covers (tests hold the track out of it)."""
+    ax = fig.axes[0]
+    box = next(artist for artist in ax.artists if isinstance(artist, AnchoredOffsetbox))
+    return _extent_m(ax, box)
+
+
+def _extent_m(ax: Any, box: AnchoredOffsetbox) -> tuple[float, float, float, float]:
+    canvas = ax.figure.canvas
+    canvas.draw()
+    corners = box.get_window_extent(canvas.get_renderer()).get_points()
+    (x0, y0), (x1, y1) = ax.transData.inverted().transform(corners)
+    return float(x0), float(x1), float(y0), float(y1)
+
+
+def _clear_of(
+    ax: Any, box: AnchoredOffsetbox, corner: str, limits: tuple[float, float, float, float], points_m: np.ndarray
+) -> tuple[float, float, float, float]:
+    """Grow the map on the box's side (above an upper corner, below a lower one) until the box, as drawn,
+    covers none of the points: the corner's estimate (_emptiest_corner) picks the best place, but on a
+    course that fills every corner (one that starts by going west, then turns back east) only room made for
+    it keeps the track in sight. -> the limits set."""
+    x0, x1, y0, y1 = limits
+    for _ in range(6):
+        bx0, bx1, by0, by1 = _extent_m(ax, box)
+        covered = (points_m[:, 0] >= bx0) & (points_m[:, 0] <= bx1) & (points_m[:, 1] >= by0) & (points_m[:, 1] <= by1)
+        if not covered.any():
+            break
+        grow_m = (by1 - by0) * 1.1
+        if "upper" in corner:
+            y1 += grow_m
+        else:
+            y0 -= grow_m
+        ax.set_ylim(y0, y1)
+    return x0, x1, y0, y1
 
 
 def _track(record: RunRecord) -> np.ndarray:
@@ -217,8 +257,9 @@ def _title(scenario: Scenario, result: dict[str, Any]) -> str:
 
 
 def _wind_text(scenario: Scenario) -> str:
-    speed_m_s, _ = parse_wind(scenario.environment.wind)
-    return f"wind {speed_m_s:g} m/s"
+    speed_m_s, toward_rad = parse_wind(scenario.environment.wind)
+    speed_text, _, from_text = wind_from_text(speed_m_s, from_compass_deg(math.degrees(toward_rad))).partition(" from ")
+    return f"wind {speed_text}\nfrom {from_text}\narrow: where it blows"
 
 
 def _emptiest_corner(

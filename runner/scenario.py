@@ -4,7 +4,7 @@ the tables that say in which world it is sailed and what counts as a pass:
 
     name = "channel"
     [environment]
-    wind = "5@45"              # m/s @ degrees the wind blows toward (as sitl --wind)
+    wind = "5@45"              # m/s @ degrees the wind blows toward (as sitl --wind); or wind_from = "5@225"
     waves = "0.5@45:20"        # optional: amplitude m @ direction deg : length m
     gusts = 0.0                # optional: gust intensity, m/s
     shifts = ["120@6@0:30"]    # optional: T s @ speed m/s @ toward deg [: ramp s] (as sitl --shift)
@@ -45,7 +45,8 @@ from sailcommon.frames import LocalFrame
 from sailcommon.mavlink_setup import float32
 from sailcommon.mavlink_setup import mavlink as M
 from sailcommon.params import ParamsError
-from sitl.run_cli import DEFAULT_HOME, MAX_GUST_SIGMA_M_S, parse_shift, parse_waves, parse_wind
+from sailcommon.wind_text import wind_both_text
+from sitl.run_cli import DEFAULT_HOME, MAX_GUST_SIGMA_M_S, parse_shift, parse_waves, parse_wind, parse_wind_from
 
 __all__ = ["ScenarioError", "Scenario", "load_scenario", "parse_scenario", "PLANNERS", "DEFAULT_HOME"]
 
@@ -62,11 +63,19 @@ class ScenarioError(ValueError):
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
 class Environment:
     wind: str
-    """SPEED@DIR, m/s @ degrees the wind blows toward, counter-clockwise from East (sitl --wind)"""
+    """SPEED@DIR, m/s @ degrees the wind blows toward, counter-clockwise from East (sitl --wind); a scenario's
+    wind_from (the marine form) is converted to it"""
     waves: str | None = None
     gusts_m_s: float = 0.0
     shifts: tuple[str, ...] = ()
     seed: int = 1
+
+
+def wind_words(environment: Environment) -> str:
+    """The scenario's wind as a person reads it: '5.0 m/s from 045 (compass) = 5 m/s toward -135 deg (CCW from
+    East)'."""
+    speed, toward = parse_wind(environment.wind)
+    return wind_both_text(speed, math.degrees(toward))
 
 
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
@@ -215,7 +224,14 @@ def _check_as_the_vehicle_does(read: TableReader, plan: Plan, home: LocalFrame) 
 
 
 def _environment(read: TableReader, table: dict[str, Any]) -> Environment:
-    read.keys(table, "environment", ("wind", "waves", "gusts", "shifts", "seed"), ("wind",))
+    read.keys(table, "environment", ("wind", "wind_from", "waves", "gusts", "shifts", "seed"))
+    if ("wind" in table) == ("wind_from" in table):
+        raise read.fail(
+            "environment",
+            'needs one wind: wind = "SPEED@DIR" (toward, degrees CCW from East, as sitl --wind) or wind_from = '
+            '"SPEED@FROM" (compass degrees it comes from, as sitl --wind-from)'
+            + (", not both" if "wind" in table else ""),
+        )
 
     def parsed(key: str, value: Any, parse: Any) -> str:
         if not isinstance(value, str):
@@ -227,7 +243,11 @@ def _environment(read: TableReader, table: dict[str, Any]) -> Environment:
         return value.strip()
 
     # sitl's own parsers: its limits (what the model integrates) are the scenario's.
-    wind = parsed("environment.wind", table["wind"], parse_wind)
+    if "wind" in table:
+        wind = parsed("environment.wind", table["wind"], parse_wind)
+    else:  # the marine form, kept as the toward form every other part reads
+        speed, toward = parse_wind_from(parsed("environment.wind_from", table["wind_from"], parse_wind_from))
+        wind = f"{speed:g}@{math.degrees(toward):g}"
     waves = parsed("environment.waves", table["waves"], parse_waves) if "waves" in table else None
     gusts = read.number(table, "gusts", "environment", default=0.0, minimum=0.0, limit=MAX_GUST_SIGMA_M_S)
     shifts_value = table.get("shifts", [])

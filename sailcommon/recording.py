@@ -120,6 +120,13 @@ class Recorder:
                 self.stream.log(f"plots/{group}/{name}", rr.SeriesLines(names=name), static=True)
         self.flush_every = flush_every
         self.boat_path, self.wind_path = boat_path, wind_path
+        # Each arrow says what it is: the vector points where the wind blows (people read "from", elsewhere).
+        for kind in ("true", "apparent"):
+            self.stream.log(
+                f"{wind_path}/{kind}",
+                rr.Arrows2D.from_fields(labels=[f"{kind} wind: arrow blows toward"], show_labels=False),
+                static=True,
+            )
         self._times: list[float] = []
         self._poses: list[tuple[float, float, float, float, float, float, float]] = []
         """x, y, yaw, true wind x, y, apparent wind x, y: plain floats per frame, turned into arrays per batch"""

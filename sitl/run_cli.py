@@ -14,8 +14,9 @@ from typing import Any
 
 from sailcommon.boat import BoatParams, ParamsError, load_boat_params, reference_boat_params
 from sailcommon.cliutil import Parser, number, stop_on_signals
-from sailcommon.frames import LocalFrame, wind_from_compass, wind_vector_toward_enu
+from sailcommon.frames import LocalFrame
 from sailcommon.simlink import SIM_PORT
+from sailcommon.wind_text import toward_ccw_east_deg, wind_both_text
 from sitl.environment import WindParams, WindShift
 from sitl.model import CALM_WATER, BoatModel, Wave
 from sitl.sensors import SensorParams
@@ -48,6 +49,16 @@ def parse_wind(text: str) -> tuple[float, float]:
     if not (math.isfinite(direction) and abs(direction) <= 3600):
         raise argparse.ArgumentTypeError(f"wind direction must be a finite angle in degrees, got {direction:g}")
     return speed, math.radians(direction)
+
+
+def parse_wind_from(text: str) -> tuple[float, float]:
+    """'SPEED@FROM' (compass degrees the wind comes from, the marine form) -> (speed_m_s, toward_rad)."""
+    found = _match(rf"({_NUMBER})@({_NUMBER})", text, "wind", "SPEED@FROM, e.g. 5@045")
+    speed, _ = parse_wind(f"{found[1]}@0")
+    from_deg = float(found[2])
+    if not (math.isfinite(from_deg) and 0 <= from_deg <= 360):
+        raise argparse.ArgumentTypeError(f"wind direction must be compass degrees 0-360 (from), got {from_deg:g}")
+    return speed, math.radians(toward_ccw_east_deg(from_deg))
 
 
 def parse_waves(text: str) -> Wave:
@@ -126,7 +137,8 @@ def build_parser() -> argparse.ArgumentParser:
         "  sitl --wind 4@0 --shift 300@6@-30:60  a shift at t=300 s to 6 m/s toward -30 deg over 60 s",
     )
     world = parser.add_argument_group("world")
-    world.add_argument(
+    winds = world.add_mutually_exclusive_group()
+    winds.add_argument(
         "--wind",
         type=parse_wind,
         default=(5.0, math.radians(-135.0)),
@@ -134,6 +146,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="true wind: speed in m/s @ the direction it blows TOWARD, degrees counter-clockwise from "
         "East (the seed paper's convention). 5@-135 comes FROM compass 045 (north-east). "
         "Default 5@-135",
+    )
+    winds.add_argument(
+        "--wind-from",
+        dest="wind",
+        type=parse_wind_from,
+        metavar="SPEED@FROM",
+        help="the same wind in the marine form: speed in m/s @ the compass direction it comes FROM, degrees "
+        "clockwise from North. 5@045 is --wind 5@-135",
     )
     world.add_argument(
         "--gusts",
@@ -391,7 +411,7 @@ def sim_config(
     )
 
 
-_VALUE_OPTIONS = ("--wind", "--waves", "--shift", "--start")
+_VALUE_OPTIONS = ("--wind", "--wind-from", "--waves", "--shift", "--start")
 
 
 def _joined_negative_values(argv: Sequence[str]) -> list[str]:
@@ -435,10 +455,9 @@ def run_simulator(argv: Sequence[str]) -> int:
     if simulator.truth_address is not None:
         print(f"sitl: truth on udp:{simulator.truth_address[0]}:{simulator.truth_address[1]}", flush=True)
     speed, toward = args.wind
-    _, from_ned = wind_from_compass(wind_vector_toward_enu(speed, toward))
     print(
-        f"sitl: wind {speed:g} m/s toward {math.degrees(toward):g} deg (CCW from East) = from "
-        f"{math.degrees(from_ned):05.1f} deg (compass)" + (f", gusts {args.gusts:g} m/s" if args.gusts else ""),
+        f"sitl: wind {wind_both_text(speed, math.degrees(toward))}"
+        + (f", gusts {args.gusts:g} m/s" if args.gusts else ""),
         flush=True,
     )
     try:

@@ -52,6 +52,7 @@ from sailcommon.simlink import (
     rudder_angle_from_norm,
     sail_angle_from_norm,
 )
+from sailcommon.wind_text import wind_from_text
 from sitl.environment import WindParams, true_wind_xy
 from sitl.model import CALM_WATER, BoatModel, IntegrationError, Wave
 from sitl.sensors import NORMALS_PER_FRAME, SensorParams, world_velocity_enu
@@ -587,7 +588,7 @@ class Simulator:
         line = (
             f"sitl t={self.world.time_s:8.1f} s | x {state[S.POS_X]:8.1f} y {state[S.POS_Y]:8.1f} m | hdg {heading_deg:5.1f} deg "
             f"sog {math.hypot(east, north):4.2f} m/s | rudder {math.degrees(self._rudder_rad):5.1f} sail "
-            f"{math.degrees(self._sail_rad):5.1f} deg | wind {speed:4.1f} m/s from {math.degrees(from_ned):5.1f} | "
+            f"{math.degrees(self._sail_rad):5.1f} deg | wind {wind_from_text(speed, math.degrees(from_ned))} | "
             f"{self.counters.summary()}"
         )
         if self.config.lockstep and self._peer is None:

@@ -76,7 +76,8 @@ def test_a_lockstep_run_is_recorded_with_map_plots_log_and_layout(tmp_path):
         rows[str(chunk.entity_path)] += chunk.num_rows
     frames = rows["/world/map/boat/hull"]
     assert 2900 <= frames <= 3001, frames  # 10 Hz frames over at most 300 s, from the first GPS fix
-    assert rows["/world/map/wind/true"] == frames and rows["/world/map/wind/apparent"] == frames
+    # every frame, and the static label that says which way the arrow points
+    assert rows["/world/map/wind/true"] == frames + 1 and rows["/world/map/wind/apparent"] == frames + 1
     assert rows["/plots/heading/heading_deg"] >= frames and rows["/plots/actuators/rudder_deg"] >= frames
     assert rows["/world/map/plan/current"] >= 10  # re-planned every NAV_REPLAN_S (5 s) while armed
     assert rows["/plots/planner/planner_solve_ms"] >= 10

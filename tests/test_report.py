@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -107,4 +108,33 @@ def test_the_map_shows_the_obstacle_and_is_framed_on_start_target_and_obstacle()
     assert "report check" in ax.get_title()
     assert "not reached" in ax.get_title()
     texts = " ".join(text.get_text() for text in fig.findobj(lambda artist: hasattr(artist, "get_text")))
-    assert "wind 4 m/s" in texts and "min clearance" in texts
+    assert "wind 4.0 m/s" in texts and "from 180 (compass)" in texts and "min clearance" in texts
+
+
+def _loop_record(points_m: list[tuple[float, float]]) -> RunRecord:
+    """A track through the given corners in turn, 0.5 m apart."""
+    xy = np.concatenate(
+        [np.linspace(a, b, max(2, int(math.dist(a, b) / 0.5))) for a, b in itertools.pairwise(points_m)]
+    )
+    t_s = 2.0 + 0.1 * np.arange(len(xy))
+    truth = np.zeros((len(t_s), len(TRUTH_COLUMNS)))
+    truth[:, TRUTH_COLUMNS.index("t_s")] = t_s
+    truth[:, TRUTH_COLUMNS.index("pos_x")] = xy[:, 0]
+    truth[:, TRUTH_COLUMNS.index("pos_y")] = xy[:, 1]
+    return RunRecord(backend="test", truth=truth, release_s=2.0, end_s=float(t_s[-1]), plans=[])
+
+
+def test_the_wind_box_never_covers_the_track_even_when_it_fills_every_corner() -> None:
+    """A course that starts by going west and comes back east round all four corners of the map: the box the
+    corner estimate picks would cover some of it; the map grows until the box, as drawn, covers none."""
+    from runner.report import wind_box_extent
+
+    scenario = parse_scenario(OBSTACLE_SCENARIO.replace("[[obstacles]]", "[[nothing]]", 0), source="x.toml")
+    corners = [(-10.0, 5.0), (-60.0, 5.0), (-60.0, 60.0), (130.0, 60.0), (130.0, -50.0), (-60.0, -50.0), (-60.0, 0.0)]
+    record = _loop_record(corners)
+    result = summarise(scenario, record)
+    fig = figure(scenario=scenario, record=record, result=result)
+    x0, x1, y0, y1 = wind_box_extent(fig)
+    track = record.truth[:, [TRUTH_COLUMNS.index("pos_x"), TRUTH_COLUMNS.index("pos_y")]]
+    inside = (track[:, 0] >= x0) & (track[:, 0] <= x1) & (track[:, 1] >= y0) & (track[:, 1] <= y1)
+    assert not inside.any(), f"the box {x0:.0f}..{x1:.0f} x {y0:.0f}..{y1:.0f} m covers the track"
