@@ -10,7 +10,7 @@ result."""
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import NamedTuple
 
 import numpy as np
@@ -165,9 +165,8 @@ def _run(scenario: Scenario, *, planners: PlannerCache | None, progress: Progres
             assert decoded is not None
             record.plan_reports.append(decoded)
             _keep_plan(record, vehicle.state, wire, plan_times, scenario)
-        record.texts.extend(event.text for event in tick.events)
+        _said(record, recording, frame.time_s, ((e.severity, e.text) for e in (*tick.events, *output.events)))
         record.reached.extend((frame.time_s, seq) for seq in output.reached_seq)
-        record.texts.extend(event.text for event in output.events)
 
         taken = _answer(wire, output, vehicle, time_usec=frame.attitude.time_usec)
         if taken is not None:
@@ -179,7 +178,7 @@ def _run(scenario: Scenario, *, planners: PlannerCache | None, progress: Progres
             if not armed_seen:
                 # -- the ground station, at the held frame (runner.processes does the same over MAVLink) --
                 try:
-                    record.texts.extend(_set_up(scenario, vehicle, wire))
+                    _said(record, recording, frame.time_s, _set_up(scenario, vehicle, wire))
                 except SetupRefused as err:
                     record.error = str(err)
                     break
@@ -240,6 +239,15 @@ def _answer(wire: _Wire, output: StepOutput, vehicle: Vehicle, *, time_usec: int
     )
 
 
+def _said(record: RunRecord, recording, t_s: float, texts: Iterable[tuple[int, str]]) -> None:
+    """The vehicle's texts (severity, text): into the record, and into the recording's /log as the process's
+    STATUSTEXTs go into its own (autopilot.process)."""
+    for severity, text in texts:
+        record.texts.append(text)
+        if recording is not None:
+            recording.text(t_s, text, warning=severity <= M.MAV_SEVERITY_WARNING)
+
+
 class _Answer(NamedTuple):
     messages: list
     why: str
@@ -249,18 +257,20 @@ class _Answer(NamedTuple):
         return next((m for m in self.messages if m.get_type() == kind), None)
 
 
-def _set_up(scenario: Scenario, vehicle: Vehicle, wire: _Wire) -> list[str]:
+def _set_up(scenario: Scenario, vehicle: Vehicle, wire: _Wire) -> list[tuple[int, str]]:
     """The ground station's set-up, as runner.processes makes it through groundstation.client: parameters
     (PARAM_SET), the fence and the mission (the upload protocol, item by item), AUTO, the arm, each message
-    carried over the wire into the vehicle's own handler (Vehicle.message). -> the texts the vehicle said;
+    carried over the wire into the vehicle's own handler (Vehicle.message). -> the texts the vehicle said
+    (severity, text);
     SetupRefused with its reasons when it refuses anything."""
-    gcs, said = wire.gcs, []
+    gcs = wire.gcs
+    said: list[tuple[int, str]] = []
     target = (VEHICLE_SYSTEM_ID, AUTOPILOT_COMPONENT_ID)
 
     def send(message) -> _Answer:
         reply = vehicle.message(wire.carry(gcs, message), now_s=0.0)
         texts = [item.text for item in reply.outgoing if item.text]
-        said.extend(texts)
+        said.extend((item.severity, item.text) for item in reply.outgoing if item.text)
         messages = [item.message for item in reply.outgoing if item.message is not None]
         return _Answer(messages, " | ".join(texts) or "no reason given")
 

@@ -250,6 +250,8 @@ def test_commands_are_acknowledged_and_status_shows_the_boat_sailing(sailing_veh
     code, out, _ = gs(capsys, vehicle, "watch", "--json", "--duration", "2")
     lines = [json.loads(line) for line in out.splitlines()]
     assert code == 0 and any(line["type"] == "status" for line in lines)
+    code, out, _ = gs(capsys, vehicle, "watch", "--duration", "2")  # not a terminal (captured): JSON lines too
+    assert code == 0 and any(json.loads(line)["type"] == "status" for line in out.splitlines())
     assert gs(capsys, vehicle, "disarm")[0] == 0
     assert json.loads(gs(capsys, vehicle, "status", "--json")[1])["armed"] is False
 

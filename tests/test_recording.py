@@ -123,6 +123,26 @@ def test_a_scenario_run_records_truth_beside_belief_under_one_recording_id(tmp_p
     assert truth_rows["/world/map/truth/hull"] > 1000 and truth_rows["/world/map/truth/wind/true"] > 1000
     assert truth_rows["/plots/heading/truth/heading_deg"] > 1000
     assert _rows(vehicle)["/world/map/boat/hull"] > 1000
+    assert _rows(vehicle)["/log"] >= 3  # the set-up's texts and the run's, as the processes' recording has them
+
+
+def test_an_in_process_recording_has_its_log(tmp_path):
+    import subprocess
+    import sys
+
+    vehicle = tmp_path / "in_process.rrd"
+    result = subprocess.run(
+        [
+            sys.executable, "-m", "groundstation", "scenario", "run", str(SCENARIO), "--in-process",
+            "--rerun", str(vehicle), "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stdout + result.stderr
+    rows = _rows(vehicle)
+    assert rows["/world/map/boat/hull"] > 1000 and rows["/log"] >= 3  # "Mission of 2 items stored", "Armed", ...
 
 
 def test_the_recording_opens_in_the_viewer_with_its_layout(tmp_path):

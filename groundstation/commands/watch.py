@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 import time
 from collections.abc import Callable
 from typing import Any
@@ -35,7 +36,10 @@ def add_parsers(commands: Any) -> None:
     status.add_argument("--json", action="store_true", help="one JSON object")
     watch = add_command(commands, "watch", "a live view of the same, with events as they come (Ctrl-C ends it)")
     watch.add_argument(
-        "--json", action="store_true", help="one JSON object per line: a status every second, each event as it comes"
+        "--json",
+        action="store_true",
+        help="one JSON object per line: a status every second, each event as it comes (the default when the "
+        "output is not a terminal: a pipe or a file gets lines, not a live view's escape codes)",
     )
     watch.add_argument(
         "--duration",
@@ -170,7 +174,7 @@ def _watch(args: argparse.Namespace) -> int:
         recording = _start_recording(gcs, args.rerun) if args.rerun else None
         try:
             _request_home(gcs)
-            if not args.json:
+            if not args.json and sys.stdout.isatty():
                 return _watch_live(gcs, deadline, recording)
 
             def emit(kind: str, data: dict[str, Any]) -> None:
