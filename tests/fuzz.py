@@ -33,6 +33,7 @@ GCS_MESSAGES = (
     "PARAM_SET",
     "FILE_TRANSFER_PROTOCOL",
     "SET_POSITION_TARGET_GLOBAL_INT",
+    "REQUEST_DATA_STREAM",
 )
 SIGNED_GCS_MESSAGES = (*GCS_MESSAGES, "SETUP_SIGNING")
 """for a vehicle with a fixed key (an unkeyed one would take a random key, and no one could talk to it)"""
@@ -67,7 +68,9 @@ def _value(rng: np.random.Generator, kind: str, length: int):
 
 def random_message(rng: np.random.Generator, name: str):
     cls = M.mavlink_map[getattr(M, f"MAVLINK_MSG_ID_{name}")]
-    values = [_value(rng, kind, length) for kind, length in zip(cls.fieldtypes, cls.array_lengths, strict=True)]
+    # fieldtypes follow fieldnames; array_lengths follow the wire order (ordered_fieldnames)
+    lengths = dict(zip(cls.ordered_fieldnames, cls.array_lengths, strict=True))
+    values = [_value(rng, kind, lengths[name]) for name, kind in zip(cls.fieldnames, cls.fieldtypes, strict=True)]
     message = cls(*values)
     if "target_system" in cls.fieldnames and rng.random() < 0.7:
         message.target_system = 1  # mostly addressed to the vehicle, so the handlers run

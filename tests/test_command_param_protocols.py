@@ -100,7 +100,8 @@ def test_every_command_message_with_any_field_values_is_answered_and_never_raise
 def test_every_parameter_message_with_any_field_values_is_answered_and_never_raises(name, seed, known):
     raw = random_message(np.random.default_rng(seed), name)
     if known and hasattr(raw, "param_id"):
-        raw.param_id = ParameterTable.names()[seed % len(ParameterTable.names())].encode()
+        # (pymavlink packs a char field from its raw bytes)
+        raw.param_id = raw._param_id_raw = ParameterTable.names()[seed % len(ParameterTable.names())].encode()
     message = _from_the_wire(raw)
     if message is None:
         return

@@ -222,3 +222,31 @@ def test_mission_start_is_auto_from_the_current_or_a_named_item():
     assert second.state.current_seq == 2
     refused = handle_command(_command(M.MAV_CMD_MISSION_START, 9, 0), state, context=CONTEXT)
     assert refused.replies[0].message.result == M.MAV_RESULT_DENIED and refused.state is state
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_a_hostile_battery_report_on_the_sensor_link_is_forwarded_within_range(seed):
+    """Any BATTERY_STATUS field values from the simulator link: the frame assembles, the vehicle steps, and
+    SYS_STATUS and BATTERY_STATUS to the ground station still pack (values out of range clamped or unknown)."""
+    import numpy as np
+    from fuzz import random_message
+    from test_command_param_protocols import BOAT, GAINS, PARAMS
+
+    from autopilot.core import step
+    from autopilot.sim_io import FrameAssembler
+    from sailcommon.simlink import Attitude, encode_attitude
+
+    sim = new_link(system_id=1, component_id=0)
+    frames = FrameAssembler()
+    data = pack(sim, random_message(np.random.default_rng(seed), "BATTERY_STATUS"))
+    data += pack(sim, encode_attitude(sim, Attitude(1_000_000, *(0.0,) * 6)))
+    frame = None
+    for message in new_link(system_id=1, component_id=1).parse_buffer(data) or []:
+        if message.get_type() != "BAD_DATA":
+            frame = frames.add(message) or frame
+    assert frame is not None and frame.battery is not None
+    state, _ = step(_sailing_state(), frame, params=PARAMS, gains=GAINS, boat=BOAT)
+    for name in ("SYS_STATUS", "BATTERY_STATUS"):
+        for message in build(name, LINK, state, None, PARAMS):
+            pack(LINK, message)
