@@ -9,7 +9,6 @@ import struct
 from typing import ClassVar
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
-from pymavlink.dialects.v20 import development as _development
 
 __all__ = ["mavlink", "new_link", "pack", "float32", "AvailableModesMessage", "ProtocolVersionMessage"]
 
@@ -76,9 +75,66 @@ class ProtocolVersionMessage(mavlink.MAVLink_message):
         return self._pack(mav, self.crc_extra, payload, force_mavlink1=force_mavlink1)
 
 
-# What ground stations ask for that ArduPilot's dialect, as pymavlink ships it, lacks: QGroundControl asks for
-# AVAILABLE_MODES (development.xml) to list the modes a vehicle takes, and clients may ask for PROTOCOL_VERSION.
-# Registered so every parser here decodes them too.
-AvailableModesMessage = _development.MAVLink_available_modes_message
+class AvailableModesMessage(mavlink.MAVLink_message):
+    """AVAILABLE_MODES (435, development.xml; QGroundControl asks for it to list a vehicle's modes): one mode of
+    number_modes, by index from 1, with its MAVLink standard mode, custom mode, properties and name. Defined here,
+    as development.xml's module defines it, so that no process pays 25 ms to import that whole dialect."""
+
+    id = 435
+    msgname = "AVAILABLE_MODES"
+    fieldnames: ClassVar[list] = [
+        "number_modes",
+        "mode_index",
+        "standard_mode",
+        "custom_mode",
+        "properties",
+        "mode_name",
+    ]
+    ordered_fieldnames: ClassVar[list] = [
+        "custom_mode", "properties", "number_modes", "mode_index", "standard_mode", "mode_name",
+    ]  # fmt: skip
+    fieldtypes: ClassVar[list] = ["uint8_t", "uint8_t", "uint8_t", "uint32_t", "uint32_t", "char"]
+    fielddisplays_by_name: ClassVar[dict[str, str]] = {"properties": "bitmask"}
+    fieldenums_by_name: ClassVar[dict[str, str]] = {"standard_mode": "MAV_STANDARD_MODE"}
+    fieldunits_by_name: ClassVar[dict[str, str]] = {}
+    native_format = bytearray(b"<IIBBBc")
+    orders: ClassVar[list] = [2, 3, 4, 0, 1, 5]
+    lengths: ClassVar[list] = [1, 1, 1, 1, 1, 1]
+    array_lengths: ClassVar[list] = [0, 0, 0, 0, 0, 35]
+    crc_extra = 134
+    unpacker = struct.Struct("<IIBBB35s")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(
+        self,
+        number_modes: int,
+        mode_index: int,
+        standard_mode: int,
+        custom_mode: int,
+        properties: int,
+        mode_name: bytes,
+    ):
+        mavlink.MAVLink_message.__init__(self, self.id, self.msgname)
+        self._fieldnames = self.fieldnames
+        self._instance_field, self._instance_offset = None, -1
+        self.number_modes, self.mode_index, self.standard_mode = number_modes, mode_index, standard_mode
+        self.custom_mode, self.properties = custom_mode, properties
+        self._mode_name_raw = mode_name
+        self.mode_name = mode_name.split(b"\x00", 1)[0].decode("ascii", errors="replace")
+
+    def pack(self, mav, force_mavlink1: bool = False) -> bytes:
+        payload = self.unpacker.pack(
+            self.custom_mode,
+            self.properties,
+            self.number_modes,
+            self.mode_index,
+            self.standard_mode,
+            self._mode_name_raw,
+        )
+        return self._pack(mav, self.crc_extra, payload, force_mavlink1=force_mavlink1)
+
+
+# Registered so every parser here decodes them too (ArduPilot's dialect, as pymavlink ships it, lacks both).
 mavlink.mavlink_map.setdefault(AvailableModesMessage.id, AvailableModesMessage)
 mavlink.mavlink_map.setdefault(ProtocolVersionMessage.id, ProtocolVersionMessage)

@@ -250,3 +250,24 @@ def test_a_hostile_battery_report_on_the_sensor_link_is_forwarded_within_range(s
     for name in ("SYS_STATUS", "BATTERY_STATUS"):
         for message in build(name, LINK, state, None, PARAMS):
             pack(LINK, message)
+
+
+def test_the_messages_defined_by_hand_match_their_definitions():
+    """AVAILABLE_MODES as development.xml's generated module defines it (its bytes decode there too), and
+    PROTOCOL_VERSION as MAVLink's C headers do (id 300, 22 bytes, CRC extra 217)."""
+    from pymavlink.dialects.v20 import development
+
+    from sailcommon.mavlink_setup import AvailableModesMessage, ProtocolVersionMessage
+
+    theirs = development.MAVLink_available_modes_message
+    for attribute in ("id", "fieldnames", "ordered_fieldnames", "fieldtypes", "orders", "array_lengths", "crc_extra"):
+        assert getattr(AvailableModesMessage, attribute) == getattr(theirs, attribute), attribute
+    assert AvailableModesMessage.unpacker.format == theirs.unpacker.format
+    reader = development.MAVLink(None)
+    (decoded,) = reader.parse_buffer(pack(LINK, AvailableModesMessage(5, 3, 6, 10, 0, b"AUTO")))
+    assert (decoded.mode_name, decoded.custom_mode, decoded.mode_index) == ("AUTO", 10, 3)
+    assert (ProtocolVersionMessage.id, ProtocolVersionMessage.unpacker.size, ProtocolVersionMessage.crc_extra) == (
+        300,
+        22,
+        217,
+    )
