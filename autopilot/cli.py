@@ -41,6 +41,14 @@ def _default_state_file(system_id: int) -> Path:
     return base / "sailsitl" / f"autopilot-sysid{system_id}.json"
 
 
+def _host(text: str) -> str:
+    """A host name or address -> its IPv4 address, resolved once here (the frames' source addresses are)."""
+    try:
+        return str(socket.getaddrinfo(text.strip(), None, socket.AF_INET, socket.SOCK_DGRAM)[0][4][0])
+    except (OSError, UnicodeError) as err:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a host this machine can find ({err})") from None
+
+
 def _state_file(option: str | None, system_id: int) -> Path | None:
     if option is None:
         return _default_state_file(system_id)
@@ -115,6 +123,15 @@ def build_parser() -> argparse.ArgumentParser:
         "(docs/protocol.md). Without it, a ground station's SETUP_SIGNING sets the key",
     )
     parser.add_argument(
+        "--trust-keying-from",
+        action="append",
+        type=_host,
+        metavar="HOST",
+        help="a host (besides this one, 127.0.0.1) whose ground station may key the vehicle's signing with "
+        "SETUP_SIGNING (repeatable). Keying is taken only while disarmed, and a key once set changes only by a "
+        "frame signed with it",
+    )
+    parser.add_argument(
         "--lockstep",
         action="store_true",
         help="the simulator runs in lockstep: plan inside the frame, so runs are deterministic "
@@ -145,6 +162,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         rerun=args.rerun,
         rerun_id=args.rerun_id,
         signing_key=signing_key,
+        trusted_keying_hosts=("127.0.0.1", *(args.trust_keying_from or ())),
     )
     try:
         boat = load_boat_params(args.boat) if args.boat else reference_boat_params()

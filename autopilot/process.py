@@ -30,7 +30,7 @@ from autopilot.params import ParameterTable
 from autopilot.planner import PLANNER_NAMES, PathPlanner, build_planner
 from autopilot.polar import Polar
 from autopilot.recording import RECORDING_APPLICATION_ID, VehicleRecording
-from autopilot.signing import SigningStore, handle_setup_signing, store_path
+from autopilot.signing import TRUSTED_BY_DEFAULT, KeyingContext, SigningStore, handle_setup_signing, store_path
 from autopilot.sim_io import FrameAssembler, actuator_command
 from autopilot.vehicle import InFramePlanning, PlanTaken, Reply, ThreadedPlanning, Vehicle
 from sailcommon.boat import BoatParams
@@ -82,6 +82,8 @@ class AutopilotConfig:
     """the recording id (another process's recording of the same run, the simulator's truth, merges with it)"""
     signing_key: bytes | None = None
     """a fixed MAVLink 2 signing key (--signing-key FILE); None: a ground station's SETUP_SIGNING sets one"""
+    trusted_keying_hosts: tuple[str, ...] = TRUSTED_BY_DEFAULT
+    """the hosts whose SETUP_SIGNING may key the vehicle (--trust-keying-from; autopilot.signing)"""
 
 
 class Autopilot:
@@ -245,15 +247,23 @@ class Autopilot:
                 f"Cannot store the signing state in {self._signing_path}: {err.strerror or err}",
             )
 
-    def _setup_signing(self, message) -> None:
-        change, answer = handle_setup_signing(
-            message,
+    def _setup_signing(self, message, address: tuple[str, int], *, authenticated: bool) -> None:
+        keyed = self.link.signing.secret_key is not None
+        context = KeyingContext(
             key_fixed=self.config.signing_key is not None,
             timestamp=max(self.link.signing.timestamp, timestamp_from_unix(time.time())),
+            sender_host=address[0],
+            trusted_hosts=self.config.trusted_keying_hosts,
+            armed=self.state.armed,
+            keyed=keyed,
+            signed_with_key=keyed and authenticated,
         )
+        change, answer = handle_setup_signing(message, context=context)
         # The answer goes under the old arrangement, the one the asking ground station still uses.
         self._send_outgoing((answer,))
-        if change is not None:
+        if change is None:
+            self.counters["keying_refused"] = self.counters.get("keying_refused", 0) + 1
+        else:
             if change.key is None:
                 stop_signing(self.link)
             else:
@@ -424,7 +434,7 @@ class Autopilot:
                     log.info("ground station %d at %s:%d", message.get_srcSystem(), *address)
                 self._gcs_watch.heartbeat(now, timeout_s=self.params.vehicle.fs_gcs_timeout_s)
         elif kind == "SETUP_SIGNING":
-            self._setup_signing(message)
+            self._setup_signing(message, address, authenticated=authenticated)
         else:
             self._apply(self.vehicle.message(message, now_s=now), now)
 

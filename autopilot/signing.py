@@ -9,6 +9,14 @@ command must itself be signed with the key, like every other frame.
 SETUP_SIGNING carries the key in the clear: key a vehicle over a link no one
 else hears (loopback, a USB cable), or give both ends the key file.
 
+Who may key the boat (set, change or remove the key): only a disarmed vehicle
+takes SETUP_SIGNING, and only from a host the operator trusts: this host
+(127.0.0.1, the default) or hosts named with `autopilot --trust-keying-from
+HOST`. A key already set is changed or removed only by a frame signed with it.
+So a stranger on the network cannot key an unkeyed boat and lock its operator
+out (ArduPilot takes SETUP_SIGNING from anyone on an unkeyed link). Every
+refusal says why (STATUSTEXT) and is counted.
+
 The store is a small JSON file beside the state file, readable by its owner
 only: {"key": hex or null, "timestamp": int, "streams": [[link id, system,
 component, last timestamp], ...]}. It is saved every few seconds and at exit,
@@ -37,7 +45,14 @@ from sailcommon.signing import (
     SigningError,
 )
 
-__all__ = ["SigningStore", "SigningChange", "store_path", "handle_setup_signing"]
+__all__ = [
+    "SigningStore",
+    "SigningChange",
+    "store_path",
+    "handle_setup_signing",
+    "KeyingContext",
+    "TRUSTED_BY_DEFAULT",
+]
 
 M = mavlink
 
@@ -114,12 +129,43 @@ class SigningChange:
     timestamp: int
 
 
+TRUSTED_BY_DEFAULT = ("127.0.0.1",)
+"""the hosts whose SETUP_SIGNING is taken without --trust-keying-from: this one"""
+
+
+@dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
+class KeyingContext:
+    """What decides whether a SETUP_SIGNING may be obeyed, besides its content."""
+
+    key_fixed: bool
+    """--signing-key FILE sets the key: SETUP_SIGNING never does"""
+    timestamp: int
+    """our signing timestamp now"""
+    sender_host: str
+    trusted_hosts: tuple[str, ...] = TRUSTED_BY_DEFAULT
+    armed: bool = False
+    keyed: bool = False
+    """a key is set now"""
+    signed_with_key: bool = False
+    """the frame is signed with that key"""
+
+
 def handle_setup_signing(
-    message: mavlink.MAVLink_message, *, key_fixed: bool, timestamp: int
+    message: mavlink.MAVLink_message, *, context: KeyingContext
 ) -> tuple[SigningChange | None, Outgoing]:
-    """SETUP_SIGNING -> (the change to make, or None; the words that say what happened)."""
-    if key_fixed:
+    """SETUP_SIGNING -> (the change to make, or None: refused; the words that say what happened)."""
+    timestamp = context.timestamp
+    if context.key_fixed:
         return None, text(f"{SETUP_REFUSED_TEXT}: the signing key is set by --signing-key FILE")
+    if context.armed:
+        return None, text(f"{SETUP_REFUSED_TEXT}: the vehicle is armed (key it disarmed)")
+    if context.sender_host not in context.trusted_hosts:
+        return None, text(
+            f"{SETUP_REFUSED_TEXT}: {context.sender_host} may not key this vehicle "
+            "(autopilot --trust-keying-from HOST names who may)"
+        )
+    if context.keyed and not context.signed_with_key:
+        return None, text(f"{SETUP_REFUSED_TEXT}: a key is set; only a frame signed with it changes it")
     key = bytes(message.secret_key)
     initial = int(message.initial_timestamp)
     if len(key) != KEY_LENGTH:

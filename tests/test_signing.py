@@ -2,6 +2,7 @@
 verifier (a second implementation), replays, forged timestamps, the vehicle's store across restarts,
 SETUP_SIGNING, and the `groundstation` command against a real autopilot process."""
 
+import dataclasses
 import hashlib
 import json
 import socket
@@ -15,7 +16,7 @@ from hypothesis import strategies as st
 from autopilot.params import ParameterTable
 from autopilot.polar import polar_from
 from autopilot.process import Autopilot, AutopilotConfig
-from autopilot.signing import SigningStore, handle_setup_signing, store_path
+from autopilot.signing import KeyingContext, SigningStore, handle_setup_signing, store_path
 from groundstation.cli import main as groundstation
 from sailcommon.boat import reference_boat_params
 from sailcommon.mavlink_setup import mavlink as M
@@ -137,18 +138,40 @@ def _setup(key: bytes, initial: int):
     return _parsed(pack(_gcs(None), _gcs(None).setup_signing_encode(1, 1, list(key), initial)))
 
 
+LOCAL = KeyingContext(key_fixed=False, timestamp=10, sender_host="127.0.0.1")
+
+
 def test_setup_signing_sets_turns_off_and_is_refused_with_the_reason():
-    change, answer = handle_setup_signing(_setup(KEY, 5), key_fixed=False, timestamp=10)
+    change, answer = handle_setup_signing(_setup(KEY, 5), context=LOCAL)
     assert change.key == KEY and change.timestamp == 10 and answer.text.startswith("Signing on")
-    change, answer = handle_setup_signing(_setup(bytes(32), 0), key_fixed=False, timestamp=10)
+    change, answer = handle_setup_signing(_setup(bytes(32), 0), context=LOCAL)
     assert change.key is None and answer.text.startswith("Signing off")
-    for message, fixed, reason in [
-        (_setup(KEY, 5), True, "--signing-key"),
-        (_setup(bytes(32), 9), False, "timestamp 0"),
-        (_setup(KEY, 2**60), False, "beyond 2100"),
+    for message, context, reason in [
+        (_setup(KEY, 5), dataclasses.replace(LOCAL, key_fixed=True), "--signing-key"),
+        (_setup(bytes(32), 9), LOCAL, "timestamp 0"),
+        (_setup(KEY, 2**60), LOCAL, "beyond 2100"),
     ]:
-        change, answer = handle_setup_signing(message, key_fixed=fixed, timestamp=10)
+        change, answer = handle_setup_signing(message, context=context)
         assert change is None and reason in answer.text
+
+
+def test_keying_needs_a_disarmed_vehicle_a_trusted_host_and_the_key_it_changes():
+    """Issue 25: a stranger on the network cannot key an unkeyed boat; an armed boat is never re-keyed; a key
+    once set changes only by a frame signed with it."""
+    stranger = dataclasses.replace(LOCAL, sender_host="127.0.0.2")
+    cases = [
+        (stranger, "127.0.0.2 may not key this vehicle"),
+        (dataclasses.replace(LOCAL, armed=True), "armed"),
+        (dataclasses.replace(LOCAL, keyed=True, signed_with_key=False), "only a frame signed with it"),
+    ]
+    for context, reason in cases:
+        for message in (_setup(KEY, 5), _setup(bytes(32), 0)):  # set and remove alike
+            change, answer = handle_setup_signing(message, context=context)
+            assert change is None and reason in answer.text, (context, answer.text)
+    named = dataclasses.replace(stranger, trusted_hosts=("127.0.0.1", "127.0.0.2"))  # --trust-keying-from
+    assert handle_setup_signing(_setup(KEY, 5), context=named)[0].key == KEY
+    rekey = dataclasses.replace(LOCAL, keyed=True, signed_with_key=True)
+    assert handle_setup_signing(_setup(OTHER_KEY, 5), context=rekey)[0].key == OTHER_KEY
 
 
 def test_the_store_refuses_what_is_not_a_store_by_path(tmp_path):
@@ -182,9 +205,11 @@ def keyed_vehicle(tmp_path):
     listener.close()
 
 
-def _exchange(vehicle, listener, data: bytes, *, key=KEY):
-    """Send one datagram to the vehicle; -> the messages it answers that `key` accepts."""
+def _exchange(vehicle, listener, data: bytes, *, key=KEY, host: str = "127.0.0.1"):
+    """Send one datagram to the vehicle (from `host`: 127.0.0.2 stands in for a host on the network); -> the
+    messages it answers that `key` accepts."""
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind((host, 0))
         sock.sendto(data, vehicle.gcs_address)
     deadline = time.monotonic() + 2
     while vehicle.counters["gcs_messages"] + vehicle.counters.get("refused_frames", 0) == vehicle._seen:
@@ -304,3 +329,46 @@ def test_an_unsigned_radio_status_never_makes_a_stranger_a_peer(keyed_vehicle):
     radio = _gcs(None)
     _exchange(vehicle, listener, pack(radio, radio.radio_status_encode(200, 190, 100, 50, 40, 0, 0)), key=None)
     assert vehicle._gcs_peers.keys() == peers.keys()  # heard (let through), not answered
+
+
+def _said(messages) -> str:
+    """The STATUSTEXTs as one text (a long one comes in 50-byte chunks)."""
+    return "".join(m.text for m in messages if m.get_type() == "STATUSTEXT")
+
+
+def test_an_unsigned_setup_signing_from_the_network_never_keys_the_vehicle(keyed_vehicle, tmp_path):
+    """127.0.0.2 stands in for a host on the network: refused, said, counted; the vehicle stays unkeyed and
+    answers everyone. Named with --trust-keying-from, the same frame keys it."""
+    vehicle, listener, _ = keyed_vehicle
+    vehicle._seen = 0
+    setup = pack(_gcs(None), _gcs(None).setup_signing_encode(1, 1, list(KEY), 0))
+    answered = _exchange(vehicle, listener, setup, key=None, host="127.0.0.2")
+    assert "127.0.0.2 may not key this vehicle" in _said(answered)
+    assert vehicle.link.signing.secret_key is None and vehicle.counters["keying_refused"] == 1
+    assert [m.param_id for m in _exchange(vehicle, listener, _param_read(_gcs(None)), key=None) if m.get_type() == "PARAM_VALUE"] == ["CTL_R"]  # fmt: skip
+    vehicle.vehicle.state = dataclasses.replace(vehicle.vehicle.state, armed=True)
+    answered = _exchange(vehicle, listener, setup, key=None)  # from this host, but armed
+    assert "the vehicle is armed" in _said(answered)
+    assert vehicle.link.signing.secret_key is None and vehicle.counters["keying_refused"] == 2
+    vehicle.close()
+
+    config = AutopilotConfig(
+        sim_address=("127.0.0.1", 9),
+        gcs_targets=(listener.getsockname(),),
+        state_file=tmp_path / "trusting.json",
+        trusted_keying_hosts=("127.0.0.1", "127.0.0.2"),
+    )
+    trusting = Autopilot(config, boat=reference_boat_params(), polar=polar_from(None), params=ParameterTable())
+    trusting._seen = 0
+    try:
+        answered = _exchange(trusting, listener, setup, key=None, host="127.0.0.2")
+        assert any(m.text.startswith("Signing on") for m in answered if m.get_type() == "STATUSTEXT")
+        assert trusting.link.signing.secret_key == KEY
+        other = pack(_gcs(None), _gcs(None).setup_signing_encode(1, 1, list(OTHER_KEY), 0))
+        _exchange(trusting, listener, other, key=None)  # unsigned: refused by the frame check, never obeyed
+        assert trusting.link.signing.secret_key == KEY
+        signed_change = pack(_gcs(), _gcs().setup_signing_encode(1, 1, list(OTHER_KEY), 0))
+        _exchange(trusting, listener, signed_change)
+        assert trusting.link.signing.secret_key == OTHER_KEY  # signed with the key it changes
+    finally:
+        trusting.close()
