@@ -22,7 +22,9 @@ TOWARD_LABEL = re.compile(r"toward (-?[\d.]+) deg \(CCW from East\)")
 
 @given(st.floats(-180.0, 180.0, exclude_min=True))
 def test_toward_and_from_convert_both_ways(toward):
-    assert toward_ccw_east_deg(from_compass_deg(toward)) == pytest.approx(toward, abs=1e-9)
+    back = toward_ccw_east_deg(from_compass_deg(toward))
+    assert -180.0 < back <= 180.0
+    assert abs((back - toward + 180.0) % 360.0 - 180.0) < 1e-9  # the same direction (-180 is 180)
 
 
 def test_the_paper_s_wind_is_from_the_north_east():
