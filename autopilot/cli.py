@@ -185,5 +185,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         vehicle.run()
     finally:
         vehicle.close()
+        if not args.lockstep:
+            print(f"autopilot: {vehicle.loop_watch.summary().text()}", file=sys.stderr, flush=True)
         print("autopilot: stopped", file=sys.stderr, flush=True)
     return 0

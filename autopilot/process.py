@@ -24,6 +24,7 @@ from autopilot import core, telemetry
 from autopilot.control.heading import design_heading_gains
 from autopilot.core import SensorFrame, StepOutput, VehicleState
 from autopilot.gcs_link import GcsLinkWatch
+from autopilot.loop_watch import LoopWatch
 from autopilot.mission import StoredPlans
 from autopilot.outgoing import Outgoing
 from autopilot.params import ParameterTable
@@ -132,6 +133,7 @@ class Autopilot:
         self._sim_link_lost_reported = False
         self._gcs_peers: dict[tuple[str, int], float] = {}
         self._gcs_watch = GcsLinkWatch()
+        self.loop_watch = LoopWatch()
         self._intervals = dict(telemetry.DEFAULT_INTERVALS_S)
         self._next_send = {name: 0.0 for name in self._intervals}
         self._next_sim_hello = 0.0
@@ -384,6 +386,10 @@ class Autopilot:
             self._statustext(M.MAV_SEVERITY_INFO, "Sensor link back")
         self._last_frame_wall = now
         self.counters["frames"] += 1
+        if not self.config.synchronous_planning:  # in lockstep the simulator waits for us: never late
+            self.loop_watch.frame(now, frame.time_s)
+            if (behind := self.loop_watch.report(now)) is not None:
+                self._statustext(M.MAV_SEVERITY_WARNING, behind)
         gcs_lost = self._gcs_watch.lost(now, timeout_s=self.params.vehicle.fs_gcs_timeout_s)
         tick = self.vehicle.frame(frame, gcs_lost=gcs_lost)
         output = tick.output

@@ -15,6 +15,7 @@ from __future__ import annotations
 import concurrent.futures
 import dataclasses
 import logging
+import time
 from collections.abc import Callable
 from typing import Any, Protocol
 
@@ -72,10 +73,18 @@ class Reply:
     """(telemetry message, its new interval in s; inf: off) for each one to start at once"""
 
 
+DEADLINE_BUDGETS = 2.5
+"""a threaded plan is dropped when it comes back later than this many budgets after it was asked for"""
+
+
 class Planning(Protocol):
     def request(self, planner: PathPlanner, request: PlanRequest, *, t_s: float, previous) -> PlanTaken | None: ...
 
     def finished(self) -> PlanTaken | None: ...
+
+    def dropped(self) -> tuple[str, ...]:
+        """Why plans were dropped since the last call (each a STATUSTEXT)."""
+        ...
 
     def close(self) -> None: ...
 
@@ -90,36 +99,59 @@ class InFramePlanning:
     def finished(self) -> PlanTaken | None:
         return None
 
+    def dropped(self) -> tuple[str, ...]:
+        return ()
+
     def close(self) -> None:
         return None
 
 
 class ThreadedPlanning:
     """Plan on one worker thread with a time budget (a request while one is in flight is dropped: the next
-    re-plan asks again); the control loop flies the previous plan meanwhile."""
+    re-plan asks again); the control loop flies the previous plan meanwhile. A plan that comes back later than
+    deadline_s after it was asked for (a starved CPU) is dropped: it starts where the boat was, and the last
+    valid plan flies on until the next re-plan; dropped() says so."""
 
-    def __init__(self, *, budget_s: float) -> None:
+    def __init__(
+        self, *, budget_s: float, deadline_s: float | None = None, clock: Callable[[], float] = time.monotonic
+    ) -> None:
         self.budget_s = budget_s
+        self.deadline_s = deadline_s if deadline_s is not None else DEADLINE_BUDGETS * budget_s
+        self.clock = clock
         self._pool = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner")
-        self._in_flight: tuple[concurrent.futures.Future, float, tuple[float, float], bool] | None = None
+        self._in_flight: tuple[concurrent.futures.Future, float, tuple[float, float], bool, float] | None = None
+        self._dropped: list[str] = []
+        self.dropped_count = 0
 
     def request(self, planner: PathPlanner, request: PlanRequest, *, t_s: float, previous) -> PlanTaken | None:
         if self._in_flight is None:
             future = self._pool.submit(planner.plan, request, t_s=t_s, previous=previous, budget_s=self.budget_s)
-            self._in_flight = (future, t_s, request.goal_xy_m, previous is None)
+            self._in_flight = (future, t_s, request.goal_xy_m, previous is None, self.clock())
         return None
 
     def finished(self) -> PlanTaken | None:
         if self._in_flight is None or not self._in_flight[0].done():
             return None
-        future, t_s, goal, first = self._in_flight
+        future, t_s, goal, first, asked_s = self._in_flight
         self._in_flight = None
         try:
             plan = future.result()
         except Exception as err:  # a solver crash must not take the vehicle down
             log.warning("planner failed: %s", err)
             return None
+        took_s = self.clock() - asked_s
+        if took_s > self.deadline_s:
+            self.dropped_count += 1
+            self._dropped.append(
+                f"Planner: a plan came {took_s * 1e3:.0f} ms after it was asked for, past its "
+                f"{self.deadline_s * 1e3:.0f} ms deadline: dropped, the last plan flies on"
+            )
+            return None
         return PlanTaken(plan, t_s, goal, first)
+
+    def dropped(self) -> tuple[str, ...]:
+        said, self._dropped = tuple(self._dropped), []
+        return said
 
     def close(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)
@@ -181,11 +213,13 @@ class Vehicle:
         return Tick(output=output, plans=tuple(taken), events=tuple(events))
 
     def collect(self) -> tuple[tuple[PlanTaken, ...], tuple[Event, ...]]:
-        """A worker's finished plan, taken now (threaded planning; nothing in the frame's)."""
+        """A worker's finished plan, taken now (threaded planning; nothing in the frame's), and what was said
+        of a plan dropped as too late."""
         done = self.planning.finished()
+        late = tuple(Event(M.MAV_SEVERITY_WARNING, words) for words in self.planning.dropped())
         if done is None:
-            return (), ()
-        return (done,), self._take(done)
+            return (), late
+        return (done,), (*late, *self._take(done))
 
     def _take(self, taken: PlanTaken) -> tuple[Event, ...]:
         self.state, events = core.set_plan(self.state, taken.plan, t_s=taken.t_s, target_xy=taken.goal_xy_m)

@@ -53,6 +53,8 @@ class Listener:
         self.sock.settimeout(0.2)
         self.port = self.sock.getsockname()[1]
         self.reader = new_link(system_id=255, component_id=190)
+        self.frame_ms = 0
+        """the newest sensor time the autopilot's ATTITUDE has carried"""
 
     def until(self, condition, *, what: str) -> float:
         start = time.monotonic()
@@ -62,6 +64,8 @@ class Listener:
             except TimeoutError:
                 continue
             for message in self.reader.parse_buffer(data) or []:
+                if message.get_type() == "ATTITUDE":
+                    self.frame_ms = max(self.frame_ms, int(message.time_boot_ms))
                 if message.get_type() != "BAD_DATA" and condition(message):
                     return (time.monotonic() - start) * 1e3
         raise SystemExit(f"flood: no {what} within {PROBE_TIMEOUT_S:g} s: the process stopped answering")
@@ -113,8 +117,12 @@ def main() -> int:
                         lambda m: m.get_type() == "PARAM_VALUE" and param_id_text(m.param_id) == "NAV_ACCEPT_M",
                         what="PARAM_VALUE",
                     )
-                else:
-                    ms = listener.until(lambda m: m.get_type() == "ATTITUDE", what="a frame through the autopilot")
+                else:  # a frame sitl made after the batch: its loop read the batch and goes on
+                    before = listener.frame_ms
+                    ms = listener.until(
+                        lambda m, before=before: m.get_type() == "ATTITUDE" and m.time_boot_ms > before + 100,
+                        what="a new frame through the autopilot",
+                    )
                 if sent % args.every == 0 or sent == args.datagrams:
                     rss = {name: rss_mib(pid) for name, pid in pids.items()}
                     trace.append((sent, rss))
