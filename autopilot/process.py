@@ -9,6 +9,7 @@ time and in lockstep.
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import dataclasses
 import importlib.metadata
@@ -110,6 +111,7 @@ class Autopilot:
             table = ParameterTable.from_dict(stored.parameters, source=str(config.state_file))
         self._polar = polar
         self._planners: dict[int, PathPlanner | None] = {}
+        self._building: dict[int, concurrent.futures.Future] = {}
         planning = (
             InFramePlanning() if config.synchronous_planning else ThreadedPlanning(budget_s=_REAL_TIME_PLAN_BUDGET_S)
         )
@@ -170,6 +172,8 @@ class Autopilot:
                     properties=properties,
                 )
             )
+        if not config.synchronous_planning:  # the configured planner builds on the worker from the start
+            self._planner(int(table.vehicle.nav_planner))
 
     # The vehicle's state, parameters, gains and recording live in the Vehicle; the handlers here read and
     # replace them as they did.
@@ -302,8 +306,29 @@ class Autopilot:
     # -- planning -----------------------------------------------------------------------------------
 
     def _planner(self, kind: int) -> PathPlanner | None:
-        if kind not in self._planners:  # built on first use: up to a second or two of CasADi set-up
+        """The planner of a kind, built on first use (up to a few seconds of CasADi set-up). In real time it is
+        built on the planner's worker, never in the loop: until it is there this returns None, no plan is asked
+        for, and the last plan (then the baseline guidance) flies. In lockstep it is built in the frame (the
+        simulator waits), so runs stay deterministic."""
+        if kind in self._planners:
+            return self._planners[kind]
+        planning = self.vehicle.planning
+        if not isinstance(planning, ThreadedPlanning):
             self._planners[kind] = build_planner(kind, self._polar)
+            return self._planners[kind]
+        building = self._building.get(kind)
+        if building is None:
+            self._building[kind] = planning.beside(build_planner, kind, self._polar)
+            self._statustext(M.MAV_SEVERITY_INFO, f"Planner: building {PLANNER_NAMES.get(kind, kind)}")
+            return None
+        if not building.done():
+            return None
+        del self._building[kind]
+        try:
+            self._planners[kind] = building.result()
+        except Exception as err:  # a planner that cannot be built: the baseline flies, as for a failed plan
+            log.warning("planner %s could not be built: %s", kind, err)
+            self._planners[kind] = None
         return self._planners[kind]
 
     def _plans_taken(self, plans: Iterable[PlanTaken], events: Iterable[core.Event]) -> None:

@@ -153,6 +153,10 @@ class ThreadedPlanning:
         said, self._dropped = tuple(self._dropped), []
         return said
 
+    def beside(self, work: Callable[..., Any], *args: Any) -> concurrent.futures.Future:
+        """Run other work on the planner's worker (a planner's build: CasADi set-up stays on one thread)."""
+        return self._pool.submit(work, *args)
+
     def close(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)
 

@@ -34,7 +34,9 @@ from sailcommon.gcslink import param_id_text  # noqa: E402
 from sailcommon.mavlink_setup import new_link, pack  # noqa: E402
 
 BATCH = 500
-PROBE_TIMEOUT_S = 10.0
+PROBE_TIMEOUT_S = 60.0
+SLOW_PROBE_MS = 1000.0
+"""a probe slower than this is printed with what the vehicle said meanwhile"""
 
 
 def rss_mib(pid: int) -> float:
@@ -54,6 +56,7 @@ class Listener:
         self.port = self.sock.getsockname()[1]
         self.reader = new_link(system_id=255, component_id=190)
         self.frame_ms = 0
+        self.texts: list[str] = []
         """the newest sensor time the autopilot's ATTITUDE has carried"""
 
     def until(self, condition, *, what: str) -> float:
@@ -64,6 +67,8 @@ class Listener:
             except TimeoutError:
                 continue
             for message in self.reader.parse_buffer(data) or []:
+                if message.get_type() == "STATUSTEXT":
+                    self.texts = [*self.texts[-4:], message.text]
                 if message.get_type() == "ATTITUDE":
                     self.frame_ms = max(self.frame_ms, int(message.time_boot_ms))
                 if message.get_type() != "BAD_DATA" and condition(message):
@@ -123,6 +128,8 @@ def main() -> int:
                         lambda m, before=before: m.get_type() == "ATTITUDE" and m.time_boot_ms > before + 100,
                         what="a new frame through the autopilot",
                     )
+                if ms > SLOW_PROBE_MS:
+                    print(f"# slow probe at {sent}: {ms:.0f} ms; the vehicle said: {' | '.join(listener.texts)}")
                 if sent % args.every == 0 or sent == args.datagrams:
                     rss = {name: rss_mib(pid) for name, pid in pids.items()}
                     trace.append((sent, rss))

@@ -11,6 +11,7 @@ the run, and the resident memory of each process then.
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import sys
 import time
@@ -38,6 +39,18 @@ def children() -> list[int]:
     return found
 
 
+def process_name(pid: int) -> str:
+    """'sitl 1234' or 'autopilot 1235': the module a child runs (python -m NAME), by its command line."""
+    try:
+        words = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return f"child {pid}"
+    for flag, name in itertools.pairwise(words):
+        if flag == b"-m":
+            return f"{name.decode(errors='replace')} {pid}"
+    return f"child {pid}"
+
+
 def scenario_text(hours: float) -> str:
     laps = int(hours * 3600 / 300) + 2  # a lap takes about 5 minutes: more than enough
     lines = ['name = "soak"', "[environment]", 'wind = "5@-90"', "gusts = 0.8", "seed = 3", "[run]"]
@@ -60,7 +73,7 @@ def main() -> int:
     def progress(sim_s: float, _x: float, _y: float) -> None:
         for label, fraction in (("start", 0.0), ("start+", 0.1), ("end", 0.9)):
             if label not in marks and sim_s >= fraction * limit_s:
-                pids = {"runner": os.getpid(), **{f"child {pid}": pid for pid in children()}}
+                pids = {f"runner {os.getpid()}": os.getpid(), **{process_name(pid): pid for pid in children()}}
                 marks[label] = (sim_s, time.perf_counter(), {name: rss_mib(pid) for name, pid in pids.items()})
 
     start = time.perf_counter()
