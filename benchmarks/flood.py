@@ -51,6 +51,8 @@ class Listener:
 
     def __init__(self) -> None:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        # The vehicle answers every hostile command to us too (a ground station it sends to): room for a batch's.
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
         self.sock.bind(("127.0.0.1", 0))
         self.sock.settimeout(0.2)
         self.port = self.sock.getsockname()[1]
@@ -59,9 +61,14 @@ class Listener:
         self.texts: list[str] = []
         """the newest sensor time the autopilot's ATTITUDE has carried"""
 
-    def until(self, condition, *, what: str) -> float:
-        start = time.monotonic()
+    def until(self, condition, *, what: str, resend=None) -> float:
+        """Read until a message meets the condition; resend() (a probe) again every second meanwhile, as a
+        ground station re-sends a request whose answer was lost. -> how long it took, ms."""
+        start = next_resend = time.monotonic()
         while time.monotonic() - start < PROBE_TIMEOUT_S:
+            if resend is not None and time.monotonic() >= next_resend:
+                resend()
+                next_resend += 1.0
             try:
                 data, _ = self.sock.recvfrom(65535)
             except TimeoutError:
@@ -116,11 +123,15 @@ def main() -> int:
                 if sent % BATCH and sent != args.datagrams:
                     continue
                 if target == "autopilot":
-                    probe = gcs.param_request_read_encode(1, 1, b"NAV_ACCEPT_M", -1)
-                    sender.sendto(pack(gcs, probe), ("127.0.0.1", ap_ports["gcs"]))
+
+                    def probe() -> None:
+                        request = gcs.param_request_read_encode(1, 1, b"NAV_ACCEPT_M", -1)
+                        sender.sendto(pack(gcs, request), ("127.0.0.1", ap_ports["gcs"]))
+
                     ms = listener.until(
                         lambda m: m.get_type() == "PARAM_VALUE" and param_id_text(m.param_id) == "NAV_ACCEPT_M",
                         what="PARAM_VALUE",
+                        resend=probe,
                     )
                 else:  # a frame sitl made after the batch: its loop read the batch and goes on
                     before = listener.frame_ms
