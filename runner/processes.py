@@ -171,7 +171,8 @@ class _Session:
         self._truth_parser = new_link(system_id=GCS_SYSTEM_ID, component_id=0)
         self._last_truth_wall = time.monotonic()
         self._frame_time_s = 0.0
-        self._plans_seen: set[int] = set()
+        self._last_plan_usec: int | None = None
+        """the newest plan's time: its re-sends (every second while it flies) are not new plans"""
         self._offset_xy_m: tuple[float, float] | None = None
         self.sim_finished = False
         gcs.listeners.append(self._message)
@@ -194,8 +195,9 @@ class _Session:
 
     def _plan(self, message, offset_xy_m: tuple[float, float]) -> None:
         # The plan is re-sent every second while it flies: keep its first message, sent when it was made.
-        if message.time_usec not in self._plans_seen and message.valid_points > 0:
-            self._plans_seen.add(message.time_usec)
+        # (Only the newest plan is re-sent, so remembering its time is enough: a day's run keeps no set of them.)
+        if message.time_usec != self._last_plan_usec and message.valid_points > 0:
+            self._last_plan_usec = message.time_usec
             self.record.plans.append(planned_path(message, offset_xy_m=offset_xy_m))
 
     def _drain_truth(self) -> None:
