@@ -319,4 +319,4 @@ def _keep_plan(record: RunRecord, state: VehicleState, wire: _Wire, seen: set[in
         return
     seen.add(message.time_usec)
     offset = scenario.home.to_local(origin.home_lat_deg, origin.home_lon_deg, origin.home_alt_m)
-    record.plans.append(planned_path(wire.carry(wire.vehicle, message), offset_xy_m=(offset[0], offset[1])))
+    record.add_plan(planned_path(wire.carry(wire.vehicle, message), offset_xy_m=(offset[0], offset[1])))

@@ -198,7 +198,7 @@ class _Session:
         # (Only the newest plan is re-sent, so remembering its time is enough: a day's run keeps no set of them.)
         if message.time_usec != self._last_plan_usec and message.valid_points > 0:
             self._last_plan_usec = message.time_usec
-            self.record.plans.append(planned_path(message, offset_xy_m=offset_xy_m))
+            self.record.add_plan(planned_path(message, offset_xy_m=offset_xy_m))
 
     def _drain_truth(self) -> None:
         while True:

@@ -39,6 +39,10 @@ class PlannedPath:
     """(K,) the plan's speed over the leg leaving each point, which times its corners; None: not known"""
 
 
+MAX_KEPT_PLANS = 2000
+"""plans a run record keeps at least (every one of a run under about 3 h at 5-s re-plans)"""
+
+
 @dataclasses.dataclass(slots=True, kw_only=True)
 class RunRecord:
     backend: str
@@ -52,11 +56,22 @@ class RunRecord:
     """(sensor time s, mission seq) of every MISSION_ITEM_REACHED"""
     plan_reports: list[PlanReport] = dataclasses.field(default_factory=list)
     plans: list[PlannedPath] = dataclasses.field(default_factory=list)
+    """the plans flown, the newest MAX_KEPT_PLANS of them (add_plan)"""
+    plans_dropped: int = 0
+    """plans flown before those: a run over a few hours keeps only its newest (the record stays bounded)"""
     texts: list[str] = dataclasses.field(default_factory=list)
     vehicle_origin_xy_m: tuple[float, float] = (0.0, 0.0)
     """the origin of the vehicle's local frame (its first GPS fix) in the scenario's frame"""
     error: str | None = None
     wall_time_s: float = 0.0
+
+    def add_plan(self, plan: PlannedPath) -> None:
+        """Keep a plan flown. Past MAX_KEPT_PLANS (about 3 h of 5-s re-plans) the oldest goes: a day-long soak
+        keeps a bounded record, and the plan-tracking metrics and the figure cover its newest plans."""
+        self.plans.append(plan)
+        if len(self.plans) > 2 * MAX_KEPT_PLANS:  # trimmed in halves: a list's front is slow to pop
+            self.plans_dropped += len(self.plans) - MAX_KEPT_PLANS
+            del self.plans[: len(self.plans) - MAX_KEPT_PLANS]
 
 
 def read_truth_log(path: Path) -> np.ndarray:

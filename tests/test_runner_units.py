@@ -294,3 +294,21 @@ def test_the_in_process_world_is_the_one_sitl_reads_from_its_arguments():
         assert world_config(scenario) == config_from_args(build_parser().parse_args(sitl_arguments(scenario))), (
             scenario.source
         )
+
+
+def test_a_long_run_keeps_its_newest_plans_and_counts_the_rest():
+    """Issue 25: a day-long run's record stays bounded; a run under about 3 h keeps every plan."""
+    import numpy as np
+
+    from runner.record import MAX_KEPT_PLANS, PlannedPath, RunRecord
+
+    record = RunRecord(backend="test")
+    for index in range(MAX_KEPT_PLANS):
+        record.add_plan(PlannedPath(t_s=float(index), xy_m=np.zeros((2, 2))))
+    assert len(record.plans) == MAX_KEPT_PLANS and record.plans_dropped == 0
+    for index in range(MAX_KEPT_PLANS, 5 * MAX_KEPT_PLANS):
+        record.add_plan(PlannedPath(t_s=float(index), xy_m=np.zeros((2, 2))))
+    assert MAX_KEPT_PLANS <= len(record.plans) <= 2 * MAX_KEPT_PLANS
+    assert record.plans_dropped + len(record.plans) == 5 * MAX_KEPT_PLANS
+    assert record.plans[-1].t_s == 5 * MAX_KEPT_PLANS - 1  # the newest kept, in order
+    assert [p.t_s for p in record.plans] == sorted(p.t_s for p in record.plans)
