@@ -21,7 +21,7 @@ from sailcommon.frames import (
 )
 from sailcommon.gcslink import AUTOPILOT_TYPE, VEHICLE_TYPE, PlanReport, encode_plan_report, first_sailed_seq
 from sailcommon.mavlink_setup import AvailableModesMessage, ProtocolVersionMessage, mavlink
-from sailcommon.simlink import AWA_NAME, AWS_NAME, BATTERY_CRITICAL, encode_battery
+from sailcommon.simlink import AWA_NAME, AWS_NAME, BATTERY_CRITICAL, bounded_int, encode_battery
 
 __all__ = [
     "DEFAULT_INTERVALS_S",
@@ -151,10 +151,7 @@ def gps_raw_int(link: mavlink.MAVLink, state: VehicleState) -> mavlink.MAVLink_m
 
 def _scaled(value: float, scale: float, high: int, unknown: int, *, low: int | None = None) -> int:
     """round(value * scale) within [low (default -high), high]; `unknown` when it is not finite."""
-    scaled = value * scale
-    if not math.isfinite(scaled):
-        return unknown
-    return min(max(int(round(scaled)), -high if low is None else low), high)
+    return bounded_int(value * scale, -high if low is None else low, high, unknown)
 
 
 def _time_ms(state: VehicleState) -> int:

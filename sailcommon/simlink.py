@@ -37,6 +37,7 @@ __all__ = [
     "ActuatorCommand",
     "BatteryReading",
     "BATTERY_LOW",
+    "bounded_int",
     "BATTERY_CRITICAL",
     "encode_battery",
     "decode_battery",
@@ -247,12 +248,12 @@ def encode_battery(link: mavlink.MAVLink, battery: BatteryReading) -> mavlink.MA
         mavlink.MAV_BATTERY_FUNCTION_ALL,
         mavlink.MAV_BATTERY_TYPE_LIFE,
         32767,
-        [_bounded(battery.voltage_v * 1000.0, 0, _UNKNOWN_VOLTAGE_MV - 1, _UNKNOWN_VOLTAGE_MV)]
+        [bounded_int(battery.voltage_v * 1000.0, 0, _UNKNOWN_VOLTAGE_MV - 1, _UNKNOWN_VOLTAGE_MV)]
         + [_UNKNOWN_VOLTAGE_MV] * 9,
-        _bounded(battery.current_a * 100.0, -1, 32767, -1),
-        _bounded(battery.consumed_ah * 1000.0, -1, 2**31 - 1, -1),
+        bounded_int(battery.current_a * 100.0, -1, 32767, -1),
+        bounded_int(battery.consumed_ah * 1000.0, -1, 2**31 - 1, -1),
         -1,
-        _bounded(remaining * 100.0, -1, 100, -1),
+        bounded_int(remaining * 100.0, -1, 100, -1),
         0,
         charge,
     )
@@ -269,7 +270,7 @@ def decode_battery(message: mavlink.MAVLink_message) -> BatteryReading:
     )
 
 
-def _bounded(value: float, low: int, high: int, unknown: int) -> int:
+def bounded_int(value: float, low: int, high: int, unknown: int) -> int:
     """round(value) within [low, high]; `unknown` for NaN or inf (MAVLink's "not known")."""
     if not math.isfinite(value):
         return unknown
