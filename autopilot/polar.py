@@ -1,26 +1,17 @@
 """The boat's polar as the autopilot uses it (the planner reads it).
 
-The reference boat's polar ships as `autopilot/data/reference_boat.pol`,
+The reference boat's polar ships as `sailcommon/data/reference_boat.pol` (the simulator's sailing vessels sail by it too),
 measured with `sitl polar --tws 2 ... --tws 10 --pol FILE` (see docs/polar.md);
 a real boat ships its measured polar the same way, in the same format.
 """
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
-from sailcommon.polar import Polar, PolarError, load_polar, parse_pol
+from sailcommon.polar import Polar, PolarError, load_polar, reference_polar
 
 __all__ = ["Polar", "PolarError", "reference_polar", "load_polar", "polar_from"]
-
-_REFERENCE_FILE = "reference_boat.pol"
-
-
-def reference_polar() -> Polar:
-    """The reference boat's polar, 2-10 m/s true wind, parsed like any user's file."""
-    text = resources.files("autopilot.data").joinpath(_REFERENCE_FILE).read_text(encoding="utf-8")
-    return parse_pol(text, source=f"autopilot/data/{_REFERENCE_FILE}")
 
 
 def polar_from(path: str | Path | None) -> Polar:

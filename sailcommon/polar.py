@@ -16,11 +16,12 @@ import dataclasses
 import itertools
 import math
 import re
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Polar", "PolarError", "KNOTS_PER_M_S", "parse_pol", "format_pol", "load_polar"]
+__all__ = ["Polar", "PolarError", "KNOTS_PER_M_S", "parse_pol", "format_pol", "load_polar", "reference_polar"]
 
 KNOTS_PER_M_S = 3600.0 / 1852.0
 _SEPARATORS = re.compile(r"[\t; ]+")
@@ -127,6 +128,16 @@ def load_polar(path: str | Path) -> Polar:
     except UnicodeDecodeError as err:  # a binary file, or one saved in another encoding
         raise PolarError(f"{path}: not a text file (UTF-8): {err.reason} at byte {err.start}") from None
     return parse_pol(text, source=str(path))
+
+
+REFERENCE_FILE = "reference_boat.pol"
+
+
+def reference_polar() -> Polar:
+    """The reference boat's polar (`sailcommon/data/reference_boat.pol`), 2-10 m/s true wind, parsed like any
+    user's file: the autopilot plans with it, and the simulator's sailing vessels sail by it."""
+    text = resources.files("sailcommon.data").joinpath(REFERENCE_FILE).read_text(encoding="utf-8")
+    return parse_pol(text, source=f"sailcommon/data/{REFERENCE_FILE}")
 
 
 def _number(cell: str, source: str, line: int, what: str) -> float:
