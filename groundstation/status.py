@@ -6,6 +6,11 @@ NAV_CONTROLLER_OUTPUT, SYS_STATUS, HOME_POSITION); the apparent wind comes from
 the vehicle's AWA/AWS named values where it sends them, else from the true wind
 and the boat's velocity.
 
+AIS_VESSEL is the one kind whose every message counts (one a vessel), so it is
+folded separately: `AisTargets.hear` keeps each vessel's latest report, and the
+snapshot turns them into `Target`s with their range, bearing and closest point
+of approach.
+
 Units at this boundary: degrees (compass, clockwise from North; wind "coming
 from"), metres East (x) and North (y) of home, m/s.
 """
@@ -18,14 +23,161 @@ import math
 from typing import Any
 
 from groundstation import modes
-from sailcommon.frames import LocalFrame, wind_vector_from_compass
+from sailcommon.ais import AisReport, decode_ais_vessel
+from sailcommon.cpa import cpa_tcpa
+from sailcommon.frames import LocalFrame, compass_rad, wind_vector_from_compass
 from sailcommon.mavlink_setup import mavlink as M
 from sailcommon.simlink import AWA_NAME, AWS_NAME
 from sailcommon.wind_text import wind_from_text
 
-__all__ = ["Status", "snapshot", "format_status", "status_json"]
+__all__ = [
+    "AIS_MAX_TARGETS",
+    "AIS_STALE_S",
+    "AisTargets",
+    "Status",
+    "TRAFFIC_COLUMNS",
+    "Target",
+    "format_status",
+    "format_traffic",
+    "snapshot",
+    "status_json",
+    "target_json",
+    "traffic_rows",
+]
 
 _PLAN_STALE_S = 3.0  # the vehicle repeats its plan every second while one flies
+AIS_MAX_TARGETS = 100
+"""targets kept at most: a busy harbour's worth; a flood of MMSIs (a faulty or hostile feed) costs no more"""
+AIS_STALE_S = 60.0
+"""a target unheard this long (its report's age, tslc, plus the time since it came) is dropped"""
+
+
+class AisTargets:
+    """The AIS targets the vehicle forwards (AIS_VESSEL), folded one message at a time: by MMSI the latest
+    report and when it was heard (the same clock as the snapshot's `now_s`). Bounded: at most `limit`
+    targets, the oldest (largest age; of equal ages the one heard first) dropped to make room, and none
+    older than `stale_s`. An impossible report (`decode_ais_vessel`'s reason) is counted, never shown."""
+
+    def __init__(self, *, limit: int = AIS_MAX_TARGETS, stale_s: float = AIS_STALE_S) -> None:
+        self.limit = limit
+        self.stale_s = stale_s
+        self.impossible = 0
+        """impossible reports heard, in all"""
+        self._heard: dict[int, tuple[AisReport, float]] = {}
+        """MMSI -> (report, heard_s), in the order last heard"""
+
+    def hear(self, message: Any, now_s: float) -> None:
+        """Fold one AIS_VESSEL heard at now_s."""
+        report = decode_ais_vessel(message)
+        if isinstance(report, str):
+            self.impossible += 1
+            return
+        # Re-inserted at the end: dict order stays "last heard", which breaks ties of age below.
+        self._heard.pop(report.mmsi, None)
+        self._heard[report.mmsi] = (report, now_s)
+        self._drop_stale(now_s)
+        while len(self._heard) > self.limit:
+            # max() keeps the first of equal ages: the one heard longest ago goes.
+            oldest = max(self._heard, key=lambda mmsi: _age_s(*self._heard[mmsi], now_s))
+            del self._heard[oldest]
+
+    def _drop_stale(self, now_s: float) -> None:
+        for mmsi in [m for m, (report, heard) in self._heard.items() if _age_s(report, heard, now_s) > self.stale_s]:
+            del self._heard[mmsi]
+
+    def current(self, now_s: float) -> list[tuple[AisReport, float]]:
+        """(report, age_s) of each target not yet stale at now_s (without dropping any: a snapshot only reads)."""
+        aged = ((report, _age_s(report, heard, now_s)) for report, heard in self._heard.values())
+        return [(report, age) for report, age in aged if age <= self.stale_s]
+
+    def __len__(self) -> int:
+        return len(self._heard)
+
+
+def _age_s(report: AisReport, heard_s: float, now_s: float) -> float:
+    return report.age_s + max(0.0, now_s - heard_s)
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class Target:
+    """One AIS target as the snapshot shows it. Range, bearing, CPA and TCPA need our own position (None
+    without it); they are computed with the target dead-reckoned to now along its course (its report is
+    `age_s` old), both boats on steady courses from there."""
+
+    mmsi: int
+    name: str
+    kind: str
+    """"sailing", "power" or "unknown" (COLREG rule 18, sailcommon.ais.VesselKind)"""
+    lat_deg: float
+    lon_deg: float
+    """where it reported itself"""
+    cog_compass_rad: float
+    """course over ground, clockwise from North, [0, 2 pi)"""
+    sog_m_s: float
+    age_s: float
+    """since its transponder reported (tslc) plus since the vehicle's message came"""
+    range_m: float | None = None
+    bearing_compass_rad: float | None = None
+    """where it is from us, clockwise from North, [0, 2 pi)"""
+    cpa_m: float | None = None
+    """closest point of approach (the range now when it is opening)"""
+    tcpa_s: float | None = None
+    """time to it: > 0 closing, <= 0 opening (or no relative motion)"""
+
+    @property
+    def closing(self) -> bool:
+        return self.tcpa_s is not None and self.tcpa_s > 0.0
+
+
+def _targets(heard: list[tuple[AisReport, float]], own: tuple[float, float, float, float] | None) -> tuple[Target, ...]:
+    """own: (lat_deg, lon_deg, north_m_s, east_m_s) from GLOBAL_POSITION_INT, None when unknown."""
+    frame = None
+    if own is not None:
+        try:
+            # A tangent plane about our own position: horizontal distances in it are within 2e-6 of the
+            # geodesic's to 20 km (R sin(d/R)), and pymap3d's WGS84 arithmetic leaves no flat-earth error.
+            frame = LocalFrame(own[0], own[1], 0.0)
+        except ValueError:
+            frame = None  # a position off the Earth (no fix yet): the targets without CPA
+    targets = []
+    for report, age in heard:
+        cog = compass_rad(report.cog_ned_rad)
+        values: dict[str, Any] = {}
+        if frame is not None and own is not None:
+            east, north, _ = frame.to_local(report.lat_deg, report.lon_deg, 0.0)
+            target_east, target_north = report.sog_m_s * math.sin(cog), report.sog_m_s * math.cos(cog)
+            # Our position is of now, its report `age` old: compare both at the same instant.
+            east, north = east + target_east * age, north + target_north * age
+            cpa, tcpa = cpa_tcpa((east, north), (target_east - own[3], target_north - own[2]))
+            values = {
+                "range_m": math.hypot(east, north),
+                "bearing_compass_rad": compass_rad(math.atan2(east, north)),
+                "cpa_m": cpa,
+                "tcpa_s": tcpa,
+            }
+        targets.append(
+            Target(
+                mmsi=report.mmsi,
+                name=report.name,
+                kind=report.kind.name.lower(),
+                lat_deg=report.lat_deg,
+                lon_deg=report.lon_deg,
+                cog_compass_rad=cog,
+                sog_m_s=report.sog_m_s,
+                age_s=age,
+                **values,
+            )
+        )
+    return tuple(sorted(targets, key=_traffic_order))
+
+
+def _traffic_order(target: Target) -> tuple[int, float]:
+    """Closing targets first, soonest first; then the rest nearest first; then (no own position) by MMSI."""
+    if target.closing:
+        return 0, float(target.tcpa_s or 0.0)
+    if target.range_m is not None:
+        return 1, target.range_m
+    return 2, float(target.mmsi)
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -64,6 +216,10 @@ class Status:
     heartbeat_age_s: float | None = None
     message_rate_hz: float | None = None
     packet_loss_percent: float | None = None
+    targets: tuple[Target, ...] = ()
+    """the AIS targets the vehicle forwards (AIS_VESSEL), closing first (see Target)"""
+    ais_impossible_reports: int = 0
+    """AIS_VESSEL reports that could not be (an MMSI that is not nine digits, a position off the Earth ...)"""
 
 
 def _wrap_deg(angle: float) -> float:
@@ -85,7 +241,9 @@ def snapshot(
     last_text: str | None = None,
     rate_hz: float | None = None,
     loss_percent: float | None = None,
+    ais: AisTargets | None = None,
 ) -> Status:
+    """ais: the AIS targets heard (AisTargets.hear each AIS_VESSEL), with the same clock as now_s."""
     values: dict[str, Any] = {
         "last_statustext": last_text,
         "message_rate_hz": rate_hz,
@@ -186,6 +344,12 @@ def snapshot(
             values["fence"] = "inside"
         else:
             values["fence"] = "BREACHED"
+    if ais is not None:
+        own = None
+        if position is not None and north is not None and east is not None:
+            own = (values["lat_deg"], values["lon_deg"], north, east)
+        values["targets"] = _targets(ais.current(now_s), own)
+        values["ais_impossible_reports"] = ais.impossible
     return Status(**values)
 
 
@@ -253,13 +417,127 @@ def format_status(status: Status) -> list[tuple[str, str]]:
         ("fence", s.fence or "n/a"),
         ("last text", s.last_statustext or "(none heard)"),
         ("link", link),
+        *_traffic_summary(s),
     ]
+
+
+def _traffic_summary(status: Status) -> list[tuple[str, str]]:
+    """The "traffic" row: nothing at all until the vehicle forwards AIS (the output stays as it was)."""
+    count, impossible = len(status.targets), status.ais_impossible_reports
+    if not count and not impossible:
+        return []
+    text = f"{count} AIS target{'s' if count != 1 else ''}"
+    if count and status.targets[0].range_m is None:
+        text += " (no own position yet: no range or CPA)"
+    if impossible:
+        text += f"; {impossible} impossible report{'s' if impossible != 1 else ''} ignored"
+    return [("traffic", text)]
+
+
+TRAFFIC_COLUMNS = (
+    "MMSI",
+    "name",
+    "kind",
+    "range m",
+    "bearing deg (compass)",
+    "COG deg (compass)",
+    "SOG m/s",
+    "CPA m",
+    "TCPA s",
+    "age s",
+)
+"""the Traffic table's headings; angles in degrees clockwise from North"""
+
+
+def _cell(value: float | None) -> str:
+    return "-" if value is None else f"{value:.0f}"
+
+
+def _compass_text(angle_rad: float | None) -> str:
+    if angle_rad is None:
+        return "-"
+    return f"{round(math.degrees(angle_rad)) % 360:03d}"  # 359.6 is 000, not 360
+
+
+def _tcpa_text(target: Target) -> str:
+    if target.tcpa_s is None:
+        return "-"
+    return f"{target.tcpa_s:.0f}" if target.closing else "opening"
+
+
+def traffic_rows(status: Status) -> list[tuple[str, ...]]:
+    """One row of TRAFFIC_COLUMNS a target, in the snapshot's order (closing first, soonest first)."""
+    return [
+        (
+            str(t.mmsi),
+            t.name or "-",
+            t.kind,
+            _cell(t.range_m),
+            _compass_text(t.bearing_compass_rad),
+            _compass_text(t.cog_compass_rad),
+            f"{t.sog_m_s:.1f}",
+            _cell(t.cpa_m),
+            _tcpa_text(t),
+            f"{t.age_s:.0f}",
+        )
+        for t in status.targets
+    ]
+
+
+def format_traffic(status: Status) -> list[str]:
+    """The Traffic table as lines of plain text (`status`); none when no target is known."""
+    rows = traffic_rows(status)
+    if not rows:
+        return []
+    widths = [max(len(cell) for cell in column) for column in zip(TRAFFIC_COLUMNS, *rows, strict=True)]
+    # Numbers right-aligned, words (MMSI, name, kind) left, as a table of figures reads.
+    lines = []
+    for row in (TRAFFIC_COLUMNS, *rows):
+        cells = [cell.ljust(w) if i < 3 else cell.rjust(w) for i, (cell, w) in enumerate(zip(row, widths, strict=True))]
+        lines.append("  ".join(cells).rstrip())
+    return ["Traffic", *lines]
+
+
+def _json_number(value: float | None) -> float | None:
+    return None if value is None or not math.isfinite(value) else round(value, 7)
+
+
+def _degrees(angle_rad: float | None) -> float | None:
+    # After rounding: a hair West of North is 0, not 360.
+    return None if angle_rad is None else round(math.degrees(angle_rad), 3) % 360.0
+
+
+def target_json(target: Target) -> dict[str, Any]:
+    """A target for scripts: SI units and radians, with the compass degrees people read beside them."""
+    t = target
+    return {
+        "mmsi": t.mmsi,
+        "name": t.name,
+        "kind": t.kind,
+        "lat_deg": _json_number(t.lat_deg),
+        "lon_deg": _json_number(t.lon_deg),
+        "range_m": _json_number(t.range_m),
+        "bearing_compass_rad": _json_number(t.bearing_compass_rad),
+        "bearing_compass_deg": _degrees(t.bearing_compass_rad),
+        "cog_compass_rad": _json_number(t.cog_compass_rad),
+        "cog_compass_deg": _degrees(t.cog_compass_rad),
+        "sog_m_s": _json_number(t.sog_m_s),
+        "cpa_m": _json_number(t.cpa_m),
+        "tcpa_s": _json_number(t.tcpa_s),
+        "age_s": _json_number(t.age_s),
+    }
 
 
 def status_json(status: Status, **extra: Any) -> str:
     data = {
-        key: ((round(value, 7) if math.isfinite(value) else None) if isinstance(value, float) else value)
+        key: _json_number(value) if isinstance(value, float) else value
         for key, value in dataclasses.asdict(status).items()
+        if key not in ("targets", "ais_impossible_reports")
     }
+    # Only once the vehicle forwards AIS: without it the object stays as it was.
+    if status.targets:
+        data["targets"] = [target_json(target) for target in status.targets]
+    if status.ais_impossible_reports:
+        data["ais_impossible_reports"] = status.ais_impossible_reports
     data.update(extra)
     return json.dumps(data, allow_nan=False, default=str)

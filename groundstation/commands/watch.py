@@ -8,14 +8,26 @@ import math
 import sys
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from groundstation.client import GroundStation, GroundStationError
 from groundstation.commands.common import Failure, add_command, session, vehicle_home
-from groundstation.status import format_status, snapshot, status_json
+from groundstation.status import (
+    TRAFFIC_COLUMNS,
+    AisTargets,
+    Status,
+    format_status,
+    format_traffic,
+    snapshot,
+    status_json,
+    traffic_rows,
+)
 from sailcommon.cliutil import number
 from sailcommon.frames import LocalFrame
 from sailcommon.mavlink_setup import mavlink as M
+
+if TYPE_CHECKING:
+    from rich.table import Table
 
 _STATUS_MESSAGES = (
     "HEARTBEAT",
@@ -31,7 +43,9 @@ _STATUS_MESSAGES = (
 
 def add_parsers(commands: Any) -> None:
     status = add_command(
-        commands, "status", "print one snapshot: mode, position, heading, speed, winds, waypoint, tack, last text, link"
+        commands,
+        "status",
+        "print one snapshot: mode, position, heading, speed, winds, waypoint, tack, last text, link, AIS traffic",
     )
     status.add_argument("--json", action="store_true", help="one JSON object")
     watch = add_command(commands, "watch", "a live view of the same, with events as they come (Ctrl-C ends it)")
@@ -55,7 +69,7 @@ def add_parsers(commands: Any) -> None:
     )
 
 
-def _snapshot(gcs: GroundStation) -> Any:
+def _snapshot(gcs: GroundStation, ais: AisTargets | None = None) -> Status:
     texts = gcs.statustexts
     return snapshot(
         gcs.last,
@@ -66,7 +80,38 @@ def _snapshot(gcs: GroundStation) -> Any:
         last_text=texts[-1] if texts else None,
         rate_hz=gcs.stats.rate_hz(),
         loss_percent=gcs.stats.loss_percent,
+        ais=ais,
     )
+
+
+def _listen_ais(gcs: GroundStation) -> AisTargets:
+    """The AIS targets the vehicle forwards, from now on (and the one heard while connecting)."""
+    ais = AisTargets()
+    if "AIS_VESSEL" in gcs.last:
+        ais.hear(gcs.last["AIS_VESSEL"], gcs.last_heard_s["AIS_VESSEL"])
+
+    def listener(message: Any) -> None:
+        if message.get_type() == "AIS_VESSEL":
+            # poll() stamps the message before its listeners hear it: the snapshot's clock.
+            ais.hear(message, gcs.last_heard_s["AIS_VESSEL"])
+
+    gcs.listeners.append(listener)
+    return ais
+
+
+def traffic_table(status: Status) -> Table | None:
+    """The Traffic table for the live view (rich); None when no target is known."""
+    from rich.table import Table
+
+    rows = traffic_rows(status)
+    if not rows:
+        return None
+    table = Table(title="Traffic", title_justify="left")
+    for i, heading in enumerate(TRAFFIC_COLUMNS):
+        table.add_column(heading, justify="left" if i < 3 else "right")
+    for row, target in zip(rows, status.targets, strict=True):
+        table.add_row(*row, style="bold" if target.closing else None)
+    return table
 
 
 def _request_home(gcs: GroundStation) -> None:
@@ -89,6 +134,7 @@ def _request_home(gcs: GroundStation) -> None:
 
 def _status(args: argparse.Namespace) -> int:
     with session(args) as gcs:
+        ais = _listen_ais(gcs)
         _request_home(gcs)
         deadline = time.monotonic() + 3.0
         while time.monotonic() < deadline and not all(kind in gcs.last for kind in _STATUS_MESSAGES):
@@ -96,13 +142,15 @@ def _status(args: argparse.Namespace) -> int:
         end = time.monotonic() + 0.3  # a little longer for the link figures
         while time.monotonic() < end:
             gcs.poll()
-        state = _snapshot(gcs)
+        state = _snapshot(gcs, ais)
         if args.json:
             print(status_json(state, system=gcs.target_system))
         else:
             print(f"system {gcs.target_system} on {gcs.transport.describe()}")
             for label, value in format_status(state):
                 print(f"  {label:<14} {value}")
+            for line in format_traffic(state):
+                print(f"  {line}")
         return 0
 
 
@@ -173,9 +221,10 @@ def _watch(args: argparse.Namespace) -> int:
         deadline = math.inf if args.duration is None else time.monotonic() + args.duration
         recording = _start_recording(gcs, args.rerun) if args.rerun else None
         try:
+            ais = _listen_ais(gcs)
             _request_home(gcs)
             if not args.json and sys.stdout.isatty():
-                return _watch_live(gcs, deadline, recording)
+                return _watch_live(gcs, deadline, ais, recording)
 
             def emit(kind: str, data: dict[str, Any]) -> None:
                 print(json.dumps({"type": "event", "event": kind, **data}, default=str), flush=True)
@@ -188,7 +237,7 @@ def _watch(args: argparse.Namespace) -> int:
                 gcs.poll(0.05)
                 if time.monotonic() >= next_status:
                     next_status += 1.0
-                    print(status_json(_snapshot(gcs), type="status", system=gcs.target_system), flush=True)
+                    print(status_json(_snapshot(gcs, ais), type="status", system=gcs.target_system), flush=True)
             return 0
         except KeyboardInterrupt:
             return 0
@@ -200,8 +249,8 @@ def _watch(args: argparse.Namespace) -> int:
 _WARNINGS = ("EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING")
 
 
-def _watch_live(gcs: GroundStation, deadline: float, recording: Any = None) -> int:
-    from rich.console import Console
+def _watch_live(gcs: GroundStation, deadline: float, ais: AisTargets, recording: Any = None) -> int:
+    from rich.console import Console, Group, RenderableType
     from rich.live import Live
     from rich.table import Table
 
@@ -219,15 +268,17 @@ def _watch_live(gcs: GroundStation, deadline: float, recording: Any = None) -> i
 
     _events(gcs, emit)
 
-    def table() -> Table:
+    def table() -> RenderableType:
+        state = _snapshot(gcs, ais)
         view = Table(
             title=f"system {gcs.target_system} on {gcs.transport.describe()}", show_header=False, title_justify="left"
         )
         view.add_column(style="bold")
         view.add_column()
-        for label, value in format_status(_snapshot(gcs)):
+        for label, value in format_status(state):
             view.add_row(label, value)
-        return view
+        traffic = traffic_table(state)
+        return view if traffic is None else Group(view, traffic)
 
     with Live(table(), console=console, refresh_per_second=4, transient=False) as live:
         next_draw = 0.0
