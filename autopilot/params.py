@@ -160,6 +160,63 @@ class VehicleParams:
         ge=math.radians(1.0),
         le=math.pi,
     )
+    ais_timeout_s: float = param(
+        75.0, unit="s", doc="traffic: a vessel unheard this long is dropped (class B reports every 30 s)", gt=0, le=600
+    )
+    ais_range_m: float = param(
+        5000.0, unit="m", doc="traffic: vessels reported farther than this are not tracked", gt=0, le=100000
+    )
+    ais_cpa_m: float = param(
+        50.0,
+        unit="m",
+        doc="traffic: risk of collision when a vessel's predicted closest approach is nearer than this within "
+        "AIS_TCPA_S; giving way, plans pass it at least this far off, astern",
+        ge=5,
+        le=2000,
+    )
+    ais_tcpa_s: float = param(
+        180.0, unit="s", doc="traffic: how far ahead a closest approach counts as a risk of collision", gt=0, le=1800
+    )
+    ais_close_m: float = param(
+        25.0,
+        unit="m",
+        doc="traffic: every vessel is kept at least this far off (at most AIS_CPA_M); standing on, the vehicle "
+        "acts once the predicted closest approach is nearer than this within AIS_STANDON_S",
+        ge=2,
+        le=1000,
+    )
+    ais_standon_s: float = param(
+        40.0,
+        unit="s",
+        doc="traffic: standing on (COLREG rule 17), the vehicle holds course until the give-way vessel's action "
+        "is not enough this long before the closest approach",
+        gt=0,
+        le=600,
+    )
+    ais_ahead_s: float = param(
+        30.0,
+        unit="s",
+        doc="traffic: giving way, plans keep clear of this many seconds of the vessel's track ahead of it (so "
+        "they pass astern)",
+        ge=0,
+        le=300,
+    )
+    ais_grow_m_s: float = param(
+        0.2,
+        unit="m/s",
+        doc="traffic: the margin kept from a vessel grows this much for every second its track is predicted "
+        "(from its last report)",
+        ge=0,
+        le=10,
+    )
+    ais_max_plan: float = param(
+        12,
+        unit="vessels",
+        doc="traffic: the most vessels a plan keeps clear of (the nearest approaches first)",
+        ge=1,
+        le=32,
+        integer=True,
+    )
     arming_check: float = param(
         ArmingCheck.ALL,
         unit="bitmask",
@@ -214,6 +271,15 @@ _NAMES: dict[str, tuple[str, str]] = {
     "NAV_ENVELOPE": ("vehicle", "nav_envelope"),
     "NAV_HOLD_RMS": ("vehicle", "nav_hold_rms_rad"),
     "ARMING_CHECK": ("vehicle", "arming_check"),
+    "AIS_TIMEOUT_S": ("vehicle", "ais_timeout_s"),
+    "AIS_RANGE_M": ("vehicle", "ais_range_m"),
+    "AIS_CPA_M": ("vehicle", "ais_cpa_m"),
+    "AIS_TCPA_S": ("vehicle", "ais_tcpa_s"),
+    "AIS_CLOSE_M": ("vehicle", "ais_close_m"),
+    "AIS_STANDON_S": ("vehicle", "ais_standon_s"),
+    "AIS_AHEAD_S": ("vehicle", "ais_ahead_s"),
+    "AIS_GROW_M_S": ("vehicle", "ais_grow_m_s"),
+    "AIS_MAX_PLAN": ("vehicle", "ais_max_plan"),
 }
 
 

@@ -29,7 +29,7 @@ def encode_position(report: AisReport, ais_class: AisClass) -> list[str]:
     """A position report: message type 1 (class A) or 18 (class B), as sentences."""
     from pyais.encode import encode_dict
 
-    fields = {
+    fields: dict[str, str | int | float | bytes | bool] = {
         "msg_type": 1 if ais_class == AisClass.A else 18,
         "mmsi": report.mmsi,
         "lat": round(report.lat_deg, 6),
@@ -50,7 +50,7 @@ def encode_static(report: AisReport, ais_class: AisClass) -> list[str]:
 
     half_length = max(1, int(round((report.length_m or 0.0) / 2)))
     half_beam = max(1, int(round((report.beam_m or 0.0) / 2)))
-    fields: dict[str, object] = {
+    fields: dict[str, str | int | float | bytes | bool] = {
         "mmsi": report.mmsi,
         "ship_type": report.ship_type,
         "to_bow": half_length,
@@ -140,7 +140,8 @@ class AivdmReader:
                 return None
             length = float(fields["to_bow"] + fields["to_stern"]) or None
             beam = float(fields["to_port"] + fields["to_starboard"]) or None
-            name = str(fields.get("shipname") or (self._static.get(mmsi).name if mmsi in self._static else ""))
+            known = self._static.get(mmsi)
+            name = str(fields.get("shipname") or (known.name if known is not None else ""))
             self._keep(mmsi, _Static(int(fields["ship_type"]), length, beam, name.strip()))
             return None
         if kind not in (1, 2, 3, 18):

@@ -10,14 +10,17 @@ from typing import NamedTuple
 
 import numpy as np
 
+from autopilot.colregs import held_course, movers_for_plan
 from autopilot.core.fence_geometry import fence_table, fence_zones
 from autopilot.core.plans import due_request, planned_course
 from autopilot.core.requests import enter_mode
 from autopilot.core.state import Event, VehicleState
+from autopilot.core.traffic_picture import own_ship
 from autopilot.guidance import GuidanceOutput, GuidanceState, guide
 from autopilot.params import Planner, VehicleParams
 from autopilot.planner.problem import PlanRequest, clearance_along_table
 from autopilot.safety import Guard, Motion, SafetyLimits, check_course
+from autopilot.traffic_guard import check_traffic
 from sailcommon.gcslink import Mode
 from sailcommon.mavlink_setup import mavlink as M
 
@@ -66,13 +69,59 @@ def arbitrate(state: VehicleState, target_xy: XY, start_xy: XY, t: float, vehicl
         if plan_course is not None:
             course, planned = plan_course, True
     events: list[Event] = []
+    if state.encounters or state.traffic.targets:
+        state, course, events = _traffic_layer(state, course, t=t, wind_toward_rad=wind_toward, vehicle=vehicle)
     stopped = False
     if state.fence_local is not None:
-        state, course, events = _safety_layer(
+        state, course, fence_events = _safety_layer(
             state, course, planned=planned, t=t, wind_toward_rad=wind_toward, vehicle=vehicle
         )
+        events += fence_events
         stopped = state.mode == Mode.HOLD  # no safe course: the layer stopped short
     return Arbitration(state, course, guidance_out, guidance_state, plan_request, events, stopped)
+
+
+def _traffic_layer(
+    state: VehicleState, course_rad: float, *, t: float, wind_toward_rad: float, vehicle: VehicleParams
+) -> tuple[VehicleState, float, list[Event]]:
+    """The rules' course and the safety layer's check against the vessels (autopilot.colregs,
+    autopilot.traffic_guard): standing on, the course held when the encounter began (rule 17(a)(i)), while it
+    is sailable; then every course is checked over FENCE_LOOK_S against each vessel not stood on for, kept
+    AIS_CLOSE_M off."""
+    events: list[Event] = []
+    estimate = state.estimate
+    wind_from = wind_toward_rad + math.pi
+    no_go = vehicle.nav_no_go_rad if estimate.true_wind_xy_m_s is not None else 0.0
+    held = held_course(state.encounters)
+    if held is not None and abs(math.remainder(held - wind_from, 2 * math.pi)) >= no_go:
+        course_rad = held
+    own = own_ship(state)
+    close_m = min(vehicle.ais_close_m, vehicle.ais_cpa_m)
+    movers = movers_for_plan(state.encounters, state.traffic, own, t_s=t, vehicle=vehicle, close_only=True)
+    verdict = check_traffic(
+        motion=Motion(
+            position_xy_m=estimate.position_xy_m,
+            heading_rad=estimate.yaw_rad,
+            speed_m_s=math.hypot(*estimate.mean_velocity_xy_m_s),
+            leeway_rad=estimate.mean_leeway_rad,
+        ),
+        course_rad=course_rad,
+        movers=movers,
+        wind_from_rad=wind_from,
+        no_go_rad=no_go,
+        limits=SafetyLimits(
+            margin_m=close_m, horizon_s=vehicle.fence_lookahead_s, turn_radius_m=vehicle.safe_turn_radius_m
+        ),
+    )
+    if verdict.changed:
+        if state.traffic_guard_s is None:
+            events.append(Event(M.MAV_SEVERITY_WARNING, f"Traffic guard: steering clear of {verdict.mmsi}"))
+        state = dataclasses.replace(state, traffic_guard_s=t)
+        return state, verdict.course_rad, events
+    if state.traffic_guard_s is not None and t - state.traffic_guard_s >= FENCE_GUARD_CLEAR_S:
+        events.append(Event(M.MAV_SEVERITY_INFO, "Traffic guard: clear"))
+        state = dataclasses.replace(state, traffic_guard_s=None)
+    return state, course_rad, events
 
 
 def _safety_layer(

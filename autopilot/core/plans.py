@@ -6,9 +6,11 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from autopilot.colregs import movers_for_plan
 from autopilot.core.fence_geometry import fence_obstacles
 from autopilot.core.navigator import next_point
 from autopilot.core.state import Event, VehicleState
+from autopilot.core.traffic_picture import own_ship
 from autopilot.envelope import describe_bins
 from autopilot.params import EnvelopeUse, Planner, VehicleParams
 from autopilot.planner.problem import Plan, PlanRequest
@@ -19,6 +21,8 @@ __all__ = ["due_request", "planned_course", "set_plan", "previous_plan", "same_g
 XY = tuple[float, float]
 SAME_GOAL_M = 0.5
 """a plan is for the present target when its goal is this close to it"""
+TRAFFIC_REPLAN_S = 1.0
+"""with vessels to keep clear of, a plan is due at least this often (they move; a plan is a few ms)"""
 
 
 def same_goal(state: VehicleState, goal_xy: XY) -> bool:
@@ -31,10 +35,16 @@ def due_request(state: VehicleState, target_xy: XY, t: float, vehicle: VehiclePa
     estimate = state.estimate
     if int(vehicle.nav_planner) == Planner.BASELINE or estimate.true_wind_xy_m_s is None:
         return None
+    movers = (
+        movers_for_plan(state.encounters, state.traffic, own_ship(state), t_s=t, vehicle=vehicle)
+        if state.traffic.targets
+        else ()
+    )
+    every_s = min(vehicle.nav_replan_s, TRAFFIC_REPLAN_S) if movers else vehicle.nav_replan_s
     due = (
         state.plan_requested_s is None
         or not same_goal(state, target_xy)
-        or t - state.plan_requested_s >= vehicle.nav_replan_s - 1e-9
+        or t - state.plan_requested_s >= every_s - 1e-9
     )
     if not due:
         return None
@@ -50,6 +60,7 @@ def due_request(state: VehicleState, target_xy: XY, t: float, vehicle: VehiclePa
         no_go_rad=vehicle.nav_no_go_rad,
         next_goal_xy_m=next_point(state),
         obstacles=fence_obstacles(state),
+        movers=movers,
         course_ref_rad=state.course_ref_rad,
         use_envelope=int(vehicle.nav_envelope) != EnvelopeUse.OFF,
         sea_motion_rad_s=state.envelope.motion_rad_s,

@@ -5,12 +5,15 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from autopilot.colregs import Encounter
 from autopilot.control.heading import HeadingControllerState
 from autopilot.envelope import EnvelopeState
 from autopilot.estimation import Estimate
 from autopilot.guidance import GuidanceState
 from autopilot.mission import Fence, LocalFence, MissionItem
 from autopilot.planner.problem import Plan, PlanRequest
+from autopilot.traffic import Traffic
+from sailcommon.ais import AisReport
 from sailcommon.gcslink import Mode
 from sailcommon.records import replacer
 from sailcommon.simlink import ApparentWind, Attitude, BatteryReading, GpsFix
@@ -24,6 +27,8 @@ class SensorFrame:
     gps: GpsFix | None = None
     wind: ApparentWind | None = None
     battery: BatteryReading | None = None
+    ais: tuple[AisReport | str, ...] = ()
+    """AIS reports heard since the last frame (a str: one the link could not take, with its reason)"""
 
     @property
     def time_s(self) -> float:
@@ -85,6 +90,12 @@ class VehicleState:
     """the sea's motion and the courses held, measured from the frames (autopilot.envelope)"""
     held_bins: tuple[bool, ...] | str | None = None
     """the helm envelope of the last plan taken, "relaxed" when it used the whole polar (reported on change)"""
+    traffic: Traffic = Traffic()
+    """the other vessels heard on AIS (autopilot.traffic)"""
+    encounters: tuple[Encounter, ...] = ()
+    """the vessels with a risk of collision, and the vehicle's part toward each (autopilot.colregs)"""
+    traffic_guard_s: float | None = None
+    """when the safety layer last turned a course away from a vessel (None: clear)"""
 
 
 replace_state = replacer(VehicleState)

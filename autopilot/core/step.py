@@ -1,6 +1,7 @@
 """One frame of the core: a short pipeline of the stages, each a module with a typed result.
 
-    estimating -> failsafes -> navigator -> arbitration (guidance, plan, safety) -> manoeuvres -> inner loop
+    estimating -> failsafes -> traffic -> navigator -> arbitration (guidance, plan, safety) -> manoeuvres
+    -> inner loop
 
 Any stage may end the frame in the safe state (disarmed, HOLD, a failsafe, nowhere to go, no safe course).
 The vehicle's state is copied once for the frame's estimate and once for its results (sailcommon.records:
@@ -19,6 +20,7 @@ from autopilot.core.inner_loop import inner_loop
 from autopilot.core.manoeuvres import announced_manoeuvre
 from autopilot.core.navigator import navigate
 from autopilot.core.state import Event, SensorFrame, StepOutput, VehicleState, replace_state
+from autopilot.core.traffic_picture import update_traffic
 from autopilot.params import ParameterTable
 from sailcommon.boat import BoatParams
 from sailcommon.gcslink import Mode
@@ -43,6 +45,9 @@ def step(
     estimate, envelope = estimate_frame(state, frame, vehicle)
     state = replace_state(state, estimate=estimate, last_frame_s=t, envelope=envelope)
     state, events = check_failsafes(state, t, gcs_lost=gcs_lost, vehicle=vehicle)
+    if frame.ais or state.traffic.targets or state.encounters:
+        state, traffic_events = update_traffic(state, frame, vehicle)
+        events.extend(traffic_events)
     if not state.armed or state.mode == Mode.HOLD or state.failsafe:
         return _safe_state(state, control, events, [])
 

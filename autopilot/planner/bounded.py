@@ -32,6 +32,8 @@ from autopilot.planner.problem import (
     PlanRequest,
     capsule_table,
     clearances,
+    mover_clearances,
+    mover_table,
     path_clearance,
     path_clearances,
 )
@@ -114,18 +116,19 @@ class BoundedPlanner:
         )
         setup = polar_setup(request, self.model, p)
         floor = self._floor(request, setup.table)
+        movers = _Movers.of(request, setup)
         warm = _shifted(previous, t_s, request, setup.dt_s, p.steps)
         if warm is not None:  # the wind may have moved: what is checked must be what is improved
             warm = np.clip(warm, *_box(warm, setup, request.no_go_rad, p.steps))
         shapes: list[tuple[np.ndarray, bool, float]] = []
         checked = 0
         for density in ("coarse", "fine", "wide") if warm is not None else ("fine", "wide"):
-            shapes, count = self._search(request, setup, warm, floor, density=density)
+            shapes, count = self._search(request, setup, warm, floor, movers, density=density)
             checked += count
             if shapes:
                 break
         if not shapes:
-            return self._fallback(request, setup, warm, started, clock, checked)
+            return self._fallback(request, setup, warm, started, clock, checked, movers)
         caps = [p.replan_iterations if warm is not None else p.first_iterations]
         caps += [p.other_shape_iterations] * (len(shapes) - 1)
         best: tuple[float, np.ndarray, str] | None = None
@@ -135,7 +138,9 @@ class BoundedPlanner:
                     break
                 if warm is not None and candidate_cost >= best[0]:
                     break  # re-planning, another shape is improved only when it already wins as it is
-            improved, value, status = self._improve(request, setup, courses, floor, cap, budget_s, started, clock)
+            improved, value, status = self._improve(
+                request, setup, courses, floor, movers, cap, budget_s, started, clock
+            )
             ranked = value * (1.0 - p.switch_gain) if is_warm else value
             if best is None or ranked < best[0]:
                 best = (ranked, improved, status)
@@ -146,6 +151,7 @@ class BoundedPlanner:
         twa = setup.twa(courses)
         clear = bool(not len(setup.table) or path_clearance(xy, setup.table) >= floor)
         clear = clear and bool(np.all(twa >= request.no_go_rad - 1e-9)) and bool(np.all(np.isfinite(xy)))
+        clear = clear and bool(movers.clear(xy[None])[0])
         return Plan(
             t_s=np.arange(p.steps + 1) * setup.dt_s,
             xy_m=xy,
@@ -168,7 +174,14 @@ class BoundedPlanner:
         return min(p.margin_m, now - 0.05)
 
     def _search(
-        self, request: PlanRequest, setup: PolarSetup, warm: np.ndarray | None, floor: float, *, density: Density
+        self,
+        request: PlanRequest,
+        setup: PolarSetup,
+        warm: np.ndarray | None,
+        floor: float,
+        movers: _Movers,
+        *,
+        density: Density,
     ) -> tuple[list[tuple[np.ndarray, bool, float]], int]:
         """The candidates to improve, best first, each with whether it is the last plan and its cost as
         ranked; and how many candidates were checked for clearance.
@@ -185,15 +198,16 @@ class BoundedPlanner:
         bound = self.cost.costs(request, setup, courses, obstacles=False)
         if warm is not None:
             bound[0] *= 1.0 - p.switch_gain
-            return self._cheapest(request, setup, courses, bound, floor)
+            return self._cheapest(request, setup, courses, bound, floor, movers)
         paths = rollout(request, setup, courses)
         nearest = least = None
+        keep = movers.clear(paths)
         if len(setup.table):
             nearest, least = _obstacle_passes(paths, setup.table)  # (C, M) each
-            clear = np.flatnonzero(np.min(least, axis=1) >= floor)
+            clear = np.flatnonzero((np.min(least, axis=1) >= floor) & keep)
             nearest, least = nearest[clear], least[clear]
         else:
-            clear = np.arange(len(courses))
+            clear = np.flatnonzero(keep)
         if not len(clear):
             return [], len(courses)
         values = self.cost.costs(request, setup, courses[clear], paths=paths[clear])
@@ -205,7 +219,13 @@ class BoundedPlanner:
         return [(courses[clear[rank]], False, float(values[rank])) for rank in chosen], len(courses)
 
     def _cheapest(
-        self, request: PlanRequest, setup: PolarSetup, courses: np.ndarray, bound: np.ndarray, floor: float
+        self,
+        request: PlanRequest,
+        setup: PolarSetup,
+        courses: np.ndarray,
+        bound: np.ndarray,
+        floor: float,
+        movers: _Movers,
     ) -> tuple[list[tuple[np.ndarray, bool, float]], int]:
         """Branch and bound: clearance and the full cost for the candidates of least bound, a chunk at a
         time, until the next bound exceeds the best clear cost found (row 0 is the last plan)."""
@@ -218,8 +238,10 @@ class BoundedPlanner:
             begin, size = begin + size, p.chunk
             checked += len(chunk)
             paths = rollout(request, setup, courses[chunk])
+            clear = movers.clear(paths)
             if len(setup.table):
-                clear = path_clearance(paths, setup.table) >= floor
+                clear &= path_clearance(paths, setup.table) >= floor
+            if len(movers.table) or len(setup.table):
                 chunk, paths = chunk[clear], paths[clear]
             if not len(chunk):
                 continue
@@ -238,6 +260,7 @@ class BoundedPlanner:
         setup: PolarSetup,
         courses: np.ndarray,
         floor: float,
+        movers: _Movers,
         iterations: int,
         budget_s: float | None,
         started: float,
@@ -280,7 +303,7 @@ class BoundedPlanner:
             for _ in range(8):
                 trial = np.clip(theta + fraction * step, low, high)
                 path = rollout(request, setup, trial)
-                if not len(table) or path_clearance(path, table) >= floor:
+                if (not len(table) or path_clearance(path, table) >= floor) and movers.clear(path[None])[0]:
                     trial_near = stage_clearances(path, table) if len(table) else None
                     trial_value = float(
                         self.cost.costs(request, setup, trial[None, :], paths=path[None], near=_batch(trial_near))[0]
@@ -303,16 +326,26 @@ class BoundedPlanner:
         started: float,
         clock: Callable[[], float],
         checked: int,
+        movers: _Movers,
     ) -> Plan:
-        """No candidate keeps the floor (the boat inside an obstacle, or boxed in): the one that keeps
-        farthest off, marked unsuccessful so the vehicle falls back on its own rules."""
+        """No candidate keeps the floor (the boat inside an obstacle, or boxed in, or no way round a vessel):
+        the one that keeps farthest off (the fence first: of the paths that keep its floor, the one farthest
+        from the vessels), marked unsuccessful so the vehicle falls back on its own rules."""
         courses = candidate_courses(request, setup, density="wide", margin_m=self.params.margin_m)
         if warm is not None:
             courses = np.concatenate([warm[None, :], courses])
-        if not len(courses) or not len(setup.table):
+        if not len(courses) or not (len(setup.table) or len(movers.table)):
             return _refusal(request, f"no clear path among {checked} candidates", self.params.steps, clock() - started)
         paths = rollout(request, setup, courses)
-        farthest = int(np.argmax(np.min(_obstacle_passes(paths, setup.table)[1], axis=1)))
+        fence = (
+            np.min(_obstacle_passes(paths, setup.table)[1], axis=1) if len(setup.table) else np.full(len(paths), 1e9)
+        )
+        if len(movers.table):
+            vessels = np.min(movers.margins(paths), axis=1)
+            score = np.where(fence >= self._floor(request, setup.table), vessels, fence - 1e6)
+        else:
+            score = fence
+        farthest = int(np.argmax(score))
         return Plan(
             t_s=np.arange(self.params.steps + 1) * setup.dt_s,
             xy_m=paths[farthest],
@@ -322,6 +355,40 @@ class BoundedPlanner:
             solve_s=clock() - started,
             solves=0,
         )
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class _Movers:
+    """The vessels within reach of this plan (mover_table rows), the plan's node times, and the clearance
+    each must keep: 0 (its margin), or, when the boat is already within it, a little less than it has now
+    (a path that closes none of them)."""
+
+    table: np.ndarray
+    t_s: np.ndarray
+    floors: np.ndarray
+
+    @staticmethod
+    def of(request: PlanRequest, setup: PolarSetup) -> _Movers:
+        t = np.arange(setup.steps + 1) * setup.dt_s
+        table = mover_table(request.movers)
+        if len(table):
+            # Only a vessel the two could close on within the horizon constrains the plan.
+            speed = np.hypot(table[:, 2], table[:, 3])
+            near = np.hypot(table[:, 0] - request.x_m, table[:, 1] - request.y_m) - np.hypot(table[:, 4], table[:, 5])
+            reach = setup.horizon_s * (speed + 2.0 * max(request.speed_m_s, 1.0) + table[:, 7]) + table[:, 6]
+            table = table[near < reach]
+        now = mover_clearances(np.array([[[request.x_m, request.y_m]] * 2]), t[:2] * 0.0, table)[0]
+        return _Movers(table, t, np.minimum(0.0, now - 0.05))
+
+    def margins(self, paths: np.ndarray) -> np.ndarray:
+        """(C, T) each path's clearance from each vessel beyond the floor it must keep."""
+        return mover_clearances(paths, self.t_s, self.table) - self.floors
+
+    def clear(self, paths: np.ndarray) -> np.ndarray:
+        """(C,) whether each path keeps clear of every vessel."""
+        if not len(self.table):
+            return np.ones(len(paths), dtype=bool)
+        return np.all(self.margins(paths) >= 0.0, axis=1)
 
 
 _FARTHEST_M = 1e7
@@ -344,11 +411,12 @@ def _unfit(request: PlanRequest) -> str:
         ("next_goal_xy_m", request.next_goal_xy_m or ()),
         ("course_ref_rad", () if request.course_ref_rad is None else request.course_ref_rad),
         ("obstacles", capsule_table(request.obstacles)),
+        ("movers", mover_table(request.movers)),
     ]
     for name, value in fields:
         if not np.all(np.isfinite(np.asarray(value, dtype=float))):
             return f"{name} not finite"
-    positions = ("x_m", "y_m", "goal_xy_m", "next_goal_xy_m", "obstacles")
+    positions = ("x_m", "y_m", "goal_xy_m", "next_goal_xy_m", "obstacles", "movers")
     for name, value in fields:
         if name in positions and np.any(np.abs(np.asarray(value, dtype=float)) > _FARTHEST_M):
             return f"{name} beyond {_FARTHEST_M:.0e} m"

@@ -13,6 +13,9 @@ import numpy.typing as npt
 __all__ = [
     "CircleObstacle",
     "WallObstacle",
+    "MovingObstacle",
+    "mover_table",
+    "mover_clearances",
     "Obstacle",
     "PlanRequest",
     "Plan",
@@ -48,6 +51,54 @@ class WallObstacle:
 
 
 Obstacle = CircleObstacle | WallObstacle
+
+
+@dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
+class MovingObstacle:
+    """Another vessel on its predicted track (autopilot.traffic): at (x_m, y_m) when the plan starts, moving at
+    (vx_m_s, vy_m_s). The boat keeps radius_m plus growth_m_s for every second of prediction from the segment
+    from the vessel to ahead_m in front of it (along its track): a vessel the boat must give way to gets a long
+    ahead_m, so a path that crosses its bow is not clear and the boat passes astern (COLREG rules 12-16)."""
+
+    mmsi: int
+    x_m: float
+    y_m: float
+    vx_m_s: float
+    vy_m_s: float
+    radius_m: float
+    growth_m_s: float = 0.0
+    """the margin's growth with the prediction's time: a track predicted further is less certain"""
+    ahead_m: float = 0.0
+
+
+def mover_table(movers: tuple[MovingObstacle, ...]) -> np.ndarray:
+    """(T, 8) rows (x, y, vx, vy, ahead_x, ahead_y, radius, growth): the vessel's bow extension as a vector
+    along its velocity (none when it lies still)."""
+    rows = []
+    for m in movers:
+        speed = math.hypot(m.vx_m_s, m.vy_m_s)
+        ux, uy = (m.vx_m_s / speed, m.vy_m_s / speed) if speed > 1e-6 else (0.0, 0.0)
+        rows.append((m.x_m, m.y_m, m.vx_m_s, m.vy_m_s, ux * m.ahead_m, uy * m.ahead_m, m.radius_m, m.growth_m_s))
+    return np.array(rows, dtype=float).reshape((-1, 8))
+
+
+def mover_clearances(xy_m: np.ndarray, t_s: np.ndarray, movers: np.ndarray) -> np.ndarray:
+    """(..., T) the least clearance of each polyline (..., N + 1, 2), at times t_s (N + 1,) from the plan's
+    start, from each vessel (mover_table rows), over the whole of each segment: exact, not sampled. Both move
+    linearly over a segment, so the path relative to the vessel is a segment too, and its distance from the
+    vessel's capsule (itself to ahead_m before it) is a distance between two segments; the margin it must
+    keep is the one at the segment's end (the larger)."""
+    if not len(movers):
+        return np.full((*xy_m.shape[:-2], 0), math.inf)
+    result = np.empty((*xy_m.shape[:-2], len(movers)))
+    t = np.asarray(t_s, dtype=float)
+    for j, (x, y, vx, vy, ax, ay, radius, growth) in enumerate(movers):
+        centre = np.stack([x + vx * t, y + vy * t], axis=-1)  # (N + 1, 2)
+        relative = xy_m - centre
+        table = np.array([[0.0, 0.0, ax, ay, radius]])
+        per_segment = path_clearances(relative, table)[..., 0] - growth * t[1:]
+        result[..., j] = np.min(per_segment, axis=-1)
+    return result
 
 
 def capsule_table(obstacles: tuple[Obstacle, ...]) -> np.ndarray:
@@ -87,6 +138,9 @@ class PlanRequest:
     goal_xy_m: tuple[float, float]
     next_goal_xy_m: tuple[float, float] | None = None
     obstacles: tuple[Obstacle, ...] = ()
+    movers: tuple[MovingObstacle, ...] = ()
+    """other vessels on their predicted tracks (the bounded planner keeps clear of them; the others leave
+    them to the safety layer)"""
     no_go_rad: float = dataclasses.field(kw_only=True)
     """half-angle of the no-go zone: no course closer to the wind (the vehicle's NAV_NOGO_RAD)"""
     course_ref_rad: float | None = None
