@@ -7,6 +7,7 @@ import argparse
 import logging
 import math
 import re
+import socket
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -21,6 +22,7 @@ from sitl.environment import WindParams, WindShift
 from sitl.model import CALM_WATER, BoatModel, Wave
 from sitl.sensors import SensorParams
 from sitl.server import DEFAULT_HOME, SimConfig, Simulator
+from sitl.traffic import load_traffic_file
 
 _NUMBER = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
 # The world the model integrates (measured: steeper or shorter waves, or stronger winds, make the adaptive
@@ -123,6 +125,20 @@ def parse_home(text: str) -> LocalFrame:
         raise argparse.ArgumentTypeError(str(err)) from None
 
 
+def parse_aivdm_out(text: str) -> tuple[str, int]:
+    """'[HOST:]PORT' (HOST 127.0.0.1 unless given; a name is resolved once, here) -> (address, port)."""
+    found = _match(r"(?:([\w.\-]+):)?(\d{1,5})", text, "AIVDM output", "[HOST:]PORT, e.g. 127.0.0.1:10110")
+    port = int(found[2])
+    if not 1 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"AIVDM port must be 1-65535, got {port}")
+    host = found[1] or "127.0.0.1"
+    try:
+        address = socket.getaddrinfo(host, port, socket.AF_INET, socket.SOCK_DGRAM)[0][4][0]
+    except (OSError, UnicodeError) as err:
+        raise argparse.ArgumentTypeError(f"{host!r} is not a host this machine can find ({err})") from None
+    return str(address), port
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(
         prog="sitl",
@@ -215,6 +231,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="where the boat starts, metres East and North of home (default 0,0)",
     )
     world.add_argument("--boat", type=Path, help="boat parameter file (default: the reference boat)")
+    world.add_argument(
+        "--traffic",
+        type=Path,
+        metavar="FILE",
+        help="other vessels: the [[vessels]] tables of a TOML file (a scenario file works as is), heard as "
+        "AIS_VESSEL on the autopilot link (docs/protocol.md, 'Simulated traffic')",
+    )
     world.add_argument(
         "--rudder-flow-sign",
         action=argparse.BooleanOptionalAction,
@@ -321,6 +344,20 @@ def build_parser() -> argparse.ArgumentParser:
         help="write the true state at every frame to FILE (.csv, or .parquet with pyarrow)",
     )
     link.add_argument(
+        "--aivdm-out",
+        type=parse_aivdm_out,
+        metavar="[HOST:]PORT",
+        help="also send every AIS report heard as NMEA AIVDM sentences, one UDP datagram a report, to "
+        "HOST:PORT (HOST default 127.0.0.1)",
+    )
+    link.add_argument(
+        "--traffic-truth",
+        type=Path,
+        metavar="FILE",
+        help="write the vessels' true state at every frame to FILE (CSV: t_s, mmsi, x_m, y_m, course_rad, "
+        "speed_m_s, giving_way)",
+    )
+    link.add_argument(
         "--status-interval",
         type=number("status interval", minimum=0, exclusive=True),
         default=5.0,
@@ -362,6 +399,9 @@ def config_from_args(args: argparse.Namespace) -> SimConfig:
         autopilot_system_id=args.autopilot_sysid,
         truth_log=args.truth_log,
         status_interval_s=args.status_interval,
+        traffic=load_traffic_file(args.traffic) if args.traffic is not None else (),
+        aivdm_out=args.aivdm_out,
+        traffic_truth=args.traffic_truth,
     )
 
 
@@ -435,9 +475,10 @@ def _joined_negative_values(argv: Sequence[str]) -> list[str]:
 def run_simulator(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(_joined_negative_values(argv))
     logging.basicConfig(stream=sys.stderr, level=logging.INFO, format="sitl: %(levelname)s: %(message)s")
-    if args.truth_log is not None and not args.truth_log.parent.is_dir():
-        print(f"sitl: cannot write the truth log {args.truth_log}: its folder does not exist", file=sys.stderr)
-        return 2
+    for what, path in (("truth log", args.truth_log), ("traffic truth", args.traffic_truth)):
+        if path is not None and not path.parent.is_dir():
+            print(f"sitl: cannot write the {what} {path}: its folder does not exist", file=sys.stderr)
+            return 2
     try:
         config = config_from_args(args)
         simulator = Simulator(config, model=BoatModel(boat_from_args(args)))
@@ -454,6 +495,10 @@ def run_simulator(argv: Sequence[str]) -> int:
     print(f"sitl: listening on udp:{host}:{port} ({mode}, {config.sensors.frame_rate_hz:g} Hz frames)", flush=True)
     if simulator.truth_address is not None:
         print(f"sitl: truth on udp:{simulator.truth_address[0]}:{simulator.truth_address[1]}", flush=True)
+    if config.traffic:
+        print(f"sitl: traffic: {len(config.traffic)} vessels from {args.traffic}", flush=True)
+    if config.aivdm_out is not None:
+        print(f"sitl: AIVDM to udp:{config.aivdm_out[0]}:{config.aivdm_out[1]}", flush=True)
     speed, toward = args.wind
     print(
         f"sitl: wind {wind_both_text(speed, math.degrees(toward))}"

@@ -3,6 +3,8 @@
 The thin shell around the pure core: sockets, the clock (real time, sped
 up, or lockstep), the random generator, counters, the status line and the
 truth log. The wire contract is sailcommon.simlink (docs/protocol.md).
+Other vessels (sitl.traffic, --traffic) move with the world and are heard as
+AIS_VESSEL in the frames, and as AIVDM sentences on --aivdm-out.
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ from typing import TextIO
 import numpy as np
 
 from sailcommon import state as S
+from sailcommon.ais import AisReport, encode_ais_vessel
+from sailcommon.aivdm import encode_position, encode_static
 from sailcommon.boat import BoatParams
 from sailcommon.frames import (
     LocalFrame,
@@ -35,6 +39,7 @@ from sailcommon.frames import (
     yaw_ned_from_enu,
 )
 from sailcommon.mavlink_setup import mavlink, new_link, pack
+from sailcommon.polar import reference_polar
 from sailcommon.simlink import (
     SIM_COMPONENT_ID,
     SIM_PORT,
@@ -56,6 +61,15 @@ from sailcommon.wind_text import wind_from_text
 from sitl.environment import WindParams, true_wind_xy
 from sitl.model import CALM_WATER, BoatModel, IntegrationError, Wave
 from sitl.sensors import NORMALS_PER_FRAME, SensorParams, world_velocity_enu
+from sitl.traffic import (
+    TRAFFIC_SEED_SALT,
+    TrafficState,
+    VesselSpec,
+    advance_traffic,
+    due_reports,
+    initial_traffic,
+    traffic_wind_xy,
+)
 from sitl.world import Readings, WorldState, advance, initial_world, sense
 
 __all__ = ["SimConfig", "Simulator", "Counters", "frame_bytes", "truth_values"]
@@ -97,6 +111,12 @@ class SimConfig:
     status_interval_s: float = 5.0
     command_timeout_s: float = 1.0
     resend_after_s: float = 1.0
+    traffic: tuple[VesselSpec, ...] = ()
+    """other vessels (sitl.traffic), heard as AIS_VESSEL on the simulator link"""
+    aivdm_out: tuple[str, int] | None = None
+    """also send each heard report as AIVDM sentences, one UDP datagram a report, to this address"""
+    traffic_truth: Path | None = None
+    """the vessels' true state at every frame, CSV (docs/protocol.md, "Simulated traffic")"""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.speedup) and self.speedup > 0):
@@ -116,6 +136,8 @@ class SimConfig:
                 raise ValueError("holding for the arm needs lockstep (in real time the boat sails when it is armed)")
         if not 1 <= self.autopilot_system_id <= 255:
             raise ValueError(f"autopilot system id must be 1-255, got {self.autopilot_system_id!r}")
+        if self.aivdm_out is not None and not 1 <= self.aivdm_out[1] <= 65535:
+            raise ValueError(f"AIVDM port must be 1-65535, got {self.aivdm_out[1]!r}")
 
 
 @dataclasses.dataclass(slots=True)
@@ -129,13 +151,24 @@ class Counters:
     foreign: int = 0
     malformed: int = 0
     other: int = 0
+    ais_sent: int = 0
+    """AIS_VESSEL reports sent (the vessels' reports heard)"""
+    ais_lost: int = 0
+    """the vessels' reports lost (each with its probability ais_loss)"""
+    aivdm_errors: int = 0
+    """AIVDM datagrams that could not be sent"""
 
     def summary(self) -> str:
-        return (
+        text = (
             f"frames {self.frames} (resent {self.resent_frames}) | commands {self.commands} ok, "
             f"{self.clipped} clipped, {self.rejected} rejected, {self.stale} stale | packets: "
             f"{self.foreign} foreign, {self.malformed} malformed, {self.other} other"
         )
+        if self.ais_sent or self.ais_lost or self.aivdm_errors:  # a run without traffic: the line as it was
+            text += f" | ais {self.ais_sent} sent, {self.ais_lost} lost"
+            if self.aivdm_errors:
+                text += f", {self.aivdm_errors} AIVDM send errors"
+        return text
 
 
 class _TruthLog:
@@ -181,6 +214,36 @@ class _TruthLog:
             self._file = None
 
 
+class _TrafficTruthLog:
+    """The vessels' true state at every frame, one CSV row a vessel (docs/protocol.md, "Simulated traffic")."""
+
+    COLUMNS = ("t_s", "mmsi", "x_m", "y_m", "course_rad", "speed_m_s", "giving_way")
+
+    def __init__(self, path: Path) -> None:
+        self._file: TextIO | None = path.open("w", newline="", encoding="utf-8")
+        self._writer = csv.writer(self._file)
+        self._writer.writerow(self.COLUMNS)
+
+    def write(self, t_s: float, traffic: TrafficState) -> None:
+        for spec, vessel in zip(traffic.specs, traffic.vessels, strict=True):
+            self._writer.writerow(
+                [
+                    repr(t_s),
+                    spec.mmsi,
+                    repr(vessel.x_m),
+                    repr(vessel.y_m),
+                    repr(vessel.course_rad),
+                    repr(vessel.speed_m_s),
+                    int(vessel.giving_way),
+                ]
+            )
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
 def truth_values(world: WorldState, readings: Readings, *, rudder_rad: float, sail_rad: float) -> tuple[float, ...]:
     """The true state of one frame, in the order of sailcommon.simlink.TRUTH_FIELDS."""
     return (
@@ -193,9 +256,16 @@ def truth_values(world: WorldState, readings: Readings, *, rudder_rad: float, sa
     )
 
 
-def frame_bytes(link: mavlink.MAVLink, readings: Readings, *, frame_index: int, frame_rate_hz: float) -> bytes:
+def frame_bytes(
+    link: mavlink.MAVLink,
+    readings: Readings,
+    *,
+    frame_index: int,
+    frame_rate_hz: float,
+    ais: Sequence[mavlink.MAVLink_message] = (),
+) -> bytes:
     """One frame on the wire (docs/protocol.md §1): a heartbeat once a second, GPS and wind when due,
-    and the ATTITUDE that closes the frame."""
+    the vessels' AIS_VESSEL reports heard in it, and the ATTITUDE that closes the frame."""
     messages = []
     if frame_index % max(1, int(round(frame_rate_hz))) == 0:
         messages.append(encode_heartbeat(link))
@@ -205,6 +275,7 @@ def frame_bytes(link: mavlink.MAVLink, readings: Readings, *, frame_index: int, 
         messages.extend(encode_apparent_wind(link, readings.wind))
     if readings.battery is not None:
         messages.append(encode_battery(link, readings.battery))
+    messages.extend(ais)
     messages.append(encode_attitude(link, readings.attitude))
     return b"".join(pack(link, message) for message in messages)
 
@@ -263,6 +334,23 @@ class Simulator:
             self.truth_address = self.truth_sock.getsockname()
         self._truth_log = _TruthLog(config.truth_log) if config.truth_log else None
 
+        # Traffic: its own generator, so the sensors' draws (and a run without vessels) stay as they were.
+        self._traffic: TrafficState | None = None
+        self.aivdm_sock: socket.socket | None = None
+        self._traffic_truth: _TrafficTruthLog | None = None
+        if config.traffic:
+            seed = None if config.seed is None else (config.seed, TRAFFIC_SEED_SALT)
+            self._traffic_rng = np.random.default_rng(seed)
+            self._polar = reference_polar()  # the vessels sail by the boat's polar (issue 26)
+            self._traffic = initial_traffic(
+                config.traffic, wind_xy_m_s=traffic_wind_xy(config.wind, self.world.time_s), polar=self._polar
+            )
+        if config.aivdm_out is not None:
+            self.aivdm_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            self.aivdm_sock.setblocking(False)
+        if config.traffic_truth is not None:
+            self._traffic_truth = _TrafficTruthLog(config.traffic_truth)
+
     # -- public ---------------------------------------------------------------------
 
     def stop(self) -> None:
@@ -275,6 +363,11 @@ class Simulator:
         if self._truth_log is not None:
             self._truth_log.close()
             self._truth_log = None
+        if self.aivdm_sock is not None:
+            self.aivdm_sock.close()
+        if self._traffic_truth is not None:
+            self._traffic_truth.close()
+            self._traffic_truth = None
 
     def run(self) -> None:
         try:
@@ -351,12 +444,32 @@ class Simulator:
 
     def _step_world(self) -> None:
         normals = self._frame_normals
+        before = self.world
         try:
             self._advance(normals)
         except IntegrationError as err:  # the world cannot go on: say where and why, and stop cleanly
             self.failure = f"the model could not integrate at t={self.world.time_s:.1f} s: {err}"
             log.error("%s", self.failure)
             self._stop = True
+            return
+        if self._traffic is not None:
+            self._advance_traffic(before)
+
+    def _advance_traffic(self, world: WorldState) -> None:
+        """The vessels one frame period on from the world's time before its step, as the boat: the mean wind
+        then, and the boat's true position and velocity then (what a rule-following vessel gives way to)."""
+        assert self._traffic is not None
+        state = world.boat
+        east, north, _ = world_velocity_enu(state)
+        self._traffic = advance_traffic(
+            self._traffic,
+            dt_s=self.config.sensors.frame_period_us * 1e-6,
+            wind_xy_m_s=traffic_wind_xy(self.config.wind, world.time_s),
+            own_xy_m=(float(state[S.POS_X]), float(state[S.POS_Y])),
+            own_velocity_xy_m_s=(east, north),
+            own_length_m=self.boat.length_m,
+            polar=self._polar,
+        )
 
     def _advance(self, normals: np.ndarray) -> None:
         self.world = advance(
@@ -383,8 +496,43 @@ class Simulator:
         )
         self.counters.frames += 1
         return frame_bytes(
-            self._link, readings, frame_index=self.world.frame_index, frame_rate_hz=self.config.sensors.frame_rate_hz
+            self._link,
+            readings,
+            frame_index=self.world.frame_index,
+            frame_rate_hz=self.config.sensors.frame_rate_hz,
+            ais=self._ais_messages() if self._traffic is not None else (),
         )
+
+    def _ais_messages(self) -> list[mavlink.MAVLink_message]:
+        """The vessels' reports heard at the frame's time, as AIS_VESSEL (and as AIVDM sentences): one loss
+        draw a vessel a frame."""
+        assert self._traffic is not None
+        uniforms = self._traffic_rng.random(len(self._traffic.specs))
+        self._traffic, heard = due_reports(
+            self._traffic, t_s=self.world.time_s, frame=self.config.home, uniforms=uniforms
+        )
+        self.counters.ais_lost = sum(vessel.lost for vessel in self._traffic.vessels)
+        self.counters.ais_sent += len(heard)
+        messages = []
+        for index, report in heard:
+            messages.append(encode_ais_vessel(self._link, report))
+            if self.aivdm_sock is not None:
+                self._send_aivdm(index, report)
+        return messages
+
+    def _send_aivdm(self, index: int, report: AisReport) -> None:
+        """One datagram a report: the static message with every 6th transmission (the first included, lost
+        ones counted: they were sent), then the position; each sentence ends in CR LF."""
+        assert self._traffic is not None and self.aivdm_sock is not None and self.config.aivdm_out is not None
+        ais_class = self._traffic.specs[index].ais_class
+        lines = encode_static(report, ais_class) if (self._traffic.vessels[index].reports - 1) % 6 == 0 else []
+        lines = [*lines, *encode_position(report, ais_class)]
+        datagram = "".join(line + "\r\n" for line in lines).encode("ascii")
+        try:
+            self.aivdm_sock.sendto(datagram, self.config.aivdm_out)
+        except OSError as err:  # a listener not there yet, a full buffer: counted, never fatal
+            self.counters.aivdm_errors += 1
+            self._problem("aivdm-send", f"cannot send AIVDM to {self.config.aivdm_out}: {err}")
 
     def _truth_values(self, readings: Readings) -> tuple[float, ...]:
         return truth_values(self.world, readings, rudder_rad=self._rudder_rad, sail_rad=self._sail_rad)
@@ -392,6 +540,8 @@ class Simulator:
     def _send_truth(self) -> None:
         """The truth of the frame just sent (to the log and the subscribers): after the frame, so that in
         lockstep the autopilot works on it meanwhile (it was a third of the simulator's frame, issue 23)."""
+        if self._traffic_truth is not None and self._traffic is not None:
+            self._traffic_truth.write(self.world.time_s, self._traffic)
         if self._truth_log is None and not self._truth_subscribers:
             return
         values = self._truth_values(self._frame_readings)

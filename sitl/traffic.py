@@ -39,8 +39,9 @@ from sailcommon.ais import (
 )
 from sailcommon.angles import wrap_pi
 from sailcommon.cpa import cpa_tcpa
-from sailcommon.frames import LocalFrame, compass_rad, yaw_ned_from_enu
+from sailcommon.frames import LocalFrame, compass_rad, wind_vector_toward_enu, yaw_ned_from_enu
 from sailcommon.polar import Polar
+from sitl.environment import WindParams, mean_wind
 
 __all__ = [
     "MAX_VESSELS",
@@ -55,6 +56,7 @@ __all__ = [
     "initial_traffic",
     "load_traffic_file",
     "parse_vessels",
+    "traffic_wind_xy",
     "vmg_angles_rad",
 ]
 
@@ -466,6 +468,13 @@ def initial_traffic(specs: Sequence[VesselSpec], *, wind_xy_m_s: tuple[float, fl
             )
         )
     return TrafficState(tuple(specs), tuple(vessels))
+
+
+def traffic_wind_xy(wind: WindParams, t_s: float) -> tuple[float, float]:
+    """The wind the vessels sail by: the mean wind at t_s (its shifts, not its gusts), wherever they are. Both
+    backends use it, so the vessels' motion is the same in both and does not depend on the gusts' draws."""
+    speed, toward = mean_wind(wind, t_s)
+    return wind_vector_toward_enu(speed, toward)
 
 
 def give_way_distance_m(spec: VesselSpec, own_length_m: float) -> float:

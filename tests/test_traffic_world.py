@@ -576,3 +576,91 @@ def test_sitl_reports_its_traffic_as_ais_vessel_and_aivdm(tmp_path):
     # The static data came with the first report, so every position is a whole report.
     assert all(r.ship_type == 70 and r.length_m is not None for r in heard)
     assert "ais" in stderr.lower()
+
+
+# -- sitl's options and shell, in process -----------------------------------------------------------------
+
+
+def test_a_bad_traffic_file_is_refused_with_exit_code_2_naming_the_key(capsys, tmp_path):
+    from sitl.run_cli import run_simulator
+
+    path = tmp_path / "bad.toml"
+    path.write_text("[[vessels]]\nmmsi = 211000001\nkind = 'power'\nlength_m = 10\nx_m = 0\ny_m = 0\ncourse_deg = 0\n")
+    assert run_simulator(["--port", "0", "--traffic", str(path)]) == 2
+    assert f"sitl: {path}: vessels[0].speed_m_s: required for a power vessel" in capsys.readouterr().err
+    assert run_simulator(["--port", "0", "--traffic", str(tmp_path / "missing.toml")]) == 2
+    assert "cannot read the traffic file" in capsys.readouterr().err
+    assert run_simulator(["--port", "0", "--traffic-truth", str(tmp_path / "no" / "t.csv")]) == 2
+    assert "cannot write the traffic truth" in capsys.readouterr().err
+    for bad in ("70000", "localhost:0", "nowhere.invalid:10110", "1.2.3.4:"):
+        with pytest.raises(SystemExit) as caught:
+            run_simulator(["--port", "0", "--aivdm-out", bad])
+        assert caught.value.code == 2
+    from sitl.run_cli import parse_aivdm_out
+
+    assert parse_aivdm_out("10110") == ("127.0.0.1", 10110)
+    assert parse_aivdm_out("localhost:10110") == ("127.0.0.1", 10110)
+
+
+def _simulate(config, frames: int, io) -> list[bytes]:
+    """frames of the Simulator's shell without its sockets' peer: each frame's bytes, the world stepped."""
+    from sitl.server import Simulator
+
+    simulator = Simulator(config, status_stream=io)
+    try:
+        sent = []
+        for _ in range(frames):
+            sent.append(simulator._frame_bytes())
+            simulator._send_truth()
+            simulator._step_world()
+        return sent
+    finally:
+        simulator.close()
+
+
+def test_the_shell_sends_heard_reports_counts_losses_and_logs_the_vessels_truth(tmp_path):
+    import io
+
+    from sitl.server import SimConfig, Simulator
+
+    (path := tmp_path / "traffic.toml").write_text(
+        TRAFFIC_FILE.replace("speed_m_s = 5.0\n", "speed_m_s = 5.0\nais_loss = 0.5\n")
+    )
+    specs = load_traffic_file(path)
+    truth = tmp_path / "traffic.csv"
+    config = SimConfig(port=0, seed=4, traffic=specs, traffic_truth=truth, sensors=SimConfig().sensors.scaled(0.0))
+    status = io.StringIO()
+    simulator = Simulator(config, status_stream=status)
+    parser = new_link(system_id=255, component_id=0)
+    ais = []
+    try:
+        for _ in range(1200):
+            frame = simulator._frame_bytes()
+            simulator._send_truth()
+            ais.extend(m for m in parser.parse_buffer(frame) or [] if m.get_type() == "AIS_VESSEL")
+            simulator._step_world()
+        counters = simulator.counters
+        simulator._status(final=True)
+    finally:
+        simulator.close()
+    assert counters.ais_sent == len(ais) and counters.ais_lost > 0
+    assert f"ais {counters.ais_sent} sent, {counters.ais_lost} lost" in status.getvalue()
+    rows = truth.read_text().splitlines()
+    assert rows[0] == "t_s,mmsi,x_m,y_m,course_rad,speed_m_s,giving_way"
+    assert len(rows) == 1 + 2 * 1200
+    t, mmsi, x, y, course, speed, giving = rows[-2].split(",")
+    assert (float(t), int(mmsi), int(giving)) == (pytest.approx(119.9), 211000001, 0)
+    assert (abs(float(course)), float(speed)) == (pytest.approx(math.pi), 5.0)
+    assert (float(x), float(y)) == pytest.approx((200.0 - 5.0 * 119.9, 100.0), abs=1e-6)  # west at 5 m/s
+    # The same seed, the same reports and losses; the sensors' draws untouched by the traffic's.
+    quiet = SimConfig(port=0, seed=4, sensors=SimConfig().sensors.scaled(0.0))
+    busy = dataclasses.replace(quiet, traffic=specs)
+    with_traffic = [_without_ais(f) for f in _simulate(busy, 50, io.StringIO())]
+    assert with_traffic == [_without_ais(f) for f in _simulate(quiet, 50, io.StringIO())]
+
+
+def _without_ais(frame: bytes) -> bytes:
+    """The frame's bytes less its AIS_VESSEL messages (their sequence numbers aside: compared by payload)."""
+    link = new_link(system_id=255, component_id=0)
+    messages = link.parse_buffer(frame) or []
+    return b"".join(m.get_payload() for m in messages if m.get_type() != "AIS_VESSEL")
