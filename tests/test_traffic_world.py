@@ -9,6 +9,7 @@ import math
 import socket
 import textwrap
 import time
+from typing import Any
 
 import numpy as np
 import pytest
@@ -218,7 +219,7 @@ def test_a_traffic_file_is_read_from_its_vessels_array_ignoring_other_keys(tmp_p
     )
     (spec,) = load_traffic_file(path)
     assert spec.follows_rules and spec.start_xy_m == (100.0, 0.0)
-    assert abs(spec.course_rad) == pytest.approx(math.pi)
+    assert spec.course_rad is not None and abs(spec.course_rad) == pytest.approx(math.pi)
     (tmp_path / "bad.toml").write_text("[[vessels]]\nmmsi = 211000001\nkind = 'power'\nspeed_m_s = -1\n")
     with pytest.raises(TrafficError, match=r"bad.toml: vessels\[0\]\.length_m: required"):
         load_traffic_file(tmp_path / "bad.toml")
@@ -275,7 +276,7 @@ def test_a_power_vessels_speed_changes_with_a_10_s_time_constant():
     assert after.speed_m_s == pytest.approx(6.0 - 4.0 * math.exp(-1.0), rel=1e-9)
 
 
-def with_vessels(traffic: TrafficState, **changes: object) -> TrafficState:
+def with_vessels(traffic: TrafficState, **changes: Any) -> TrafficState:
     """Every vessel's state with these changes."""
     return TrafficState(traffic.specs, tuple(dataclasses.replace(v, **changes) for v in traffic.vessels))
 
@@ -396,7 +397,7 @@ def test_a_sailing_vessel_with_a_course_into_the_wind_sails_close_hauled_slowed_
 
 def reports_over(traffic: TrafficState, seconds: float, uniforms=None) -> tuple[TrafficState, list]:
     """(traffic, [(t, index, report)]) of `seconds` of 0.1 s frames, the vessels moving."""
-    heard = []
+    heard: list[tuple[float, int, AisReport]] = []
     for step in range(int(round(seconds / DT))):
         t = round(step * DT, 9)
         draws = np.ones(len(traffic.specs)) if uniforms is None else uniforms(step)
