@@ -633,7 +633,7 @@ def test_the_shell_sends_heard_reports_counts_losses_and_logs_the_vessels_truth(
     status = io.StringIO()
     simulator = Simulator(config, status_stream=status)
     parser = new_link(system_id=255, component_id=0)
-    ais = []
+    ais: list[mavlink.MAVLink_message] = []
     try:
         for _ in range(1200):
             frame = simulator._frame_bytes()
