@@ -132,6 +132,13 @@ def build_parser() -> argparse.ArgumentParser:
         "frame signed with it",
     )
     parser.add_argument(
+        "--aivdm-in",
+        type=_address,
+        metavar="HOST:PORT",
+        help="take AIS as NMEA AIVDM sentences on this UDP address (an AIS receiver's network output, or sitl "
+        "--aivdm-out), beside AIS_VESSEL from the simulator link; e.g. 127.0.0.1:10110",
+    )
+    parser.add_argument(
         "--lockstep",
         action="store_true",
         help="the simulator runs in lockstep: plan inside the frame, so runs are deterministic "
@@ -163,6 +170,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         rerun_id=args.rerun_id,
         signing_key=signing_key,
         trusted_keying_hosts=("127.0.0.1", *(args.trust_keying_from or ())),
+        aivdm_bind=args.aivdm_in,
     )
     try:
         boat = load_boat_params(args.boat) if args.boat else reference_boat_params()

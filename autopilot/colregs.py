@@ -13,7 +13,7 @@ part in it is decided then and kept until the vessels are past and opening (or t
   vehicle keeps clear (12(a)(iii));
 - a vessel of unknown kind (no static data heard) is kept clear of.
 
-Giving way (rules 8, 12-16), the vehicle's plans keep AIS_CPA_M from the vessel and from AIS_AHEAD_S of its
+Giving way (rules 8, 12-16), the vehicle's plans keep AIS_PASS_M from the vessel and from AIS_AHEAD_S of its
 track ahead of it, so a path across its bow is not clear: the plan makes a substantial change of course
 early and passes astern. Standing on (17), the vehicle holds the course it had when the encounter began,
 and plans nothing round the vessel, until the closest approach predicted is nearer than AIS_CLOSE_M within
@@ -125,7 +125,7 @@ def update_encounters(
     from sailcommon.mavlink_setup import mavlink as M
 
     events: list[tuple[int, str]] = []
-    risk_m, close_m = vehicle.ais_cpa_m, min(vehicle.ais_close_m, vehicle.ais_cpa_m)
+    risk_m, close_m = vehicle.ais_cpa_m, min(vehicle.ais_close_m, vehicle.ais_pass_m)
     by_mmsi = {e.mmsi: e for e in encounters}
     kept: list[Encounter] = []
     for target in traffic.targets:
@@ -190,7 +190,7 @@ def movers_for_plan(
     nearest approaches, less those the vehicle stands on for and has not yet had to act for. close_only: each
     with the close-quarters margin alone (the safety layer's check), no give-way margin or bow zone."""
     roles = {e.mmsi: e for e in encounters}
-    close_m = min(vehicle.ais_close_m, vehicle.ais_cpa_m)
+    close_m = min(vehicle.ais_close_m, vehicle.ais_pass_m)
     ranked = []
     for target in traffic.targets:
         encounter = roles.get(target.mmsi)
@@ -214,7 +214,7 @@ def movers_for_plan(
                 y_m=y,
                 vx_m_s=target.velocity_xy_m_s[0],
                 vy_m_s=target.velocity_xy_m_s[1],
-                radius_m=(vehicle.ais_cpa_m if giving_way else close_m) + vehicle.ais_grow_m_s * age_s,
+                radius_m=(vehicle.ais_pass_m if giving_way else close_m) + vehicle.ais_grow_m_s * age_s,
                 growth_m_s=vehicle.ais_grow_m_s,
                 ahead_m=speed * vehicle.ais_ahead_s if giving_way else 0.0,
             )

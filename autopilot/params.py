@@ -161,7 +161,11 @@ class VehicleParams:
         le=math.pi,
     )
     ais_timeout_s: float = param(
-        75.0, unit="s", doc="traffic: a vessel unheard this long is dropped (class B reports every 30 s)", gt=0, le=600
+        240.0,
+        unit="s",
+        doc="traffic: a vessel unheard this long is dropped (class B reports every 3 min below 2 kn)",
+        gt=0,
+        le=1800,
     )
     ais_range_m: float = param(
         5000.0, unit="m", doc="traffic: vessels reported farther than this are not tracked", gt=0, le=100000
@@ -170,8 +174,15 @@ class VehicleParams:
         50.0,
         unit="m",
         doc="traffic: risk of collision when a vessel's predicted closest approach is nearer than this within "
-        "AIS_TCPA_S; giving way, plans pass it at least this far off, astern",
+        "AIS_TCPA_S",
         ge=5,
+        le=2000,
+    )
+    ais_pass_m: float = param(
+        30.0,
+        unit="m",
+        doc="traffic: giving way, plans pass a vessel at least this far off (and astern of it)",
+        ge=2,
         le=2000,
     )
     ais_tcpa_s: float = param(
@@ -180,7 +191,7 @@ class VehicleParams:
     ais_close_m: float = param(
         25.0,
         unit="m",
-        doc="traffic: every vessel is kept at least this far off (at most AIS_CPA_M); standing on, the vehicle "
+        doc="traffic: every vessel is kept at least this far off (at most AIS_PASS_M); standing on, the vehicle "
         "acts once the predicted closest approach is nearer than this within AIS_STANDON_S",
         ge=2,
         le=1000,
@@ -194,7 +205,7 @@ class VehicleParams:
         le=600,
     )
     ais_ahead_s: float = param(
-        30.0,
+        90.0,
         unit="s",
         doc="traffic: giving way, plans keep clear of this many seconds of the vessel's track ahead of it (so "
         "they pass astern)",
@@ -202,7 +213,7 @@ class VehicleParams:
         le=300,
     )
     ais_grow_m_s: float = param(
-        0.2,
+        0.1,
         unit="m/s",
         doc="traffic: the margin kept from a vessel grows this much for every second its track is predicted "
         "(from its last report)",
@@ -274,6 +285,7 @@ _NAMES: dict[str, tuple[str, str]] = {
     "AIS_TIMEOUT_S": ("vehicle", "ais_timeout_s"),
     "AIS_RANGE_M": ("vehicle", "ais_range_m"),
     "AIS_CPA_M": ("vehicle", "ais_cpa_m"),
+    "AIS_PASS_M": ("vehicle", "ais_pass_m"),
     "AIS_TCPA_S": ("vehicle", "ais_tcpa_s"),
     "AIS_CLOSE_M": ("vehicle", "ais_close_m"),
     "AIS_STANDON_S": ("vehicle", "ais_standon_s"),

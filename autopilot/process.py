@@ -35,6 +35,7 @@ from autopilot.recording import RECORDING_APPLICATION_ID, VehicleRecording
 from autopilot.signing import TRUSTED_BY_DEFAULT, KeyingContext, SigningStore, handle_setup_signing, store_path
 from autopilot.sim_io import FrameAssembler, actuator_command
 from autopilot.vehicle import InFramePlanning, PlanTaken, Reply, ThreadedPlanning, Vehicle
+from sailcommon.aivdm import AivdmReader
 from sailcommon.boat import BoatParams
 from sailcommon.gcslink import GCS_PORT
 from sailcommon.mavlink_setup import mavlink, new_link, pack
@@ -86,6 +87,8 @@ class AutopilotConfig:
     """a fixed MAVLink 2 signing key (--signing-key FILE); None: a ground station's SETUP_SIGNING sets one"""
     trusted_keying_hosts: tuple[str, ...] = TRUSTED_BY_DEFAULT
     """the hosts whose SETUP_SIGNING may key the vehicle (--trust-keying-from; autopilot.signing)"""
+    aivdm_bind: tuple[str, int] | None = None
+    """where to take NMEA AIVDM sentences (an AIS receiver's UDP output; --aivdm-in), or None"""
 
 
 class Autopilot:
@@ -148,6 +151,13 @@ class Autopilot:
         self.gcs_sock.bind(config.gcs_bind)
         self.gcs_sock.setblocking(False)
         self.gcs_address = self.gcs_sock.getsockname()
+        self.aivdm_sock: socket.socket | None = None
+        self._aivdm: AivdmReader | None = None
+        if config.aivdm_bind is not None:
+            self.aivdm_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            self.aivdm_sock.bind(config.aivdm_bind)
+            self.aivdm_sock.setblocking(False)
+            self._aivdm = AivdmReader()
         # So a second ground station finds the vehicle when another one holds udpin:127.0.0.1:14550.
         host, port = self.gcs_address[0], self.gcs_address[1]
         self._link_file = publish(VehicleLink(config.system_id, str(host), int(port), os.getpid()))
@@ -301,6 +311,8 @@ class Autopilot:
         self.vehicle.close()
         self.sim_sock.close()
         self.gcs_sock.close()
+        if self.aivdm_sock is not None:
+            self.aivdm_sock.close()
         unpublish(self._link_file)
 
     # -- planning -----------------------------------------------------------------------------------
@@ -344,10 +356,33 @@ class Autopilot:
     def run(self) -> None:
         while not self._stop:
             timeout = 0.02
-            readable, _, _ = select.select([self.sim_sock, self.gcs_sock], [], [], timeout)
+            sockets = [self.sim_sock, self.gcs_sock]
+            if self.aivdm_sock is not None:
+                sockets.append(self.aivdm_sock)
+            readable, _, _ = select.select(sockets, [], [], timeout)
             for ready in readable:
-                self._drain(ready)
+                if ready is self.aivdm_sock:
+                    self._drain_aivdm()
+                else:
+                    self._drain(ready)
             self._periodic()
+
+    def _drain_aivdm(self) -> None:
+        """AIVDM datagrams (sailcommon.aivdm): each report, or each sentence that could not be read with its
+        reason, goes to the next frame, whose traffic stage takes or counts it."""
+        assert self.aivdm_sock is not None and self._aivdm is not None
+        for _ in range(64):
+            try:
+                data, _address = self.aivdm_sock.recvfrom(65535)
+            except (BlockingIOError, InterruptedError, OSError):
+                return
+            self.counters["aivdm_datagrams"] = self.counters.get("aivdm_datagrams", 0) + 1
+            before = self._aivdm.rejected.copy()
+            for report in self._aivdm.read(data):
+                self._frames.add_ais(report)
+            for reason, count in (self._aivdm.rejected - before).items():
+                for _ in range(min(count, 8)):
+                    self._frames.add_ais(f"AIVDM: {reason}")
 
     def _drain(self, sock: socket.socket) -> None:
         for _ in range(64):

@@ -30,6 +30,7 @@ class VehicleRecording:
         self.recorder = recorder
         self._logged_plans: tuple[Any, Any] | None = None
         self._last_plan: Plan | None = None
+        self._traffic_logged_s = -math.inf
 
     def frame(self, state: VehicleState, output: StepOutput | None, params: ParameterTable) -> None:
         e, t = state.estimate, state.last_frame_s
@@ -60,6 +61,16 @@ class VehicleRecording:
         self.recorder.sample(
             t, x_m=x, y_m=y, yaw_rad=e.yaw_rad, series=series, true_wind_xy_m_s=true_wind, apparent_wind_xy_m_s=apparent
         )
+        if (state.traffic.targets or self._traffic_logged_s > -math.inf) and t - self._traffic_logged_s >= 1.0:
+            parts = {encounter.mmsi: encounter.role.value for encounter in state.encounters}
+            self.recorder.traffic(
+                t,
+                [
+                    (target.mmsi, *target.position_at(t), *target.velocity_xy_m_s, parts.get(target.mmsi, ""))
+                    for target in state.traffic.targets
+                ],
+            )
+            self._traffic_logged_s = t
 
     def plan(self, t_s: float, plan: Plan) -> None:
         self.recorder.plan(t_s, plan.xy_m, previous=self._last_plan.xy_m if self._last_plan is not None else None)

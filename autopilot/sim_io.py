@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 from autopilot.core import SensorFrame, StepOutput
+from sailcommon.ais import AisReport, decode_ais_vessel
 from sailcommon.boat import BoatParams
 from sailcommon.simlink import (
     AWA_NAME,
@@ -24,11 +25,25 @@ from sailcommon.simlink import (
 __all__ = ["FrameAssembler", "actuator_command"]
 
 
+MAX_AIS_PER_FRAME = 256
+"""AIS reports a frame carries (a flood beyond this is counted, not kept)"""
+
+
 class FrameAssembler:
-    """Collects a frame's GPS and wind readings; the ATTITUDE message closes the frame."""
+    """Collects a frame's GPS and wind readings and AIS reports; the ATTITUDE message closes the frame."""
 
     def __init__(self) -> None:
         self._parts: dict[str, Any] = {}
+        self._ais: list[AisReport | str] = []
+
+    def add_ais(self, report: AisReport | str) -> None:
+        """An AIS report from another source (AIVDM) for the next frame."""
+        if len(self._ais) < MAX_AIS_PER_FRAME:
+            self._ais.append(report)
+        elif len(self._ais) == MAX_AIS_PER_FRAME:
+            self._ais.append("over 256 AIS reports in one frame")
+        else:  # the reason is in the list once; the rest are dropped uncounted beyond it
+            pass
 
     def add(self, message: Any) -> SensorFrame | None:
         """-> the SensorFrame this message completes, or None."""
@@ -43,13 +58,20 @@ class FrameAssembler:
                 self._parts["aws"] = (time_usec, value)
         elif kind == "BATTERY_STATUS":
             self._parts["battery"] = decode_battery(message)
+        elif kind == "AIS_VESSEL":
+            self.add_ais(decode_ais_vessel(message))
         elif kind == "ATTITUDE":
             parts, self._parts = self._parts, {}
+            ais, self._ais = tuple(self._ais), []
             wind = None
             if "awa" in parts and "aws" in parts and parts["awa"][0] == parts["aws"][0]:
                 wind = ApparentWind(time_usec=parts["awa"][0], awa_cw_rad=parts["awa"][1], aws_m_s=parts["aws"][1])
             return SensorFrame(
-                attitude=decode_attitude(message), gps=parts.get("gps"), wind=wind, battery=parts.get("battery")
+                attitude=decode_attitude(message),
+                gps=parts.get("gps"),
+                wind=wind,
+                battery=parts.get("battery"),
+                ais=ais,
             )
         return None
 

@@ -4,6 +4,7 @@ this boundary). Rates are wall-clock: a ground station is a real-time peer."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -11,6 +12,7 @@ import numpy as np
 from autopilot.core import Mode, StepOutput, VehicleState, prearm_failures
 from autopilot.params import ParameterTable
 from autopilot.planner.problem import Plan
+from sailcommon.ais import encode_ais_vessel
 from sailcommon.frames import (
     attitude_frd_from_flu,
     awa_cw_from_model,
@@ -60,6 +62,7 @@ DEFAULT_INTERVALS_S = {
     "NAMED_VALUE_FLOAT": 1.0,
     "HOME_POSITION": 5.0,
     "TRAJECTORY_REPRESENTATION_WAYPOINTS": 1.0,
+    "AIS_VESSEL": 2.0,  # every tracked vessel (the nearest MAX_AIS_FORWARDED), as ArduPilot's AP_AIS forwards
 }
 MESSAGE_IDS = {
     "HEARTBEAT": M.MAVLINK_MSG_ID_HEARTBEAT,
@@ -77,7 +80,10 @@ MESSAGE_IDS = {
     "NAMED_VALUE_FLOAT": M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,
     "HOME_POSITION": M.MAVLINK_MSG_ID_HOME_POSITION,
     "TRAJECTORY_REPRESENTATION_WAYPOINTS": M.MAVLINK_MSG_ID_TRAJECTORY_REPRESENTATION_WAYPOINTS,
+    "AIS_VESSEL": M.MAVLINK_MSG_ID_AIS_VESSEL,
 }
+MAX_AIS_FORWARDED = 50
+"""vessels forwarded each AIS_VESSEL interval (the nearest): 25 messages a second at most at the default rate"""
 STREAMS = {
     M.MAV_DATA_STREAM_EXTENDED_STATUS: ("SYS_STATUS", "GPS_RAW_INT", "MISSION_CURRENT", "NAV_CONTROLLER_OUTPUT"),
     M.MAV_DATA_STREAM_POSITION: ("GLOBAL_POSITION_INT",),
@@ -282,7 +288,21 @@ def build(
         return [home_position(link, state)] if e.origin is not None else []
     if name == "TRAJECTORY_REPRESENTATION_WAYPOINTS":
         return [trajectory] if (trajectory := plan_waypoints(link, state)) is not None else []
+    if name == "AIS_VESSEL":
+        return ais_vessels(link, state)
     raise KeyError(name)
+
+
+def ais_vessels(link: mavlink.MAVLink, state: VehicleState) -> list:
+    """Each tracked vessel's last report as heard, its age (tslc) counted to now: the nearest first."""
+    now = state.last_frame_s or 0.0
+    own = state.estimate.position_xy_m
+    targets = sorted(state.traffic.targets, key=lambda t: math.dist(t.position_at(now), own))[:MAX_AIS_FORWARDED]
+    return [
+        encode_ais_vessel(link, dataclasses.replace(t.report, age_s=max(0.0, now - t.heard_s)))
+        for t in targets
+        if t.report is not None
+    ]
 
 
 CAPABILITIES = (

@@ -27,6 +27,7 @@ from runner.record import RunRecord, planned_path
 from runner.scenario import Scenario
 from runner.setup import HOLD_S, vehicle_parameters, world_config
 from sailcommon import state as S
+from sailcommon.ais import AisReport, received_report
 from sailcommon.boat import reference_boat_params
 from sailcommon.frames import yaw_enu_from_ned
 from sailcommon.gcslink import (
@@ -49,8 +50,9 @@ from sailcommon.simlink import (
 )
 from sailcommon.threads import one_blas_thread
 from sitl.model import BoatModel, IntegrationError
-from sitl.sensors import NORMALS_PER_FRAME
+from sitl.sensors import NORMALS_PER_FRAME, world_velocity_enu
 from sitl.server import truth_values
+from sitl.traffic import TRAFFIC_SEED_SALT, advance_traffic, due_reports, initial_traffic, traffic_wind_xy
 from sitl.world import advance, initial_world, sense
 
 __all__ = ["PlannerCache", "run_in_process", "SetupRefused"]
@@ -118,6 +120,13 @@ def _run(scenario: Scenario, *, planners: PlannerCache | None, progress: Progres
     initial[S.POS_X], initial[S.POS_Y] = config.start_xy_m
     initial[S.YAW] = yaw_enu_from_ned(config.heading_ned_rad)
     world = initial_world(boat_state=initial)
+    # The vessels as sitl.server moves and hears them: their own generator, the same order of draws.
+    traffic = traffic_rng = polar = None
+    if scenario.vessels:
+        polar = reference_polar()
+        traffic = initial_traffic(scenario.vessels, wind_xy_m_s=traffic_wind_xy(config.wind, 0.0), polar=polar)
+        traffic_rng = np.random.default_rng(None if config.seed is None else (config.seed, TRAFFIC_SEED_SALT))
+    vessel_rows: list[tuple[float, ...]] = []
 
     params = ParameterTable()
     # The vehicle's tick, as the autopilot process drives it (autopilot.vehicle), planning in the frame.
@@ -144,12 +153,23 @@ def _run(scenario: Scenario, *, planners: PlannerCache | None, progress: Progres
         normals = rng.standard_normal(NORMALS_PER_FRAME)
         readings = sense(world, wind=config.wind, sensors=config.sensors, frame=config.home, normals=normals)
         truth_rows.append((world.time_s, *truth_values(world, readings, rudder_rad=rudder_rad, sail_rad=sail_rad)))
+        heard: tuple[AisReport | str, ...] = ()
+        if traffic is not None and traffic_rng is not None:
+            traffic, reports = due_reports(
+                traffic, t_s=world.time_s, frame=config.home, uniforms=traffic_rng.random(len(traffic.specs))
+            )
+            heard = tuple(received_report(report) for _, report in reports)
+            vessel_rows.extend(
+                (world.time_s, index, v.x_m, v.y_m, v.course_rad, v.speed_m_s)
+                for index, v in enumerate(traffic.vessels)
+            )
         # What the vehicle would decode from sitl's frame (sitl.server.frame_bytes), rounded as the wire rounds.
         frame = SensorFrame(
             attitude=received_attitude(readings.attitude),
             gps=None if readings.gps is None else received_gps(readings.gps),
             wind=None if readings.wind is None else received_wind(readings.wind),
             battery=None if readings.battery is None else received_battery(readings.battery),
+            ais=heard,
         )
         # -- the vehicle: its tick, then what the process would send (autopilot.process._complete_frame) --
         tick = vehicle.frame(frame)
@@ -188,6 +208,7 @@ def _run(scenario: Scenario, *, planners: PlannerCache | None, progress: Progres
                     rudder_rad, sail_rad, armed = taken
                     armed_seen = armed_seen or armed
             released = True
+        before = world
         try:
             world = advance(
                 world,
@@ -203,10 +224,23 @@ def _run(scenario: Scenario, *, planners: PlannerCache | None, progress: Progres
         except IntegrationError as err:
             record.error = f"the simulation failed at t={world.time_s:.1f} s: {err}"
             break
+        if traffic is not None and polar is not None:  # sitl.server.Simulator._advance_traffic
+            east, north, _ = world_velocity_enu(before.boat)
+            traffic = advance_traffic(
+                traffic,
+                dt_s=config.sensors.frame_period_us * 1e-6,
+                wind_xy_m_s=traffic_wind_xy(config.wind, before.time_s),
+                own_xy_m=(float(before.boat[S.POS_X]), float(before.boat[S.POS_Y])),
+                own_velocity_xy_m_s=(east, north),
+                own_length_m=boat.length_m,
+                polar=polar,
+            )
         if progress is not None and released:
             progress(world.time_s - HOLD_S, float(world.boat[S.POS_X]), float(world.boat[S.POS_Y]))
 
     record.truth = np.array(truth_rows, dtype=float)
+    if vessel_rows:
+        record.vessel_truth = np.array(vessel_rows, dtype=float)
     origin = vehicle.state.estimate.origin
     if origin is not None:
         east, north, _ = scenario.home.to_local(origin.home_lat_deg, origin.home_lon_deg, origin.home_alt_m)

@@ -15,6 +15,7 @@ import numpy as np
 from autopilot.mission import fence_from_items, points_in_polygon
 from runner.record import PlannedPath, RunRecord, column
 from runner.scenario import Scenario
+from runner.traffic_metrics import rule_failures, vessel_results
 from sailcommon.angles import wrap_pi
 from sailcommon.boat import reference_boat_params
 from sailcommon.manoeuvres import COMMITTED_RAD
@@ -191,7 +192,12 @@ def summarise(scenario: Scenario, record: RunRecord) -> dict[str, Any]:
         "planner_fallbacks": _fallbacks([r.success for r in reports]),
         "error": record.error,
     }
+    if scenario.vessels:
+        result["vessels"] = vessel_results(
+            scenario, truth, record.vessel_truth, release_s=record.release_s, end_s=end_s
+        )
     failures = _failures(scenario, result)
+    failures += rule_failures(result.get("vessels", []))
     result["passed"] = not failures
     result["failures"] = failures
     return result

@@ -60,6 +60,8 @@ class RunRecord:
     plans_dropped: int = 0
     """plans flown before those: a run over a few hours keeps only its newest (the record stays bounded)"""
     texts: list[str] = dataclasses.field(default_factory=list)
+    vessel_truth: np.ndarray = dataclasses.field(default_factory=lambda: np.empty((0, 6)))
+    """the other vessels' truth (runner.traffic_metrics.VESSEL_TRUTH_COLUMNS), when the scenario has any"""
     vehicle_origin_xy_m: tuple[float, float] = (0.0, 0.0)
     """the origin of the vehicle's local frame (its first GPS fix) in the scenario's frame"""
     error: str | None = None

@@ -41,19 +41,26 @@ from autopilot.planner.kinds import PLANNER_ORDER
 from groundstation.formats import read_text_file
 from groundstation.formats.local_toml import PLAN_KEYS, TableReader, parse_local_toml
 from groundstation.plan import Plan, PlanFileError, check_items
+from runner.traffic_setup import TrafficSetupError, resolve_vessels
 from sailcommon.frames import LocalFrame
 from sailcommon.mavlink_setup import float32
 from sailcommon.mavlink_setup import mavlink as M
 from sailcommon.params import ParamsError
 from sailcommon.wind_text import wind_both_text
 from sitl.run_cli import DEFAULT_HOME, MAX_GUST_SIGMA_M_S, parse_shift, parse_waves, parse_wind, parse_wind_from
+from sitl.traffic import TrafficError, VesselSpec, parse_vessels
 
-__all__ = ["ScenarioError", "Scenario", "load_scenario", "parse_scenario", "PLANNERS", "DEFAULT_HOME"]
+__all__ = ["ScenarioError", "Scenario", "load_scenario", "parse_scenario", "PLANNERS", "DEFAULT_HOME", "HOLD_S"]
 
 PLANNERS = PLANNER_ORDER
-_TOP_KEYS = ("name", "description", "environment", "start", "run", "params", "pass")
+_TOP_KEYS = ("name", "description", "environment", "start", "run", "params", "pass", "vessels")
 _PASS_KEYS = ("reached", "min_clearance_m", "max_time_to_target_s", "max_tacks")
 _WALL_CLOCK_PARAMETERS = ("FS_GCS_TOUT_S", "FS_GCS_ACTION")
+
+
+HOLD_S = 2.0
+"""The simulated second at which the ground station sets up and arms (sitl --hold-at), and the run begins:
+the vehicle has had GPS and wind readings for long enough to pass its pre-arm checks."""
 
 
 class ScenarioError(ValueError):
@@ -102,6 +109,10 @@ class Scenario:
     passing: PassCriteria = PassCriteria()
     plan: Plan
     home: LocalFrame = DEFAULT_HOME
+    vessels: tuple[VesselSpec, ...] = ()
+    """other vessels (sitl.traffic), every `approach` worked out (runner.traffic_setup)"""
+    vessel_tables: tuple[dict[str, Any], ...] = ()
+    """the same as the simulator's traffic file gives them (sitl --traffic)"""
 
     @property
     def waypoints_xy_m(self) -> tuple[tuple[float, float], ...]:
@@ -197,6 +208,27 @@ def _scenario(data: dict[str, Any], read: TableReader, text: str, source: str) -
     if not any(item.command == M.MAV_CMD_NAV_WAYPOINT for item in plan.mission[1:]):
         raise read.fail("waypoints", "a scenario needs at least one [[waypoints]] entry (kind waypoint) to sail to")
     _check_as_the_vehicle_does(read, plan, home)
+    vessel_tables: tuple[dict[str, Any], ...] = ()
+    vessels: tuple[VesselSpec, ...] = ()
+    if "vessels" in data:
+        speed, toward = parse_wind(environment.wind)
+        first = next(item for item in plan.mission[1:] if item.command == M.MAV_CMD_NAV_WAYPOINT)
+        goal = home.to_local(first.x * 1e-7, first.y * 1e-7, 0.0)
+        try:
+            resolved = resolve_vessels(
+                data["vessels"],
+                where=source,
+                start_xy_m=start_xy,
+                start_yaw_rad=yaw_rad,
+                goal_xy_m=(goal[0], goal[1]),
+                wind_toward_rad=toward,
+                wind_speed_m_s=speed,
+                release_s=HOLD_S,
+            )
+            vessels = parse_vessels(resolved, source=source)
+        except (TrafficSetupError, TrafficError) as err:
+            raise ScenarioError(str(err)) from None
+        vessel_tables = tuple(dict(table) for table in resolved)
     return Scenario(
         name=name.strip(),
         source=source,
@@ -210,6 +242,8 @@ def _scenario(data: dict[str, Any], read: TableReader, text: str, source: str) -
         passing=passing,
         plan=plan,
         home=home,
+        vessels=vessels,
+        vessel_tables=vessel_tables,
     )
 
 

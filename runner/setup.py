@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 
 from autopilot.planner.kinds import PLANNER_NAMES
-from runner.scenario import Scenario
+from runner.scenario import HOLD_S, Scenario
 from sailcommon.frames import compass_rad, yaw_ned_from_enu
 from sitl.model import CALM_WATER
 from sitl.run_cli import parse_shift, parse_waves, parse_wind, sim_config
@@ -15,9 +15,6 @@ from sitl.server import SimConfig
 
 __all__ = ["HOLD_S", "sitl_arguments", "vehicle_parameters", "PLANNER_PARAMETERS"]
 
-HOLD_S = 2.0
-"""The simulated second at which the ground station sets up and arms (sitl --hold-at): the vehicle has
-had GPS and wind readings for long enough to pass its pre-arm checks."""
 
 PLANNER_PARAMETERS: dict[str, tuple[tuple[str, float], ...]] = {
     name: (("NAV_PLANNER", float(kind)),) for kind, name in PLANNER_NAMES.items()

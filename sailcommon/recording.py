@@ -12,6 +12,8 @@ Entity paths (docs/recording.md):
     world/map/plan/previous        the plan it replaced, faint
     world/map/mission/waypoints    waypoints with their acceptance circles, static
     world/map/fence/...            fence zones, static
+    world/map/traffic/vessels      other vessels where the vehicle predicts them, labelled by MMSI and part
+    world/map/traffic/predicted    each vessel's predicted track (TRAFFIC_PREDICTION_S ahead)
     plots/<name>                   time series (degrees at this boundary, m/s, m, ms)
     log                            mode changes, tacks, every STATUSTEXT
 
@@ -42,6 +44,9 @@ PLOTS = {
     "wind": ("true_wind_speed_m_s", "true_wind_from_deg", "truth/true_wind_speed_m_s", "truth/true_wind_from_deg"),
     "planner": ("planner_solve_ms",),
 }
+TRAFFIC_PREDICTION_S = 60.0
+"""how far ahead a vessel's predicted track is drawn (the planner's horizon)"""
+_PART_COLOURS = {"give way": [230, 60, 60], "stand on": [240, 180, 40], "": [150, 150, 220]}
 _HULL_M = np.array([[2.0, 0.0], [0.8, 0.75], [-2.0, 0.6], [-2.0, -0.6], [0.8, -0.75], [2.0, 0.0]])  # bow first
 
 
@@ -214,6 +219,34 @@ class Recorder:
             self.stream.log(
                 "world/map/plan/previous", rr.LineStrips2D([np.asarray(previous)], colors=[0, 230, 120, 70], radii=0.1)
             )
+
+    def traffic(self, t_s: float, vessels: Sequence[tuple[int, float, float, float, float, str]]) -> None:
+        """The other vessels at t_s: (MMSI, x, y, vx, vy, the vehicle's part: "give way", "stand on" or ""),
+        with their predicted tracks, coloured by the part (the vehicle gives way: red; stands on: amber)."""
+        rr = self._rr
+        self.stream.set_time(TIMELINE, duration=t_s)
+        rows = [v for v in vessels if all(math.isfinite(value) for value in v[1:5])]
+        colours = [_PART_COLOURS.get(part, _PART_COLOURS[""]) for *_, part in rows]
+        self.stream.log(
+            "world/map/traffic/vessels",
+            rr.Points2D(
+                [(x, y) for _, x, y, *_ in rows],
+                radii=2.0,
+                colors=colours,
+                labels=[f"{mmsi} {part}".strip() for mmsi, *_, part in rows],
+            ),
+        )
+        self.stream.log(
+            "world/map/traffic/predicted",
+            rr.LineStrips2D(
+                [
+                    [(x, y), (x + vx * TRAFFIC_PREDICTION_S, y + vy * TRAFFIC_PREDICTION_S)]
+                    for _, x, y, vx, vy, _ in rows
+                ],
+                colors=colours,
+                radii=0.3,
+            ),
+        )
 
     def text(self, t_s: float, text: str, *, level: str = "INFO") -> None:
         self.stream.set_time(TIMELINE, duration=t_s)

@@ -464,7 +464,10 @@ def initial_traffic(specs: Sequence[VesselSpec], *, wind_xy_m_s: tuple[float, fl
                 speed_m_s=speed,
                 hold_course_rad=course,
                 side=side,
-                last_report_s=offset - interval,
+                # Heard in the first frame (the receiver was on before the run, and a vessel under way has been
+                # reporting), then at its own phase: a class B boat under 2 kn reports every 3 min, and a first
+                # report up to 3 min in left the vehicle blind to it (the crossing scenario heard it at 55 s).
+                last_report_s=offset - 2 * interval,
             )
         )
     return TrafficState(tuple(specs), tuple(vessels))

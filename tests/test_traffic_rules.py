@@ -209,7 +209,7 @@ def test_give_way_mover_has_the_bow_zone() -> None:
     encounters, _ = update_encounters((), Traffic((other,)), own(), t_s=0.0, vehicle=VEHICLE)
     assert encounters[0].role == Role.GIVE_WAY
     (mover,) = movers_for_plan(encounters, Traffic((other,)), own(), t_s=0.0, vehicle=VEHICLE)
-    assert mover.radius_m == VEHICLE.ais_cpa_m and mover.ahead_m == pytest.approx(VEHICLE.ais_ahead_s * math.sqrt(0.5))
+    assert mover.radius_m == VEHICLE.ais_pass_m and mover.ahead_m == pytest.approx(VEHICLE.ais_ahead_s * math.sqrt(0.5))
     (guard,) = movers_for_plan(encounters, Traffic((other,)), own(), t_s=0.0, vehicle=VEHICLE, close_only=True)
     assert guard.radius_m == VEHICLE.ais_close_m and guard.ahead_m == 0.0
 

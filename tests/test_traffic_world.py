@@ -422,17 +422,18 @@ def test_reports_come_at_their_classes_intervals_from_spread_offsets():
     _, heard = reports_over(start(a, b), 200.0)
     for index, interval in ((0, 10.0), (1, 30.0)):
         times = np.array([t for t, i, _ in heard if i == index])
-        assert times[0] < interval
-        assert np.allclose(np.diff(times), interval, atol=DT + 1e-9), np.diff(times)
-        assert abs((times[-1] - times[0]) / (len(times) - 1) - interval) < DT / 2  # no drift
-    firsts = {i: t for t, i, _ in reversed(heard)}
-    assert len(set(firsts.values())) == len(firsts) == 2  # not on the same frame
+        assert times[0] == 0.0  # heard in the first frame: the receiver was on before the run
+        assert 0.0 < times[1] <= interval  # then at the vessel's own phase
+        assert np.allclose(np.diff(times[1:]), interval, atol=DT + 1e-9), np.diff(times)
+        assert abs((times[-1] - times[1]) / (len(times) - 2) - interval) < DT / 2  # no drift
+    seconds = {i: [t for t, j, _ in heard if j == i][1] for i in (0, 1)}
+    assert len(set(seconds.values())) == 2  # their phases differ: not on the same frames
 
 
 def test_a_turning_class_a_vessel_reports_faster():
     turning = power(course_rad=0.0, waypoints_xy_m=((-2000.0, 0.0),))
     _, heard = reports_over(start(turning), 40.0)
-    times = [t for t, _, _ in heard]
+    times = [t for t, _, _ in heard][1:]  # after the first frame's report, at the vessel's phase
     assert min(np.diff(times)) == pytest.approx(10.0 / 3.0, abs=DT + 1e-9)
 
 

@@ -96,7 +96,7 @@ def _traffic_layer(
     if held is not None and abs(math.remainder(held - wind_from, 2 * math.pi)) >= no_go:
         course_rad = held
     own = own_ship(state)
-    close_m = min(vehicle.ais_close_m, vehicle.ais_cpa_m)
+    close_m = min(vehicle.ais_close_m, vehicle.ais_pass_m)
     movers = movers_for_plan(state.encounters, state.traffic, own, t_s=t, vehicle=vehicle, close_only=True)
     verdict = check_traffic(
         motion=Motion(

@@ -62,7 +62,18 @@ HomeProvider = Callable[[], tuple[float, float, float]]
 
 PLAN_KEYS = ("home", "waypoints", "obstacles", "fence", "rally")
 # Keys of the scenario format (docs/scenarios.md) that a plan reader passes over.
-SCENARIO_TABLES = ("name", "description", "environment", "start", "run", "params", "vehicle", "pass", "expect")
+SCENARIO_TABLES = (
+    "name",
+    "description",
+    "environment",
+    "start",
+    "run",
+    "params",
+    "vehicle",
+    "pass",
+    "expect",
+    "vessels",
+)
 _KINDS = {
     "waypoint": M.MAV_CMD_NAV_WAYPOINT,
     "loiter": M.MAV_CMD_NAV_LOITER_UNLIM,

@@ -1,0 +1,112 @@
+"""What a run with other vessels shows, from the truth: each vessel's least range and the independent rule
+monitor's verdicts (runner.colregs_monitor), for the result (docs/scenarios.md) and the sweeps.
+
+The vessels' truth is a table of rows (t_s, vessel index, x_m, y_m, course_rad ENU, speed_m_s), as the
+simulator logs it (sitl --traffic-truth) and the in-process backend keeps it. Both tracks are sampled every
+SAMPLE_S from the run's start to its end.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from runner.colregs_monitor import MonitorLimits, Track, Vessel, judge
+from runner.record import column
+from runner.scenario import Scenario
+from sailcommon.boat import reference_boat_params
+
+__all__ = ["MONITOR_LIMITS", "SAMPLE_S", "VESSEL_TRUTH_COLUMNS", "rule_failures", "vessel_results"]
+
+SAMPLE_S = 1.0
+VESSEL_TRUTH_COLUMNS = ("t_s", "vessel", "x_m", "y_m", "course_rad", "speed_m_s")
+MONITOR_LIMITS = MonitorLimits(failed_tcpa_s=45.0)
+"""The monitor's own thresholds, but for when a give-way vessel's action has failed: 45 s before the
+closest approach (its default is 30 s). The vehicle is a slow boat (about 1 m/s): to open a closest approach
+of 0 to two lengths of a 10 m vessel it needs 20 s of sailing across its track and a turn; at 30 s it could
+not, so its autopilot acts at AIS_STANDON_S = 40 s, and the monitor must not call that early."""
+
+
+def vessel_results(
+    scenario: Scenario, truth: np.ndarray, vessel_truth: np.ndarray, *, release_s: float, end_s: float
+) -> list[dict[str, Any]]:
+    """Per vessel, in the scenario's order: its MMSI, kind, least range (min_cpa_m) and the verdicts."""
+    if not scenario.vessels or not len(truth):
+        return []
+    t0, t1 = release_s, max(end_s, release_s)
+    times = np.arange(t0, t1 + 1e-9, SAMPLE_S)
+    if len(times) < 2:
+        times = np.array([t0, t0 + SAMPLE_S])
+    t_truth = column(truth, "t_s")
+    own_xy = np.stack(
+        [np.interp(times, t_truth, column(truth, "pos_x")), np.interp(times, t_truth, column(truth, "pos_y"))], axis=1
+    )
+    yaw = np.unwrap(column(truth, "yaw"))
+    own = Track(
+        t_s=times,
+        xy_m=own_xy,
+        heading_rad=np.interp(times, t_truth, yaw),
+        velocity_xy_m_s=np.gradient(own_xy, times, axis=0),
+    )
+    wind = np.stack(
+        [np.interp(times, t_truth, column(truth, "wind_x")), np.interp(times, t_truth, column(truth, "wind_y"))], axis=1
+    )
+    others = []
+    for index, spec in enumerate(scenario.vessels):
+        rows = vessel_truth[vessel_truth[:, 1] == index] if len(vessel_truth) else np.zeros((0, 6))
+        if len(rows) < 2:
+            continue
+        t = rows[:, 0]
+        xy = np.stack([np.interp(times, t, rows[:, 2]), np.interp(times, t, rows[:, 3])], axis=1)
+        course = np.interp(times, t, np.unwrap(rows[:, 4]))
+        speed = np.interp(times, t, rows[:, 5])
+        velocity = np.stack([speed * np.cos(course), speed * np.sin(course)], axis=1)
+        track = Track(t_s=times, xy_m=xy, heading_rad=course, velocity_xy_m_s=velocity)
+        others.append(Vessel(mmsi=spec.mmsi, kind=spec.kind, length_m=spec.length_m, track=track))
+    verdicts = judge(own, reference_boat_params().length_m, others, wind_xy_m_s=wind, limits=MONITOR_LIMITS)
+    results = []
+    by_mmsi = {v.mmsi: v for v in verdicts}
+    for spec in scenario.vessels:
+        verdict = by_mmsi.get(spec.mmsi)
+        if verdict is None:
+            continue
+        results.append(
+            {
+                "mmsi": spec.mmsi,
+                "kind": spec.kind.name.lower(),
+                "min_cpa_m": round(verdict.min_cpa_m, 3),
+                "collision": verdict.collision,
+                "encounter": verdict.encounter,
+                "vehicle_role": verdict.vehicle_role,
+                "rule": verdict.rule,
+                "action_tcpa_s": None if verdict.action_tcpa_s is None else round(verdict.action_tcpa_s, 2),
+                "action_in_time": verdict.action_in_time,
+                "passed_astern": verdict.passed_astern,
+                "held_until_failed": verdict.held_until_failed,
+                "other_failed_at_s": None
+                if verdict.other_failed_at_s is None
+                else round(verdict.other_failed_at_s - release_s, 2),
+                "notes": verdict.notes,
+            }
+        )
+    return results
+
+
+def rule_failures(results: list[dict[str, Any]]) -> list[str]:
+    """What breaks the rules in a run's vessel results (a pass needs none)."""
+    failures = []
+    for vessel in results:
+        mmsi = vessel["mmsi"]
+        if vessel["collision"]:
+            failures.append(f"came {vessel['min_cpa_m']:g} m from vessel {mmsi} (a collision: under 2 lengths)")
+        if vessel["vehicle_role"] == "give-way":
+            if not vessel["action_in_time"]:
+                tcpa = vessel["action_tcpa_s"]
+                when = "never" if tcpa is None else f"at TCPA {tcpa:g} s"
+                failures.append(f"gave way to {mmsi} {when} (rule 8/16: by TCPA 30 s)")
+            if vessel["passed_astern"] is False:
+                failures.append(f"crossed ahead of {mmsi} when giving way (rule 15/16: astern)")
+        if vessel["vehicle_role"] == "stand-on" and vessel["held_until_failed"] is False:
+            failures.append(f"left its course before {mmsi}'s action had failed (rule 17)")
+    return failures
