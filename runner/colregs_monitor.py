@@ -224,6 +224,8 @@ class Verdict:
     held_until_failed: bool | None
     other_failed_at_s: float | None
     notes: str
+    encounter_s: tuple[float, float] | None = None
+    """(start, end) of the encounter on the tracks' clock (None: none)"""
 
 
 @dataclass(frozen=True, slots=True)
@@ -339,6 +341,7 @@ def _judge_one(
         held_until_failed=held,
         other_failed_at_s=failed_at_s,
         notes="; ".join(notes),
+        encounter_s=(float(t_s[k0]), float(t_s[k_end])),
     )
 
 

@@ -22,6 +22,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import tomli_w
+
 from groundstation.client import (
     GroundStation,
     GroundStationError,
@@ -29,7 +31,7 @@ from groundstation.client import (
     describe_mission_result,
 )
 from runner.children import Child, ChildFailed, start_child
-from runner.record import RunRecord, planned_path, read_truth_log
+from runner.record import RunRecord, planned_path, read_traffic_truth, read_truth_log
 from runner.scenario import Scenario
 from runner.setup import HOLD_S, sitl_arguments, vehicle_parameters
 from sailcommon.frames import LocalFrame
@@ -57,11 +59,17 @@ def run_processes(
     rerun_sink: str | None = None,
     rerun_id: str | None = None,
     sim_port: int = 0,
+    aivdm: bool = False,
 ) -> RunRecord:
-    """rerun_sink: the vehicle records the run (autopilot --rerun), under rerun_id."""
+    """rerun_sink: the vehicle records the run (autopilot --rerun), under rerun_id. aivdm: the simulator also
+    sends its vessels' reports as AIVDM sentences (sitl --aivdm-out), and the vehicle takes them (autopilot
+    --aivdm-in) beside AIS_VESSEL (the datagrams come beside the lockstep frames: a run is no longer the same
+    to the bit every time)."""
     work = Path(tempfile.mkdtemp(prefix="sailsitl-run-"))
     try:
-        return _run(scenario, work, progress=progress, rerun_sink=rerun_sink, rerun_id=rerun_id, sim_port=sim_port)
+        return _run(
+            scenario, work, progress=progress, rerun_sink=rerun_sink, rerun_id=rerun_id, sim_port=sim_port, aivdm=aivdm
+        )
     finally:
         shutil.rmtree(work, ignore_errors=True)  # the truth log, the state file, the children's stderr
 
@@ -74,9 +82,20 @@ def _run(
     rerun_sink: str | None,
     rerun_id: str | None,
     sim_port: int,
+    aivdm: bool = False,
 ) -> RunRecord:
     wall_start = time.perf_counter()
     truth_log = work / "truth.csv"
+    traffic_truth = work / "traffic_truth.csv"
+    traffic: list[str] = []
+    aivdm_in: list[str] = []
+    if scenario.vessels:
+        (work / "traffic.toml").write_text(tomli_w.dumps({"vessels": list(scenario.vessel_tables)}), encoding="utf-8")
+        traffic = ["--traffic", str(work / "traffic.toml"), "--traffic-truth", str(traffic_truth)]
+        if aivdm:
+            address = f"127.0.0.1:{_free_udp_port()}"
+            traffic += ["--aivdm-out", address]
+            aivdm_in = ["--aivdm-in", address]
     record = RunRecord(backend="processes", release_s=HOLD_S)
     children: list[Child] = []
     gcs = GroundStation.listen()
@@ -100,6 +119,7 @@ def _run(
                 "--status-interval",
                 "3600",
                 *sitl_arguments(scenario),
+                *traffic,
             ],
             {"port": r"listening on udp:127\.0\.0\.1:(\d+)", "truth": r"truth on udp:127\.0\.0\.1:(\d+)"},
             directory=work,
@@ -121,6 +141,7 @@ def _run(
                 str(work / "state.json"),
                 *(["--rerun", rerun_sink] if rerun_sink else []),
                 *(["--rerun-id", rerun_id] if rerun_sink and rerun_id else []),
+                *aivdm_in,
             ],
             {"gcs": r"gcs link on udp:127\.0\.0\.1:(\d+)"},
             directory=work,
@@ -143,10 +164,21 @@ def _run(
     if truth_log.exists():
         with contextlib.suppress(ValueError):
             record.truth = read_truth_log(truth_log)
+    if traffic_truth.exists():
+        with contextlib.suppress(ValueError, KeyError, IndexError):
+            record.vessel_truth = read_traffic_truth(traffic_truth, tuple(v.mmsi for v in scenario.vessels))
     target_times = [t for t, seq in record.reached if seq == scenario.target_seq]
     record.end_s = target_times[0] if target_times else (float(record.truth[-1, 0]) if len(record.truth) else 0.0)
     record.wall_time_s = time.perf_counter() - wall_start
     return record
+
+
+def _free_udp_port() -> int:
+    """A UDP port on 127.0.0.1 free now (the vehicle binds it a moment later: a race only another program's
+    bind in between loses)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
 
 
 class _Session:

@@ -85,6 +85,22 @@ def read_truth_log(path: Path) -> np.ndarray:
     return np.array([[float(v) for v in row] for row in rows[1:]], dtype=float).reshape(-1, len(TRUTH_COLUMNS))
 
 
+def read_traffic_truth(path: Path, mmsis: tuple[int, ...]) -> np.ndarray:
+    """sitl --traffic-truth FILE.csv -> rows (t_s, vessel index, x_m, y_m, course_rad, speed_m_s), the index
+    by each MMSI's place in mmsis (the scenario's order)."""
+    index = {mmsi: i for i, mmsi in enumerate(mmsis)}
+    with path.open(newline="", encoding="utf-8") as file:
+        rows = list(csv.reader(file))
+    if not rows or rows[0][:6] != ["t_s", "mmsi", "x_m", "y_m", "course_rad", "speed_m_s"]:
+        raise ValueError(f"{path}: not a sitl traffic truth log (header {rows[0] if rows else None!r})")
+    table = [
+        (float(r[0]), float(index[int(r[1])]), float(r[2]), float(r[3]), float(r[4]), float(r[5]))
+        for r in rows[1:]
+        if int(r[1]) in index
+    ]
+    return np.array(table, dtype=float).reshape(-1, 6)
+
+
 def planned_path(message, *, offset_xy_m: tuple[float, float]) -> PlannedPath:
     """TRAJECTORY_REPRESENTATION_WAYPOINTS (local NED of the vehicle's origin) -> the scenario's frame."""
     count = int(message.valid_points)

@@ -8,6 +8,7 @@ SAMPLE_S from the run's start to its end.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -20,6 +21,10 @@ from sailcommon.boat import reference_boat_params
 __all__ = ["MONITOR_LIMITS", "SAMPLE_S", "VESSEL_TRUTH_COLUMNS", "rule_failures", "vessel_results"]
 
 SAMPLE_S = 1.0
+SETTLE_S = 30.0
+"""the monitor judges from this long after the release: from rest the vehicle takes about 20 s to reach its
+speed and settle on its course, and a course or speed "held" from a standing start means nothing (the least
+range and a collision are taken over the whole run)"""
 VESSEL_TRUTH_COLUMNS = ("t_s", "vessel", "x_m", "y_m", "course_rad", "speed_m_s")
 MONITOR_LIMITS = MonitorLimits(failed_tcpa_s=45.0)
 """The monitor's own thresholds, but for when a give-way vessel's action has failed: 45 s before the
@@ -34,7 +39,9 @@ def vessel_results(
     """Per vessel, in the scenario's order: its MMSI, kind, least range (min_cpa_m) and the verdicts."""
     if not scenario.vessels or not len(truth):
         return []
-    t0, t1 = release_s, max(end_s, release_s)
+    t1 = max(end_s, release_s)
+    whole = np.arange(release_s, t1 + 1e-9, SAMPLE_S / 10.0)
+    t0 = min(release_s + SETTLE_S, t1)
     times = np.arange(t0, t1 + 1e-9, SAMPLE_S)
     if len(times) < 2:
         times = np.array([t0, t0 + SAMPLE_S])
@@ -64,7 +71,18 @@ def vessel_results(
         velocity = np.stack([speed * np.cos(course), speed * np.sin(course)], axis=1)
         track = Track(t_s=times, xy_m=xy, heading_rad=course, velocity_xy_m_s=velocity)
         others.append(Vessel(mmsi=spec.mmsi, kind=spec.kind, length_m=spec.length_m, track=track))
-    verdicts = judge(own, reference_boat_params().length_m, others, wind_xy_m_s=wind, limits=MONITOR_LIMITS)
+    own_length_m = reference_boat_params().length_m
+    verdicts = judge(own, own_length_m, others, wind_xy_m_s=wind, limits=MONITOR_LIMITS)
+    whole_x = np.interp(whole, t_truth, column(truth, "pos_x"))
+    whole_y = np.interp(whole, t_truth, column(truth, "pos_y"))
+    least: dict[int, float] = {}
+    for index, spec in enumerate(scenario.vessels):
+        rows = vessel_truth[vessel_truth[:, 1] == index] if len(vessel_truth) else np.zeros((0, 6))
+        if len(rows):
+            gap = np.hypot(
+                np.interp(whole, rows[:, 0], rows[:, 2]) - whole_x, np.interp(whole, rows[:, 0], rows[:, 3]) - whole_y
+            )
+            least[spec.mmsi] = float(np.min(gap))
     results = []
     by_mmsi = {v.mmsi: v for v in verdicts}
     for spec in scenario.vessels:
@@ -75,8 +93,9 @@ def vessel_results(
             {
                 "mmsi": spec.mmsi,
                 "kind": spec.kind.name.lower(),
-                "min_cpa_m": round(verdict.min_cpa_m, 3),
-                "collision": verdict.collision,
+                "min_cpa_m": round(least.get(spec.mmsi, verdict.min_cpa_m), 3),
+                "collision": verdict.collision
+                or least.get(spec.mmsi, math.inf) < MONITOR_LIMITS.collision_lengths * max(own_length_m, spec.length_m),
                 "encounter": verdict.encounter,
                 "vehicle_role": verdict.vehicle_role,
                 "rule": verdict.rule,
@@ -88,9 +107,22 @@ def vessel_results(
                 if verdict.other_failed_at_s is None
                 else round(verdict.other_failed_at_s - release_s, 2),
                 "notes": verdict.notes,
+                "encounter_s": None
+                if verdict.encounter_s is None
+                else [round(verdict.encounter_s[0] - release_s, 2), round(verdict.encounter_s[1] - release_s, 2)],
             }
         )
+    for vessel in results:  # standing on for one while giving way to another: rule 2(b), not a breach of 17
+        vessel["giving_way_to_another"] = vessel["vehicle_role"] == "stand-on" and any(
+            other["vehicle_role"] == "give-way" and _overlap(vessel["encounter_s"], other["encounter_s"])
+            for other in results
+            if other is not vessel
+        )
     return results
+
+
+def _overlap(a: list[float] | None, b: list[float] | None) -> bool:
+    return a is not None and b is not None and a[0] <= b[1] and b[0] <= a[1]
 
 
 def rule_failures(results: list[dict[str, Any]]) -> list[str]:
@@ -105,8 +137,12 @@ def rule_failures(results: list[dict[str, Any]]) -> list[str]:
                 tcpa = vessel["action_tcpa_s"]
                 when = "never" if tcpa is None else f"at TCPA {tcpa:g} s"
                 failures.append(f"gave way to {mmsi} {when} (rule 8/16: by TCPA 30 s)")
-            if vessel["passed_astern"] is False:
+            if vessel["passed_astern"] is False and vessel["encounter"] != "overtaking":  # overtaking, it goes ahead
                 failures.append(f"crossed ahead of {mmsi} when giving way (rule 15/16: astern)")
-        if vessel["vehicle_role"] == "stand-on" and vessel["held_until_failed"] is False:
+        if (
+            vessel["vehicle_role"] == "stand-on"
+            and vessel["held_until_failed"] is False
+            and not vessel["giving_way_to_another"]
+        ):
             failures.append(f"left its course before {mmsi}'s action had failed (rule 17)")
     return failures

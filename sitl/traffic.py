@@ -128,6 +128,8 @@ class VesselSpec:
     waypoints_xy_m: tuple[tuple[float, float], ...] = ()
     """followed in order; after the last: the last leg's course (power), the last course (sailing)"""
     follows_rules: bool = False
+    give_way_s: float = GIVE_WAY_HORIZON_S
+    """following the rules: it gives way once the closest approach is this near in time"""
     """power only: gives way to the vehicle (rule 18) unless the vehicle is overtaking it (rule 13)"""
 
 
@@ -183,6 +185,7 @@ _KEYS = frozenset(
         "speed_m_s",
         "waypoints",
         "follows_rules",
+        "give_way_s",
     }
 )
 _AIS_CHARACTERS = frozenset(chr(code) for code in range(0x20, 0x60))
@@ -292,6 +295,9 @@ def _vessel(table: object, *, where: str) -> VesselSpec:
             )
     elif speed is None:
         raise TrafficError(f"{where}.speed_m_s: required for a power vessel (0-{MAX_POWER_SPEED_M_S:g} m/s)")
+    give_way_s = _number(table, "give_way_s", where, low=1.0, high=3600.0)
+    if give_way_s is not None and not follows:
+        raise TrafficError(f"{where}.give_way_s: only a vessel that follows_rules gives way (set follows_rules)")
     if course_deg is None and not waypoints:
         raise TrafficError(f"{where}.course_deg: a vessel needs course_deg or waypoints (it has neither)")
     return VesselSpec(
@@ -308,6 +314,7 @@ def _vessel(table: object, *, where: str) -> VesselSpec:
         speed_m_s=speed,
         waypoints_xy_m=waypoints,
         follows_rules=follows,
+        give_way_s=GIVE_WAY_HORIZON_S if give_way_s is None else give_way_s,
     )
 
 
@@ -622,11 +629,11 @@ def _give_way(
         if tcpa < 0.0 and opening > 0.0:
             # Past and opening: resume, unless the way back would close in again (then it would chatter).
             cpa_back, tcpa_back, _ = _encounter(vessel, base_course_rad, speed, *own)
-            if cpa_back >= distance_m or not 0.0 < tcpa_back <= GIVE_WAY_HORIZON_S:
+            if cpa_back >= distance_m or not 0.0 < tcpa_back <= spec.give_way_s:
                 return False, vessel.give_way_course_rad
         return True, vessel.give_way_course_rad
     cpa, tcpa, _ = _encounter(vessel, vessel.course_rad, vessel.speed_m_s, *own)
-    if not (cpa < distance_m and 0.0 < tcpa <= GIVE_WAY_HORIZON_S):
+    if not (cpa < distance_m and 0.0 < tcpa <= spec.give_way_s):
         return False, vessel.give_way_course_rad
     if _overtaking(vessel, own_xy_m, own_velocity_xy_m_s):
         return False, vessel.give_way_course_rad
