@@ -83,7 +83,7 @@ def vessel_results(
                 np.interp(whole, rows[:, 0], rows[:, 2]) - whole_x, np.interp(whole, rows[:, 0], rows[:, 3]) - whole_y
             )
             least[spec.mmsi] = float(np.min(gap))
-    results = []
+    results: list[dict[str, Any]] = []
     by_mmsi = {v.mmsi: v for v in verdicts}
     for spec in scenario.vessels:
         verdict = by_mmsi.get(spec.mmsi)
