@@ -16,9 +16,10 @@ part in it is decided then and kept until the vessels are past and opening (or t
 Giving way (rules 8, 12-16), the vehicle's plans keep AIS_PASS_M from the vessel and from AIS_AHEAD_S of its
 track ahead of it, so a path across its bow is not clear: the plan makes a substantial change of course
 early and passes astern. Standing on (17), the vehicle holds the course it had when the encounter began,
-and plans nothing round the vessel, until the closest approach predicted is nearer than AIS_CLOSE_M within
-AIS_STANDON_S: then the other's action is not enough, and the vehicle acts (17(a)(ii), (b)), planning round
-it with AIS_CLOSE_M. Every other vessel in range is kept AIS_CLOSE_M off.
+and plans nothing round the vessel, until the closest approach predicted is nearer than AIS_PASS_M within
+AIS_STANDON_S (or with the vessel nearer than AIS_STANDON_M: a slow approach gives little time): then the
+other's action is not enough, and the vehicle acts (17(a)(ii), (b)), planning round it with AIS_PASS_M. Every
+other vessel in range is kept AIS_CLOSE_M off.
 """
 
 from __future__ import annotations
@@ -125,7 +126,7 @@ def update_encounters(
     from sailcommon.mavlink_setup import mavlink as M
 
     events: list[tuple[int, str]] = []
-    risk_m, close_m = vehicle.ais_cpa_m, min(vehicle.ais_close_m, vehicle.ais_pass_m)
+    risk_m = vehicle.ais_cpa_m
     by_mmsi = {e.mmsi: e for e in encounters}
     kept: list[Encounter] = []
     for target in traffic.targets:
@@ -160,8 +161,9 @@ def update_encounters(
         if (
             encounter.role == Role.STAND_ON
             and not encounter.acting
-            and cpa_m < close_m
-            and 0.0 < tcpa_s <= vehicle.ais_standon_s
+            and cpa_m < vehicle.ais_pass_m
+            and tcpa_s > 0.0
+            and (tcpa_s <= vehicle.ais_standon_s or range_m <= vehicle.ais_standon_m)
         ):
             encounter = dataclasses.replace(encounter, acting=True)
             events.append(
@@ -203,7 +205,9 @@ def movers_for_plan(
     ranked.sort(key=lambda row: (row[0], row[1].mmsi))
     movers = []
     for _, target, encounter in ranked[: int(vehicle.ais_max_plan)]:
+        # Giving way: AIS_PASS_M and the bow zone; standing on and acting: AIS_PASS_M (the pass it wanted)
         giving_way = not close_only and encounter is not None and encounter.role == Role.GIVE_WAY
+        acting = not close_only and encounter is not None and encounter.acting
         x, y = target.position_at(t_s)
         speed = math.hypot(*target.velocity_xy_m_s)
         age_s = max(0.0, t_s - target.heard_s)
@@ -214,7 +218,7 @@ def movers_for_plan(
                 y_m=y,
                 vx_m_s=target.velocity_xy_m_s[0],
                 vy_m_s=target.velocity_xy_m_s[1],
-                radius_m=(vehicle.ais_pass_m if giving_way else close_m) + vehicle.ais_grow_m_s * age_s,
+                radius_m=(vehicle.ais_pass_m if giving_way or acting else close_m) + vehicle.ais_grow_m_s * age_s,
                 growth_m_s=vehicle.ais_grow_m_s,
                 ahead_m=speed * vehicle.ais_ahead_s if giving_way else 0.0,
             )

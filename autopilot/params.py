@@ -191,8 +191,8 @@ class VehicleParams:
     ais_close_m: float = param(
         25.0,
         unit="m",
-        doc="traffic: every vessel is kept at least this far off (at most AIS_PASS_M); standing on, the vehicle "
-        "acts once the predicted closest approach is nearer than this within AIS_STANDON_S",
+        doc="traffic: the safety layer keeps every vessel at least this far off (at most AIS_PASS_M), and plans "
+        "every vessel the vehicle has no encounter with",
         ge=2,
         le=1000,
     )
@@ -200,9 +200,17 @@ class VehicleParams:
         40.0,
         unit="s",
         doc="traffic: standing on (COLREG rule 17), the vehicle holds course until the give-way vessel's action "
-        "is not enough this long before the closest approach",
+        "is not enough (a closest approach nearer than AIS_PASS_M) this long before it (or AIS_STANDON_M)",
         gt=0,
         le=600,
+    )
+    ais_standon_m: float = param(
+        80.0,
+        unit="m",
+        doc="traffic: standing on, the vehicle also acts once the vessel is this near and its action is not "
+        "enough (a slow approach gives little time: by then it is near)",
+        ge=0,
+        le=5000,
     )
     ais_ahead_s: float = param(
         90.0,
@@ -289,6 +297,7 @@ _NAMES: dict[str, tuple[str, str]] = {
     "AIS_TCPA_S": ("vehicle", "ais_tcpa_s"),
     "AIS_CLOSE_M": ("vehicle", "ais_close_m"),
     "AIS_STANDON_S": ("vehicle", "ais_standon_s"),
+    "AIS_STANDON_M": ("vehicle", "ais_standon_m"),
     "AIS_AHEAD_S": ("vehicle", "ais_ahead_s"),
     "AIS_GROW_M_S": ("vehicle", "ais_grow_m_s"),
     "AIS_MAX_PLAN": ("vehicle", "ais_max_plan"),

@@ -67,12 +67,13 @@ course tells: a half-turned velocity would predict for a path nobody sails), and
 predicted then from both vessels' smoothed velocities. `action_in_time`: `action_tcpa_s >= giveway_tcpa_s` (no action:
 False). `passed_astern`: within the encounter the vehicle never crossed the other's course line ahead of the
 other (the line through the other's position along its smoothed course; a crossing is a change of side of that
-line, ahead when the crossing point is forward of the other). A speed change alone is not counted as the
+line, ahead when the crossing point is forward of the other, within `ahead_range_m`). A speed change alone is not counted as the
 action (a sailing vessel's speed is the wind's to give).
 
 Stand-on (rule 17). The other's action has failed (17(a)(ii): "apparent ... not taking appropriate action";
 17(b): collision no longer avoidable by the give-way vessel alone) at the first sample of the encounter, up to
-its closest approach, at which 0 < TCPA <= `failed_tcpa_s` and the predicted CPA is still below `risk_cpa_m`.
+its closest approach, at which 0 < TCPA <= `failed_tcpa_s` (or the range is at most `failed_range_m`) and the
+predicted CPA is still below `risk_cpa_m`.
 `held_until_failed`: from the encounter's start to that sample (to the closest approach when it never failed)
 the vehicle's smoothed course stayed within `held_course_rad` and its speed within `held_speed_fraction` of
 those at the start (17(a)(i): keep course and speed). Whether it acted after the failure is in the notes.
@@ -187,6 +188,13 @@ class MonitorLimits:
     """rule 17(a)(ii)/(b): the give-way vessel has failed when, with TCPA at most this, the CPA predicted from
     present velocities is still below risk_cpa_m: at 30 s a power vessel at 10 m/s is 300 m off, about the
     last moment the stand-on vessel's own turn (a sailing vessel turns 90 deg in 10-15 s) still clears"""
+    failed_range_m: float = 0.0
+    """rule 17(a)(ii): it has also failed once it is this near with the CPA still below risk_cpa_m (0: by
+    TCPA alone). A slow approach (a vessel overtaking at 0.7 m/s) is 30 m off at TCPA 45 s: by then a small
+    sailing vessel can no longer get clear, so "apparent" must come by range too"""
+    ahead_range_m: float = math.inf
+    """passing astern: a crossing of the other's course line counts as ahead of it when it is within this far
+    forward of it (inf: at any distance); a crossing far ahead of a slow vessel is keeping well out of its way"""
     giveway_tcpa_s: float = 30.0
     """the issue's goal: the give-way vehicle acts by TCPA 30 s (rule 8(a) and 16: early action)"""
     head_on_rad: float = math.radians(10.0)
@@ -204,8 +212,9 @@ class MonitorLimits:
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
             name, value = field.name, getattr(self, field.name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"MonitorLimits.{name} = {value}: must be finite and >= 0")
+            unbounded = name == "ahead_range_m"  # inf: no such limit
+            if not (value >= 0.0 and (unbounded or math.isfinite(value))):
+                raise ValueError(f"MonitorLimits.{name} = {value}: must be {'' if unbounded else 'finite and '}>= 0")
         if self.course_window_s <= 0.0:
             raise ValueError("MonitorLimits.course_window_s must be positive")
 
@@ -305,9 +314,15 @@ def _judge_one(
         action_in_time = action_tcpa_s is not None and action_tcpa_s >= limits.giveway_tcpa_s
         if tcpa_s[k0] < limits.giveway_tcpa_s:
             notes.append("the encounter began under giveway_tcpa_s: action in time was impossible")
-        passed_astern = not _crossed_ahead(own.xy_m - theirs.xy_m, theirs.course_rad, k0, k_end)
+        passed_astern = not _crossed_ahead(
+            own.xy_m - theirs.xy_m, theirs.course_rad, k0, k_end, within_m=limits.ahead_range_m
+        )
     elif role == "stand-on":
-        failing = (tcpa_s > 0.0) & (tcpa_s <= limits.failed_tcpa_s) & (cpa_m < limits.risk_cpa_m)
+        failing = (
+            (tcpa_s > 0.0)
+            & ((tcpa_s <= limits.failed_tcpa_s) | (range_m <= limits.failed_range_m))
+            & (cpa_m < limits.risk_cpa_m)
+        )
         failing[:k0] = False
         failing[k_cpa + 1 :] = False
         k_failed = int(np.argmax(failing)) if np.any(failing) else None
@@ -442,9 +457,11 @@ def _action_index(deviation_rad: np.ndarray, k_from: int, k_to: int, limits: Mon
     return k_from + (int(held[-1]) if len(held) else 0)
 
 
-def _crossed_ahead(own_from_other_xy: np.ndarray, other_course_rad: np.ndarray, k_from: int, k_to: int) -> bool:
+def _crossed_ahead(
+    own_from_other_xy: np.ndarray, other_course_rad: np.ndarray, k_from: int, k_to: int, *, within_m: float = math.inf
+) -> bool:
     """Whether, between samples k_from and k_to, the vehicle changed sides of the other's course line at a
-    point forward of the other."""
+    point forward of the other (and within within_m of it)."""
     along = own_from_other_xy[:, 0] * np.cos(other_course_rad) + own_from_other_xy[:, 1] * np.sin(other_course_rad)
     across = own_from_other_xy[:, 1] * np.cos(other_course_rad) - own_from_other_xy[:, 0] * np.sin(other_course_rad)
     for k in range(k_from, k_to):
@@ -453,7 +470,7 @@ def _crossed_ahead(own_from_other_xy: np.ndarray, other_course_rad: np.ndarray, 
         if not ((a > 0.0 and b <= 0.0) or (a < 0.0 and b >= 0.0)):
             continue
         along_m = along[k] + (along[k + 1] - along[k]) * (a / (a - b))
-        if along_m > _AHEAD_EPS_M:
+        if _AHEAD_EPS_M < along_m <= within_m:
             return True
     return False
 

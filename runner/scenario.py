@@ -113,6 +113,8 @@ class Scenario:
     """other vessels (sitl.traffic), every `approach` worked out (runner.traffic_setup)"""
     vessel_tables: tuple[dict[str, Any], ...] = ()
     """the same as the simulator's traffic file gives them (sitl --traffic)"""
+    declared_vessels: tuple[Any, ...] = ()
+    """the file's [[vessels]] as written (an approach is worked out again when the wind changes)"""
 
     @property
     def waypoints_xy_m(self) -> tuple[tuple[float, float], ...]:
@@ -129,6 +131,33 @@ class Scenario:
         """The mission item whose arrival ends the run: the last waypoint (a loiter or RTL after it is
         what the vehicle does next; the vehicle never reports those reached)."""
         return max(item.seq for item in self.plan.mission[1:] if item.command == M.MAV_CMD_NAV_WAYPOINT)
+
+    def with_environment(self, environment: Environment, *, vessels: object = None) -> Scenario:
+        """The scenario in another environment: its vessels' approaches worked out again for that wind.
+        vessels: the [[vessels]] tables to work out (None: the ones declared)."""
+        declared = self.declared_vessels if vessels is None else vessels
+        if not declared and vessels is None:
+            return dataclasses.replace(self, environment=environment)
+        speed, toward = parse_wind(environment.wind)
+        first = next(item for item in self.plan.mission[1:] if item.command == M.MAV_CMD_NAV_WAYPOINT)
+        goal = self.home.to_local(first.x * 1e-7, first.y * 1e-7, 0.0)
+        try:
+            resolved = resolve_vessels(
+                list(declared) if isinstance(declared, tuple) else declared,
+                where=self.source,
+                start_xy_m=self.start_xy_m,
+                start_yaw_rad=self.start_yaw_rad,
+                goal_xy_m=(goal[0], goal[1]),
+                wind_toward_rad=toward,
+                wind_speed_m_s=speed,
+                release_s=HOLD_S,
+            )
+            specs = parse_vessels(resolved, source=self.source)
+        except (TrafficSetupError, TrafficError) as err:
+            raise ScenarioError(str(err)) from None
+        return dataclasses.replace(
+            self, environment=environment, vessels=specs, vessel_tables=tuple(dict(table) for table in resolved)
+        )
 
     def with_changes(self, *, planner: str | None = None, seed: int | None = None) -> Scenario:
         scenario = self
@@ -208,28 +237,7 @@ def _scenario(data: dict[str, Any], read: TableReader, text: str, source: str) -
     if not any(item.command == M.MAV_CMD_NAV_WAYPOINT for item in plan.mission[1:]):
         raise read.fail("waypoints", "a scenario needs at least one [[waypoints]] entry (kind waypoint) to sail to")
     _check_as_the_vehicle_does(read, plan, home)
-    vessel_tables: tuple[dict[str, Any], ...] = ()
-    vessels: tuple[VesselSpec, ...] = ()
-    if "vessels" in data:
-        speed, toward = parse_wind(environment.wind)
-        first = next(item for item in plan.mission[1:] if item.command == M.MAV_CMD_NAV_WAYPOINT)
-        goal = home.to_local(first.x * 1e-7, first.y * 1e-7, 0.0)
-        try:
-            resolved = resolve_vessels(
-                data["vessels"],
-                where=source,
-                start_xy_m=start_xy,
-                start_yaw_rad=yaw_rad,
-                goal_xy_m=(goal[0], goal[1]),
-                wind_toward_rad=toward,
-                wind_speed_m_s=speed,
-                release_s=HOLD_S,
-            )
-            vessels = parse_vessels(resolved, source=source)
-        except (TrafficSetupError, TrafficError) as err:
-            raise ScenarioError(str(err)) from None
-        vessel_tables = tuple(dict(table) for table in resolved)
-    return Scenario(
+    scenario = Scenario(
         name=name.strip(),
         source=source,
         description=description.strip(),
@@ -242,9 +250,11 @@ def _scenario(data: dict[str, Any], read: TableReader, text: str, source: str) -
         passing=passing,
         plan=plan,
         home=home,
-        vessels=vessels,
-        vessel_tables=vessel_tables,
+        declared_vessels=tuple(data["vessels"]) if isinstance(data.get("vessels"), list) else (),
     )
+    if "vessels" in data:
+        scenario = scenario.with_environment(environment, vessels=data["vessels"])
+    return scenario
 
 
 def _check_as_the_vehicle_does(read: TableReader, plan: Plan, home: LocalFrame) -> None:

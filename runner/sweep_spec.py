@@ -11,6 +11,8 @@
     planner = ["polar", "paper", "baseline"]
     start_heading_deg = [0, 90]                # ENU, counter-clockwise from East
     "obstacles[0].radius_m" = [8, 10, 12]      # any [[obstacles]] entry's x_m, y_m or radius_m
+    "vessels[0].approach.course_rel_deg" = [45, 90]  # any [[vessels]] entry's approach field, length_m
+    "vessels[0].follows_rules" = [true, false]       # or follows_rules
     "params.NAV_REPLAN_S" = [5, 10]            # any vehicle parameter
     [params]                                   # optional: vehicle parameters, fixed
     NAV_REPLAN_S = 5
@@ -69,6 +71,11 @@ AXES = (
 """the axes a sweep may vary, besides "params.NAME" for any vehicle parameter and "obstacles[N].FIELD\""""
 _PARAM_AXIS = "params."
 _OBSTACLE_AXIS = re.compile(r"obstacles\[(0|[1-9][0-9]*)\]\.(x_m|y_m|radius_m)", re.ASCII)
+_VESSEL_AXIS = re.compile(
+    r"vessels\[(0|[1-9][0-9]*)\]\.(approach\.course_rel_deg|approach\.speed_m_s|approach\.offset_m|approach\.meet_s|"
+    r"length_m|follows_rules)",
+    re.ASCII,
+)
 _TOP_KEYS = ("base", "axes", "params", "sample")
 _MAX_RUNS = 100_000
 _MAX_PRODUCT = 10**15
@@ -213,19 +220,29 @@ def _combination(axes: list[tuple[Any, ...]], index: int) -> tuple[Any, ...]:
 def _axes(read: TableReader, table: dict[str, Any], base: _Base) -> tuple[tuple[str, tuple[Any, ...]], ...]:
     axes = []
     obstacles = base.data.get("obstacles", [])
+    vessels = base.data.get("vessels", [])
     for name, values in table.items():
         key = f"axes.{name}"
         obstacle = _OBSTACLE_AXIS.fullmatch(name)
-        if name not in AXES and not name.startswith(_PARAM_AXIS) and not obstacle:
+        vessel = _VESSEL_AXIS.fullmatch(name)
+        if name not in AXES and not name.startswith(_PARAM_AXIS) and not obstacle and not vessel:
             raise read.fail(
                 key,
                 f"not an axis (known: {', '.join(AXES)}, params.NAME for a vehicle parameter, "
-                "obstacles[N].x_m, .y_m or .radius_m)",
+                "obstacles[N].x_m, .y_m or .radius_m, vessels[N].approach.course_rel_deg, .speed_m_s, .offset_m, "
+                ".meet_s, vessels[N].length_m or .follows_rules)",
             )
         if obstacle and int(obstacle[1]) >= len(obstacles):
             raise read.fail(key, f"the base scenario has {len(obstacles)} [[obstacles]] (numbered from 0)")
+        if vessel and int(vessel[1]) >= len(vessels):
+            raise read.fail(key, f"the base scenario has {len(vessels)} [[vessels]] (numbered from 0)")
         if not isinstance(values, list) or not values:
             raise read.fail(key, f"must be a non-empty list of values, got {values!r}")
+        if vessel and vessel[2] == "follows_rules":
+            if any(not isinstance(v, bool) for v in values) or len(set(values)) != len(values):
+                raise read.fail(key, f"must be a list of distinct true/false, got {values!r}")
+            axes.append((name, tuple(values)))
+            continue
         if name == "planner":
             bad = [v for v in values if v not in PLANNERS]
             if bad:
@@ -250,7 +267,7 @@ def _is_number(value: Any) -> bool:
 
 def _run(base: _Base, values: tuple[tuple[str, Any], ...], read: TableReader) -> SweepRun:
     run_id = ",".join(f"{name}={value}" for name, value in values) or "base"
-    scenario = _with_file_edits(base, [(name, value) for name, value in values if _OBSTACLE_AXIS.fullmatch(name)], read)
+    scenario = _with_file_edits(base, [(name, value) for name, value in values if _is_file_axis(name)], read)
     environment = scenario.environment
     for name, value in values:
         key = f"axes.{name}"
@@ -273,7 +290,10 @@ def _run(base: _Base, values: tuple[tuple[str, Any], ...], read: TableReader) ->
     given = dict(values)
     if "wind_speed_m_s" in given or "wind_direction_offset_deg" in given:
         environment = _wind(environment, given.get("wind_speed_m_s"), given.get("wind_direction_offset_deg", 0.0), read)
-    scenario = dataclasses.replace(scenario, environment=environment)
+    try:
+        scenario = scenario.with_environment(environment)  # the vessels' approaches for this wind
+    except ScenarioError as err:
+        raise read.fail("axes", f"run {run_id}: {err}") from None
     return SweepRun(run_id=run_id, values=values, scenario=scenario)
 
 
@@ -320,13 +340,25 @@ def _with_file_edits(base: _Base, edits: list[tuple[str, Any]], read: TableReade
     return _with_params(scenario, base.fixed, read, "params") if base.fixed else scenario
 
 
+def _is_file_axis(name: str) -> bool:
+    """An axis that edits the scenario's file: an obstacle's or a vessel's field."""
+    return bool(_OBSTACLE_AXIS.fullmatch(name) or _VESSEL_AXIS.fullmatch(name))
+
+
 def _with_obstacle_edits(data: dict[str, Any], values: Iterable[tuple[str, Any]]) -> dict[str, Any]:
-    """A copy of a scenario file's tables with the obstacle axes among these values written in."""
+    """A copy of a scenario file's tables with the obstacle and vessel axes among these values written in."""
     data = copy.deepcopy(data)
     for name, value in values:
         found = _OBSTACLE_AXIS.fullmatch(name)
         if found:
             data["obstacles"][int(found[1])][found[2]] = float(value)
+        vessel = _VESSEL_AXIS.fullmatch(name)
+        if vessel:
+            table = data["vessels"][int(vessel[1])]
+            *path, field = vessel[2].split(".")
+            for step in path:
+                table = table.setdefault(step, {})
+            table[field] = value if isinstance(value, bool) else float(value)
     return data
 
 

@@ -26,11 +26,16 @@ SETTLE_S = 30.0
 speed and settle on its course, and a course or speed "held" from a standing start means nothing (the least
 range and a collision are taken over the whole run)"""
 VESSEL_TRUTH_COLUMNS = ("t_s", "vessel", "x_m", "y_m", "course_rad", "speed_m_s")
-MONITOR_LIMITS = MonitorLimits(failed_tcpa_s=45.0)
-"""The monitor's own thresholds, but for when a give-way vessel's action has failed: 45 s before the
-closest approach (its default is 30 s). The vehicle is a slow boat (about 1 m/s): to open a closest approach
-of 0 to two lengths of a 10 m vessel it needs 20 s of sailing across its track and a turn; at 30 s it could
-not, so its autopilot acts at AIS_STANDON_S = 40 s, and the monitor must not call that early."""
+MONITOR_LIMITS = MonitorLimits(failed_tcpa_s=45.0, failed_range_m=90.0, ahead_range_m=100.0)
+"""The monitor's own thresholds but three, chosen for a slow boat (about 1 m/s) among small craft:
+
+- a give-way vessel's action has failed 45 s before the closest approach (its default is 30 s), or once it is
+  90 m off, with the CPA still under 40 m: to open a closest approach of 0 to two lengths of a 10 m vessel the
+  vehicle needs 20 s of sailing across its track and a turn, so its autopilot acts at 40 s or 80 m
+  (AIS_STANDON_S, AIS_STANDON_M) with a predicted CPA under 30 m (AIS_PASS_M): an act the monitor must not
+  call early, with 5 s, 10 m and 10 m to spare for the autopilot's estimates;
+- crossing a vessel's course line more than 100 m ahead of it is keeping well out of its way, not crossing
+  its bow (its default counts any distance)."""
 
 
 def vessel_results(
