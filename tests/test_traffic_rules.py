@@ -197,7 +197,9 @@ def test_encounter_begins_latches_acts_and_ends() -> None:
     assert encounters[0].acting and "17(a)(ii)" in events[0][1]
     assert held_course(encounters) is None
     (mover,) = movers_for_plan(encounters, traffic, moved, t_s=90.0, vehicle=VEHICLE)
-    assert mover.radius_m == pytest.approx(VEHICLE.ais_pass_m + VEHICLE.ais_grow_m_s * 90.0)  # acting: the pass it wants
+    assert mover.radius_m == pytest.approx(
+        VEHICLE.ais_pass_m + VEHICLE.ais_grow_m_s * 90.0
+    )  # acting: the pass it wants
     # past and opening: ended
     gone = Traffic((dataclasses.replace(crossing, xy_m=(-400.0, 120.0)),))
     encounters, events = update_encounters(encounters, gone, moved, t_s=91.0, vehicle=VEHICLE)
