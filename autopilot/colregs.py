@@ -16,7 +16,7 @@ part in it is decided then and kept until the vessels are past and opening (or t
 Giving way (rules 8, 12-16), the vehicle's plans keep AIS_PASS_M from the vessel and from AIS_AHEAD_S of its
 track ahead of it, so a path across its bow is not clear: the plan makes a substantial change of course
 early and passes astern. Standing on (17), the vehicle holds the course it had when the encounter began,
-and plans nothing round the vessel, until the closest approach predicted is nearer than AIS_PASS_M within
+and plans nothing round the vessel, until the closest approach predicted is nearer than AIS_CLOSE_M within
 AIS_STANDON_S (or with the vessel nearer than AIS_STANDON_M: a slow approach gives little time): then the
 other's action is not enough, and the vehicle acts (17(a)(ii), (b)), planning round it with AIS_PASS_M. Every
 other vessel in range is kept AIS_CLOSE_M off.
@@ -161,7 +161,7 @@ def update_encounters(
         if (
             encounter.role == Role.STAND_ON
             and not encounter.acting
-            and cpa_m < vehicle.ais_pass_m
+            and cpa_m < min(vehicle.ais_close_m, vehicle.ais_pass_m)
             and tcpa_s > 0.0
             and (tcpa_s <= vehicle.ais_standon_s or range_m <= vehicle.ais_standon_m)
         ):

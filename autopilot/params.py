@@ -179,28 +179,29 @@ class VehicleParams:
         le=2000,
     )
     ais_pass_m: float = param(
-        30.0,
+        35.0,
         unit="m",
         doc="traffic: giving way, plans pass a vessel at least this far off (and astern of it)",
         ge=2,
         le=2000,
     )
     ais_tcpa_s: float = param(
-        180.0, unit="s", doc="traffic: how far ahead a closest approach counts as a risk of collision", gt=0, le=1800
+        300.0, unit="s", doc="traffic: how far ahead a closest approach counts as a risk of collision", gt=0, le=1800
     )
     ais_close_m: float = param(
         25.0,
         unit="m",
         doc="traffic: the safety layer keeps every vessel at least this far off (at most AIS_PASS_M), and plans "
-        "every vessel the vehicle has no encounter with",
+        "every vessel the vehicle has no encounter with; standing on, the vehicle acts once the predicted closest "
+        "approach is nearer than this",
         ge=2,
         le=1000,
     )
     ais_standon_s: float = param(
-        40.0,
+        50.0,
         unit="s",
         doc="traffic: standing on (COLREG rule 17), the vehicle holds course until the give-way vessel's action "
-        "is not enough (a closest approach nearer than AIS_PASS_M) this long before it (or AIS_STANDON_M)",
+        "is not enough (a closest approach nearer than AIS_CLOSE_M) this long before it (or AIS_STANDON_M)",
         gt=0,
         le=600,
     )
@@ -213,7 +214,7 @@ class VehicleParams:
         le=5000,
     )
     ais_ahead_s: float = param(
-        90.0,
+        60.0,
         unit="s",
         doc="traffic: giving way, plans keep clear of this many seconds of the vessel's track ahead of it (so "
         "they pass astern)",

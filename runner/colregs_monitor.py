@@ -188,6 +188,9 @@ class MonitorLimits:
     """rule 17(a)(ii)/(b): the give-way vessel has failed when, with TCPA at most this, the CPA predicted from
     present velocities is still below risk_cpa_m: at 30 s a power vessel at 10 m/s is 300 m off, about the
     last moment the stand-on vessel's own turn (a sailing vessel turns 90 deg in 10-15 s) still clears"""
+    risk_tcpa_s: float = math.inf
+    """rule 7: a closest approach this far off in time or farther is no risk yet (inf: any; two boats on nearly
+    parallel courses 50 m apart have TCPAs of thousands of seconds, which predict nothing)"""
     failed_range_m: float = 0.0
     """rule 17(a)(ii): it has also failed once it is this near with the CPA still below risk_cpa_m (0: by
     TCPA alone). A slow approach (a vessel overtaking at 0.7 m/s) is 30 m off at TCPA 45 s: by then a small
@@ -212,7 +215,7 @@ class MonitorLimits:
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
             name, value = field.name, getattr(self, field.name)
-            unbounded = name == "ahead_range_m"  # inf: no such limit
+            unbounded = name in ("ahead_range_m", "risk_tcpa_s")  # inf: no such limit
             if not (value >= 0.0 and (unbounded or math.isfinite(value))):
                 raise ValueError(f"MonitorLimits.{name} = {value}: must be {'' if unbounded else 'finite and '}>= 0")
         if self.course_window_s <= 0.0:
@@ -288,7 +291,12 @@ def _judge_one(
     collision = min_range_m < limits.collision_lengths * lengths_m
     cpa_m, tcpa_s = _predictions(relative_xy, theirs.velocity_m_s - own.velocity_m_s)
 
-    at_risk = (range_m <= limits.encounter_range_m) & (tcpa_s > 0.0) & (cpa_m < limits.risk_cpa_m)
+    at_risk = (
+        (range_m <= limits.encounter_range_m)
+        & (tcpa_s > 0.0)
+        & (tcpa_s <= limits.risk_tcpa_s)
+        & (cpa_m < limits.risk_cpa_m)
+    )
     if not np.any(at_risk):
         return _no_encounter(other.mmsi, min_range_m, collision, "never a risk of collision")
     k0 = int(np.argmax(at_risk))

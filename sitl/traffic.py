@@ -10,6 +10,7 @@ rule 18 says, unless the vehicle is overtaking it (rule 13). Sailing vessels sai
 boat's polar (its speed at their true wind angle, 8 s lag, no way in the no-go zone, 10 deg/s turns); to a
 waypoint closer to the wind than the best-VMG angle they beat, tacking at the layline or at the edge of a
 corridor about the wind axis through the waypoint; likewise they run at the best downwind angle and gybe.
+With `follows_rules` a sailing vessel keeps clear of the vehicle where rules 12 and 13 say it must.
 
 Frames as everywhere inside: ENU metres, angles counter-clockwise from East; the reports (AisReport) are in
 the wire's NED, converted here once.
@@ -289,10 +290,6 @@ def _vessel(table: object, *, where: str) -> VesselSpec:
     if sailing:
         if speed is not None:
             raise TrafficError(f"{where}.speed_m_s: a sailing vessel sails at its polar's speed: leave it out")
-        if follows:
-            raise TrafficError(
-                f"{where}.follows_rules: only a power vessel gives way to the vehicle (a sailing vessel holds on)"
-            )
     elif speed is None:
         raise TrafficError(f"{where}.speed_m_s: required for a power vessel (0-{MAX_POWER_SPEED_M_S:g} m/s)")
     give_way_s = _number(table, "give_way_s", where, low=1.0, high=3600.0)
@@ -509,7 +506,17 @@ def advance_traffic(
     for spec, vessel in zip(traffic.specs, traffic.vessels, strict=True):
         if spec.kind == VesselKind.SAILING:
             assert wind is not None
-            vessels.append(_advance_sailing(spec, vessel, dt_s=dt_s, wind=wind))
+            vessels.append(
+                _advance_sailing(
+                    spec,
+                    vessel,
+                    dt_s=dt_s,
+                    wind=wind,
+                    own_xy_m=own_xy_m,
+                    own_velocity_xy_m_s=own_velocity_xy_m_s,
+                    own_length_m=own_length_m,
+                )
+            )
         else:
             vessels.append(
                 _advance_power(
@@ -662,7 +669,16 @@ def _sailable(course_rad: float, wind: _Wind) -> float:
     return wrap_pi(wind.from_rad + side * wind.upwind_rad)
 
 
-def _advance_sailing(spec: VesselSpec, vessel: VesselState, *, dt_s: float, wind: _Wind) -> VesselState:
+def _advance_sailing(
+    spec: VesselSpec,
+    vessel: VesselState,
+    *,
+    dt_s: float,
+    wind: _Wind,
+    own_xy_m: tuple[float, float] = (0.0, 0.0),
+    own_velocity_xy_m_s: tuple[float, float] = (0.0, 0.0),
+    own_length_m: float = 0.0,
+) -> VesselState:
     leg, hold = _next_leg(spec, vessel)
     mode, side = vessel.sail_mode, vessel.side
     if leg < len(spec.waypoints_xy_m):
@@ -671,6 +687,18 @@ def _advance_sailing(spec: VesselSpec, vessel: VesselState, *, dt_s: float, wind
         target, mode, side = _sail_to(spec, vessel, spec.waypoints_xy_m[leg], wind, mode, side)
     else:
         target, mode = _sailable(hold, wind), _DIRECT
+    giving_way, give_way_course = vessel.giving_way, vessel.give_way_course_rad
+    if spec.follows_rules:
+        giving_way, give_way_course = _sailing_give_way(
+            spec,
+            vessel,
+            base_course_rad=target,
+            own=(own_xy_m, own_velocity_xy_m_s),
+            wind=wind,
+            distance_m=give_way_distance_m(spec, own_length_m),
+        )
+        if giving_way:
+            target = give_way_course
     course = _turned(vessel.course_rad, target, SAILING_TURN_RATE_RAD_S, dt_s)
     return _moved(
         vessel,
@@ -682,7 +710,68 @@ def _advance_sailing(spec: VesselSpec, vessel: VesselState, *, dt_s: float, wind
         hold_course_rad=hold,
         sail_mode=mode,
         side=side,
+        giving_way=giving_way,
+        give_way_course_rad=give_way_course,
     )
+
+
+def _keeps_clear_of_the_vehicle(
+    vessel: VesselState, own: tuple[tuple[float, float], tuple[float, float]], wind: _Wind
+) -> bool:
+    """Whether this sailing vessel must keep out of the vehicle's way (a sailing vessel too): rule 13 (it is
+    overtaking the vehicle; the vehicle overtaking it keeps clear instead), else rule 12: on opposite tacks the
+    one on the port tack, on the same tack the one to windward, and with the vehicle's tack unknown (barely
+    moving) this one."""
+    (own_xy, own_v), speed = own, math.hypot(*own[1])
+    bearing_of_it = math.atan2(vessel.y_m - own_xy[1], vessel.x_m - own_xy[0])
+    if speed > 0.3:
+        own_heading = math.atan2(own_v[1], own_v[0])
+        if abs(wrap_pi(bearing_of_it - own_heading)) > OVERTAKING_ABAFT_RAD and vessel.speed_m_s > speed:
+            return True  # it comes up from abaft the vehicle's beam: overtaking
+    if _overtaking(vessel, own_xy, own_v):
+        return False
+    if speed <= 0.3:
+        return True
+    starboard = wind.twa(vessel.course_rad) >= 0.0
+    own_starboard = wind.twa(math.atan2(own_v[1], own_v[0])) >= 0.0
+    if starboard != own_starboard:
+        return not starboard
+    upwind = (vessel.x_m - own_xy[0]) * math.cos(wind.from_rad) + (vessel.y_m - own_xy[1]) * math.sin(wind.from_rad)
+    return upwind > 0.0
+
+
+def _sailing_give_way(
+    spec: VesselSpec,
+    vessel: VesselState,
+    *,
+    base_course_rad: float,
+    own: tuple[tuple[float, float], tuple[float, float]],
+    wind: _Wind,
+    distance_m: float,
+) -> tuple[bool, float]:
+    """(giving way, the heading it holds meanwhile): a sailing vessel that follows the rules keeps clear of the
+    vehicle where rule 12 or 13 says it must, by the smallest sailable alteration of 30, 45, 60 or 90 deg,
+    bearing away first (away from the wind: behind the other), that opens the predicted CPA to distance_m."""
+    own_xy, own_v = own
+    if vessel.giving_way:
+        _, tcpa, opening = _encounter(vessel, vessel.course_rad, vessel.speed_m_s, own_xy, own_v)
+        if tcpa < 0.0 and opening > 0.0:
+            return False, vessel.give_way_course_rad
+        return True, vessel.give_way_course_rad
+    cpa, tcpa, _ = _encounter(vessel, vessel.course_rad, vessel.speed_m_s, own_xy, own_v)
+    if not (cpa < distance_m and 0.0 < tcpa <= spec.give_way_s) or not _keeps_clear_of_the_vehicle(vessel, own, wind):
+        return False, vessel.give_way_course_rad
+    away = 1.0 if wind.twa(base_course_rad) >= 0.0 else -1.0  # a larger |TWA| on its own side: bearing away
+    for alteration in GIVE_WAY_ALTERATIONS_RAD:
+        for direction in (away, -away):
+            course = wrap_pi(base_course_rad + direction * alteration)
+            if _sailable(course, wind) != course:
+                continue
+            speed = wind.speed_m_s(wind.twa(course))
+            cpa_new, tcpa_new, _ = _encounter(vessel, course, speed, own_xy, own_v)
+            if cpa_new >= distance_m or tcpa_new <= 0.0:
+                return True, course
+    return True, wrap_pi(base_course_rad + away * GIVE_WAY_ALTERATIONS_RAD[-1])
 
 
 def _sail_to(

@@ -173,7 +173,7 @@ def _with(base: dict, **changes: object) -> dict:
         (_with(GOOD_POWER, follows_rules="yes"), "vessels[0].follows_rules", "true or false"),
         (_with(GOOD_SAILING, speed_m_s=1.0), "vessels[0].speed_m_s", "polar"),
         (_with(GOOD_SAILING, waypoints=None), "vessels[0].course_deg", "neither"),
-        (_with(GOOD_SAILING, follows_rules=True), "vessels[0].follows_rules", "only a power vessel"),
+        (_with(GOOD_SAILING, give_way_s=60.0), "vessels[0].give_way_s", "only a vessel that follows_rules"),
     ],
 )
 def test_a_bad_declaration_names_the_file_the_key_and_the_rule(table, key, words):
@@ -346,6 +346,21 @@ def test_no_give_way_when_the_vehicle_overtakes():
 
 
 # -- sailing vessels ----------------------------------------------------------------------------------------
+
+
+def test_a_rule_following_sailing_vessel_on_port_tack_keeps_clear_of_the_vehicle_on_starboard():
+    """The wind from the north. The vehicle sails west (starboard tack), the vessel east toward it (port
+    tack), on a collision course: rule 12(a)(i), the vessel gives way, bearing away (south, away from the wind)."""
+    vessel = sailing(start_xy_m=(-250.0, 0.0), course_rad=0.0, follows_rules=True)
+    states = run(start(vessel), 200.0, own_xy=(0.0, 0.0), own_v=(-1.0, 0.0), own_length_m=4.0)
+    giving = [s.vessels[0] for s in states if s.vessels[0].giving_way]
+    assert giving and giving[0].give_way_course_rad < 0.0  # clockwise from east: bearing away, to the south
+    least = min(math.hypot(s.vessels[0].x_m - (-1.0 * i * DT), s.vessels[0].y_m) for i, s in enumerate(states))
+    assert least >= 0.75 * give_way_distance_m(vessel, 4.0)
+    # The vehicle on port tack (sailing east) and the vessel on starboard (west): the vehicle keeps clear.
+    mirrored = sailing(start_xy_m=(250.0, 0.0), course_rad=math.pi, follows_rules=True)
+    states = run(start(mirrored), 200.0, own_xy=(0.0, 0.0), own_v=(1.0, 0.0), own_length_m=4.0)
+    assert not any(s.vessels[0].giving_way for s in states)
 
 
 def _tacks(states: list[TrafficState], wind_from_rad: float) -> int:
