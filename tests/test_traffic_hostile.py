@@ -128,3 +128,26 @@ def test_a_seeded_encounter_in_process_is_the_same_every_time():
     assert np.array_equal(first.truth, second.truth) and len(first.truth)
     assert np.array_equal(first.vessel_truth, second.vessel_truth) and len(first.vessel_truth)
     assert first.texts == second.texts and any("COLREG 13: standing on for 235000104" in t for t in first.texts)
+
+
+def test_the_recording_draws_the_vessels_and_their_tracks_and_logs_the_rule(tmp_path):
+    from collections import Counter
+    from pathlib import Path
+
+    import rerun.chunk as rc
+
+    from autopilot.recording import RECORDING_APPLICATION_ID, VehicleRecording
+    from runner.in_process import run_in_process
+    from runner.scenario import load_scenario
+    from sailcommon.recording import Recorder
+
+    path = tmp_path / "traffic.rrd"
+    scenario = load_scenario(Path(__file__).resolve().parents[1] / "scenarios" / "encounters" / "overtaken.toml")
+    recording = VehicleRecording(Recorder(f"save:{path}", application_id=RECORDING_APPLICATION_ID))
+    run_in_process(scenario, recording=recording)
+    recording.close()
+    rows: Counter[str] = Counter()
+    for chunk in rc.RrdReader(path).stream():
+        rows[str(chunk.entity_path)] += chunk.num_rows
+    assert rows["/world/map/traffic/vessels"] >= 300 and rows["/world/map/traffic/predicted"] >= 300  # 1 Hz
+    assert rows["/log"] >= 3
