@@ -186,7 +186,7 @@ class VehicleParams:
         le=2000,
     )
     ais_tcpa_s: float = param(
-        300.0, unit="s", doc="traffic: how far ahead a closest approach counts as a risk of collision", gt=0, le=1800
+        180.0, unit="s", doc="traffic: how far ahead a closest approach counts as a risk of collision", gt=0, le=1800
     )
     ais_close_m: float = param(
         25.0,

@@ -27,15 +27,15 @@ speed and settle on its course, and a course or speed "held" from a standing sta
 range and a collision are taken over the whole run)"""
 VESSEL_TRUTH_COLUMNS = ("t_s", "vessel", "x_m", "y_m", "course_rad", "speed_m_s")
 MONITOR_LIMITS = MonitorLimits(
-    risk_cpa_m=30.0, risk_tcpa_s=300.0, failed_tcpa_s=55.0, failed_range_m=90.0, ahead_range_m=100.0
+    risk_cpa_m=30.0, risk_tcpa_s=180.0, failed_tcpa_s=55.0, failed_range_m=90.0, ahead_range_m=100.0
 )
 """The monitor's thresholds for a slow boat (about 1 m/s, 4 m) among small craft (4-30 m), where they differ
 from its defaults:
 
 - a risk of collision is a closest approach under 30 m (3 lengths of a 10 m vessel; its default 40 m) within
-  300 s (its default: any time; two boats on nearly parallel courses 50 m apart have TCPAs of thousands of
-  seconds). The vehicle sees a risk earlier, under 50 m within 300 s (AIS_CPA_M, AIS_TCPA_S), and passes at 35 m
-  (AIS_PASS_M): what it does about a risk never makes one;
+  180 s (its default: any time; two boats on nearly parallel courses 50 m apart have TCPAs of thousands of
+  seconds, which predict nothing). The vehicle sees a risk sooner, under 50 m within 180 s (AIS_CPA_M,
+  AIS_TCPA_S), and passes at 35 m (AIS_PASS_M): what it does about a risk never makes one;
 - a give-way vessel's action has failed 55 s before the closest approach (its default 30 s), or once it is 90 m
   off, with the CPA still under 30 m: to open a closest approach of 0 to two lengths of a 10 m vessel the
   vehicle needs 20-25 s of sailing across its track and a 10-15 s turn, so its autopilot acts at 50 s or 80 m

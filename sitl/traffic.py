@@ -756,7 +756,11 @@ def _sailing_give_way(
     if vessel.giving_way:
         _, tcpa, opening = _encounter(vessel, vessel.course_rad, vessel.speed_m_s, own_xy, own_v)
         if tcpa < 0.0 and opening > 0.0:
-            return False, vessel.give_way_course_rad
+            # Past and opening: resume, unless the way back would close in again (as a power vessel does).
+            back_speed = wind.speed_m_s(wind.twa(base_course_rad))
+            cpa_back, tcpa_back, _ = _encounter(vessel, base_course_rad, back_speed, own_xy, own_v)
+            if cpa_back >= distance_m or not 0.0 < tcpa_back <= spec.give_way_s:
+                return False, vessel.give_way_course_rad
         return True, vessel.give_way_course_rad
     cpa, tcpa, _ = _encounter(vessel, vessel.course_rad, vessel.speed_m_s, own_xy, own_v)
     if not (cpa < distance_m and 0.0 < tcpa <= spec.give_way_s) or not _keeps_clear_of_the_vehicle(vessel, own, wind):

@@ -35,18 +35,19 @@ def due_request(state: VehicleState, target_xy: XY, t: float, vehicle: VehiclePa
     estimate = state.estimate
     if int(vehicle.nav_planner) == Planner.BASELINE or estimate.true_wind_xy_m_s is None:
         return None
+    # Due at once, after NAV_REPLAN_S, or with vessels to keep clear of after TRAFFIC_REPLAN_S (the vessels
+    # are worked out only when that decides it, or for the plan: with hundreds tracked they cost a frame's work).
+    since = math.inf if state.plan_requested_s is None else t - state.plan_requested_s
+    due = not same_goal(state, target_xy) or since >= vehicle.nav_replan_s - 1e-9
+    soon = bool(state.traffic.targets) and since >= min(vehicle.nav_replan_s, TRAFFIC_REPLAN_S) - 1e-9
+    if not (due or soon):
+        return None
     movers = (
         movers_for_plan(state.encounters, state.traffic, own_ship(state), t_s=t, vehicle=vehicle)
         if state.traffic.targets
         else ()
     )
-    every_s = min(vehicle.nav_replan_s, TRAFFIC_REPLAN_S) if movers else vehicle.nav_replan_s
-    due = (
-        state.plan_requested_s is None
-        or not same_goal(state, target_xy)
-        or t - state.plan_requested_s >= every_s - 1e-9
-    )
-    if not due:
+    if not due and not movers:
         return None
     surge, sway = estimate.body_velocity_m_s
     return PlanRequest(

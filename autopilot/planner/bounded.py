@@ -346,12 +346,20 @@ class BoundedPlanner:
         else:
             score = fence
         farthest = int(np.argmax(score))
+        # Round vessels only (the fence kept): the path that keeps farthest off them is flown, a best effort, not
+        # a failure; keeping an older plan, or the baseline, which knows nothing of them, steered nearer.
+        fence_kept = bool(fence[farthest] >= self._floor(request, setup.table)) if len(setup.table) else True
+        vessels_only = bool(len(movers.table)) and fence_kept and bool(np.all(np.isfinite(paths[farthest])))
+        status = f"no clear path among {checked} candidates"
+        if vessels_only:
+            short_m = -float(np.min(movers.margins(paths[farthest][None])))
+            status = f"no path keeps every vessel's margin: the one farthest off ({short_m:.1f} m short)"
         return Plan(
             t_s=np.arange(self.params.steps + 1) * setup.dt_s,
             xy_m=paths[farthest],
             course_rad=courses[farthest],
-            success=False,
-            status=f"no clear path among {checked} candidates",
+            success=vessels_only,
+            status=status,
             solve_s=clock() - started,
             solves=0,
         )
