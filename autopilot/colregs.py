@@ -202,7 +202,7 @@ def movers_for_plan(
             target, t_s=t_s, own_xy_m=own.xy_m, own_velocity_xy_m_s=own.velocity_xy_m_s
         )
         ranked.append((cpa_m if tcpa_s > 0.0 else range_m, target, encounter))
-    ranked.sort(key=lambda row: (row[0], row[1].mmsi))
+    ranked.sort(key=lambda row: (row[0], row[1].mmsi))  # (a few ms a frame with 200 tracked: bounded)
     movers = []
     for _, target, encounter in ranked[: int(vehicle.ais_max_plan)]:
         # Giving way: AIS_PASS_M and the bow zone; standing on and acting: AIS_PASS_M (the pass it wanted)

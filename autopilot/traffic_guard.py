@@ -50,10 +50,17 @@ def check_traffic(
     table = np.array([(m.x_m, m.y_m, m.vx_m_s, m.vy_m_s, m.radius_m, m.growth_m_s) for m in movers], dtype=float)
     if not np.all(np.isfinite(table)):
         return TrafficVerdict(course_rad, False, math.inf)
-    centres = table[:, None, 0:2] + table[:, None, 2:4] * t[None, :, None]  # (T, K + 1, 2)
-    margin = table[:, 4:5] + table[:, 5:6] * t[None, :]  # (T, K + 1)
     now = np.hypot(*(np.asarray(motion.position_xy_m) - table[:, 0:2]).T) - table[:, 4]
     floor = np.minimum(0.0, now - 0.05)  # nearer already: come no nearer
+    # Every vessel farther off than the two can close over the horizon (the prediction never speeds the boat
+    # up): clear without predicting, as most frames are (the fence check does the same).
+    horizon = float(t[-1])
+    own_speed = max(motion.speed_m_s, limits.min_speed_m_s)
+    reach = (own_speed + np.hypot(table[:, 2], table[:, 3]) + table[:, 5]) * horizon
+    if np.all(now - reach >= floor):
+        return TrafficVerdict(course_rad, False, float(np.min(now - reach - floor)))
+    centres = table[:, None, 0:2] + table[:, None, 2:4] * t[None, :, None]  # (T, K + 1, 2)
+    margin = table[:, 4:5] + table[:, 5:6] * t[None, :]  # (T, K + 1)
 
     def least(courses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(C,) the least clearance beyond each vessel's floor, and the vessel of it."""
