@@ -577,8 +577,8 @@ def test_sitl_reports_its_traffic_as_ais_vessel_and_aivdm(tmp_path):
     for mmsi, interval in ((211000001, 10.0), (211000002, 30.0)):
         times = np.array([t for t, _ in ais[mmsi]])
         assert len(times) >= (5 if interval == 10.0 else 1)
-        assert times[0] < interval
-        assert np.allclose(np.diff(times), interval, atol=0.1 + 1e-6), times
+        assert times[0] == 0.0  # heard in the first frame (the receiver was on before the run)
+        assert np.allclose(np.diff(times[1:]), interval, atol=0.1 + 1e-6), times  # then at its own phase
     ferry = decode_ais_vessel(ais[211000001][0][1])
     assert isinstance(ferry, AisReport) and ferry.name == "FERRY" and ferry.length_m == 30.0
     reader = AivdmReader()
@@ -586,10 +586,12 @@ def test_sitl_reports_its_traffic_as_ais_vessel_and_aivdm(tmp_path):
     assert not reader.rejected, reader.rejected
     assert {r.mmsi for r in heard} == {211000001, 211000002}
     assert len(heard) == sum(len(v) for v in ais.values())
-    mavlink_positions = sorted((m.MMSI, m.lat * 1e-7, m.lon * 1e-7) for v in ais.values() for _, m in v)
-    nmea_positions = sorted((r.mmsi, r.lat_deg, r.lon_deg) for r in heard)
-    for (m1, lat1, lon1), (m2, lat2, lon2) in zip(mavlink_positions, nmea_positions, strict=True):
-        assert m1 == m2 and abs(lat1 - lat2) < 1e-5 and abs(lon1 - lon2) < 1e-5
+    # In the order sent, vessel by vessel (sorting by position would pair a rounded latitude with another report
+    # of a vessel sailing along a parallel: its latitude the same to 1e-6).
+    for mmsi, sent in ais.items():
+        nmea_positions = [(r.lat_deg, r.lon_deg) for r in heard if r.mmsi == mmsi]
+        for (_, m), (lat, lon) in zip(sent, nmea_positions, strict=True):
+            assert abs(m.lat * 1e-7 - lat) < 1e-5 and abs(m.lon * 1e-7 - lon) < 1e-5
     # The static data came with the first report, so every position is a whole report.
     assert all(r.ship_type == 70 and r.length_m is not None for r in heard)
     assert "ais" in stderr.lower()
