@@ -1,0 +1,106 @@
+"""The Gymnasium environments (runner.envs, issue 27): Gymnasium's own checker on every id, the same trajectory
+for the same seed, the documented reward and truth, rendering, a vector env."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+gym = pytest.importorskip("gymnasium")
+
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+import runner.envs  # noqa: E402  (registers the ids)
+from runner.envs.sail_env import RawSailEnv  # noqa: E402
+from sailcommon import state as S  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("env_id", sorted(runner.envs.ENV_IDS))
+def test_gymnasiums_checker_passes(env_id):
+    env = gym.make(env_id)
+    check_env(env.unwrapped, skip_render_check=True)
+    env.close()
+
+
+def _trajectory(env_id: str, seed: int, steps: int = 30) -> np.ndarray:
+    env = gym.make(env_id)
+    observation, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(0)  # the same actions for every run
+    rows = [observation]
+    for _ in range(steps):
+        action = rng.uniform(-1.0, 1.0, size=env.action_space.shape).astype(np.float32)
+        observation, *_ = env.step(action)
+        rows.append(observation)
+    env.close()
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("env_id", ["sailsitl/SailRaw-v0", "sailsitl/SailHeading-v0"])
+def test_the_same_seed_gives_the_same_trajectory(env_id):
+    first, again, other = _trajectory(env_id, 7), _trajectory(env_id, 7), _trajectory(env_id, 8)
+    assert np.array_equal(first, again)
+    assert not np.array_equal(first, other)  # the seed drives the sensors' noise
+
+
+def test_the_heading_level_sails_the_heading_it_is_given_and_the_reward_is_the_progress():
+    env = gym.make("sailsitl/SailHeading-v0")  # the default: a beam reach north to a mark 100 m away
+    _, info = env.reset(seed=1)
+    total, start = 0.0, info["distance_m"]
+    for _ in range(200):
+        _, reward, terminated, truncated, info = env.step(np.array([0.5], dtype=np.float32))  # north: pi/2
+        total += reward
+        if terminated or truncated:
+            break
+    assert info["reached"] and terminated
+    heading = math.atan2(math.sin(info["state"][S.YAW]), math.cos(info["state"][S.YAW]))
+    assert abs(heading - math.pi / 2) < math.radians(20)
+    assert total == pytest.approx(start - info["distance_m"] + 100.0, abs=1e-6)  # progress, and the bonus
+
+
+def test_a_scenario_with_obstacles_reports_clearance_and_renders_its_map():
+    env = gym.make(
+        "sailsitl/SailPlan-v0", scenario=ROOT / "scenarios" / "paper" / "single_obstacle.toml", render_mode="rgb_array"
+    )
+    _, info = env.reset(seed=2)
+    assert math.isfinite(info["clearance_m"])
+    env.step(np.zeros(3, dtype=np.float32))
+    image = env.render()
+    assert image.dtype == np.uint8 and image.ndim == 3 and image.shape[2] == 3 and image.std() > 0
+    env.close()
+
+
+def test_a_bad_action_is_refused_with_a_reason():
+    env = gym.make("sailsitl/SailRaw-v0").unwrapped
+    env.reset(seed=1)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([math.nan, 0.0]))
+    with pytest.raises(ValueError, match="render_mode"):
+        RawSailEnv(render_mode="human")
+
+
+@pytest.mark.e2e  # starts worker processes
+def test_a_vector_env_runs_one_world_per_worker():
+    envs = gym.vector.AsyncVectorEnv([lambda: gym.make("sailsitl/SailRaw-v0")] * 2)
+    try:
+        observations, _ = envs.reset(seed=[1, 2])
+        assert observations.shape == (2, len(runner.envs.sail_env.OBSERVATION_NAMES))
+        for _ in range(10):
+            observations, rewards, *_ = envs.step(np.zeros((2, 2), dtype=np.float32))
+        assert np.all(np.isfinite(observations)) and rewards.shape == (2,)
+    finally:
+        envs.close()
+
+
+def test_the_readmes_learn_to_sail_snippet_runs_as_written():
+    readme = (ROOT / "README.md").read_text()
+    section = readme.split("## Learn to sail", 1)[1]
+    snippet = section.split("```python", 1)[1].split("```", 1)[0]
+    assert len(snippet.strip().splitlines()) == 5
+    namespace: dict = {}
+    exec(compile(snippet, "README.md", "exec"), namespace)
+    assert namespace["observation"].shape == (len(runner.envs.sail_env.OBSERVATION_NAMES),)
