@@ -18,7 +18,6 @@ from sailcommon.boat import reference_boat_params
 from sailcommon.frames import attitude_flu_from_frd, awa_model_from_cw, rates_flu_from_frd, yaw_enu_from_ned
 from sailcommon.manoeuvres import wind_side
 from sailcommon.simlink import received_attitude, received_battery, received_gps, received_wind
-from sitl.environment import true_wind_xy
 from sitl.model import BoatModel, IntegrationError
 from sitl.sensors import NORMALS_PER_FRAME
 from sitl.world import advance, initial_world, sense
@@ -96,24 +95,38 @@ class WorldLoop:
             frame=self.config.home,
             normals=self._normals,
         )
-        self.frame = SensorFrame(
-            attitude=received_attitude(readings.attitude),
-            gps=None if readings.gps is None else received_gps(readings.gps),
-            wind=None if readings.wind is None else received_wind(readings.wind),
-            battery=None if readings.battery is None else received_battery(readings.battery),
-        )
+        self._readings = readings
+        self._frame: SensorFrame | None = None
+        self._distance_m: float | None = None  # worked out once a frame, when asked
+        self._clearance_m: float | None = None
+        self._wind_xy = readings.wind_xy_m_s
         o = self._observation
-        if self.frame.gps is not None:
-            fix = self.frame.gps
-            east, north, _ = self.config.home.to_local(fix.lat_deg, fix.lon_deg, fix.alt_m)
-            o[0], o[1] = east, north
-            o[2], o[3] = fix.east_m_s, fix.north_m_s
-        a = self.frame.attitude
+        if readings.gps is not None:
+            # The fix in local metres: where the receiver put itself (the boat and its error), which its latitude
+            # and longitude say to the wire's 1e-7 deg (about 1 cm): no geodesy back again every frame.
+            boat, error = self.world.boat, self.world.gps_error
+            o[0], o[1] = boat[S.POS_X] + error.east_m, boat[S.POS_Y] + error.north_m
+            o[2], o[3] = readings.gps.east_m_s, readings.gps.north_m_s
+        a = readings.attitude
         o[4], o[5], o[6] = attitude_flu_from_frd(a.roll_rad, a.pitch_rad, a.yaw_ned_rad)
         o[7], o[8], o[9] = rates_flu_from_frd(a.roll_rate_rad_s, a.pitch_rate_rad_s, a.yaw_rate_rad_s)
-        if self.frame.wind is not None:
-            o[10], o[11] = awa_model_from_cw(self.frame.wind.awa_cw_rad), self.frame.wind.aws_m_s
+        if readings.wind is not None:
+            o[10], o[11] = awa_model_from_cw(readings.wind.awa_cw_rad), readings.wind.aws_m_s
         o[12], o[13] = self.goal_xy_m[0] - o[0], self.goal_xy_m[1] - o[1]
+
+    @property
+    def frame(self) -> SensorFrame:
+        """The frame as the autopilot would decode it (rounded as the wire rounds it: sailcommon.simlink), built
+        only when a level's helm asks for it."""
+        if self._frame is None:
+            readings = self._readings
+            self._frame = SensorFrame(
+                attitude=received_attitude(readings.attitude),
+                gps=None if readings.gps is None else received_gps(readings.gps),
+                wind=None if readings.wind is None else received_wind(readings.wind),
+                battery=None if readings.battery is None else received_battery(readings.battery),
+            )
+        return self._frame
 
     def observation(self) -> np.ndarray:
         return self._observation.copy()
@@ -122,11 +135,15 @@ class WorldLoop:
         return float(self.world.boat[S.POS_X]), float(self.world.boat[S.POS_Y])
 
     def true_wind_xy(self) -> tuple[float, float]:
-        wx, wy = true_wind_xy(self.config.wind, self.world.gusts, self.world.time_s)
+        """The true wind at the boat this frame (the readings')."""
+        wx, wy = self._wind_xy
         return float(wx), float(wy)
 
     def distance_m(self) -> float:
-        return math.dist(self.true_xy(), self.goal_xy_m)
+        if self._distance_m is None:
+            boat = self.world.boat
+            self._distance_m = math.hypot(boat[S.POS_X] - self.goal_xy_m[0], boat[S.POS_Y] - self.goal_xy_m[1])
+        return self._distance_m
 
     def reached(self) -> bool:
         return self.distance_m() <= self.accept_m
@@ -134,7 +151,9 @@ class WorldLoop:
     def clearance_m(self) -> float:
         if not self.zones:
             return math.inf
-        return float(signed_clearances(np.array([self.true_xy()]), self.zones)[0])
+        if self._clearance_m is None:
+            self._clearance_m = float(signed_clearances(np.array([self.true_xy()]), self.zones)[0])
+        return self._clearance_m
 
     def hit(self) -> bool:
         return self.clearance_m() < 0.0
