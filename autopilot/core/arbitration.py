@@ -16,6 +16,7 @@ from autopilot.core.plans import due_request, planned_course
 from autopilot.core.requests import enter_mode
 from autopilot.core.state import Event, VehicleState
 from autopilot.core.traffic_picture import own_ship
+from autopilot.estimation import Estimate
 from autopilot.guidance import GuidanceOutput, GuidanceState, guide
 from autopilot.params import Planner, VehicleParams
 from autopilot.planner.problem import PlanRequest, clearance_along_table
@@ -24,13 +25,24 @@ from autopilot.traffic_guard import check_traffic
 from sailcommon.gcslink import Mode
 from sailcommon.mavlink_setup import mavlink as M
 
-__all__ = ["Arbitration", "arbitrate", "FENCE_GUARD_CLEAR_S", "PLAN_CHECK_MIN_S"]
+__all__ = ["Arbitration", "arbitrate", "mean_motion", "FENCE_GUARD_CLEAR_S", "PLAN_CHECK_MIN_S"]
 
 XY = tuple[float, float]
 FENCE_GUARD_CLEAR_S = 10.0
 """the guard reports "clear" once it has not been needed for this long (noise would make it chatter)"""
 PLAN_CHECK_MIN_S = 3.0
 """a plan's present course is checked at least this far ahead, however soon its interval ends"""
+
+
+def mean_motion(estimate: Estimate) -> Motion:
+    """What the safety layer predicts from: the mean motion (in waves the instantaneous track swings with the
+    orbital motion)."""
+    return Motion(
+        position_xy_m=estimate.position_xy_m,
+        heading_rad=estimate.yaw_rad,
+        speed_m_s=math.hypot(*estimate.mean_velocity_xy_m_s),
+        leeway_rad=estimate.mean_leeway_rad,
+    )
 
 
 class Arbitration(NamedTuple):
@@ -99,12 +111,7 @@ def _traffic_layer(
     close_m = min(vehicle.ais_close_m, vehicle.ais_pass_m)
     movers = movers_for_plan(state.encounters, state.traffic, own, t_s=t, vehicle=vehicle, close_only=True)
     verdict = check_traffic(
-        motion=Motion(
-            position_xy_m=estimate.position_xy_m,
-            heading_rad=estimate.yaw_rad,
-            speed_m_s=math.hypot(*estimate.mean_velocity_xy_m_s),
-            leeway_rad=estimate.mean_leeway_rad,
-        ),
+        motion=mean_motion(estimate),
         course_rad=course_rad,
         movers=movers,
         wind_from_rad=wind_from,
@@ -148,12 +155,7 @@ def _safety_layer(
         if clearance_along_table(ahead, fence_table(state.fence_local)) >= vehicle.safe_margin_m:
             horizon_s = max(PLAN_CHECK_MIN_S, float(plan.t_s[min(index + 1, len(plan.t_s) - 1)]) - elapsed)
     verdict = check_course(
-        motion=Motion(  # the mean motion: in waves the instantaneous track swings with the orbital motion
-            position_xy_m=estimate.position_xy_m,
-            heading_rad=estimate.yaw_rad,
-            speed_m_s=math.hypot(*estimate.mean_velocity_xy_m_s),
-            leeway_rad=estimate.mean_leeway_rad,
-        ),
+        motion=mean_motion(estimate),
         course_rad=course_rad,
         zones=fence_zones(state.fence_local),
         wind_from_rad=wind_toward_rad + math.pi,

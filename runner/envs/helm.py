@@ -9,12 +9,13 @@ import math
 import numpy as np
 
 from autopilot.control.heading import HeadingGains, design_heading_gains
+from autopilot.core.arbitration import mean_motion
 from autopilot.core.estimating import estimate_frame
 from autopilot.core.inner_loop import inner_loop
 from autopilot.core.state import VehicleState, replace_state
 from autopilot.mission import fence_from_items
 from autopilot.params import ParameterTable
-from autopilot.safety import SAMPLE_S, Motion, SafetyLimits, Zones, check_course
+from autopilot.safety import SAMPLE_S, SafetyLimits, Zones, check_course
 
 __all__ = ["Helm"]
 
@@ -71,12 +72,7 @@ class Helm:
         samples = np.repeat(np.asarray(schedule, dtype=float), per_leg)
         wind_from = e.true_wind_toward_rad + math.pi if e.true_wind_xy_m_s is not None else 0.0
         verdict = check_course(
-            motion=Motion(
-                position_xy_m=e.position_xy_m,
-                heading_rad=e.yaw_rad,
-                speed_m_s=math.hypot(*e.mean_velocity_xy_m_s),
-                leeway_rad=e.mean_leeway_rad,
-            ),
+            motion=mean_motion(e),
             course_rad=course_rad,
             schedule_rad=samples,
             zones=zones,
