@@ -32,6 +32,7 @@ from autopilot.params import VehicleParams
 from autopilot.planner.problem import MovingObstacle
 from autopilot.traffic import Target, Traffic, closest_approach
 from sailcommon.ais import VesselKind
+from sailcommon.manoeuvres import wind_side
 
 __all__ = ["Role", "Encounter", "OwnShip", "classify", "update_encounters", "movers_for_plan", "held_course"]
 
@@ -115,8 +116,8 @@ def classify(own: OwnShip, target: Target, *, t_s: float) -> tuple[Role, str, st
 
 
 def _starboard_tack(heading_rad: float, wind_from_rad: float) -> bool:
-    """The wind comes over the starboard side (clockwise of the bow, ENU: a negative angle)."""
-    return math.remainder(wind_from_rad - heading_rad, 2 * math.pi) < 0.0
+    """The wind comes over the starboard side: the heading lies counter-clockwise of where it comes from."""
+    return wind_side(heading_rad, wind_from_rad) > 0
 
 
 def update_encounters(

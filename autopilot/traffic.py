@@ -17,9 +17,9 @@ from collections.abc import Iterable
 
 from sailcommon.ais import MAX_SOG_M_S, AisReport, VesselKind, check_report
 from sailcommon.cpa import cpa_tcpa
-from sailcommon.frames import LocalFrame
+from sailcommon.frames import LocalFrame, yaw_enu_from_ned
 
-__all__ = ["Target", "Traffic", "MAX_TARGETS", "take_reports", "age_out", "predicted", "closest_approach"]
+__all__ = ["Target", "Traffic", "MAX_TARGETS", "take_reports", "age_out", "closest_approach"]
 
 MAX_TARGETS = 200
 """the most vessels tracked at once"""
@@ -83,16 +83,16 @@ def take_reports(
     heard = traffic.heard
     for report in reports:
         why = report if isinstance(report, str) else _impossible(report, origin)
-        if not why and not isinstance(report, str):
-            assert origin is not None
-            target, why = _tracked(report, by_mmsi.get(report.mmsi), t_s=t_s, origin=origin)
-            if not why:
-                if math.dist(target.xy_m, own_xy_m) > range_m:
+        if not why and isinstance(report, AisReport) and origin is not None:
+            tracked = _tracked(report, by_mmsi.get(report.mmsi), t_s=t_s, origin=origin)
+            if isinstance(tracked, Target):
+                if math.dist(tracked.xy_m, own_xy_m) > range_m:
                     by_mmsi.pop(report.mmsi, None)  # out of range: not tracked (and not bad)
                 else:
-                    by_mmsi[report.mmsi] = target
+                    by_mmsi[report.mmsi] = tracked
                 heard += 1
                 continue
+            why = tracked
         key = why if why in refused or len(refused) < MAX_REASONS else "other reasons"
         refused[key] = refused.get(key, 0) + 1
     if len(by_mmsi) > MAX_TARGETS:
@@ -108,10 +108,6 @@ def age_out(traffic: Traffic, *, t_s: float, timeout_s: float) -> tuple[Traffic,
     kept = tuple(t for t in traffic.targets if t_s - t.heard_s <= timeout_s)
     dropped = tuple(t for t in traffic.targets if t_s - t.heard_s > timeout_s)
     return dataclasses.replace(traffic, targets=kept), dropped
-
-
-def predicted(target: Target, t_s: float) -> tuple[float, float]:
-    return target.position_at(t_s)
 
 
 def closest_approach(
@@ -133,13 +129,13 @@ def _impossible(report: AisReport, origin: LocalFrame | None) -> str:
     return check_report(report)
 
 
-def _tracked(report: AisReport, last: Target | None, *, t_s: float, origin: LocalFrame) -> tuple[Target, str]:
+def _tracked(report: AisReport, last: Target | None, *, t_s: float, origin: LocalFrame) -> Target | str:
+    """The track with this report, or why it is refused."""
     heard_s = t_s - report.age_s
     east, north, _ = origin.to_local(report.lat_deg, report.lon_deg, 0.0)
     if not (math.isfinite(east) and math.isfinite(north)):
-        return _NONE, "position not finite in the local frame"
-    # ENU from NED: course clockwise from North -> counter-clockwise from East
-    track = math.pi / 2 - report.cog_ned_rad
+        return "position not finite in the local frame"
+    track = yaw_enu_from_ned(report.cog_ned_rad)
     velocity = (report.sog_m_s * math.cos(track), report.sog_m_s * math.sin(track))
     heading = (
         None if report.heading_ned_rad is None else math.remainder(math.pi / 2 - report.heading_ned_rad, 2 * math.pi)
@@ -148,18 +144,18 @@ def _tracked(report: AisReport, last: Target | None, *, t_s: float, origin: Loca
     reports = 1
     if last is not None:
         if heard_s < last.heard_s:
-            return _NONE, "older than the report in hand"
+            return "older than the report in hand"
         expected = last.position_at(heard_s)
         reach = MAX_SOG_M_S * (heard_s - last.heard_s) + JUMP_SLACK_M
         if math.dist(expected, (east, north)) > reach:
-            return _NONE, "a jump no vessel could sail since its last report"
+            return "a jump no vessel could sail since its last report"
         # A position report alone (AIVDM types 1-3, 18) carries no static data: keep what is known.
         if kind == VesselKind.UNKNOWN:
             kind = last.kind
         length = length if length is not None else last.length_m
         name = name or last.name
         reports = last.reports + 1
-    target = Target(
+    return Target(
         mmsi=report.mmsi,
         kind=kind,
         length_m=length,
@@ -171,16 +167,3 @@ def _tracked(report: AisReport, last: Target | None, *, t_s: float, origin: Loca
         reports=reports,
         report=report,
     )
-    return target, ""
-
-
-_NONE = Target(
-    mmsi=0,
-    kind=VesselKind.UNKNOWN,
-    length_m=None,
-    name="",
-    heard_s=0.0,
-    xy_m=(0.0, 0.0),
-    velocity_xy_m_s=(0.0, 0.0),
-    heading_rad=None,
-)

@@ -55,7 +55,7 @@ from sitl.server import truth_values
 from sitl.traffic import TRAFFIC_SEED_SALT, advance_traffic, due_reports, initial_traffic, traffic_wind_xy
 from sitl.world import advance, initial_world, sense
 
-__all__ = ["PlannerCache", "run_in_process", "SetupRefused"]
+__all__ = ["PlannerCache", "run_in_process", "SetupRefused", "received_frame", "start_state"]
 
 M = mavlink
 Progress = Callable[[float, float, float], None]
@@ -116,10 +116,7 @@ def _run(scenario: Scenario, *, planners: PlannerCache | None, progress: Progres
     model = BoatModel(boat)
     rng = np.random.default_rng(config.seed)
     wire = _Wire()
-    initial = np.zeros(14)
-    initial[S.POS_X], initial[S.POS_Y] = config.start_xy_m
-    initial[S.YAW] = yaw_enu_from_ned(config.heading_ned_rad)
-    world = initial_world(boat_state=initial)
+    world = initial_world(boat_state=start_state(config))
     # The vessels as sitl.server moves and hears them: their own generator, the same order of draws.
     traffic = traffic_rng = polar = None
     if scenario.vessels:
@@ -163,14 +160,7 @@ def _run(scenario: Scenario, *, planners: PlannerCache | None, progress: Progres
                 (world.time_s, index, v.x_m, v.y_m, v.course_rad, v.speed_m_s)
                 for index, v in enumerate(traffic.vessels)
             )
-        # What the vehicle would decode from sitl's frame (sitl.server.frame_bytes), rounded as the wire rounds.
-        frame = SensorFrame(
-            attitude=received_attitude(readings.attitude),
-            gps=None if readings.gps is None else received_gps(readings.gps),
-            wind=None if readings.wind is None else received_wind(readings.wind),
-            battery=None if readings.battery is None else received_battery(readings.battery),
-            ais=heard,
-        )
+        frame = received_frame(readings, ais=heard)
         # -- the vehicle: its tick, then what the process would send (autopilot.process._complete_frame) --
         tick = vehicle.frame(frame)
         output = tick.output
@@ -248,6 +238,26 @@ def _run(scenario: Scenario, *, planners: PlannerCache | None, progress: Progres
     record.end_s = float(record.truth[-1, 0]) if len(truth_rows) else 0.0
     record.wall_time_s = time.perf_counter() - wall_start
     return record
+
+
+def start_state(config) -> np.ndarray:
+    """The boat at rest at the world's start (sitl's own start: its --start and --heading)."""
+    initial = np.zeros(14)
+    initial[S.POS_X], initial[S.POS_Y] = config.start_xy_m
+    initial[S.YAW] = yaw_enu_from_ned(config.heading_ned_rad)
+    return initial
+
+
+def received_frame(readings, *, ais: tuple[AisReport | str, ...] = ()) -> SensorFrame:
+    """What the vehicle would decode from sitl's frame of these readings (sitl.server.frame_bytes), rounded as
+    the wire rounds it."""
+    return SensorFrame(
+        attitude=received_attitude(readings.attitude),
+        gps=None if readings.gps is None else received_gps(readings.gps),
+        wind=None if readings.wind is None else received_wind(readings.wind),
+        battery=None if readings.battery is None else received_battery(readings.battery),
+        ais=ais,
+    )
 
 
 def _answer(wire: _Wire, output: StepOutput, vehicle: Vehicle, *, time_usec: int) -> tuple[float, float, bool] | None:

@@ -71,12 +71,17 @@ def vessel_results(
     wind = np.stack(
         [np.interp(times, t_truth, column(truth, "wind_x")), np.interp(times, t_truth, column(truth, "wind_y"))], axis=1
     )
+    whole_x = np.interp(whole, t_truth, column(truth, "pos_x"))
+    whole_y = np.interp(whole, t_truth, column(truth, "pos_y"))
     others = []
+    least: dict[int, float] = {}  # the least range over the whole run, the standing start included
     for index, spec in enumerate(scenario.vessels):
         rows = vessel_truth[vessel_truth[:, 1] == index] if len(vessel_truth) else np.zeros((0, 6))
         if len(rows) < 2:
             continue
         t = rows[:, 0]
+        gap = np.hypot(np.interp(whole, t, rows[:, 2]) - whole_x, np.interp(whole, t, rows[:, 3]) - whole_y)
+        least[spec.mmsi] = float(np.min(gap))
         xy = np.stack([np.interp(times, t, rows[:, 2]), np.interp(times, t, rows[:, 3])], axis=1)
         course = np.interp(times, t, np.unwrap(rows[:, 4]))
         speed = np.interp(times, t, rows[:, 5])
@@ -85,16 +90,6 @@ def vessel_results(
         others.append(Vessel(mmsi=spec.mmsi, kind=spec.kind, length_m=spec.length_m, track=track))
     own_length_m = reference_boat_params().length_m
     verdicts = judge(own, own_length_m, others, wind_xy_m_s=wind, limits=MONITOR_LIMITS)
-    whole_x = np.interp(whole, t_truth, column(truth, "pos_x"))
-    whole_y = np.interp(whole, t_truth, column(truth, "pos_y"))
-    least: dict[int, float] = {}
-    for index, spec in enumerate(scenario.vessels):
-        rows = vessel_truth[vessel_truth[:, 1] == index] if len(vessel_truth) else np.zeros((0, 6))
-        if len(rows):
-            gap = np.hypot(
-                np.interp(whole, rows[:, 0], rows[:, 2]) - whole_x, np.interp(whole, rows[:, 0], rows[:, 3]) - whole_y
-            )
-            least[spec.mmsi] = float(np.min(gap))
     results: list[dict[str, Any]] = []
     by_mmsi = {v.mmsi: v for v in verdicts}
     for spec in scenario.vessels:

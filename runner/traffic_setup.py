@@ -57,9 +57,7 @@ def expected_track(
     if abs(off_wind) < no_go_rad:  # a beat: the tack nearer the start heading
         candidates = (wind_from + no_go_rad + math.radians(5.0), wind_from - no_go_rad - math.radians(5.0))
         course = min(candidates, key=lambda c: abs(math.remainder(c - start_yaw_rad, 2 * math.pi)))
-    twa = abs(math.remainder(course - wind_from, 2 * math.pi))
-    speed = polar.boat_speed_m_s(twa_rad=twa, tws_m_s=min(wind_speed_m_s, float(polar.tws_m_s[-1])))
-    return math.remainder(course, 2 * math.pi), float(speed)
+    return math.remainder(course, 2 * math.pi), _polar_speed(polar, course, wind_toward_rad, wind_speed_m_s)
 
 
 def resolve_vessels(
@@ -115,7 +113,9 @@ def resolve_vessels(
         elif "speed_m_s" in numbers:
             raise TrafficSetupError(f"{here}.approach.speed_m_s: a sailing vessel sails at its polar's speed")
         else:
-            speed = _sailing_speed(numbers["course_rel_deg"], track, wind_toward_rad, wind_speed_m_s)
+            # the reference polar: sitl sails its sailing vessels by the same one
+            course = track[0] - math.radians(numbers["course_rel_deg"])
+            speed = _polar_speed(reference_polar(), course, wind_toward_rad, wind_speed_m_s)
         own_course, own_speed = track
         course = own_course - math.radians(numbers["course_rel_deg"])  # clockwise from ours: ENU subtracts
         meet_t = release_s + numbers["meet_s"]
@@ -134,13 +134,9 @@ def resolve_vessels(
     return resolved
 
 
-def _sailing_speed(
-    course_rel_deg: float, track: tuple[float, float], wind_toward_rad: float, wind_speed_m_s: float
-) -> float:
-    """A sailing vessel's speed on its course (the reference polar: sitl sails it by the same one)."""
-    polar = reference_polar()
-    course = track[0] - math.radians(course_rel_deg)
-    twa = abs(math.remainder(course - (wind_toward_rad + math.pi), 2 * math.pi))
+def _polar_speed(polar: Polar, course_rad: float, wind_toward_rad: float, wind_speed_m_s: float) -> float:
+    """The polar's speed on a course (ENU) in this wind, at most the polar's strongest wind."""
+    twa = abs(math.remainder(course_rad - (wind_toward_rad + math.pi), 2 * math.pi))
     return float(polar.boat_speed_m_s(twa_rad=twa, tws_m_s=min(wind_speed_m_s, float(polar.tws_m_s[-1]))))
 
 

@@ -618,6 +618,23 @@ def _encounter(
     return cpa, tcpa, (rx * vx + ry * vy) / distance if distance > 0 else 0.0
 
 
+def _still_giving_way(
+    spec: VesselSpec,
+    vessel: VesselState,
+    base_course_rad: float,
+    back_speed_m_s: float,
+    own: tuple[tuple[float, float], tuple[float, float]],
+    distance_m: float,
+) -> bool:
+    """A vessel giving way goes on until past and opening, and then until the way back (its base course at
+    back_speed_m_s) would not close in again (else it would chatter)."""
+    _, tcpa, opening = _encounter(vessel, vessel.course_rad, vessel.speed_m_s, *own)
+    if not (tcpa < 0.0 and opening > 0.0):
+        return True
+    cpa_back, tcpa_back, _ = _encounter(vessel, base_course_rad, back_speed_m_s, *own)
+    return not (cpa_back >= distance_m or not 0.0 < tcpa_back <= spec.give_way_s)
+
+
 def _give_way(
     spec: VesselSpec,
     vessel: VesselState,
@@ -632,13 +649,7 @@ def _give_way(
     speed = spec.speed_m_s or 0.0
     own = own_xy_m, own_velocity_xy_m_s
     if vessel.giving_way:
-        _, tcpa, opening = _encounter(vessel, vessel.course_rad, vessel.speed_m_s, *own)
-        if tcpa < 0.0 and opening > 0.0:
-            # Past and opening: resume, unless the way back would close in again (then it would chatter).
-            cpa_back, tcpa_back, _ = _encounter(vessel, base_course_rad, speed, *own)
-            if cpa_back >= distance_m or not 0.0 < tcpa_back <= spec.give_way_s:
-                return False, vessel.give_way_course_rad
-        return True, vessel.give_way_course_rad
+        return _still_giving_way(spec, vessel, base_course_rad, speed, own, distance_m), vessel.give_way_course_rad
     cpa, tcpa, _ = _encounter(vessel, vessel.course_rad, vessel.speed_m_s, *own)
     if not (cpa < distance_m and 0.0 < tcpa <= spec.give_way_s):
         return False, vessel.give_way_course_rad
@@ -754,14 +765,8 @@ def _sailing_give_way(
     bearing away first (away from the wind: behind the other), that opens the predicted CPA to distance_m."""
     own_xy, own_v = own
     if vessel.giving_way:
-        _, tcpa, opening = _encounter(vessel, vessel.course_rad, vessel.speed_m_s, own_xy, own_v)
-        if tcpa < 0.0 and opening > 0.0:
-            # Past and opening: resume, unless the way back would close in again (as a power vessel does).
-            back_speed = wind.speed_m_s(wind.twa(base_course_rad))
-            cpa_back, tcpa_back, _ = _encounter(vessel, base_course_rad, back_speed, own_xy, own_v)
-            if cpa_back >= distance_m or not 0.0 < tcpa_back <= spec.give_way_s:
-                return False, vessel.give_way_course_rad
-        return True, vessel.give_way_course_rad
+        back_speed = wind.speed_m_s(wind.twa(base_course_rad))
+        return _still_giving_way(spec, vessel, base_course_rad, back_speed, own, distance_m), vessel.give_way_course_rad
     cpa, tcpa, _ = _encounter(vessel, vessel.course_rad, vessel.speed_m_s, own_xy, own_v)
     if not (cpa < distance_m and 0.0 < tcpa <= spec.give_way_s) or not _keeps_clear_of_the_vehicle(vessel, own, wind):
         return False, vessel.give_way_course_rad

@@ -10,14 +10,14 @@ import math
 import numpy as np
 
 from autopilot.core import SensorFrame
+from runner.in_process import received_frame, start_state
 from runner.metrics import signed_clearances, zones_of
 from runner.scenario import Scenario
 from runner.setup import world_config
 from sailcommon import state as S
 from sailcommon.boat import reference_boat_params
-from sailcommon.frames import attitude_flu_from_frd, awa_model_from_cw, rates_flu_from_frd, yaw_enu_from_ned
+from sailcommon.frames import attitude_flu_from_frd, awa_model_from_cw, rates_flu_from_frd
 from sailcommon.manoeuvres import wind_side
-from sailcommon.simlink import received_attitude, received_battery, received_gps, received_wind
 from sitl.model import BoatModel, IntegrationError
 from sitl.sensors import NORMALS_PER_FRAME
 from sitl.world import advance, initial_world, sense
@@ -49,10 +49,7 @@ class WorldLoop:
         self.boat = _BOAT
         self.model = _model(_BOAT)
         self.rng = np.random.default_rng(self.config.seed)
-        initial = np.zeros(14)
-        initial[S.POS_X], initial[S.POS_Y] = self.config.start_xy_m
-        initial[S.YAW] = yaw_enu_from_ned(self.config.heading_ned_rad)
-        self.world = initial_world(boat_state=initial)
+        self.world = initial_world(boat_state=start_state(self.config))
         self.zones = zones_of(scenario)
         goal = scenario.waypoints_xy_m[-1]
         self.goal_xy_m = (float(goal[0]), float(goal[1]))
@@ -119,13 +116,7 @@ class WorldLoop:
         """The frame as the autopilot would decode it (rounded as the wire rounds it: sailcommon.simlink), built
         only when a level's helm asks for it."""
         if self._frame is None:
-            readings = self._readings
-            self._frame = SensorFrame(
-                attitude=received_attitude(readings.attitude),
-                gps=None if readings.gps is None else received_gps(readings.gps),
-                wind=None if readings.wind is None else received_wind(readings.wind),
-                battery=None if readings.battery is None else received_battery(readings.battery),
-            )
+            self._frame = received_frame(self._readings)
         return self._frame
 
     def observation(self) -> np.ndarray:
