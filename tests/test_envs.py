@@ -47,6 +47,30 @@ def test_the_same_seed_gives_the_same_trajectory(env_id):
     assert not np.array_equal(first, other)  # the seed drives the sensors' noise
 
 
+def test_the_raw_levels_lean_world_is_sitls_world_to_the_bit():
+    """runner.envs.world_loop.LeanWorld against sitl.world's own advance and sense (WorldLoop): gusts, a wave
+    train and a wind shift, noisy sensors, random actuators, past the lean world's 512-frame batch of draws."""
+    from runner.envs.sail_env import DEFAULT_SCENARIO
+    from runner.envs.world_loop import LeanWorld, WorldLoop
+    from runner.scenario import parse_scenario
+
+    text = DEFAULT_SCENARIO.replace(
+        'wind_from = "5@270"', 'wind_from = "6@250"\ngusts = 1.5\nwaves = "0.3@45:20"\nshifts = ["30@4@200:10"]'
+    )
+    scenario = parse_scenario(text, source="<gusty>").with_changes(seed=7)
+    full, lean = WorldLoop(scenario), LeanWorld(scenario)
+    rng = np.random.default_rng(3)
+    for _ in range(600):
+        assert np.array_equal(full.observation(), lean.observation())
+        assert np.array_equal(full.state, lean.state)
+        assert full.true_wind_xy() == lean.true_wind_xy() and full.wind_side() == lean.wind_side()
+        rudder, sail = rng.uniform(-0.3, 0.3), rng.uniform(0.0, 1.2)
+        full.advance(rudder_rad=rudder, sail_rad=sail)
+        lean.advance(rudder_rad=rudder, sail_rad=sail)
+    assert full.time_s == lean.time_s == pytest.approx(60.0)
+    assert np.linalg.norm(lean.state[:2] - [0.0, 0.0]) > 5.0  # it sailed: the shift and the gusts were met
+
+
 def test_the_heading_level_sails_the_heading_it_is_given_and_the_reward_is_the_progress():
     env = gym.make("sailsitl/SailHeading-v0")  # the default: a beam reach north to a mark 100 m away
     _, info = env.reset(seed=1)

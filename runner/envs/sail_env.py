@@ -88,6 +88,8 @@ class SailEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array", "rerun"], "render_fps": 10}  # noqa: RUF012  (Gymnasium's own attribute)
     step_s: float = 0.1
+    _world = "WorldLoop"
+    """the way through a frame (runner.envs.world_loop): the levels with a helm need the autopilot's frame"""
 
     def __init__(
         self,
@@ -106,6 +108,7 @@ class SailEnv(gym.Env):
             if not (math.isfinite(step_s) and step_s >= 0.1 and abs(step_s * 10 - round(step_s * 10)) < 1e-9):
                 raise ValueError(f"step_s must be a whole number of 0.1 s frames, got {step_s!r}")
             self.step_s = float(step_s)
+        self._frames = int(round(self.step_s / 0.1))
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(len(OBSERVATION_NAMES),), dtype=np.float32)
         self._sim: Any = None
         self._recorder: Any = None
@@ -119,10 +122,10 @@ class SailEnv(gym.Env):
             self._scenario = _scenario_of(options["scenario"])
         scenario = self._scenario
         run_seed = int(self.np_random.integers(0, 2**32 - 1)) if seed is None else int(seed) % 2**32
-        from runner.envs.world_loop import WorldLoop
+        from runner.envs import world_loop
 
-        self._sim = WorldLoop(scenario.with_changes(seed=run_seed))
-        self._tacks = 0
+        self._sim = getattr(world_loop, self._world)(scenario.with_changes(seed=run_seed))
+        self._tacks = self._new_tacks = 0
         self._side = 0
         self._last_distance = self._sim.distance_m()
         self._trail = [self._sim.true_xy()]
@@ -134,23 +137,20 @@ class SailEnv(gym.Env):
     def step(self, action):
         if self._sim is None:
             raise RuntimeError("call reset() before step()")
-        action = np.asarray(action, dtype=np.float64).reshape(self.action_space.shape)
-        if not np.all(np.isfinite(action)):
-            raise ValueError(f"the action must be finite, got {action!r}")
-        action = np.clip(action, -1.0, 1.0)  # every level's Box is [-1, 1]
-        frames = int(round(self.step_s / 0.1))
-        for _ in range(frames):
-            rudder, sail = self._actuators(action)
-            self._sim.advance(rudder_rad=rudder, sail_rad=sail)
+        values = self._checked(action)
+        sim = self._sim
+        for _ in range(self._frames):
+            rudder, sail = self._actuators(values)
+            sim.advance(rudder_rad=rudder, sail_rad=sail)
             self._count_tack()
-            if self._sim.reached() or self._sim.hit() or self._sim.failed:
+            if sim.failed is not None or sim.reached() or sim.hit():
                 break
-        self._trail.append(self._sim.true_xy())
-        distance = self._sim.distance_m()
+        self._trail.append(sim.true_xy())
+        distance = sim.distance_m()
         reward = self.reward(progress_m=self._last_distance - distance)
         self._last_distance = distance
-        terminated = self._sim.reached() or self._sim.hit() or self._sim.failed is not None
-        truncated = not terminated and self._sim.time_s >= self._scenario.max_sim_time_s
+        terminated = sim.failed is not None or sim.reached() or sim.hit()
+        truncated = not terminated and sim.time_s >= self._scenario.max_sim_time_s
         if self.render_mode == "rerun":
             self._record()
         return self._observation(), reward, terminated, truncated, self._info()
@@ -186,14 +186,24 @@ class SailEnv(gym.Env):
     def _reset_level(self) -> None:
         """A level's own state at the start of an episode."""
 
-    def _actuators(self, action: np.ndarray) -> tuple[float, float]:  # pragma: no cover - each level's
+    def _actuators(self, action: list[float]) -> tuple[float, float]:  # pragma: no cover - each level's
         raise NotImplementedError
 
     # -- pieces ---------------------------------------------------------------------------------------------
 
+    def _checked(self, action) -> list[float]:
+        """The action as floats, each clipped to the Box's [-1, 1] (refused when not finite)."""
+        shape = self.action_space.shape
+        if type(action) is np.ndarray and action.shape == shape:
+            values = action.tolist()  # (the common case, at a tenth of asarray-reshape-clip's cost)
+        else:
+            values = np.asarray(action, dtype=np.float64).reshape(shape).tolist()
+        if not math.isfinite(sum(values)):
+            raise ValueError(f"the action must be finite, got {action!r}")
+        return [-1.0 if v < -1.0 else 1.0 if v > 1.0 else v for v in values]
+
     def _count_tack(self) -> None:
         side = self._sim.wind_side()
-        self._new_tacks = getattr(self, "_new_tacks", 0)
         if side and self._side and side != self._side:
             self._tacks += 1
             self._new_tacks += 1
@@ -206,7 +216,7 @@ class SailEnv(gym.Env):
 
     def _info(self) -> dict[str, Any]:
         return {
-            "state": self._sim.world.boat.copy(),
+            "state": self._sim.state.copy(),
             "true_wind_xy_m_s": self._sim.true_wind_xy(),
             "time_s": self._sim.time_s,
             "distance_m": self._sim.distance_m(),
@@ -224,7 +234,7 @@ class SailEnv(gym.Env):
 
     def _record(self) -> None:
         x, y = self._sim.true_xy()
-        boat = self._sim.world.boat
+        boat = self._sim.state
         self._recorder.sample(
             self._sim.time_s,
             x_m=x,
@@ -238,11 +248,13 @@ class SailEnv(gym.Env):
 class RawSailEnv(SailEnv):
     """Rudder and sheet references, one frame (0.1 s) a step."""
 
+    _world = "LeanWorld"  # no helm: the same world in plain floats, without the autopilot's frame
+
     def __init__(self, scenario: str | Path | Scenario | None = None, **kwargs: Any) -> None:
         super().__init__(scenario, **kwargs)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
 
-    def _actuators(self, action: np.ndarray) -> tuple[float, float]:
+    def _actuators(self, action: list[float]) -> tuple[float, float]:
         boat = self._sim.boat
         return float(action[0]) * boat.rudder_max_angle_rad, 0.5 * (float(action[1]) + 1.0) * boat.sail_max_angle_rad
 
@@ -261,7 +273,7 @@ class HeadingSailEnv(SailEnv):
 
         self._helm = Helm(self._sim)
 
-    def _actuators(self, action: np.ndarray) -> tuple[float, float]:
+    def _actuators(self, action: list[float]) -> tuple[float, float]:
         return self._helm.steer(math.pi * float(action[0]))
 
 
@@ -280,7 +292,7 @@ class PlanSailEnv(SailEnv):
 
         self._helm = Helm(self._sim)
 
-    def _actuators(self, action: np.ndarray) -> tuple[float, float]:
+    def _actuators(self, action: list[float]) -> tuple[float, float]:
         courses = math.pi * np.asarray(action, dtype=float)
         return self._helm.steer(float(courses[0]), schedule_rad=courses, schedule_step_s=self.step_s)
 
