@@ -12,7 +12,7 @@ from sailcommon.frames import compass_rad, wind_from_compass, yaw_ned_from_enu
 from sailcommon.recording import Recorder
 from sailcommon.simlink import TRUTH_FIELDS
 
-__all__ = ["TruthRecorder"]
+__all__ = ["TruthRecorder", "truth_series"]
 
 _INDEX = {name: index for index, name in enumerate(TRUTH_FIELDS)}
 
@@ -32,24 +32,47 @@ class TruthRecorder:
 
         x, y = value("pos_x") + self.offset_xy_m[0], value("pos_y") + self.offset_xy_m[1]
         wind = (value("wind_x"), value("wind_y"))
-        speed, from_rad = wind_from_compass(wind)
         self.recorder.sample(
             t_s,
             x_m=x,
             y_m=y,
             yaw_rad=value("yaw"),
             true_wind_xy_m_s=wind,
-            series={
-                "truth/heading_deg": math.degrees(compass_rad(yaw_ned_from_enu(value("yaw")))),
-                "truth/speed_m_s": math.hypot(value("vel_x"), value("vel_y")),
-                "truth/heel_deg": math.degrees(value("roll")),
-                "truth/rudder_deg": math.degrees(value("rudder")),
-                "truth/sail_deg": math.degrees(value("sail")),
-                "truth/true_wind_speed_m_s": speed,
-                "truth/true_wind_from_deg": math.degrees(from_rad),
-            },
+            series=truth_series(
+                yaw_rad=value("yaw"),
+                surge_m_s=value("vel_x"),
+                sway_m_s=value("vel_y"),
+                roll_rad=value("roll"),
+                rudder_rad=value("rudder"),
+                sail_rad=value("sail"),
+                wind_xy_m_s=wind,
+            ),
         )
         self.frames += 1
 
     def close(self) -> None:
         self.recorder.close()
+
+
+def truth_series(
+    *,
+    yaw_rad: float,
+    surge_m_s: float,
+    sway_m_s: float,
+    roll_rad: float,
+    rudder_rad: float,
+    sail_rad: float,
+    wind_xy_m_s: tuple[float, float],
+) -> dict[str, float]:
+    """The truth's plot values (sailcommon.recording.PLOTS' truth/<name>), as a person reads them: the heading
+    clockwise from North, the wind where it comes from."""
+    speed, from_rad = wind_from_compass(wind_xy_m_s)
+    return {
+        "truth/heading_deg": math.degrees(compass_rad(yaw_ned_from_enu(yaw_rad))),
+        "truth/speed_m_s": math.hypot(surge_m_s, sway_m_s),
+        "truth/heel_deg": math.degrees(roll_rad),
+        "truth/rudder_deg": math.degrees(rudder_rad),
+        "truth/sail_deg": math.degrees(sail_rad),
+        "truth/true_wind_speed_m_s": speed,
+        "truth/true_wind_from_deg": math.degrees(from_rad),
+    }

@@ -295,6 +295,12 @@ class Recorder:
             )
         self._series = {}
 
+    def new_track(self) -> None:
+        """The samples from now on draw a track of their own (an environment's next episode), not one joined to
+        the last."""
+        self.flush()
+        self._track = []
+
     def close(self) -> None:
         self.flush()
         self.stream.flush()

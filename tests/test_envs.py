@@ -107,6 +107,75 @@ def test_a_bad_action_is_refused_with_a_reason():
         RawSailEnv(render_mode="human")
 
 
+def test_reset_takes_a_scenarios_keys_and_a_bad_one_keeps_the_last_good():
+    from runner.scenario import ScenarioError
+
+    env = gym.make("sailsitl/SailRaw-v0")
+    keys = {"environment": {"wind_from": "6@200"}, "waypoints": [{"x_m": 30.0, "y_m": 40.0}], "run": {}}
+    _, info = env.reset(seed=3, options={"scenario": keys})
+    assert info["distance_m"] == pytest.approx(50.0, abs=1e-3)  # from the default start, (0, 0)
+    speed = math.hypot(*info["true_wind_xy_m_s"])
+    toward = math.degrees(math.atan2(info["true_wind_xy_m_s"][1], info["true_wind_xy_m_s"][0]))
+    assert speed == pytest.approx(6.0) and toward == pytest.approx(
+        70.0
+    )  # from 200 deg: toward 20 deg compass, 70 deg ENU
+    for bad, reason in (
+        ({"environment": {"wind_from": "east"}}, "wind_from"),
+        ({"environment": {"wind_from": "5@90"}, "waypoints": [{"x_m": math.nan, "y_m": 0.0}]}, "x_m"),
+        ({"environment": {"wind_from": None}}, "not a scenario's keys"),
+    ):
+        with pytest.raises(ScenarioError, match=reason):
+            env.reset(options={"scenario": bad})
+    _, again = env.reset(seed=3)  # the last good scenario, still
+    assert again["distance_m"] == pytest.approx(50.0, abs=1e-3)
+    env.close()
+
+
+def test_the_rerun_mode_records_each_episode_with_its_map(tmp_path):
+    chunk = pytest.importorskip("rerun.chunk")
+    path = tmp_path / "env.rrd"
+    env = gym.make(
+        "sailsitl/SailHeading-v0",
+        scenario=ROOT / "scenarios" / "paper" / "single_obstacle.toml",
+        render_mode="rerun",
+        rerun_sink=f"save:{path}",
+    )
+    for seed in (1, 2):
+        env.reset(seed=seed)
+        for _ in range(5):
+            env.step(np.array([0.25], dtype=np.float32))
+    env.close()
+    rows: dict[str, int] = {}
+    for part in chunk.RrdReader(path).stream():
+        rows[str(part.entity_path)] = rows.get(str(part.entity_path), 0) + part.num_rows
+    assert rows["/world/map/boat/hull"] == 12  # each episode's start and its five steps
+    assert rows["/world/map/fence"] >= 1 and rows["/world/map/mission/waypoints"] >= 2  # the map, each episode
+    # twelve values each, and the static row that names the series (sailcommon.recording)
+    assert rows["/plots/heading/truth/heading_deg"] == rows["/plots/wind/truth/true_wind_from_deg"] == 13
+
+
+def test_the_learners_view_steers_off_the_targets_bearing_and_a_policy_is_scored_as_the_planners_are():
+    from runner.envs.learning import FEATURE_NAMES, TargetFrame, evaluate_policy, toward_target
+
+    env = TargetFrame(gym.make("sailsitl/SailHeading-v0"))  # the default: a beam reach to a mark 100 m north
+    features, _ = env.reset(seed=1)
+    assert features.shape == (len(FEATURE_NAMES),) and env.observation_space.contains(features)
+    # at rest, heading north (yaw 90 deg ENU): the mark dead ahead, 1 hundred metres; the wind from the west (port)
+    assert features[:3] == pytest.approx([0.0, 1.0, 1.0], abs=0.05)
+    assert features[3] > 0.9  # the apparent wind from port, abeam
+    for _ in range(30):
+        features, *_, info = env.step(np.array([-0.25], dtype=np.float32))  # 45 deg to starboard of the bearing
+    course = math.degrees(math.atan2(info["state"][S.POS_Y], info["state"][S.POS_X]))
+    assert 20.0 < course < 70.0  # it went north-east: off the bearing (north) to starboard
+    with pytest.raises(ValueError, match="heading level"):
+        TargetFrame(gym.make("sailsitl/SailRaw-v0"))
+    results = evaluate_policy(toward_target, ROOT / "scenarios" / "paper" / "crosswind.toml", [1, 2])
+    assert [r["seed"] for r in results] == [1, 2] and all(r["reached"] for r in results)
+    for r in results:  # the polar planner's median is 138 s on this experiment (docs/results.md)
+        assert 120.0 < r["time_to_target_s"] < 160.0 and r["final_distance_m"] <= 5.0 and r["tacks"] == 0
+        assert 104.0 <= r["path_length_m"] < 115.0  # the straight line is 107.7 m, less the 5 m circle
+
+
 @pytest.mark.e2e  # starts worker processes
 def test_a_vector_env_runs_one_world_per_worker():
     envs = gym.vector.AsyncVectorEnv([lambda: gym.make("sailsitl/SailRaw-v0")] * 2)

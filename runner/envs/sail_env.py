@@ -27,6 +27,11 @@ One step is `step_s` of simulated time (0.1 s, one frame, at the raw level; 1 s 
 `distance_m` (true, to the target), `clearance_m` (to the nearest obstacle or fence edge; inf without),
 `tacks`.
 
+**Scenario**: the constructor's `scenario=` and reset's `options={"scenario": ...}` take a scenario file
+(docs/scenarios.md), its text, its keys as a mapping (`{"environment": {"wind_from": "5@270"}, "waypoints":
+[{"x_m": 0, "y_m": 100}]}`: checked as a file is) or a runner.scenario.Scenario; reset's `seed` seeds the world
+(sensor noise, gusts) as a scenario's seed does.
+
 **Reward** (`SailEnv.reward`; replace it with a gymnasium.Wrapper): the metres made toward the target this
 step, less 10 for each metre of clearance below the scenario's `min_clearance_m` (0), less 2 a tack; +100 on
 reaching it (terminated), -100 on hitting an obstacle or leaving the fence (terminated). Truncated at the
@@ -36,6 +41,7 @@ scenario's `max_sim_time_s`.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -43,8 +49,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from runner.scenario import Scenario, load_scenario, parse_scenario
+from runner.scenario import Scenario, ScenarioError, load_scenario, parse_scenario
 from sailcommon import state as S
+from sailcommon.mavlink_setup import mavlink as M
 
 __all__ = ["SailEnv", "RawSailEnv", "HeadingSailEnv", "PlanSailEnv", "OBSERVATION_NAMES"]
 
@@ -77,6 +84,8 @@ acceptance_radius_m = 5.0
 [run]
 max_sim_time_s = 300
 """
+ScenarioLike = str | Path | Scenario | Mapping[str, Any] | None
+"""a scenario file, its text, its keys (the file's tables as a mapping), a Scenario, or None (DEFAULT_SCENARIO)"""
 _REACHED_BONUS = 100.0
 _HIT_PENALTY = 100.0
 _CLEARANCE_WEIGHT = 10.0
@@ -93,12 +102,14 @@ class SailEnv(gym.Env):
 
     def __init__(
         self,
-        scenario: str | Path | Scenario | None = None,
+        scenario: ScenarioLike = None,
         *,
         step_s: float | None = None,
         render_mode: str | None = None,
         rerun_sink: str | None = None,
     ) -> None:
+        """rerun_sink: where render_mode "rerun" records (sailcommon.recording: "save:FILE", "spawn" (the
+        default: a viewer), "connect:URL")."""
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.render_mode = render_mode
@@ -116,7 +127,8 @@ class SailEnv(gym.Env):
     # -- Gymnasium ---------------------------------------------------------------------------------------
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """options: {"scenario": a file, its text or a Scenario} to sail another one from now on."""
+        """options: {"scenario": a file, its text, its keys (a mapping of the file's tables) or a Scenario} to sail
+        another one from this episode on."""
         super().reset(seed=seed)
         if options and "scenario" in options:
             self._scenario = _scenario_of(options["scenario"])
@@ -226,23 +238,43 @@ class SailEnv(gym.Env):
         }
 
     def _start_recording(self) -> None:
+        """The recording (once an env: its episodes follow on one timeline), with this episode's map."""
+        from autopilot.mission import fence_from_items
         from sailcommon.recording import Recorder
 
         if self._recorder is None:
             sink = self._rerun_sink or "spawn"
             self._recorder = Recorder(sink, application_id="sailsitl", properties={"env": type(self).__name__})
+            self._recorded_s = 0.0
+        else:  # the next episode 1 s after the last one ended, with a track of its own
+            self._recorder.new_track()
+            self._recorded_s = self._recorded_until_s + 1.0
+        scenario = self._scenario
+        items = scenario.plan.mission[1 : scenario.target_seq + 1]  # as Scenario.waypoints_xy_m takes them
+        radii = [item.param2 for item in items if item.command == M.MAV_CMD_NAV_WAYPOINT]
+        waypoints = zip(scenario.waypoints_xy_m, radii, strict=True)
+        self._recorder.mission([(x, y, r if math.isfinite(r) and r > 0 else 0.0) for (x, y), r in waypoints])
+        fence = fence_from_items(scenario.plan.fence).localized(scenario.home)
+        self._recorder.fence(circles=fence.circles, polygons=fence.polygons)
+        self._record()
 
     def _record(self) -> None:
+        """The truth at the end of a step: the pose, the wind, the speed, heel, heading and actuators."""
+        from runner.truth_recording import truth_series
+
         x, y = self._sim.true_xy()
-        boat = self._sim.state
-        self._recorder.sample(
-            self._sim.time_s,
-            x_m=x,
-            y_m=y,
+        boat, wind = self._sim.state, self._sim.true_wind_xy()
+        self._recorded_until_s = t_s = self._recorded_s + self._sim.time_s
+        series = truth_series(
             yaw_rad=float(boat[S.YAW]),
-            series={"speed_m_s": float(math.hypot(boat[S.SURGE], boat[S.SWAY]))},
-            true_wind_xy_m_s=self._sim.true_wind_xy(),
+            surge_m_s=float(boat[S.SURGE]),
+            sway_m_s=float(boat[S.SWAY]),
+            roll_rad=float(boat[S.ROLL]),
+            rudder_rad=float(boat[S.RUDDER]),
+            sail_rad=float(boat[S.SAIL]),
+            wind_xy_m_s=wind,
         )
+        self._recorder.sample(t_s, x_m=x, y_m=y, yaw_rad=float(boat[S.YAW]), series=series, true_wind_xy_m_s=wind)
 
 
 class RawSailEnv(SailEnv):
@@ -250,7 +282,7 @@ class RawSailEnv(SailEnv):
 
     _world = "LeanWorld"  # no helm: the same world in plain floats, without the autopilot's frame
 
-    def __init__(self, scenario: str | Path | Scenario | None = None, **kwargs: Any) -> None:
+    def __init__(self, scenario: ScenarioLike = None, **kwargs: Any) -> None:
         super().__init__(scenario, **kwargs)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
 
@@ -264,7 +296,7 @@ class HeadingSailEnv(SailEnv):
 
     step_s = 1.0
 
-    def __init__(self, scenario: str | Path | Scenario | None = None, **kwargs: Any) -> None:
+    def __init__(self, scenario: ScenarioLike = None, **kwargs: Any) -> None:
         super().__init__(scenario, **kwargs)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
 
@@ -283,7 +315,7 @@ class PlanSailEnv(SailEnv):
     step_s = 5.0
     legs = 3
 
-    def __init__(self, scenario: str | Path | Scenario | None = None, **kwargs: Any) -> None:
+    def __init__(self, scenario: ScenarioLike = None, **kwargs: Any) -> None:
         super().__init__(scenario, **kwargs)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self.legs,), dtype=np.float32)
 
@@ -297,11 +329,21 @@ class PlanSailEnv(SailEnv):
         return self._helm.steer(float(courses[0]), schedule_rad=courses, schedule_step_s=self.step_s)
 
 
-def _scenario_of(scenario: str | Path | Scenario | None) -> Scenario:
+def _scenario_of(scenario: ScenarioLike) -> Scenario:
+    """A Scenario from a file, its text, its keys (a mapping of the file's tables: runner.scenario checks them as
+    it checks a file; `name` may be left out) or None (the default beam reach)."""
     if scenario is None:
         return parse_scenario(DEFAULT_SCENARIO, source="<default beam reach>")
     if isinstance(scenario, Scenario):
         return scenario
+    if isinstance(scenario, Mapping):
+        import tomli_w
+
+        try:
+            text = tomli_w.dumps({"name": "scenario keys", **scenario})
+        except (TypeError, ValueError) as err:  # a value TOML cannot hold (None, an object)
+            raise ScenarioError(f"<scenario keys>: not a scenario's keys: {err}") from None
+        return parse_scenario(text, source="<scenario keys>")
     text = str(scenario)
     if "\n" in text or ("=" in text and not Path(text).exists()):
         return parse_scenario(text, source="<scenario text>")
