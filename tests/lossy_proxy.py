@@ -196,12 +196,22 @@ def lossy_trial(gcs, kind: str, mission, fence, *, attempt: int) -> tuple[bool, 
 
 
 def run_lanes(
-    *, lanes: int, trials: int, loss: float, seed: int, folder, kinds: tuple[str, ...] = TRIALS
+    *,
+    lanes: int,
+    trials: int,
+    loss: float,
+    seed: int,
+    folder,
+    kinds: tuple[str, ...] = TRIALS,
+    groups: tuple[tuple[str, ...], ...] | None = None,
 ) -> tuple[dict[str, list[tuple[bool, float, str]]], dict[str, int]]:
     """`lanes` vehicles side by side, each an `autopilot` process behind its own proxy (seed + lane) with its
-    own ground station, each running `trials` rounds of every transfer in `kinds`: the retries wait on
-    timers, not on the CPU, so lanes cost little more wall time than one. -> (outcomes by transfer, the
-    proxies' counts summed)."""
+    own ground station, each running `trials` rounds of every transfer in `kinds` (or, given `groups`, lane i
+    those of groups[i % len(groups)], in order: a download after its upload): the retries wait on timers, not
+    on the CPU, so lanes cost little more wall time than one. -> (outcomes by transfer, the proxies' counts
+    summed)."""
+    lane_kinds = groups or (kinds,)
+    kinds = tuple(kind for group in lane_kinds for kind in group)
     from concurrent.futures import ThreadPoolExecutor
 
     from groundstation.client import GroundStation
@@ -218,7 +228,7 @@ def run_lanes(
                 with running_autopilot(sim_port=9, gcs_port=proxy.vehicle_side[1], state_file=state):
                     gcs.connect(timeout_s=60)
                     for attempt in range(trials):
-                        for kind in kinds:
+                        for kind in lane_kinds[index % len(lane_kinds)]:
                             outcomes.append((kind, lossy_trial(gcs, kind, mission, fence, attempt=attempt)))
                 counts = dict(proxy.counts)
         finally:
