@@ -189,6 +189,39 @@ def test_a_vector_env_runs_one_world_per_worker():
         envs.close()
 
 
+@pytest.mark.e2e  # starts worker processes
+def test_make_vec_steps_many_worlds_a_worker_as_gymnasiums_sync_vector_env_does():
+    from runner.envs.vector import SailVectorEnv
+
+    keys = {"environment": {"wind_from": "5@270"}, "waypoints": [{"x_m": 0.0, "y_m": 100.0}], "run": {}}
+    keys["run"]["max_sim_time_s"] = 1.0  # ten steps an episode: the worlds reset themselves twice below
+    ours = gym.make_vec("sailsitl/SailRaw-v0", num_envs=5, workers=2, scenario=keys)
+    oracle = gym.make_vec("sailsitl/SailRaw-v0", num_envs=5, vectorization_mode="sync", scenario=keys)
+    try:
+        assert isinstance(ours, SailVectorEnv) and len(ours._processes) == 2  # 3 worlds and 2
+        first, _ = ours.reset(seed=10)
+        assert np.array_equal(first, oracle.reset(seed=10)[0])
+        rng = np.random.default_rng(0)
+        ended = 0
+        for _ in range(25):
+            actions = rng.uniform(-1.0, 1.0, size=(5, 2)).astype(np.float32)
+            got, expected = ours.step(actions), oracle.step(actions)
+            for mine, theirs in zip(got[:4], expected[:4], strict=True):
+                assert np.array_equal(mine, theirs)
+            assert set(got[4]) == set(expected[4])
+            for key, value in expected[4].items():
+                assert np.array_equal(got[4][key], value), key
+            ended += int(np.sum(got[3]))
+        assert ended == 10 and got[4]["true_wind_xy_m_s"].shape == (5, 2)
+        with pytest.raises(RuntimeError, match="finite"):  # a world's refusal comes back; the worlds go on
+            ours.step(np.full((5, 2), np.nan, dtype=np.float32))
+        assert np.all(np.isfinite(ours.step(np.zeros((5, 2), dtype=np.float32))[0]))
+    finally:
+        ours.close()
+        oracle.close()
+    assert not any(process.is_alive() for process in ours._processes)
+
+
 def test_the_readmes_learn_to_sail_snippet_runs_as_written():
     readme = (ROOT / "README.md").read_text()
     section = readme.split("## Learn to sail", 1)[1]

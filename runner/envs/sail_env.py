@@ -229,7 +229,7 @@ class SailEnv(gym.Env):
     def _info(self) -> dict[str, Any]:
         return {
             "state": self._sim.state.copy(),
-            "true_wind_xy_m_s": self._sim.true_wind_xy(),
+            "true_wind_xy_m_s": np.array(self._sim.true_wind_xy()),  # (an array: a vector env batches it (n, 2))
             "time_s": self._sim.time_s,
             "distance_m": self._sim.distance_m(),
             "clearance_m": self._sim.clearance_m(),
