@@ -3,7 +3,8 @@
     python benchmarks/env.py [--steps 3000] [--repeats 5]
 
 Steps a second for each level (sailsitl/SailRaw-v0 at 0.1 s a step, SailHeading-v0 at 1 s, SailPlan-v0 at 5 s),
-one env made by gym.make in this process and an AsyncVectorEnv of one world per core; calm water (the default
+one env made by gym.make in this process, Gymnasium's AsyncVectorEnv of one world a core, and gym.make_vec's
+SailVectorEnv (runner.envs.vector) of --worlds worlds a core over one worker a core; calm water (the default
 beam reach: an episode reaches the mark in about 100 s, so resets are counted in), a fixed action. And the share
 of a raw step spent outside the physics (sitl.model.BoatModel.advance, timed alone over the same steps). Each
 figure is the median of --repeats runs, the range in brackets: the figures are wall-clock, and a shared machine's
@@ -33,11 +34,16 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=3000, help="raw-level steps a run (fewer at the slower levels)")
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--worlds", type=int, default=8, help="make_vec's worlds a core")
     args = parser.parse_args(argv)
     cores = os.cpu_count() or 1
     print(f"# benchmarks/env.py, {platform.machine()}, {cores} cores, Python {platform.python_version()}")
-    print(f"| id | step s | one env steps/s | x real | vector env ({cores} workers) steps/s |")
-    print("|---|---|---|---|---|")
+    worlds = args.worlds * cores
+    print(
+        f"| id | step s | one env steps/s | x real | AsyncVectorEnv ({cores} workers) steps/s "
+        f"| make_vec ({worlds} worlds, {cores} workers) steps/s |"
+    )
+    print("|---|---|---|---|---|---|")
     for env_id in runner.envs.ENV_IDS:
         env = gym.make(env_id)
         env.reset(seed=1)
@@ -67,8 +73,21 @@ def main(argv: list[str] | None = None) -> int:
 
         vectors = _repeated(vector, max(1, args.repeats // 2))
         envs.close()
+        batched_envs = gym.make_vec(env_id, num_envs=worlds)
+        batched_envs.reset(seed=1)
+        batch = np.zeros((worlds, *action.shape), dtype=np.float32)
+        batch_steps = max(10, steps // args.worlds)
+
+        def batched(envs=batched_envs, actions=batch, steps=batch_steps) -> float:
+            started = time.perf_counter()
+            for _ in range(steps):
+                envs.step(actions)
+            return worlds * steps / (time.perf_counter() - started)
+
+        batches = _repeated(batched, max(1, args.repeats // 2))
+        batched_envs.close()
         real = [value * step_s for value in singles]
-        print(f"| {env_id} | {step_s:g} | {_cell(singles)} | {_cell(real)} | {_cell(vectors)} |")
+        print(f"| {env_id} | {step_s:g} | {_cell(singles)} | {_cell(real)} | {_cell(vectors)} | {_cell(batches)} |")
     # The physics alone, on the raw level's own steps.
     env = gym.make("sailsitl/SailRaw-v0").unwrapped
     env.reset(seed=1)

@@ -33,6 +33,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=5, help="evaluation seeds (the scenario's seed and on)")
     parser.add_argument("--train-seed", type=int, default=0, help="the learner's own seed")
     parser.add_argument("--out", type=Path, default=ROOT / "out/train_heading")
+    parser.add_argument("--policy", type=Path, help="evaluate this saved policy (a policy.zip) instead of training")
     args = parser.parse_args(argv)
     try:
         import torch
@@ -41,40 +42,17 @@ def main(argv: list[str] | None = None) -> int:
     except ImportError as err:
         parser.error(f"{err.name} is missing: pip install -e '.[learn]' (stable-baselines3 and torch)")
 
-    import gymnasium as gym
-
     import runner.envs  # noqa: F401  (registers the ids)
-    from runner.envs.learning import TargetFrame, evaluate_policy, toward_target
+    from runner.envs.learning import evaluate_policy, toward_target
     from runner.scenario import load_scenario
 
     torch.set_num_threads(1)  # a 64x64 MLP: more threads cost more than they give on 2 cores
     scenario = load_scenario(args.scenario)
     args.out.mkdir(parents=True, exist_ok=True)
-    envs = make_vec_env(
-        lambda: TargetFrame(gym.make("sailsitl/SailHeading-v0", scenario=scenario)),
-        n_envs=args.envs,
-        seed=args.train_seed,
-    )
-    model = PPO(
-        "MlpPolicy",
-        envs,
-        n_steps=256,
-        batch_size=256,
-        n_epochs=10,
-        gamma=0.99,
-        learning_rate=3e-4,
-        ent_coef=0.0,
-        policy_kwargs={"net_arch": [64, 64]},
-        seed=args.train_seed,
-        verbose=0,
-        device="cpu",
-    )
-    started = time.perf_counter()
-    model.learn(total_timesteps=args.timesteps, progress_bar=False)
-    train_s = time.perf_counter() - started
-    model.save(args.out / "policy")
-    envs.close()
-
+    if args.policy is not None:
+        model, train_s = PPO.load(args.policy, device="cpu"), None
+    else:
+        model, train_s = _trained(PPO, make_vec_env, scenario, args)
     seeds = [scenario.environment.seed + k for k in range(args.seeds)]
 
     def learned(features):
@@ -86,10 +64,12 @@ def main(argv: list[str] | None = None) -> int:
         "straight at the target": evaluate_policy(toward_target, scenario, seeds),
     }
     rows.update(_planners(scenario, seeds))
-    print(
-        f"# {scenario.name}: PPO {args.timesteps:,} steps in {train_s:.0f} s ({args.timesteps / train_s:,.0f} "
-        f"steps/s, {args.envs} worlds), seeds {seeds[0]}-{seeds[-1]}\n"
+    trained = (
+        f"PPO {args.timesteps:,} steps in {train_s:.0f} s ({args.timesteps / train_s:,.0f} steps/s, {args.envs} worlds)"
+        if train_s is not None
+        else f"the policy {args.policy}"
     )
+    print(f"# {scenario.name}: {trained}, seeds {seeds[0]}-{seeds[-1]}\n")
     print("| policy | reached | time to target, s | left to go, m (missed) | min clearance, m | tacks | path, m |")
     print("|---|---|---|---|---|---|---|")
     for name, results in rows.items():
@@ -97,13 +77,56 @@ def main(argv: list[str] | None = None) -> int:
     summary = {
         "scenario": scenario.source,
         "timesteps": args.timesteps,
-        "train_s": round(train_s, 1),
+        "train_s": None if train_s is None else round(train_s, 1),
+        "policy": str(args.policy or args.out / "policy.zip"),
         "envs": args.envs,
         "seeds": seeds,
         "results": rows,
     }
     (args.out / "results.json").write_text(json.dumps(summary, indent=1))
     return 0
+
+
+def _trained(PPO, make_vec_env, scenario, args):  # (the library's classes, imported when asked)
+    """PPO trained on the scenario, saved to --out; -> (the model, seconds of training)."""
+    # The worlds in this process: worker processes (SubprocVecEnv) were no faster on 2 cores (300k steps in
+    # 9.4 min against 200k in 6.7 min here), the learner's updates waiting on them and they on it.
+    envs = make_vec_env(_TrainingWorld(scenario.source), n_envs=args.envs, seed=args.train_seed)
+    model = PPO(
+        "MlpPolicy",
+        envs,
+        n_steps=256,
+        batch_size=256,
+        n_epochs=10,
+        gamma=0.99,
+        learning_rate=3e-4,
+        ent_coef=0.0,
+        policy_kwargs={"net_arch": [64, 64], "log_std_init": -1.0},  # explore about +-20 deg, not the whole range
+        seed=args.train_seed,
+        verbose=0,
+        device="cpu",
+    )
+    started = time.perf_counter()
+    model.learn(total_timesteps=args.timesteps, progress_bar=False)
+    train_s = time.perf_counter() - started
+    model.save(args.out / "policy")
+    envs.close()
+    return model, train_s
+
+
+class _TrainingWorld:
+    """One training world (picklable, should the worlds go to worker processes)."""
+
+    def __init__(self, scenario_file: str) -> None:
+        self.scenario_file = scenario_file
+
+    def __call__(self):
+        import gymnasium as gym
+
+        import runner.envs  # noqa: F401  (registers the ids, in the worker too)
+        from runner.envs.learning import TargetFrame
+
+        return TargetFrame(gym.make("sailsitl/SailHeading-v0", scenario=self.scenario_file))
 
 
 def _planners(scenario, seeds: list[int]) -> dict[str, list[dict]]:

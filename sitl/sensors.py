@@ -34,6 +34,7 @@ __all__ = [
     "measure_gps",
     "measure_attitude",
     "measure_wind",
+    "wind_sensor_reading",
     "world_velocity_enu",
 ]
 
@@ -171,6 +172,15 @@ def measure_attitude(state: np.ndarray, *, time_usec: int, params: SensorParams,
 def measure_wind(
     state: np.ndarray, *, time_usec: int, wind_xy_m_s: tuple[float, float], params: SensorParams, normals: np.ndarray
 ) -> ApparentWind:
+    awa_cw, aws = wind_sensor_reading(state, wind_xy_m_s, params, normals[0], normals[1])
+    return ApparentWind(time_usec=time_usec, awa_cw_rad=awa_cw, aws_m_s=aws)
+
+
+def wind_sensor_reading(
+    state: np.ndarray, wind_xy_m_s: tuple[float, float], params: SensorParams, normal_angle: float, normal_speed: float
+) -> tuple[float, float]:
+    """What the masthead sensor reads: (apparent wind angle clockwise from the bow, where it comes from, rad;
+    apparent wind speed, m/s), with noise."""
     _, _, awa_model, aws = apparent_wind(
         FLOAT_OPS,
         yaw=state[S.YAW],
@@ -179,8 +189,5 @@ def measure_wind(
         wind_x=wind_xy_m_s[0],
         wind_y=wind_xy_m_s[1],
     )
-    return ApparentWind(
-        time_usec=time_usec,
-        awa_cw_rad=wrap_pi(awa_cw_from_model(awa_model) + params.awa_sigma_rad * normals[0]),
-        aws_m_s=max(0.0, aws + params.aws_sigma_m_s * normals[1]),
-    )
+    awa_cw = wrap_pi(awa_cw_from_model(awa_model) + params.awa_sigma_rad * normal_angle)
+    return awa_cw, max(0.0, aws + params.aws_sigma_m_s * normal_speed)

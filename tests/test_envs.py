@@ -164,7 +164,7 @@ def test_the_learners_view_steers_off_the_targets_bearing_and_a_policy_is_scored
     assert features[:3] == pytest.approx([0.0, 1.0, 1.0], abs=0.05)
     assert features[3] > 0.9  # the apparent wind from port, abeam
     for _ in range(30):
-        features, *_, info = env.step(np.array([-0.25], dtype=np.float32))  # 45 deg to starboard of the bearing
+        features, *_, info = env.step(np.array([-0.5], dtype=np.float32))  # 45 deg to starboard of the bearing
     course = math.degrees(math.atan2(info["state"][S.POS_Y], info["state"][S.POS_X]))
     assert 20.0 < course < 70.0  # it went north-east: off the bearing (north) to starboard
     with pytest.raises(ValueError, match="heading level"):

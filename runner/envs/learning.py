@@ -41,11 +41,16 @@ _SPEED_FLOOR_M_S = 0.05  # below this the course over ground is noise: drift rea
 
 class TargetFrame(gym.Wrapper):
     """The heading level seen from the boat: observation FEATURE_NAMES (float32), action (1,) in [-1, 1] the
-    heading x pi off the bearing to the target as the GPS gives it (0: straight at it, positive to port). The
-    reward, termination and info are the level's own."""
+    heading off the bearing to the target as the GPS gives it, x offset_range_rad (0: straight at it, positive
+    to port; the default, 90 deg either way, takes in every course a beat or a way round an obstacle needs, and
+    keeps a learner from exploring courses away from the target). The reward, termination and info are the
+    level's own."""
 
-    def __init__(self, env: gym.Env) -> None:
+    def __init__(self, env: gym.Env, *, offset_range_rad: float = math.pi / 2) -> None:
         super().__init__(env)
+        if not (math.isfinite(offset_range_rad) and 0.0 < offset_range_rad <= math.pi):
+            raise ValueError(f"offset_range_rad must be in (0, pi], got {offset_range_rad!r}")
+        self.offset_range_rad = offset_range_rad
         if env.action_space.shape != (1,):
             raise ValueError(f"TargetFrame wraps the heading level (action (1,)), got {env.action_space}")
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(len(FEATURE_NAMES),), dtype=np.float32)
@@ -61,7 +66,7 @@ class TargetFrame(gym.Wrapper):
         if not math.isfinite(offset):
             raise ValueError(f"the action must be finite, got {action!r}")
         bearing = math.atan2(self._sensed[13], self._sensed[12])
-        heading = wrap_pi(bearing + math.pi * offset)
+        heading = wrap_pi(bearing + self.offset_range_rad * offset)
         observation, reward, terminated, truncated, info = self.env.step(np.array([heading / math.pi], np.float32))
         return self._features(observation), reward, terminated, truncated, info
 

@@ -26,10 +26,9 @@ from sailcommon.angles import wrap_pi
 from sailcommon.boat import reference_boat_params
 from sailcommon.frames import attitude_flu_from_frd, awa_model_from_cw, rates_flu_from_frd, yaw_ned_from_enu
 from sailcommon.manoeuvres import wind_side
-from sitl.dynamics import FLOAT_OPS, apparent_wind
 from sitl.environment import mean_wind
 from sitl.model import BoatModel, IntegrationError
-from sitl.sensors import NORMALS_PER_FRAME, world_velocity_enu
+from sitl.sensors import NORMALS_PER_FRAME, wind_sensor_reading, world_velocity_enu
 from sitl.world import advance, initial_world, sense
 
 __all__ = ["WorldLoop", "LeanWorld"]
@@ -285,16 +284,8 @@ class LeanWorld(_ScenarioWorld):
             sigma = sensors.gps_velocity_sigma_m_s
             o[2], o[3] = east + sigma * n[5], north + sigma * n[4]
         if index % self._wind_every == 0:
-            _, _, awa_model, aws = apparent_wind(
-                FLOAT_OPS,
-                yaw=boat[S.YAW],
-                vel_x=boat[S.SURGE],
-                vel_y=boat[S.SWAY],
-                wind_x=wind_xy[0],
-                wind_y=wind_xy[1],
-            )
-            awa_cw = wrap_pi(wrap_pi(-awa_model) + sensors.awa_sigma_rad * n[13])
-            o[10], o[11] = wrap_pi(-awa_cw), max(0.0, aws + sensors.aws_sigma_m_s * n[14])
+            awa_cw, o[11] = wind_sensor_reading(boat, wind_xy, sensors, n[13], n[14])
+            o[10] = awa_model_from_cw(awa_cw)
         a, h, w = sensors.attitude_sigma_rad, sensors.heading_sigma_rad, sensors.rate_sigma_rad_s
         yaw_ned = wrap_pi(yaw_ned_from_enu(boat[S.YAW]) + h * n[9])
         o[4], o[5], o[6] = attitude_flu_from_frd(boat[S.ROLL] + a * n[7], -boat[S.PITCH] + a * n[8], yaw_ned)
