@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", default=str(ROOT / "scenarios/paper/against_wind.toml"))
-    parser.add_argument("--timesteps", type=int, default=150_000, help="training steps (1 s of sailing each)")
+    parser.add_argument("--timesteps", type=int, default=200_000, help="training steps (1 s of sailing each)")
     parser.add_argument("--envs", type=int, default=8, help="worlds stepped together while training")
     parser.add_argument("--seeds", type=int, default=5, help="evaluation seeds (the scenario's seed and on)")
     parser.add_argument("--train-seed", type=int, default=0, help="the learner's own seed")
@@ -89,9 +89,17 @@ def main(argv: list[str] | None = None) -> int:
 
 def _trained(PPO, make_vec_env, scenario, args):  # (the library's classes, imported when asked)
     """PPO trained on the scenario, saved to --out; -> (the model, seconds of training)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
     # The worlds in this process: worker processes (SubprocVecEnv) were no faster on 2 cores (300k steps in
     # 9.4 min against 200k in 6.7 min here), the learner's updates waiting on them and they on it.
-    envs = make_vec_env(_TrainingWorld(scenario.source), n_envs=args.envs, seed=args.train_seed)
+    # The returns scaled to order one while it learns (the +100 for reaching the mark dwarfs a step's metres
+    # otherwise): three learner seeds so reached the mark 15 times in 15; two on the raw reward, 7 in 10.
+    envs = VecNormalize(
+        make_vec_env(_TrainingWorld(scenario.source), n_envs=args.envs, seed=args.train_seed),
+        norm_obs=False,
+        norm_reward=True,
+    )
     model = PPO(
         "MlpPolicy",
         envs,

@@ -157,7 +157,8 @@ class SailEnv(gym.Env):
             self._count_tack()
             if sim.failed is not None or sim.reached() or sim.hit():
                 break
-        self._trail.append(sim.true_xy())
+        if self.render_mode == "rgb_array":  # the map's track (kept only to be drawn)
+            self._trail.append(sim.true_xy())
         distance = sim.distance_m()
         reward = self.reward(progress_m=self._last_distance - distance)
         self._last_distance = distance
@@ -224,7 +225,7 @@ class SailEnv(gym.Env):
 
     def _observation(self) -> np.ndarray:
         self._new_tacks = 0
-        return self._sim.observation().astype(np.float32)
+        return self._sim.observation(np.float32)
 
     def _info(self) -> dict[str, Any]:
         return {

@@ -77,8 +77,9 @@ class _ScenarioWorld:
     def state(self) -> np.ndarray:  # pragma: no cover - each way's
         raise NotImplementedError
 
-    def observation(self) -> np.ndarray:
-        return self._observation.copy()
+    def observation(self, dtype: type = np.float64) -> np.ndarray:
+        """This frame's observation (a copy, of dtype)."""
+        return self._observation.astype(dtype)
 
     def true_xy(self) -> tuple[float, float]:
         boat = self.state
