@@ -34,7 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=3000, help="raw-level steps a run (fewer at the slower levels)")
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--worlds", type=int, default=8, help="make_vec's worlds a core")
+    parser.add_argument("--worlds", type=int, default=32, help="make_vec's worlds a core")
     args = parser.parse_args(argv)
     cores = os.cpu_count() or 1
     print(f"# benchmarks/env.py, {platform.machine()}, {cores} cores, Python {platform.python_version()}")

@@ -167,19 +167,42 @@ class _Worlds:
         return np.stack(observations), rewards, terminated, truncated, self._infos(infos)
 
     def _infos(self, infos: list[dict[str, Any]]) -> dict[str, Any]:
+        columns: dict[str, list[Any]] = {}
+        for info in infos:
+            for key in info:
+                columns.setdefault(key, [])
         batched: dict[str, Any] = {}
-        for i, info in enumerate(infos):
-            for key, value in info.items():
-                if key not in batched:
-                    batched[key] = _column(value, self.count)
-                    batched[f"_{key}"] = np.zeros(self.count, dtype=bool)
-                batched[key][i] = value
-                batched[f"_{key}"][i] = True
+        for key in columns:
+            present = [key in info for info in infos]
+            if all(present):  # (every world gives every key: one array a key, made at once)
+                values = [info[key] for info in infos]
+                batched[key] = _column(values)
+                batched[f"_{key}"] = np.ones(self.count, dtype=bool)
+                continue
+            given = next(info[key] for info in infos if key in info)
+            column = _empty(given, self.count)
+            for i, info in enumerate(infos):
+                if key in info:
+                    column[i] = info[key]
+            batched[key], batched[f"_{key}"] = column, np.array(present)
         return batched
 
 
-def _column(value: Any, count: int) -> np.ndarray:
-    """An info key's batch, typed as gymnasium.vector.VectorEnv._add_info types it."""
+def _column(values: list[Any]) -> np.ndarray:
+    """Every world's value of an info key, typed as gymnasium.vector.VectorEnv._add_info types it."""
+    first = values[0]
+    if type(first) in (int, float, bool) or isinstance(first, np.number):
+        return np.array(values, dtype=type(first))
+    if isinstance(first, np.ndarray):
+        return np.stack(values).astype(first.dtype, copy=False)
+    column = np.full(len(values), fill_value=None, dtype=object)
+    for i, value in enumerate(values):  # (one by one: a slice would unpack a tuple or a list)
+        column[i] = value
+    return column
+
+
+def _empty(value: Any, count: int) -> np.ndarray:
+    """An info key's batch with no values yet (VectorEnv._add_info's zeros, or Nones for an object)."""
     if type(value) in (int, float, bool) or isinstance(value, np.number):
         return np.zeros(count, dtype=type(value))
     if isinstance(value, np.ndarray):
