@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 gym = pytest.importorskip("gymnasium")
 
@@ -174,6 +176,35 @@ def test_the_learners_view_steers_off_the_targets_bearing_and_a_policy_is_scored
     for r in results:  # the polar planner's median is 138 s on this experiment (docs/results.md)
         assert 120.0 < r["time_to_target_s"] < 160.0 and r["final_distance_m"] <= 5.0 and r["tacks"] == 0
         assert 104.0 <= r["path_length_m"] < 115.0  # the straight line is 107.7 m, less the 5 m circle
+
+
+@settings(max_examples=150, deadline=None, derandomize=True)
+@given(
+    action=st.one_of(
+        st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), min_size=0, max_size=4),
+        st.lists(st.integers(min_value=-(2**70), max_value=2**70), min_size=2, max_size=2),
+        st.none(),
+        st.text(max_size=4),
+        st.dictionaries(st.text(max_size=2), st.floats(), max_size=2),
+    ),
+    level=st.sampled_from(["sailsitl/SailRaw-v0", "sailsitl/SailPlan-v0"]),
+)
+def test_any_action_steps_the_world_or_is_refused_with_a_reason(action, level):
+    env = _HOSTILE.setdefault(level, gym.make(level).unwrapped)
+    if env._sim is None or env._sim.time_s > 200.0:
+        env.reset(seed=1)
+    try:
+        observation, reward, *_ = env.step(action)
+    except ValueError as err:
+        assert "action" in str(err)
+    else:
+        values = np.asarray(action, dtype=float).ravel()
+        assert values.size == env.action_space.shape[0] and np.all(np.isfinite(values))
+        assert np.all(np.isfinite(observation)) and math.isfinite(reward)
+    assert np.all(np.isfinite(env._sim.state))  # and the world goes on
+
+
+_HOSTILE: dict = {}
 
 
 @pytest.mark.e2e  # starts worker processes

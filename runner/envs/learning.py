@@ -62,9 +62,13 @@ class TargetFrame(gym.Wrapper):
         return self._features(observation), info
 
     def step(self, action):
-        offset = float(np.clip(np.asarray(action, dtype=np.float64).reshape(1)[0], -1.0, 1.0))
+        try:
+            offset = float(np.asarray(action, dtype=np.float64).reshape(1)[0])
+        except (TypeError, ValueError):
+            raise ValueError(f"the action must be one number in [-1, 1], got {action!r}") from None
         if not math.isfinite(offset):
             raise ValueError(f"the action must be finite, got {action!r}")
+        offset = min(1.0, max(-1.0, offset))
         bearing = math.atan2(self._sensed[13], self._sensed[12])
         heading = wrap_pi(bearing + self.offset_range_rad * offset)
         observation, reward, terminated, truncated, info = self.env.step(np.array([heading / math.pi], np.float32))

@@ -207,10 +207,13 @@ class SailEnv(gym.Env):
     def _checked(self, action) -> list[float]:
         """The action as floats, each clipped to the Box's [-1, 1] (refused when not finite)."""
         shape = self.action_space.shape
-        if type(action) is np.ndarray and action.shape == shape:
+        if type(action) is np.ndarray and action.shape == shape and action.dtype.kind == "f":
             values = action.tolist()  # (the common case, at a tenth of asarray-reshape-clip's cost)
         else:
-            values = np.asarray(action, dtype=np.float64).reshape(shape).tolist()
+            try:
+                values = np.asarray(action, dtype=np.float64).reshape(shape).tolist()
+            except (TypeError, ValueError):
+                raise ValueError(f"the action must be {shape} numbers in [-1, 1], got {action!r}") from None
         if not math.isfinite(sum(values)):
             raise ValueError(f"the action must be finite, got {action!r}")
         return [-1.0 if v < -1.0 else 1.0 if v > 1.0 else v for v in values]
