@@ -100,6 +100,21 @@ def test_a_scenario_with_obstacles_reports_clearance_and_renders_its_map():
     env.close()
 
 
+def test_the_reward_charges_each_metre_inside_the_clearance_margin():
+    obstacle = ROOT / "scenarios" / "paper" / "single_obstacle.toml"
+    default = gym.make("sailsitl/SailRaw-v0", scenario=obstacle).unwrapped
+    assert default.clearance_margin_m == 5.0  # the vehicle's FENCE_MARGIN
+    rewards = {}
+    for margin in (0.0, 100.0):
+        env = gym.make("sailsitl/SailRaw-v0", scenario=obstacle, clearance_margin_m=margin)
+        env.reset(seed=4)
+        _, rewards[margin], *_, info = env.step(np.zeros(2, dtype=np.float32))
+    assert 0.0 < info["clearance_m"] < 100.0  # the obstacle's edge is about 62 m off at the start
+    assert rewards[0.0] - rewards[100.0] == pytest.approx(10.0 * (100.0 - info["clearance_m"]))
+    with pytest.raises(ValueError, match="clearance_margin_m"):
+        RawSailEnv(obstacle, clearance_margin_m=math.nan)
+
+
 def test_a_bad_action_is_refused_with_a_reason():
     env = gym.make("sailsitl/SailRaw-v0").unwrapped
     env.reset(seed=1)

@@ -33,9 +33,10 @@ One step is `step_s` of simulated time (0.1 s, one frame, at the raw level; 1 s 
 (sensor noise, gusts) as a scenario's seed does.
 
 **Reward** (`SailEnv.reward`; replace it with a gymnasium.Wrapper): the metres made toward the target this
-step, less 10 for each metre of clearance below the scenario's `min_clearance_m` (0), less 2 a tack; +100 on
-reaching it (terminated), -100 on hitting an obstacle or leaving the fence (terminated). Truncated at the
-scenario's `max_sim_time_s`.
+step, less 10 for each metre of clearance below the margin (the constructor's `clearance_margin_m`: by default
+the vehicle's FENCE_MARGIN, 5 m, the margin its safety layer keeps, or the scenario's `min_clearance_m` where
+that is larger), less 2 a tack; +100 on reaching it (terminated), -100 on hitting an obstacle or leaving the
+fence (terminated). Truncated at the scenario's `max_sim_time_s`.
 """
 
 from __future__ import annotations
@@ -107,9 +108,18 @@ class SailEnv(gym.Env):
         step_s: float | None = None,
         render_mode: str | None = None,
         rerun_sink: str | None = None,
+        clearance_margin_m: float | None = None,
     ) -> None:
         """rerun_sink: where render_mode "rerun" records (sailcommon.recording: "save:FILE", "spawn" (the
-        default: a viewer), "connect:URL")."""
+        default: a viewer), "connect:URL"). clearance_margin_m: the reward's margin (the module's docstring;
+        None: FENCE_MARGIN)."""
+        if clearance_margin_m is None:
+            from autopilot.params import ParameterTable
+
+            clearance_margin_m = ParameterTable().vehicle.fence_margin_m
+        if not (math.isfinite(clearance_margin_m) and clearance_margin_m >= 0):
+            raise ValueError(f"clearance_margin_m must be a finite number >= 0 m, got {clearance_margin_m!r}")
+        self.clearance_margin_m = float(clearance_margin_m)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.render_mode = render_mode
@@ -172,7 +182,7 @@ class SailEnv(gym.Env):
         """The documented reward; a wrapper may replace it (gymnasium.RewardWrapper) with the info's truth."""
         reward = progress_m
         clearance = self._sim.clearance_m()
-        floor = self._scenario.passing.min_clearance_m or 0.0
+        floor = max(self.clearance_margin_m, self._scenario.passing.min_clearance_m or 0.0)
         if math.isfinite(clearance) and clearance < floor:
             reward -= _CLEARANCE_WEIGHT * (floor - clearance)
         reward -= _TACK_PENALTY * self._new_tacks
