@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+from autopilot.params import ParameterTable
 from autopilot.planner.kinds import PLANNER_NAMES
 from runner.scenario import HOLD_S, Scenario
 from sailcommon.frames import compass_rad, yaw_ned_from_enu
@@ -13,7 +14,7 @@ from sitl.model import CALM_WATER
 from sitl.run_cli import parse_shift, parse_waves, parse_wind, sim_config
 from sitl.server import SimConfig
 
-__all__ = ["HOLD_S", "sitl_arguments", "vehicle_parameters", "PLANNER_PARAMETERS"]
+__all__ = ["HOLD_S", "sitl_arguments", "vehicle_parameters", "scenario_parameter_table", "PLANNER_PARAMETERS"]
 
 
 PLANNER_PARAMETERS: dict[str, tuple[tuple[str, float], ...]] = {
@@ -76,3 +77,8 @@ def world_config(scenario: Scenario) -> SimConfig:
 def vehicle_parameters(scenario: Scenario) -> tuple[tuple[str, float], ...]:
     """The planner's parameters, then the scenario's own (which win)."""
     return PLANNER_PARAMETERS[scenario.planner] + scenario.params
+
+
+def scenario_parameter_table(scenario: Scenario) -> ParameterTable:
+    """The vehicle's parameters once the scenario's are set (vehicle_parameters, in order, the last winning)."""
+    return ParameterTable.from_dict(dict(vehicle_parameters(scenario)), source=scenario.source)

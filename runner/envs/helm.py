@@ -9,27 +9,26 @@ import math
 import numpy as np
 
 from autopilot.control.heading import HeadingGains, design_heading_gains
+from autopilot.control.params import ControlParams
 from autopilot.core.arbitration import mean_motion
 from autopilot.core.estimating import estimate_frame
 from autopilot.core.inner_loop import inner_loop
 from autopilot.core.state import VehicleState, replace_state
 from autopilot.mission import fence_from_items
-from autopilot.params import ParameterTable
 from autopilot.safety import SAMPLE_S, SafetyLimits, Zones, check_course
 
 __all__ = ["Helm"]
 
-_PARAMS = ParameterTable()
-_GAINS: dict[int, HeadingGains] = {}
+_GAINS: dict[tuple[int, ControlParams], HeadingGains] = {}
 
 
 class Helm:
     def __init__(self, sim) -> None:
         self.sim = sim
-        self.params = _PARAMS
-        key = id(sim.boat)
-        if key not in _GAINS:
-            _GAINS[key] = design_heading_gains(sim.boat, _PARAMS.control)
+        self.params = sim.params  # the vehicle's, as the scenario sets them
+        key = (id(sim.boat), self.params.control)
+        if key not in _GAINS:  # (an LQR design a boat and a tuning: the same for every episode)
+            _GAINS[key] = design_heading_gains(sim.boat, self.params.control)
         self.gains = _GAINS[key]
         self.state = VehicleState()
         self.fence = fence_from_items(sim.scenario.plan.fence)

@@ -34,8 +34,8 @@ One step is `step_s` of simulated time (0.1 s, one frame, at the raw level; 1 s 
 
 **Reward** (`SailEnv.reward`; replace it with a gymnasium.Wrapper): the metres made toward the target this
 step, less 10 for each metre of clearance below the margin (the constructor's `clearance_margin_m`: by default
-the vehicle's FENCE_MARGIN, 5 m, the margin its safety layer keeps, or the scenario's `min_clearance_m` where
-that is larger), less 2 a tack; +100 on reaching it (terminated), -100 on hitting an obstacle or leaving the
+the vehicle's FENCE_MARGIN as the scenario's parameters set it, 5 m by default, the margin its safety layer
+keeps; or the scenario's `min_clearance_m` where that is larger), less 2 a tack; +100 on reaching it (terminated), -100 on hitting an obstacle or leaving the
 fence (terminated). Truncated at the scenario's `max_sim_time_s`.
 """
 
@@ -52,7 +52,6 @@ from gymnasium import spaces
 
 from runner.scenario import Scenario, ScenarioError, load_scenario, parse_scenario
 from sailcommon import state as S
-from sailcommon.mavlink_setup import mavlink as M
 
 __all__ = ["SailEnv", "RawSailEnv", "HeadingSailEnv", "PlanSailEnv", "OBSERVATION_NAMES"]
 
@@ -113,13 +112,9 @@ class SailEnv(gym.Env):
         """rerun_sink: where render_mode "rerun" records (sailcommon.recording: "save:FILE", "spawn" (the
         default: a viewer), "connect:URL"). clearance_margin_m: the reward's margin (the module's docstring;
         None: FENCE_MARGIN)."""
-        if clearance_margin_m is None:
-            from autopilot.params import ParameterTable
-
-            clearance_margin_m = ParameterTable().vehicle.fence_margin_m
-        if not (math.isfinite(clearance_margin_m) and clearance_margin_m >= 0):
+        if clearance_margin_m is not None and not (math.isfinite(clearance_margin_m) and clearance_margin_m >= 0):
             raise ValueError(f"clearance_margin_m must be a finite number >= 0 m, got {clearance_margin_m!r}")
-        self.clearance_margin_m = float(clearance_margin_m)
+        self._clearance_margin_m = clearance_margin_m
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.render_mode = render_mode
@@ -147,6 +142,7 @@ class SailEnv(gym.Env):
         from runner.envs import world_loop
 
         self._sim = getattr(world_loop, self._world)(scenario.with_changes(seed=run_seed))
+        self._clearance_floor_m = max(self._margin_for(self._sim.params), scenario.passing.min_clearance_m or 0.0)
         self._tacks = self._new_tacks = 0
         self._side = 0
         self._last_distance = self._sim.distance_m()
@@ -161,6 +157,7 @@ class SailEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         values = self._checked(action)
         sim = self._sim
+        self._new_tacks = 0
         for _ in range(self._frames):
             rudder, sail = self._actuators(values)
             sim.advance(rudder_rad=rudder, sail_rad=sail)
@@ -178,11 +175,21 @@ class SailEnv(gym.Env):
             self._record()
         return self._observation(), reward, terminated, truncated, self._info()
 
+    @property
+    def clearance_margin_m(self) -> float:
+        """The reward's margin: the constructor's, or FENCE_MARGIN as the scenario sets it."""
+        from runner.setup import scenario_parameter_table
+
+        return self._margin_for(scenario_parameter_table(self._scenario))
+
+    def _margin_for(self, params) -> float:
+        return params.vehicle.fence_margin_m if self._clearance_margin_m is None else float(self._clearance_margin_m)
+
     def reward(self, *, progress_m: float) -> float:
         """The documented reward; a wrapper may replace it (gymnasium.RewardWrapper) with the info's truth."""
         reward = progress_m
         clearance = self._sim.clearance_m()
-        floor = max(self.clearance_margin_m, self._scenario.passing.min_clearance_m or 0.0)
+        floor = self._clearance_floor_m
         if math.isfinite(clearance) and clearance < floor:
             reward -= _CLEARANCE_WEIGHT * (floor - clearance)
         reward -= _TACK_PENALTY * self._new_tacks
@@ -237,7 +244,6 @@ class SailEnv(gym.Env):
             self._side = side
 
     def _observation(self) -> np.ndarray:
-        self._new_tacks = 0
         return self._sim.observation(np.float32)
 
     def _info(self) -> dict[str, Any]:
@@ -264,10 +270,7 @@ class SailEnv(gym.Env):
             self._recorder.new_track()
             self._recorded_s = self._recorded_until_s + 1.0
         scenario = self._scenario
-        items = scenario.plan.mission[1 : scenario.target_seq + 1]  # as Scenario.waypoints_xy_m takes them
-        radii = [item.param2 for item in items if item.command == M.MAV_CMD_NAV_WAYPOINT]
-        waypoints = zip(scenario.waypoints_xy_m, radii, strict=True)
-        self._recorder.mission([(x, y, r if math.isfinite(r) and r > 0 else 0.0) for (x, y), r in waypoints])
+        self._recorder.mission([(*mark.xy_m, mark.acceptance_m) for mark in self._sim.marks])
         fence = fence_from_items(scenario.plan.fence).localized(scenario.home)
         self._recorder.fence(circles=fence.circles, polygons=fence.polygons)
         self._record()

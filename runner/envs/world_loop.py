@@ -12,6 +12,7 @@ Two ways through a frame, with the same numbers:
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -19,12 +20,19 @@ import numpy as np
 from autopilot.core import SensorFrame
 from runner.in_process import received_frame, start_state
 from runner.metrics import signed_clearances, zones_of
+from runner.optimal_route import scenario_marks
 from runner.scenario import Scenario
-from runner.setup import world_config
+from runner.setup import scenario_parameter_table, world_config
 from sailcommon import state as S
 from sailcommon.angles import wrap_pi
 from sailcommon.boat import reference_boat_params
-from sailcommon.frames import attitude_flu_from_frd, awa_model_from_cw, rates_flu_from_frd, yaw_ned_from_enu
+from sailcommon.frames import (
+    attitude_flu_from_frd,
+    awa_model_from_cw,
+    rates_flu_from_frd,
+    wind_vector_toward_enu,
+    yaw_ned_from_enu,
+)
 from sailcommon.manoeuvres import wind_side
 from sitl.environment import mean_wind
 from sitl.model import BoatModel, IntegrationError
@@ -33,24 +41,19 @@ from sitl.world import advance, initial_world, sense
 
 __all__ = ["WorldLoop", "LeanWorld"]
 
-_MODELS: dict[int, BoatModel] = {}
-_DEFAULT_ACCEPT_M = 5.0
 _COMMITTED_RAD = math.radians(15.0)
 """a side counts once the bow is this far off head to wind and dead downwind (as the results count tacks)"""
 _DRAW_FRAMES = 512
 """the lean world's draws come this many frames at a time (one call to the generator instead of 512)"""
 
 
-def _model(boat) -> BoatModel:
-    """One compiled model a process (building one takes a second; the disk cache makes it a load)."""
-    key = id(boat)
-    if key not in _MODELS:
-        _MODELS.clear()
-        _MODELS[key] = BoatModel(boat)
-    return _MODELS[key]
-
-
 _BOAT = reference_boat_params()
+
+
+@functools.cache
+def _model() -> BoatModel:
+    """One compiled model a process (building one takes a second; the disk cache makes it a load)."""
+    return BoatModel(_BOAT)
 
 
 class _ScenarioWorld:
@@ -59,14 +62,16 @@ class _ScenarioWorld:
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         self.config = world_config(scenario)
+        self.params = scenario_parameter_table(scenario)
+        """the vehicle's parameters as the scenario sets them (the helm's, the reward's margin)"""
         self.boat = _BOAT
-        self.model = _model(_BOAT)
+        self.model = _model()
         self.rng = np.random.default_rng(self.config.seed)
         self.zones = zones_of(scenario)
-        goal = scenario.waypoints_xy_m[-1]
-        self.goal_xy_m = (float(goal[0]), float(goal[1]))
-        item = next(i for i in reversed(scenario.plan.mission) if i.seq == scenario.target_seq)
-        self.accept_m = float(item.param2) if math.isfinite(item.param2) and item.param2 > 0 else _DEFAULT_ACCEPT_M
+        self.marks = scenario_marks(scenario)
+        """the waypoints up to the target with their acceptance radii (NAV_ACCEPT_M where none is given)"""
+        self.goal_xy_m = self.marks[-1].xy_m
+        self.accept_m = self.marks[-1].acceptance_m
         self.failed: str | None = None
         self._observation = np.zeros(14)
         self._wind_xy = (0.0, 0.0)
@@ -274,10 +279,10 @@ class LeanWorld(_ScenarioWorld):
         self._draw += 1
         sensors, boat, o = self.config.sensors, self._boat, self._observation
         t_s = self._time_us * 1e-6
-        speed, toward = mean_wind(self.config.wind, t_s)
+        speed, toward = mean_wind(self.config.wind, t_s)  # (sitl.environment.true_wind_xy, on the floats)
         speed = max(0.0, speed + self._gust_speed_m_s)
         toward += self._gust_direction_rad
-        self._wind_xy = wind_xy = (speed * math.cos(toward), speed * math.sin(toward))
+        self._wind_xy = wind_xy = wind_vector_toward_enu(speed, toward)
         index = self._frame_index
         if index % self._gps_every == 0:
             o[0], o[1] = boat[S.POS_X] + self._gps_east_m, boat[S.POS_Y] + self._gps_north_m
